@@ -1,0 +1,164 @@
+# The pipeline (DESIGN.md, The DAG). Each stage declares its script and the posereg modules
+# it imports (tests/test_lineage.py checks this), so a code change re-runs what it affects.
+stages:
+  capture:
+    cmd: python stages/capture.py --out data/raw
+    deps:
+      - stages/capture.py
+      - src/posereg/__init__.py
+      - src/posereg/capture
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/params.py
+      - src/posereg/stage.py
+    params:
+      - capture
+    outs:
+      - data/raw
+
+  crop_resize:
+    cmd: python stages/crop_resize.py --raw data/raw --out data/frames
+    deps:
+      - stages/crop_resize.py
+      - src/posereg/__init__.py
+      - src/posereg/errors.py
+      - src/posereg/images.py
+      - src/posereg/io.py
+      - src/posereg/params.py
+      - src/posereg/stage.py
+      - data/raw
+    params:
+      - crop
+      - image
+    outs:
+      - data/frames
+
+  sfm:
+    cmd: python stages/sfm.py --frames data/frames --capture data/raw/capture.json --out data/labels
+    deps:
+      - stages/sfm.py
+      - src/posereg/__init__.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/params.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - data/frames
+      - data/raw/capture.json
+    params:
+      - sfm
+    outs:
+      - data/labels
+
+  standardize:
+    cmd: python stages/standardize.py --labels data/labels --out data/standardized
+    deps:
+      - stages/standardize.py
+      - src/posereg/__init__.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/poses.py
+      - src/posereg/stage.py
+      - data/labels
+    outs:
+      - data/standardized
+
+  split:
+    cmd: python stages/split.py --poses data/standardized/poses.csv --out data/split
+    deps:
+      - stages/split.py
+      - src/posereg/__init__.py
+      - src/posereg/data.py
+      - src/posereg/errors.py
+      - src/posereg/io.py
+      - src/posereg/params.py
+      - src/posereg/stage.py
+      - data/standardized/poses.csv
+    params:
+      - split
+    outs:
+      - data/split
+
+  train:
+    foreach: ${models}
+    do:
+      cmd: python stages/train.py --variant ${key} --out models/${key} --live dvclive/${key}
+      deps:
+        - stages/train.py
+        - src/posereg/__init__.py
+        - src/posereg/data.py
+        - src/posereg/errors.py
+        - src/posereg/io.py
+        - src/posereg/losses.py
+        - src/posereg/models
+        - src/posereg/params.py
+        - src/posereg/stage.py
+        - src/posereg/training.py
+        - data/split/train.csv
+        - data/frames/frames
+        - data/standardized/stats.json
+      params:
+        - seed
+        - loss
+        - train
+        - models.${key}
+      outs:
+        - models/${key}
+      plots:
+        - dvclive/${key}/plots/metrics:
+            cache: false
+      metrics:
+        - dvclive/${key}/metrics.json:
+            cache: false
+
+  evaluate:
+    foreach: ${models}
+    do:
+      cmd: python stages/evaluate.py --variant ${key} --model models/${key}/model.pt --out results/${key}
+      deps:
+        - stages/evaluate.py
+        - src/posereg/__init__.py
+        - src/posereg/data.py
+        - src/posereg/errors.py
+        - src/posereg/geometry.py
+        - src/posereg/inference.py
+        - src/posereg/io.py
+        - src/posereg/metrics.py
+        - src/posereg/models
+        - src/posereg/params.py
+        - src/posereg/poses.py
+        - src/posereg/stage.py
+        - models/${key}/model.pt
+        - data/split/test.csv
+        - data/frames/frames
+        - data/standardized/stats.json
+      params:
+        - evaluate
+      outs:
+        - results/${key}/predictions.csv
+      metrics:
+        - results/${key}/metrics.json:
+            cache: false
+
+  report:
+    cmd: python stages/report.py --out reports
+    deps:
+      - stages/report.py
+      - src/posereg/__init__.py
+      - src/posereg/errors.py
+      - src/posereg/io.py
+      - src/posereg/params.py
+      - src/posereg/report.py
+      - src/posereg/stage.py
+      - data/raw/capture.json
+      - data/labels/sfm.json
+      - data/split/split.json
+      - results
+    params:
+      - models
+    outs:
+      - reports
+

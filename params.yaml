@@ -1,0 +1,68 @@
+# Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
+# minutes on a 2-core CPU; README "Paper-scale settings" lists the seed-scale overrides.
+seed: 0            # training and evaluation randomness
+loss: l2           # default loss of every variant that sets none: l2 | l1
+
+capture:
+  source: synthetic_room   # synthetic_room
+  trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
+  frames: 60
+  width: 320
+  height: 240
+  fov_deg: 70.0
+  seed: 0
+
+crop:
+  mode: none               # none | center_square | box
+  box: null                # [x, y, width, height] in pixels, for mode: box
+
+image:
+  resize: shorter          # none | shorter (shorter side to size) | square (size x size)
+  size: 240
+
+sfm:
+  matching: sequential     # sequential | exhaustive
+  overlap: 10              # sequential matching: neighbours matched per frame
+  max_num_features: 4096
+  min_registered_fraction: 0.8
+  align_to_ground_truth: true
+  seed: 0
+
+standardize: {}
+
+split:
+  strategy: random         # random | blocks
+  train_fraction: 0.7
+  block_size: 10           # frames per block, for strategy: blocks
+  seed: 0
+
+train:
+  optimizer: adam          # adam | sgd
+  lr: 0.001
+  weight_decay: 0.0
+  lr_schedule: none        # none | exponential (a = lr * lr_decay^(step / decay_steps))
+  lr_decay: 0.96
+  decay_steps: 1000
+  epochs: 8
+  batch_size: 8
+  image_size: 96           # network input, square
+  beta: 1.0                # weight of the quaternion elements in the loss
+  device: auto             # auto (CUDA when present) | cpu | cuda
+  precision: auto          # auto (bf16 where the CPU/GPU supports it) | fp32 | bf16
+  threads: 0               # torch CPU threads; 0 = torch's default
+
+models:
+  posenet:                 # GoogLeNet PoseNet with LRN (seed 000 baseline, Kendall et al. 2015)
+    arch: posenet
+    norm: lrn
+  posenet_bn:              # batch norm after every conv, no LRN (seed 000 §3.2)
+    arch: posenet
+    norm: batch
+
+evaluate:
+  thresholds:              # [position, angle_deg] pairs, both must hold; null = no bound; per data unit
+    m: [[0.25, 2], [0.5, 5], [5, 10]]
+    cm: [[1, null], [2, null], [null, 10], [1, 10]]
+    mm: [[10, null], [20, null], [null, 10], [10, 10]]
+
+report: {}

@@ -1,0 +1,87 @@
+"""Train/test splits and the image tensors that training and evaluation read."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import torch
+
+from posereg import io
+from posereg.errors import PoseregError
+
+STRATEGIES = ("random", "blocks")
+
+
+def split_indices(
+    n: int, train_fraction: float, strategy: str, seed: int, block_size: int = 10
+) -> tuple[np.ndarray, np.ndarray]:
+    """Train and test row indices (sorted) for ``n`` frames in sequence order.
+
+    ``random`` shuffles frames; ``blocks`` cuts the sequence into runs of ``block_size``
+    frames and assigns whole runs, so a test frame's neighbours are mostly test frames too.
+    """
+    rng = np.random.default_rng(seed)
+    n_train = int(round(train_fraction * n))
+    if n_train < 1 or n_train > n - 1:
+        raise PoseregError(
+            f"split: train_fraction {train_fraction} of {n} usable frames leaves "
+            f"{n_train} for training and {n - n_train} for test; expected both sides non-empty"
+        )
+    if strategy == "random":
+        order = rng.permutation(n)
+        return np.sort(order[:n_train]), np.sort(order[n_train:])
+    if strategy != "blocks":
+        raise PoseregError(f"split.strategy: expected one of {list(STRATEGIES)}, got {strategy!r}")
+    blocks = [np.arange(s, min(s + block_size, n)) for s in range(0, n, block_size)]
+    if len(blocks) < 2:
+        raise PoseregError(
+            f"split.block_size: {block_size} makes one block of {n} frames; expected at least two blocks"
+        )
+    test: list[int] = []
+    n_test = n - n_train
+    for b in rng.permutation(len(blocks)):
+        if len(test) >= n_test:
+            break
+        test.extend(blocks[b][: n_test - len(test)].tolist())
+    test_idx = np.sort(np.array(test))
+    train_idx = np.setdiff1d(np.arange(n), test_idx)
+    return train_idx, test_idx
+
+
+def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed: int, block_size: int):
+    """Split the registered rows of ``table``; returns (train, test, summary)."""
+    registered = table["registered"].astype(bool)
+    usable = table[registered].sort_values(["sequence", "t"], kind="stable").reset_index(drop=True)
+    train_idx, test_idx = split_indices(len(usable), train_fraction, strategy, seed, block_size)
+    summary = {
+        "strategy": strategy, "train_fraction": train_fraction, "seed": seed,
+        "train": len(train_idx), "test": len(test_idx),
+        "excluded_unregistered": table.loc[~registered, "image"].tolist(),
+    }
+    if strategy == "blocks":
+        summary["block_size"] = block_size
+    return usable.iloc[train_idx], usable.iloc[test_idx], summary
+
+
+def load_images(frames_dir: Path, names: list[str], size: int, channels: int = 3) -> torch.Tensor:
+    """Frames decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor."""
+    flags = cv2.IMREAD_COLOR if channels == 3 else cv2.IMREAD_GRAYSCALE
+    out = np.empty((len(names), size, size, channels), dtype=np.uint8)
+    for i, name in enumerate(names):
+        img = io.read_image(io.resolve_inside(frames_dir, name), flags)
+        img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
+        out[i] = img.reshape(size, size, channels)
+    return torch.from_numpy(out).permute(0, 3, 1, 2).contiguous()
+
+
+def to_input(batch_u8: torch.Tensor) -> torch.Tensor:
+    """uint8 images to the network's input: float in [0, 1] (seed 001 §3 pixel scaling)."""
+    return batch_u8.float().div_(255.0)
+
+
+def pose_targets(table: pd.DataFrame) -> torch.Tensor:
+    """(N, 7) float32 targets: standardised position then unit quaternion."""
+    return torch.from_numpy(table[io.POSE_COLUMNS].to_numpy(dtype=np.float32))

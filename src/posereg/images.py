@@ -1,0 +1,114 @@
+"""Crop and resize of frames and depth maps, with the pinhole intrinsics carried along.
+
+Pixel coordinates are continuous with the image spanning ``[0, W] x [0, H]`` (COLMAP's
+convention: the centre of the top-left pixel is (0.5, 0.5)), so a crop shifts the principal
+point and a resize scales every intrinsic by the size ratio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from posereg import io
+from posereg.errors import PoseregError
+from posereg.params import Section
+
+CROP_MODES = ("none", "center_square", "box")
+RESIZE_MODES = ("none", "shorter", "square")
+
+
+@dataclass(frozen=True)
+class CropResize:
+    """A crop box ``(x, y, w, h)`` in source pixels, then a resize to ``out_w x out_h``."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+    out_w: int
+    out_h: int
+
+    def apply(self, img: np.ndarray, nearest: bool = False) -> np.ndarray:
+        crop = img[self.y : self.y + self.h, self.x : self.x + self.w]
+        if (self.out_w, self.out_h) == (self.w, self.h):
+            return np.ascontiguousarray(crop)
+        if nearest:
+            interp = cv2.INTER_NEAREST
+        else:
+            interp = cv2.INTER_AREA if self.out_w < self.w else cv2.INTER_LINEAR
+        return cv2.resize(crop, (self.out_w, self.out_h), interpolation=interp)
+
+    def camera(self, cam: dict) -> dict:
+        sx, sy = self.out_w / self.w, self.out_h / self.h
+        return dict(
+            cam, width=self.out_w, height=self.out_h,
+            fx=cam["fx"] * sx, fy=cam["fy"] * sy,
+            cx=(cam["cx"] - self.x) * sx, cy=(cam["cy"] - self.y) * sy,
+        )
+
+
+def plan_crop_resize(width: int, height: int, crop: Section, image: Section) -> CropResize:
+    """The crop box and output size that the ``crop`` and ``image`` params ask for on a W x H frame."""
+    mode = crop.choice("mode", CROP_MODES)
+    if mode == "none":
+        x, y, w, h = 0, 0, width, height
+    elif mode == "center_square":
+        w = h = min(width, height)
+        x, y = (width - w) // 2, (height - h) // 2
+    else:
+        box = crop.get("box")
+        if (not isinstance(box, list) or len(box) != 4
+                or not all(isinstance(v, int) and not isinstance(v, bool) for v in box)):
+            raise crop.fail("box", box, "[x, y, width, height] in integer pixels")
+        x, y, w, h = box
+        if x < 0 or y < 0 or w < 1 or h < 1 or x + w > width or y + h > height:
+            raise crop.fail("box", box, f"a box inside the {width}x{height} image")
+    resize = image.choice("resize", RESIZE_MODES)
+    if resize == "none":
+        out_w, out_h = w, h
+    else:
+        size = image.integer("size", min=8)
+        if resize == "square":
+            out_w = out_h = size
+        elif w <= h:
+            out_w, out_h = size, max(1, round(h * size / w))
+        else:
+            out_w, out_h = max(1, round(w * size / h)), size
+    return CropResize(x, y, w, h, out_w, out_h)
+
+
+def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section) -> dict:
+    """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``."""
+    table = io.read_table(raw / "capture.csv")
+    has_depth = (raw / "depth").is_dir()
+    (out / "frames").mkdir(parents=True)
+    if has_depth:
+        (out / "depth").mkdir()
+    plan, first = None, None
+    for name in tqdm(table["image"], desc="crop_resize", leave=False):
+        img = io.read_image(io.resolve_inside(raw / "frames", name))
+        if plan is None:
+            first = (name, img.shape[:2])
+            plan = plan_crop_resize(img.shape[1], img.shape[0], crop, image)
+        elif img.shape[:2] != first[1]:
+            raise PoseregError(
+                f"{raw / 'frames' / name}: image is {img.shape[1]}x{img.shape[0]}, but "
+                f"{first[0]} is {first[1][1]}x{first[1][0]}; expected frames of one size"
+            )
+        io.write_image(plan.apply(img), out / "frames" / name)
+        if has_depth:
+            depth = io.read_depth(io.resolve_inside(raw / "depth", name))
+            if depth.shape != img.shape[:2]:
+                raise PoseregError(f"{raw / 'depth' / name}: depth map size {depth.shape} differs from its frame's")
+            io.write_depth(plan.apply(depth, nearest=True), out / "depth" / name)
+    if plan is None:
+        raise PoseregError(f"{raw / 'capture.csv'}: lists no frames")
+    io.write_table(table, out / "frames.csv")
+    if (raw / "camera.json").exists():
+        io.write_json(plan.camera(io.read_camera(raw / "camera.json")), out / "camera.json")
+    return {"crop_box": [plan.x, plan.y, plan.w, plan.h], "size": [plan.out_w, plan.out_h]}

@@ -1,0 +1,61 @@
+"""Loading a trained variant and predicting poses, in real units, for images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from posereg import io
+from posereg.data import to_input
+from posereg.errors import PoseregError
+from posereg.geometry import normalize_quat
+from posereg.metrics import pose_errors
+from posereg.models import create_model
+from posereg.poses import PoseStats
+
+
+def load_checkpoint(path: str | Path, variant: str | None = None) -> tuple[torch.nn.Module, dict]:
+    """The model saved at ``path`` (in eval mode) and its checkpoint dict."""
+    path = Path(path)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise PoseregError(f"{path}: model file not found") from None
+    except Exception as exc:  # torch raises many types for a corrupt or foreign file
+        raise PoseregError(f"{path}: not a posereg model file ({type(exc).__name__})") from None
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "arch" not in ckpt:
+        raise PoseregError(f"{path}: not a posereg model file (no state_dict/arch)")
+    if variant is not None and ckpt.get("variant") != variant:
+        raise PoseregError(f"{path}: holds variant {ckpt.get('variant')!r}, expected {variant!r}")
+    model = create_model(ckpt["arch"], **{**ckpt["options"], "in_channels": ckpt["in_channels"]})
+    model.load_state_dict(ckpt["state_dict"])
+    model.eval()
+    return model, ckpt
+
+
+@torch.no_grad()
+def predict_standardized(model: torch.nn.Module, images: torch.Tensor, batch_size: int = 16) -> np.ndarray:
+    """(N, 7) raw network poses for uint8 images (N, C, H, W), in fp32."""
+    outs = []
+    for start in range(0, len(images), batch_size):
+        outs.append(model(to_input(images[start : start + batch_size]))["pose"].float())
+    return torch.cat(outs).numpy().astype(np.float64)
+
+
+def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
+    """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output."""
+    return stats.destandardize(raw[:, :3]), normalize_quat(raw[:, 3:7])
+
+
+def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
+    """One row per test image: predicted and reference pose, position and rotation error."""
+    pos_err, rot_err = pose_errors(pred_pos, pred_q, ref_pos, ref_q)
+    df = pd.DataFrame({"image": list(names)})
+    df[[f"pred_{c}" for c in io.POSE_COLUMNS]] = np.hstack([pred_pos, pred_q])
+    df[[f"ref_{c}" for c in io.POSE_COLUMNS]] = np.hstack([ref_pos, ref_q])
+    df["position_error"] = pos_err
+    df["rotation_error_deg"] = rot_err
+    return df

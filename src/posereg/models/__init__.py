@@ -1,0 +1,55 @@
+"""Model registry: the one way a model is built from its name in params.yaml.
+
+Every model maps images to a dict:
+
+- ``"pose"``: (B, 7) raw pose, position (3, standardised units) then quaternion (4, w x y z,
+  not normalised); for sequence models (``sequence_window > 1``) the input is (B, T, C, H, W)
+  and every output gains the T axis after B.
+- ``"aux"``: optional list of ``(weight, (B, 7) tensor)`` pairs, auxiliary pose heads whose
+  losses are added with those weights (GoogLeNet's 0.3/0.3 heads).
+- ``"depth"``: optional (B, 1, H, W) depth prediction in [0, 1] for depth-predicting models.
+
+Class attributes tell the training loop what a model needs: ``predicts_depth`` (bool) and
+``sequence_window`` (int, 1 for single-image models).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch.nn as nn
+
+from posereg.errors import PoseregError
+
+_REGISTRY: dict[str, Callable[..., nn.Module]] = {}
+
+
+def register_model(fn: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
+    """Decorator: make ``fn`` buildable by its ``__name__`` through :func:`create_model`."""
+    _REGISTRY[fn.__name__] = fn
+    return fn
+
+
+def available_models() -> list[str]:
+    _import_families()
+    return sorted(_REGISTRY)
+
+
+def create_model(name: str, **cfg) -> nn.Module:
+    """Build the architecture ``name`` with its config keywords."""
+    _import_families()
+    if name not in _REGISTRY:
+        raise PoseregError(f"unknown architecture {name!r}; expected one of {sorted(_REGISTRY)}")
+    try:
+        return _REGISTRY[name](**cfg)
+    except TypeError as exc:
+        raise PoseregError(f"bad settings for architecture {name!r}: {exc}") from None
+
+
+def _import_families() -> None:
+    # Importing a family module runs its @register_model decorators.
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(__path__):
+        importlib.import_module(f"{__name__}.{info.name}")

@@ -1,0 +1,96 @@
+"""Reading and validating params.yaml: every bad value is reported with its dotted key."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable
+
+import yaml
+
+from posereg.errors import PoseregError
+
+_MISSING = object()
+
+
+def load_params(path: str | Path = "params.yaml") -> dict:
+    path = Path(path)
+    try:
+        with open(path) as f:
+            params = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise PoseregError(f"{path}: params file not found") from None
+    except yaml.YAMLError as exc:
+        raise PoseregError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(params, dict):
+        raise PoseregError(f"{path}: expected a mapping of sections at the top level")
+    return params
+
+
+class Section:
+    """A view of one params section that validates each key as it is read."""
+
+    def __init__(self, data: Any, name: str):
+        if not isinstance(data, dict):
+            raise PoseregError(f"{name}: expected a mapping, got {data!r}")
+        self.data = data
+        self.name = name
+
+    @classmethod
+    def of(cls, params: dict, name: str) -> "Section":
+        if name not in params:
+            raise PoseregError(f"params.yaml: missing section {name!r}")
+        return cls(params[name], name)
+
+    def _get(self, key: str, default: Any) -> Any:
+        if key in self.data:
+            return self.data[key]
+        if default is _MISSING:
+            raise PoseregError(f"{self.name}.{key}: missing")
+        return default
+
+    def fail(self, key: str, value: Any, expected: str) -> PoseregError:
+        return PoseregError(f"{self.name}.{key}: expected {expected}, got {value!r}")
+
+    def section(self, key: str) -> "Section":
+        return Section(self._get(key, _MISSING), f"{self.name}.{key}")
+
+    def get(self, key: str, default: Any = _MISSING) -> Any:
+        return self._get(key, default)
+
+    def choice(self, key: str, choices: Iterable[str], default: Any = _MISSING) -> str:
+        choices = list(choices)
+        value = self._get(key, default)
+        if value not in choices:
+            raise self.fail(key, value, f"one of {choices}")
+        return value
+
+    def integer(self, key: str, default: Any = _MISSING, *, min: int | None = None) -> int:
+        value = self._get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or (min is not None and value < min):
+            raise self.fail(key, value, "an integer" + (f" >= {min}" if min is not None else ""))
+        return value
+
+    def number(
+        self, key: str, default: Any = _MISSING, *, min: float | None = None, max: float | None = None,
+        exclusive: bool = False,
+    ) -> float:
+        value = self._get(key, default)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value == value
+        if ok and min is not None:
+            ok = value > min if exclusive else value >= min
+        if ok and max is not None:
+            ok = value < max if exclusive else value <= max
+        if not ok:
+            bounds = ""
+            if min is not None or max is not None:
+                lo = "(" if exclusive else "["
+                hi = ")" if exclusive else "]"
+                bounds = f" in {lo}{min if min is not None else '-inf'}, {max if max is not None else 'inf'}{hi}"
+            raise self.fail(key, value, "a number" + bounds)
+        return float(value)
+
+    def boolean(self, key: str, default: Any = _MISSING) -> bool:
+        value = self._get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(key, value, "true or false")
+        return value

@@ -1,0 +1,65 @@
+"""Pose standardisation: z-scored positions per axis, unit quaternions with ``qw >= 0``.
+
+Seed 001 §3 z-scores the pose labels before training. A planar robot's height never changes,
+so an axis whose spread is zero is flagged and only centred, never divided by its spread.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+
+from posereg import io
+from posereg.errors import PoseregError
+from posereg.geometry import normalize_quat
+
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class PoseStats:
+    mean: list[float]
+    std: list[float]
+    zero_spread: list[bool]
+    units: str
+
+    @classmethod
+    def fit(cls, positions: np.ndarray, units: str, rel_tol: float = 1e-9) -> "PoseStats":
+        positions = np.asarray(positions, dtype=np.float64)
+        if len(positions) == 0:
+            raise PoseregError("standardize: no registered poses to compute statistics from")
+        mean = positions.mean(axis=0)
+        std = positions.std(axis=0)
+        scale = max(1.0, float(np.abs(positions).max()))
+        zero = std <= rel_tol * scale
+        if zero.all():
+            raise PoseregError(
+                f"standardize: every position axis has zero spread over {len(positions)} poses "
+                f"(all at {mean.tolist()}); expected a capture whose camera moves"
+            )
+        return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PoseStats":
+        return cls(list(d["mean"]), list(d["std"]), list(d["zero_spread"]), d["units"])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def standardize(self, positions: np.ndarray) -> np.ndarray:
+        return (np.asarray(positions, dtype=np.float64) - self.mean) / self.std
+
+    def destandardize(self, z: np.ndarray) -> np.ndarray:
+        return np.asarray(z, dtype=np.float64) * self.std + self.mean
+
+
+def standardize_table(table: pd.DataFrame, units: str) -> tuple[pd.DataFrame, PoseStats]:
+    """z-score the registered rows' positions and normalise their quaternions."""
+    registered = table["registered"].astype(bool)
+    out = table.copy()
+    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units)
+    out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
+    out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
+    return out, stats

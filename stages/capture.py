@@ -1,0 +1,23 @@
+"""capture: render or import the raw capture into data/raw (DESIGN.md, Data contracts)."""
+
+import argparse
+
+from posereg.capture import run_capture
+from posereg.params import Section, load_params
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--out", default="data/raw")
+    args = ap.parse_args()
+    capture = Section.of(load_params(args.params), "capture")
+    seed = capture.integer("seed", min=0)
+    with atomic_dir(args.out) as tmp:
+        info = run_capture(capture, seed, tmp)
+    print(f"capture: {info['frames']} frames of {info['width']}x{info['height']} from {info['source']}")
+
+
+if __name__ == "__main__":
+    run_stage(main)

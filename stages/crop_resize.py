@@ -1,0 +1,24 @@
+"""crop_resize: crop and resize frames and depth maps, carrying the intrinsics along."""
+
+import argparse
+from pathlib import Path
+
+from posereg.images import crop_resize_folder
+from posereg.params import Section, load_params
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--raw", default="data/raw")
+    ap.add_argument("--out", default="data/frames")
+    args = ap.parse_args()
+    params = load_params(args.params)
+    with atomic_dir(args.out) as tmp:
+        info = crop_resize_folder(Path(args.raw), tmp, Section.of(params, "crop"), Section.of(params, "image"))
+    print(f"crop_resize: crop box {info['crop_box']} -> {info['size'][0]}x{info['size'][1]}")
+
+
+if __name__ == "__main__":
+    run_stage(main)

@@ -1,0 +1,43 @@
+"""evaluate@<variant>: predict the test split, de-standardise, write predictions and metrics."""
+
+import argparse
+from pathlib import Path
+
+from posereg import io
+from posereg.data import load_images
+from posereg.inference import load_checkpoint, predict_standardized, predictions_table, to_real_units
+from posereg.metrics import read_thresholds, summarize
+from posereg.params import Section, load_params
+from posereg.poses import PoseStats
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--variant", required=True)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--model", default=None, help="default models/<variant>/model.pt")
+    ap.add_argument("--test", default="data/split/test.csv")
+    ap.add_argument("--frames", default="data/frames")
+    ap.add_argument("--stats", default="data/standardized/stats.json")
+    ap.add_argument("--out", default=None, help="default results/<variant>")
+    args = ap.parse_args()
+    stats = PoseStats.from_dict(io.read_json(args.stats))
+    thresholds = read_thresholds(Section.of(load_params(args.params), "evaluate"), stats.units)
+    model, ckpt = load_checkpoint(args.model or f"models/{args.variant}/model.pt", args.variant)
+    test = io.read_table(args.test, ["image", *io.POSE_COLUMNS])
+    images = load_images(Path(args.frames) / "frames", test["image"].tolist(), ckpt["image_size"], ckpt["in_channels"])
+    pred_pos, pred_q = to_real_units(predict_standardized(model, images), stats)
+    ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
+    table = predictions_table(test["image"], pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
+    metrics = summarize(table["position_error"].to_numpy(), table["rotation_error_deg"].to_numpy(), thresholds, stats.units)
+    metrics["units"] = stats.units
+    with atomic_dir(args.out or f"results/{args.variant}") as tmp:
+        io.write_table(table, tmp / "predictions.csv")
+        io.write_json(metrics, tmp / "metrics.json")
+    print(f"evaluate@{args.variant}: median {metrics['position_error_median']:.3f} {stats.units}, "
+          f"{metrics['rotation_error_deg_median']:.2f} deg over {metrics['count']} test images")
+
+
+if __name__ == "__main__":
+    run_stage(main)

@@ -1,0 +1,35 @@
+"""split: train/test split of the registered frames (70/30 by default)."""
+
+import argparse
+from pathlib import Path
+
+from posereg import io
+from posereg.data import STRATEGIES, split_table
+from posereg.params import Section, load_params
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--poses", default="data/standardized/poses.csv")
+    ap.add_argument("--out", default="data/split")
+    args = ap.parse_args()
+    cfg = Section.of(load_params(args.params), "split")
+    table = io.read_table(Path(args.poses), ["image", "sequence", "t", "registered", *io.POSE_COLUMNS])
+    train, test, summary = split_table(
+        table,
+        train_fraction=cfg.number("train_fraction", min=0.0, max=1.0, exclusive=True),
+        strategy=cfg.choice("strategy", STRATEGIES),
+        seed=cfg.integer("seed", min=0),
+        block_size=cfg.integer("block_size", 10, min=1),
+    )
+    with atomic_dir(args.out) as tmp:
+        io.write_table(train, tmp / "train.csv")
+        io.write_table(test, tmp / "test.csv")
+        io.write_json(summary, tmp / "split.json")
+    print(f"split: {summary['train']} train, {summary['test']} test ({summary['strategy']})")
+
+
+if __name__ == "__main__":
+    run_stage(main)

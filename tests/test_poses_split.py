@@ -1,0 +1,85 @@
+"""z-score standardisation (zero-spread axis included) and both split strategies."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from posereg import io
+from posereg.data import split_indices, split_table
+from posereg.errors import PoseregError
+from posereg.poses import PoseStats, standardize_table
+
+
+def robot_table(n=20, seed=0):
+    rng = np.random.default_rng(seed)
+    df = pd.DataFrame({"image": [f"{i:03d}.png" for i in range(n)], "sequence": 0, "t": np.arange(n)})
+    df[io.POSITION] = np.c_[rng.uniform(-3, 3, n), rng.uniform(0, 2, n), np.full(n, 0.4)]
+    df[io.QUATERNION] = -2.0 * np.c_[np.ones(n), np.zeros((n, 3))]  # not unit, qw < 0
+    df["registered"] = True
+    return df
+
+
+def test_zscore_round_trip_with_a_zero_spread_axis():
+    table = robot_table()
+    out, stats = standardize_table(table, "m")
+    assert stats.zero_spread == [False, False, True]
+    z = out[io.POSITION].to_numpy()
+    assert np.all(np.isfinite(z))
+    np.testing.assert_allclose(z[:, :2].mean(0), 0, atol=1e-12)
+    np.testing.assert_allclose(z[:, :2].std(0), 1, atol=1e-12)
+    np.testing.assert_allclose(z[:, 2], 0, atol=1e-12)
+    back = PoseStats.from_dict(stats.to_dict()).destandardize(z)
+    np.testing.assert_allclose(back, table[io.POSITION].to_numpy(), atol=1e-12)
+    np.testing.assert_allclose(out[io.QUATERNION].to_numpy(), np.c_[np.ones(20), np.zeros((20, 3))])
+
+
+def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():
+    table = robot_table()
+    table.loc[3, io.POSE_COLUMNS] = np.nan
+    table.loc[3, "registered"] = False
+    out, stats = standardize_table(table, "m")
+    assert len(out) == 20 and out.loc[3, "image"] == "003.png" and not out.loc[3, "registered"]
+    assert np.all(np.isfinite(stats.mean))
+
+
+def test_every_axis_with_zero_spread_is_an_error():
+    table = robot_table()
+    table[io.POSITION] = [1.0, 2.0, 0.4]
+    with pytest.raises(PoseregError, match="every position axis has zero spread"):
+        standardize_table(table, "m")
+
+
+def test_random_split_is_seeded_and_complete():
+    tr, te = split_indices(100, 0.7, "random", seed=3)
+    assert len(tr) == 70 and len(te) == 30
+    assert sorted(np.r_[tr, te].tolist()) == list(range(100))
+    tr2, _ = split_indices(100, 0.7, "random", seed=3)
+    tr3, _ = split_indices(100, 0.7, "random", seed=4)
+    assert np.array_equal(tr, tr2) and not np.array_equal(tr, tr3)
+
+
+def test_block_split_keeps_runs_together():
+    tr, te = split_indices(100, 0.7, "blocks", seed=1, block_size=10)
+    assert len(tr) == 70 and len(te) == 30
+    assert set(tr).isdisjoint(te)
+    # whole blocks: every test frame's block-mates are test frames
+    for block in set(i // 10 for i in te):
+        assert set(range(block * 10, block * 10 + 10)) <= set(te)
+    # far fewer train/test neighbours than a random split
+    def boundaries(test):
+        s = set(test)
+        return sum((i in s) != (i + 1 in s) for i in range(99))
+    assert boundaries(te) <= 6 < boundaries(split_indices(100, 0.7, "random", seed=1)[1])
+
+
+def test_split_that_leaves_a_side_empty_is_refused():
+    with pytest.raises(PoseregError, match="expected both sides non-empty"):
+        split_indices(3, 0.9, "random", seed=0)
+
+
+def test_split_table_excludes_unregistered_and_says_so():
+    table = robot_table()
+    table.loc[[2, 5], "registered"] = False
+    train, test, summary = split_table(table, 0.7, "random", 0, 10)
+    assert len(train) + len(test) == 18
+    assert summary["excluded_unregistered"] == ["002.png", "005.png"]
