@@ -67,11 +67,16 @@ def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed:
 
 
 def load_images(frames_dir: Path, names: list[str], size: int, channels: int = 3) -> torch.Tensor:
-    """Frames decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor."""
+    """Frames listed by name under ``frames_dir``, as :func:`load_image_files` gives them."""
+    return load_image_files([io.resolve_inside(frames_dir, n) for n in names], size, channels)
+
+
+def load_image_files(paths: list[Path], size: int, channels: int = 3) -> torch.Tensor:
+    """Images decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor."""
     flags = cv2.IMREAD_COLOR if channels == 3 else cv2.IMREAD_GRAYSCALE
-    out = np.empty((len(names), size, size, channels), dtype=np.uint8)
-    for i, name in enumerate(names):
-        img = io.read_image(io.resolve_inside(frames_dir, name), flags)
+    out = np.empty((len(paths), size, size, channels), dtype=np.uint8)
+    for i, path in enumerate(paths):
+        img = io.read_image(path, flags)
         img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
         out[i] = img.reshape(size, size, channels)
     return torch.from_numpy(out).permute(0, 3, 1, 2).contiguous()

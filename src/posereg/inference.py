@@ -59,3 +59,15 @@ def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
     df["position_error"] = pos_err
     df["rotation_error_deg"] = rot_err
     return df
+
+
+def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.DataFrame:
+    """Poses, in real units, of new images under the model saved at ``model_path``."""
+    from posereg.data import load_image_files
+
+    model, ckpt = load_checkpoint(model_path)
+    images = load_image_files([Path(p) for p in image_paths], ckpt["image_size"], ckpt["in_channels"])
+    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
+    df = pd.DataFrame({"image": [str(p) for p in image_paths]})
+    df[io.POSE_COLUMNS] = np.hstack([pos, q])
+    return df

@@ -1,0 +1,83 @@
+"""sfm: label frames with pycolmap SfM poses (or pass tracker poses through) into data/labels."""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from posereg import io
+from posereg.errors import PoseregError
+from posereg.params import Section, load_params
+from posereg.sfm import MATCHING, align_to_reference, run_sfm
+from posereg.stage import atomic_dir, run_stage
+
+
+def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) -> dict:
+    names = table["image"].tolist()
+    result = run_sfm(
+        frames / "frames", names, io.read_camera(frames / "camera.json"), out,
+        matching=cfg.choice("matching", MATCHING), overlap=cfg.integer("overlap", 10, min=1),
+        max_num_features=cfg.integer("max_num_features", 8192, min=64), seed=cfg.integer("seed", 0, min=0),
+    )
+    min_fraction = cfg.number("min_registered_fraction", min=0.0, max=1.0)
+    if result.num_registered < min_fraction * result.num_images:
+        raise PoseregError(
+            f"sfm: registered {result.num_registered} of {result.num_images} images "
+            f"({result.num_registered / result.num_images:.0%}); expected at least "
+            f"sfm.min_registered_fraction = {min_fraction:.0%}"
+        )
+    centres, quats = result.centres, result.quats
+    info = {"source": "sfm", "units": "sfm", "label_error": None}
+    if cfg.boolean("align_to_ground_truth") and capture.get("has_ground_truth"):
+        ref_c = dict(zip(names, table[io.POSITION].to_numpy()))
+        ref_q = dict(zip(names, table[io.QUATERNION].to_numpy()))
+        aligned = align_to_reference(result, ref_c, ref_q)
+        centres, quats = aligned.centres, aligned.quats
+        info.update(units=capture["units"], label_error=aligned.error,
+                    sim3={"scale": aligned.scale, "rotation": aligned.rotation.tolist(),
+                          "translation": aligned.translation.tolist()})
+    table[io.POSITION] = centres
+    table[io.QUATERNION] = quats
+    table["source"] = "sfm"
+    table["registered"] = result.registered
+    info.update(
+        total=result.num_images, registered=result.num_registered,
+        unregistered=[n for n, r in zip(names, result.registered) if not r],
+        points=result.num_points3d, mean_reprojection_error=result.mean_reprojection_error,
+        models=result.num_models, matching=cfg.get("matching"),
+    )
+    return info
+
+
+def pass_through_tracker(capture: dict, table, path: Path) -> dict:
+    finite = np.isfinite(table[io.POSE_COLUMNS].to_numpy(dtype=float)).all(axis=1)
+    io.check_poses(table, path, finite)
+    table["source"] = "tracker"
+    table["registered"] = finite
+    return {"source": "tracker", "units": capture["units"], "total": len(table), "registered": int(finite.sum()),
+            "unregistered": table.loc[~finite, "image"].tolist()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--frames", default="data/frames")
+    ap.add_argument("--capture", default="data/raw/capture.json")
+    ap.add_argument("--out", default="data/labels")
+    args = ap.parse_args()
+    cfg = Section.of(load_params(args.params), "sfm")
+    frames = Path(args.frames)
+    capture = io.read_json(args.capture)
+    table = io.read_table(frames / "frames.csv", ["image", "sequence", "t", *io.POSE_COLUMNS])
+    with atomic_dir(args.out) as tmp:
+        if capture.get("labels") == "tracker":
+            info = pass_through_tracker(capture, table, frames / "frames.csv")
+        else:
+            info = label_with_sfm(cfg, frames, capture, table, tmp)
+        io.write_table(table, tmp / "poses.csv")
+        io.write_json(info, tmp / "sfm.json")
+    print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info['source']})")
+
+
+if __name__ == "__main__":
+    run_stage(main)

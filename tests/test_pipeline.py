@@ -1,0 +1,74 @@
+"""End to end: `dvc repro` in a temporary git repository on a tiny params override."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def tiny_params() -> dict:
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["capture"].update(frames=16, width=160, height=120)
+    params["image"].update(resize="shorter", size=120)
+    params["train"].update(epochs=1, batch_size=4, image_size=64)
+    return params
+
+
+def run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ['PATH']}")
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory) -> Path:
+    """A copy of this checkout's files (tracked and untracked, not ignored) as a fresh git repo."""
+    dest = tmp_path_factory.mktemp("pipeline") / "repo"
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    ).stdout.split("\0")
+    for rel in filter(None, files):
+        if (ROOT / rel).is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, dest / rel)
+    (dest / "params.yaml").write_text(yaml.safe_dump(tiny_params(), sort_keys=False))
+    run(["git", "init", "-q"], dest)
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "add", "-A"], dest)
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "tiny"], dest)
+    run(["dvc", "repro"], dest)
+    return dest
+
+
+def test_repro_writes_real_outputs(repo):
+    sfm = json.loads((repo / "data/labels/sfm.json").read_text())
+    assert sfm["total"] == 16
+    assert sfm["registered"] >= 0.8 * 16
+    assert sfm["label_error"]["position_rmse"] < 0.2
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    for variant in params["models"]:
+        metrics = json.loads((repo / "results" / variant / "metrics.json").read_text())
+        assert metrics["count"] == json.loads((repo / "data/split/split.json").read_text())["test"]
+        assert math.isfinite(metrics["position_error_median"]) and math.isfinite(metrics["rotation_error_deg_median"])
+        assert (repo / "models" / variant / "model.pt").stat().st_size > 1_000_000
+    report = (repo / "reports/report.md").read_text()
+    assert all(f"| {v} |" in report for v in params["models"])
+
+
+def test_repro_is_then_up_to_date(repo):
+    status = run(["dvc", "status"], repo).stdout
+    assert "up to date" in status, status
+    again = run(["dvc", "repro"], repo).stdout
+    assert "Running stage" not in again, again
