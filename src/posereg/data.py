@@ -66,6 +66,35 @@ def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed:
     return usable.iloc[train_idx], usable.iloc[test_idx], summary
 
 
+def windows(groups: np.ndarray, rows: np.ndarray, length: int) -> np.ndarray:
+    """Sliding windows (W, length) of consecutive ``rows`` that stay inside one sequence."""
+    if length == 1:
+        return rows[:, None]
+    out = []
+    for g in np.unique(groups[rows]):
+        members = rows[groups[rows] == g]
+        out += [members[s : s + length] for s in range(len(members) - length + 1)]
+    if not out:
+        raise PoseregError(f"train: no sequence has {length} frames for a window of sequence_window={length}")
+    return np.stack(out)
+
+
+def covering_windows(groups: np.ndarray, length: int) -> tuple[np.ndarray, np.ndarray]:
+    """For every row, a window of ``length`` rows of its sequence containing it, and its offset there."""
+    rows = np.arange(len(groups))
+    win = np.empty((len(rows), length), dtype=np.int64)
+    offset = np.empty(len(rows), dtype=np.int64)
+    for g in np.unique(groups):
+        members = rows[groups == g]
+        if len(members) < length:
+            raise PoseregError(f"sequence {g} has {len(members)} frames, fewer than sequence_window={length}")
+        for k, r in enumerate(members):
+            start = min(max(k - length + 1, 0), len(members) - length)
+            win[r] = members[start : start + length]
+            offset[r] = k - start
+    return win, offset
+
+
 def load_images(frames_dir: Path, names: list[str], size: int, channels: int = 3) -> torch.Tensor:
     """Frames listed by name under ``frames_dir``, as :func:`load_image_files` gives them."""
     return load_image_files([io.resolve_inside(frames_dir, n) for n in names], size, channels)
@@ -90,3 +119,12 @@ def to_input(batch_u8: torch.Tensor) -> torch.Tensor:
 def pose_targets(table: pd.DataFrame) -> torch.Tensor:
     """(N, 7) float32 targets: standardised position then unit quaternion."""
     return torch.from_numpy(table[io.POSE_COLUMNS].to_numpy(dtype=np.float32))
+
+
+def load_depths(depth_dir: Path, names: list[str], size: int, max_mm: float) -> torch.Tensor:
+    """Depth maps resized (nearest) to ``size x size`` and scaled to [0, 1] by ``max_mm``: (N, 1, size, size)."""
+    out = np.empty((len(names), 1, size, size), dtype=np.float32)
+    for i, name in enumerate(names):
+        depth = io.read_depth(io.resolve_inside(depth_dir, name))
+        out[i, 0] = cv2.resize(depth, (size, size), interpolation=cv2.INTER_NEAREST)
+    return torch.from_numpy(np.clip(out / max_mm, 0.0, 1.0))

@@ -9,7 +9,7 @@ import pandas as pd
 import torch
 
 from posereg import io
-from posereg.data import to_input
+from posereg.data import covering_windows, to_input
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
 from posereg.metrics import pose_errors
@@ -37,11 +37,24 @@ def load_checkpoint(path: str | Path, variant: str | None = None) -> tuple[torch
 
 
 @torch.no_grad()
-def predict_standardized(model: torch.nn.Module, images: torch.Tensor, batch_size: int = 16) -> np.ndarray:
-    """(N, 7) raw network poses for uint8 images (N, C, H, W), in fp32."""
+def predict_standardized(
+    model: torch.nn.Module, images: torch.Tensor, groups: np.ndarray | None = None, batch_size: int = 16
+) -> np.ndarray:
+    """(N, 7) raw network poses for uint8 images (N, C, H, W), in fp32.
+
+    A sequence model (``sequence_window > 1``) sees, for each image, a window of that many
+    consecutive images of its sequence (``groups``: the sequence id of each row, rows in order).
+    """
+    window = int(getattr(model, "sequence_window", 1))
+    if window == 1:
+        outs = [model(to_input(images[s : s + batch_size]))["pose"].float() for s in range(0, len(images), batch_size)]
+        return torch.cat(outs).numpy().astype(np.float64)
+    win, offset = covering_windows(np.zeros(len(images), int) if groups is None else np.asarray(groups), window)
     outs = []
-    for start in range(0, len(images), batch_size):
-        outs.append(model(to_input(images[start : start + batch_size]))["pose"].float())
+    for s in range(0, len(win), batch_size):
+        idx = torch.from_numpy(win[s : s + batch_size])
+        pose = model(to_input(images[idx]))["pose"].float()  # (b, T, 7)
+        outs.append(pose[torch.arange(len(idx)), torch.from_numpy(offset[s : s + batch_size])])
     return torch.cat(outs).numpy().astype(np.float64)
 
 
@@ -67,6 +80,7 @@ def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.
 
     model, ckpt = load_checkpoint(model_path)
     images = load_image_files([Path(p) for p in image_paths], ckpt["image_size"], ckpt["in_channels"])
+    # New images are treated as one sequence, in the order given.
     pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
     df = pd.DataFrame({"image": [str(p) for p in image_paths]})
     df[io.POSE_COLUMNS] = np.hstack([pos, q])

@@ -1,26 +1,112 @@
-"""Pose losses on (B, 7) vectors: standardised position (3) then quaternion (4).
+"""Pose losses on (B, 7) vectors: standardised position (3) then quaternion (4, w x y z).
 
-``l2`` is PoseNet's least-squares loss and ``l1`` seed 000's least absolute deviations
-(§2.3, Table 3.2); both weight the quaternion elements by ``beta`` (Kendall et al. 2015).
+- ``l2`` / ``l1``: PoseNet's least squares and seed 000's least absolute deviations (§2.3,
+  Table 3.2), summed over the seven elements, quaternion elements weighted by ``beta``.
+- ``scaled_l2`` / ``scaled_l1``: the same with each element weighted by 1/range, the range
+  taken from the training targets only (seed 000 §3.3).
+- ``posenet``: ``||x̂ - x|| + beta ||q̂ - q/||q|| ||`` (Kendall et al. 2015; seed 002 §3.3).
+- ``homoscedastic``: ``L_x exp(-s_x) + s_x + L_q exp(-s_q) + s_q`` with learned ``s_x, s_q``
+  starting at 0 and -3 (Kendall & Cipolla 2017); the total can go negative, so both terms
+  are reported separately.
+- ``reprojection``: mean pixel distance between the SfM 3-D points seen in a training image
+  projected under the predicted and under the labelled pose (seed 002 §5.2.2).
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn as nn
 
 from posereg.errors import PoseregError
 
-LOSSES = ("l2", "l1")
+LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
 
 
-def pose_loss(pred: torch.Tensor, target: torch.Tensor, kind: str, beta: float = 1.0) -> torch.Tensor:
-    """Mean over the batch of the element-wise loss summed over the 7 pose elements."""
-    weights = pred.new_tensor([1.0, 1.0, 1.0, beta, beta, beta, beta])
-    diff = pred.float() - target.float()
-    if kind == "l2":
-        per = diff.square()
-    elif kind == "l1":
-        per = diff.abs()
-    else:
-        raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")
-    return (per * weights).sum(dim=-1).mean()
+def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None) -> torch.Tensor:
+    """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets."""
+    weights = torch.tensor([1.0, 1.0, 1.0, beta, beta, beta, beta])
+    if kind.startswith("scaled_"):
+        if train_targets is None:
+            raise ValueError("scaled losses need the training targets")
+        span = train_targets.amax(0) - train_targets.amin(0)
+        weights = weights / torch.where(span > 1e-12, span, torch.ones_like(span))
+    return weights
+
+
+class PoseLoss(nn.Module):
+    """The configured pose loss; ``forward(pred, target, index)`` returns (loss, logged parts)."""
+
+    def __init__(self, kind: str, beta: float = 1.0, train_targets: torch.Tensor | None = None,
+                 reprojection: "ReprojectionTargets | None" = None):
+        super().__init__()
+        if kind not in LOSSES:
+            raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")
+        if kind == "reprojection" and reprojection is None:
+            raise PoseregError("loss: 'reprojection' needs the SfM model of the sfm stage (labels from sfm)")
+        self.kind, self.beta = kind, beta
+        self.register_buffer("weights", element_weights(kind, beta, train_targets))
+        if kind == "homoscedastic":
+            self.s_x = nn.Parameter(torch.tensor(0.0))
+            self.s_q = nn.Parameter(torch.tensor(-3.0))
+        self.reprojection = reprojection
+
+    def forward(self, pred: torch.Tensor, target: torch.Tensor, index: torch.Tensor | None = None):
+        pred, target = pred.float().reshape(-1, 7), target.float().reshape(-1, 7)
+        diff = pred - target
+        if self.kind in ("l2", "scaled_l2"):
+            return (diff.square() * self.weights).sum(-1).mean(), {}
+        if self.kind in ("l1", "scaled_l1"):
+            return (diff.abs() * self.weights).sum(-1).mean(), {}
+        l_x = diff[:, :3].norm(dim=-1).mean()
+        q_ref = target[:, 3:] / target[:, 3:].norm(dim=-1, keepdim=True)
+        l_q = (pred[:, 3:] - q_ref).norm(dim=-1).mean()
+        if self.kind == "posenet":
+            return l_x + self.beta * l_q, {"position": l_x.item(), "rotation": l_q.item()}
+        if self.kind == "homoscedastic":
+            term_x = l_x * torch.exp(-self.s_x) + self.s_x
+            term_q = l_q * torch.exp(-self.s_q) + self.s_q
+            return term_x + term_q, {"position_term": term_x.item(), "rotation_term": term_q.item(),
+                                     "s_x": self.s_x.item(), "s_q": self.s_q.item()}
+        if index is None:
+            raise ValueError("the reprojection loss needs the training indices of the batch")
+        return self.reprojection(pred, index.reshape(-1)), {}
+
+
+class ReprojectionTargets(nn.Module):
+    """Per training image: up to M SfM points (world, real units) and their labelled pixels."""
+
+    def __init__(self, points: torch.Tensor, mask: torch.Tensor, K: torch.Tensor, labels: torch.Tensor,
+                 mean: torch.Tensor, std: torch.Tensor, clip_px: float = 100.0):
+        super().__init__()
+        self.register_buffer("points", points.float())  # (N, M, 3)
+        self.register_buffer("mask", mask.float())  # (N, M)
+        self.register_buffer("K", K.float())
+        self.register_buffer("mean", mean.float())
+        self.register_buffer("std", std.float())
+        self.clip_px = clip_px
+        with torch.no_grad():
+            self.register_buffer("label_uv", self.project(labels.float(), torch.arange(len(points))))
+
+    def project(self, pose: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        """Pixels (B, M, 2) of image ``index``'s points under standardised poses (B, 7)."""
+        centre = pose[:, :3] * self.std + self.mean
+        R_wc = quat_to_rotmat_torch(pose[:, 3:])
+        cam = torch.einsum("bji,bmj->bmi", R_wc, self.points[index] - centre[:, None])  # R_wc^T (X - C)
+        z = cam[..., 2:].clamp_min(1e-3)
+        uv = cam[..., :2] / z
+        return uv * self.K.diagonal()[:2] + self.K[:2, 2]
+
+    def forward(self, pred: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        err = (self.project(pred, index) - self.label_uv[index]).norm(dim=-1).clamp_max(self.clip_px)
+        mask = self.mask[index]
+        return (err * mask).sum() / mask.sum().clamp_min(1.0)
+
+
+def quat_to_rotmat_torch(q: torch.Tensor) -> torch.Tensor:
+    """Differentiable rotation matrices (B, 3, 3) of (B, 4) quaternions (w, x, y, z), normalised first."""
+    w, x, y, z = (q / q.norm(dim=-1, keepdim=True).clamp_min(1e-8)).unbind(-1)
+    return torch.stack([
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    ], -1).reshape(q.shape[:-1] + (3, 3))

@@ -3,10 +3,17 @@
 A variant in ``models:`` names its ``arch`` and may override any shared ``train:`` key or
 the top-level ``loss``; every other key is an architecture option passed to
 :func:`posereg.models.create_model`.
+
+Training resumes: after every epoch the full state (weights, optimiser, random generators,
+history) is written atomically to ``resume_path``; a run started again with the same
+settings and data continues from there and ends with the same weights as an uninterrupted one.
 """
 
 from __future__ import annotations
 
+import copy
+import hashlib
+import json
 import logging
 import math
 import os
@@ -16,15 +23,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from posereg import io
+from posereg.data import load_depths, load_images, pose_targets, to_input, windows
 from posereg.errors import PoseregError
-from posereg.losses import LOSSES, pose_loss
+from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets
 from posereg.models import create_model
 from posereg.params import Section
+from posereg.stage import atomic_file
 
 log = logging.getLogger("posereg.training")
 
-OPTIMIZERS = ("adam", "sgd")
-SCHEDULES = ("none", "exponential")
+OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
+SCHEDULES = ("none", "exponential", "step")
 DEVICES = ("auto", "cpu", "cuda")
 PRECISIONS = ("auto", "fp32", "bf16")
 
@@ -39,9 +49,14 @@ class TrainConfig:
     lr_schedule: str
     lr_decay: float
     decay_steps: int
+    step_epochs: int
     epochs: int
     batch_size: int
     image_size: int
+    validation_fraction: float
+    patience: int
+    depth_weight: float
+    depth_max_mm: float
     device: str
     precision: str
     threads: int
@@ -60,8 +75,8 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     if not isinstance(arch, str):
         raise variant.fail("arch", arch, "an architecture name")
     shared = Section.of(params, "train")
-    merged = Section({**shared.data, "loss": params.get("loss"), **{k: v for k, v in variant.data.items() if k in TRAIN_KEYS}},
-                     f"models.{name}")
+    own = {k: v for k, v in variant.data.items() if k in TRAIN_KEYS}
+    merged = Section({**shared.data, "loss": params.get("loss"), **own}, f"models.{name}")
     cfg = TrainConfig(
         loss=merged.choice("loss", LOSSES),
         beta=merged.number("beta", 1.0, min=0.0),
@@ -71,13 +86,20 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         lr_schedule=merged.choice("lr_schedule", SCHEDULES, "none"),
         lr_decay=merged.number("lr_decay", 1.0, min=0.0, max=1.0),
         decay_steps=merged.integer("decay_steps", 1, min=1),
+        step_epochs=merged.integer("step_epochs", 10, min=1),
         epochs=merged.integer("epochs", min=1),
         batch_size=merged.integer("batch_size", min=1),
-        image_size=merged.integer("image_size", min=32),
+        image_size=merged.integer("image_size", min=16),
+        validation_fraction=merged.number("validation_fraction", 0.0, min=0.0, max=0.5),
+        patience=merged.integer("patience", 0, min=0),
+        depth_weight=merged.number("depth_weight", 0.0, min=0.0),
+        depth_max_mm=merged.number("depth_max_mm", 10000.0, min=0.0, exclusive=True),
         device=merged.choice("device", DEVICES, "auto"),
         precision=merged.choice("precision", PRECISIONS, "auto"),
         threads=merged.integer("threads", 0, min=0),
     )
+    if cfg.patience and not cfg.validation_fraction:
+        raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
     options = {k: v for k, v in variant.data.items() if k not in TRAIN_KEYS and k != "arch"}
     return arch, options, cfg
 
@@ -112,84 +134,224 @@ def pick_dtype(precision: str, device: torch.device) -> torch.dtype | None:
 def seed_everything(seed: int, threads: int = 0) -> None:
     torch.manual_seed(seed)
     np.random.seed(seed % 2**32)
-    torch.use_deterministic_algorithms(True, warn_only=True)
     os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.use_deterministic_algorithms(True, warn_only=True)
     if threads:
         torch.set_num_threads(threads)
 
 
-def build_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
-    if cfg.optimizer == "adam":
-        return torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    return torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9, nesterov=True, weight_decay=cfg.weight_decay)
+def build_optimizer(params: list[dict], cfg: TrainConfig) -> torch.optim.Optimizer:
+    """Seed 001 Table 5.1's optimisers; ``params`` are groups, those with ``no_decay`` skip weight decay."""
+    groups = [{"params": g["params"], "weight_decay": 0.0 if g.get("no_decay") else cfg.weight_decay} for g in params]
+    if cfg.optimizer in ("adam", "amsgrad"):
+        return torch.optim.Adam(groups, lr=cfg.lr, amsgrad=cfg.optimizer == "amsgrad")
+    if cfg.optimizer == "sgd":
+        return torch.optim.SGD(groups, lr=cfg.lr, momentum=0.9, nesterov=True)
+    if cfg.optimizer == "adadelta":
+        return torch.optim.Adadelta(groups, lr=cfg.lr)
+    return torch.optim.RMSprop(groups, lr=cfg.lr)
 
 
-def learning_rate(cfg: TrainConfig, step: int) -> float:
-    """Seed 000 Table 3.1: exponential decay a = a0 * k^(t/T)."""
+def learning_rate(cfg: TrainConfig, step: int, epoch: int) -> float:
+    """``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every step_epochs."""
     if cfg.lr_schedule == "exponential":
         return cfg.lr * cfg.lr_decay ** (step / cfg.decay_steps)
+    if cfg.lr_schedule == "step":
+        return cfg.lr * cfg.lr_decay ** (epoch // cfg.step_epochs)
     return cfg.lr
 
 
-def total_loss(out: dict, target: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
-    loss = pose_loss(out["pose"], target, cfg.loss, cfg.beta)
-    for weight, aux in out.get("aux", []):
-        loss = loss + weight * pose_loss(aux, target, cfg.loss, cfg.beta)
-    return loss
+@dataclass
+class TrainData:
+    """What one variant trains on, all preloaded: decoding happens once, not per epoch."""
+
+    images: torch.Tensor  # (N, C, H, W) uint8
+    targets: torch.Tensor  # (N, 7) standardised position, unit quaternion
+    groups: np.ndarray  # (N,) sequence id of each row, rows in sequence order within a group
+    depth: torch.Tensor | None = None  # (N, 1, H, W) float in [0, 1], 0 = no depth
+    reprojection: ReprojectionTargets | None = None
 
 
-def train_model(
-    arch: str, options: dict, cfg: TrainConfig, images: torch.Tensor, targets: torch.Tensor,
-    seed: int, logger=None, variant: str = "",
-) -> torch.nn.Module:
-    """Fit a freshly built model on uint8 ``images`` (N, C, H, W) and ``targets`` (N, 7)."""
-    from posereg.data import to_input
+def split_validation(n_samples: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Carve a seeded validation slice from the training samples (never from the test split)."""
+    order = np.random.default_rng(seed + 1).permutation(n_samples)
+    n_val = int(round(fraction * n_samples))
+    if fraction and (n_val < 1 or n_val >= n_samples):
+        raise PoseregError(f"train.validation_fraction: {fraction} of {n_samples} training samples leaves an empty side")
+    return np.sort(order[n_val:]), np.sort(order[:n_val])
 
-    seed_everything(seed, cfg.threads)
-    device = pick_device(cfg.device)
-    dtype = pick_dtype(cfg.precision, device)
-    model = create_model(arch, **{**options, "in_channels": images.shape[1]}).to(device)
-    memory_format = torch.channels_last if images.ndim == 4 else torch.contiguous_format
-    model = model.to(memory_format=memory_format)
-    optimizer = build_optimizer(model, cfg)
-    generator = torch.Generator().manual_seed(seed)
-    n = len(images)
-    # BatchNorm cannot train on a batch of one; drop such a remainder batch.
-    drop_last = n % cfg.batch_size == 1 and n > 1
-    step = 0
-    log.info("train %s: %s on %d images, %d epochs, device %s, autocast %s", variant, arch, n, cfg.epochs, device, dtype)
-    for epoch in range(cfg.epochs):
-        model.train()
-        order = torch.randperm(n, generator=generator)
-        losses = []
-        for start in range(0, n, cfg.batch_size):
-            idx = order[start : start + cfg.batch_size]
-            if drop_last and len(idx) == 1:
-                continue
-            x = to_input(images[idx]).to(device, memory_format=memory_format)
-            y = targets[idx].to(device)
-            for group in optimizer.param_groups:
-                group["lr"] = learning_rate(cfg, step)
-            with torch.autocast(device.type, dtype=dtype or torch.float32, enabled=dtype is not None):
-                out = model(x)
-            loss = total_loss(out, y, cfg)
+
+def depth_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean absolute depth error over pixels with depth (target > 0)."""
+    mask = (target > 0).float()
+    return ((pred.float() - target).abs() * mask).sum() / mask.sum().clamp_min(1.0)
+
+
+def fingerprint(cfg: TrainConfig, arch: str, options: dict, data: TrainData, seed: int) -> str:
+    """Identifies a training run: a resume state is only used for the same settings and data.
+
+    ``epochs`` is left out: nothing before the last epoch depends on it, so a run may be resumed
+    with more epochs than it started with.
+    """
+    settings = {k: v for k, v in asdict(cfg).items() if k != "epochs"}
+    h = hashlib.sha256(json.dumps([settings, arch, options, seed], sort_keys=True, default=str).encode())
+    h.update(data.images.numpy().tobytes())
+    h.update(data.targets.numpy().tobytes())
+    return h.hexdigest()
+
+
+class Trainer:
+    def __init__(self, arch: str, options: dict, cfg: TrainConfig, data: TrainData, seed: int, variant: str = ""):
+        seed_everything(seed, cfg.threads)
+        self.arch, self.options, self.cfg, self.data, self.seed, self.variant = arch, options, cfg, data, seed, variant
+        self.device = pick_device(cfg.device)
+        self.dtype = pick_dtype(cfg.precision, self.device)
+        self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
+        self.window = int(getattr(self.model, "sequence_window", 1))
+        self.wants_depth = bool(getattr(self.model, "predicts_depth", False)) and cfg.depth_weight > 0
+        if self.wants_depth and data.depth is None:
+            raise PoseregError(
+                f"models.{variant}: {arch} predicts depth but the capture has no depth maps; "
+                "expected a source with depth, or depth_weight: 0"
+            )
+        self.memory_format = torch.channels_last if self.window == 1 else torch.contiguous_format
+        self.model = self.model.to(memory_format=self.memory_format)
+        rows = np.arange(len(data.images))
+        samples = windows(data.groups, rows, self.window)
+        train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
+        self.train_samples, self.val_samples = samples[train_s], samples[val_s]
+        train_rows = np.unique(self.train_samples)
+        self.loss = PoseLoss(cfg.loss, cfg.beta, data.targets[train_rows], data.reprojection).to(self.device)
+        loss_params = list(self.loss.parameters())
+        self.optimizer = build_optimizer(
+            [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),
+            cfg,
+        )
+        self.generator = torch.Generator().manual_seed(seed)
+        self.epoch, self.step, self.history = 0, 0, []
+        self.best = (math.inf, None, 0)  # (validation loss, weights, epoch)
+
+    def batch(self, samples: np.ndarray):
+        idx = torch.from_numpy(samples)
+        x = to_input(self.data.images[idx]).to(self.device)
+        if self.window == 1:
+            x = x[:, 0].contiguous(memory_format=self.memory_format)
+        y = self.data.targets[idx].to(self.device)
+        depth = self.data.depth[idx[:, 0]].to(self.device) if self.wants_depth else None
+        return idx, x, y, depth
+
+    def losses(self, samples: np.ndarray) -> tuple[torch.Tensor, dict]:
+        idx, x, y, depth = self.batch(samples)
+        with torch.autocast(self.device.type, dtype=self.dtype or torch.float32, enabled=self.dtype is not None):
+            out = self.model(x)
+        total, parts = self.loss(out["pose"], y, idx.to(self.device))
+        for weight, aux in out.get("aux", []):
+            total = total + weight * self.loss(aux, y, idx.to(self.device))[0]
+        if self.wants_depth:
+            d = depth_loss(out["depth"], depth)
+            parts["depth"] = d.item()
+            total = total + self.cfg.depth_weight * d
+        return total, parts
+
+    @torch.no_grad()
+    def validate(self) -> float:
+        self.model.eval()
+        vals = [self.losses(self.val_samples[s : s + self.cfg.batch_size])[0].item()
+                for s in range(0, len(self.val_samples), self.cfg.batch_size)]
+        return float(np.mean(vals))
+
+    def run_epoch(self) -> dict:
+        self.model.train()
+        n = len(self.train_samples)
+        order = torch.randperm(n, generator=self.generator).numpy()
+        # BatchNorm cannot train on a batch of one; drop such a remainder batch.
+        batches = [order[s : s + self.cfg.batch_size] for s in range(0, n, self.cfg.batch_size)]
+        if len(batches) > 1 and len(batches[-1]) == 1:
+            batches.pop()
+        totals, parts_sum = [], {}
+        for b in batches:
+            for group in self.optimizer.param_groups:
+                group["lr"] = learning_rate(self.cfg, self.step, self.epoch)
+            loss, parts = self.losses(self.train_samples[b])
             if not torch.isfinite(loss):
                 raise PoseregError(
-                    f"train@{variant}: loss became {loss.item()} at epoch {epoch + 1} step {step}; "
-                    "expected a finite loss (try a lower lr)"
+                    f"train@{self.variant}: loss became {loss.item()} at epoch {self.epoch + 1} step {self.step}; "
+                    "expected a finite loss (try a lower lr); the last good checkpoint is kept"
                 )
-            optimizer.zero_grad(set_to_none=True)
+            self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-            step += 1
-        epoch_loss = float(np.mean(losses)) if losses else math.nan
-        log.info("train %s: epoch %d/%d loss %.4f", variant, epoch + 1, cfg.epochs, epoch_loss)
-        if logger is not None:
-            logger.log_metric("train/loss", epoch_loss)
-            logger.log_metric("train/lr", learning_rate(cfg, step))
-            logger.next_step()
-    return model
+            self.optimizer.step()
+            totals.append(loss.item())
+            for k, v in parts.items():
+                parts_sum.setdefault(k, []).append(v)
+            self.step += 1
+        row = {"train/loss": float(np.mean(totals)), "train/lr": learning_rate(self.cfg, self.step, self.epoch)}
+        row.update({f"train/{k}": float(np.mean(v)) for k, v in parts_sum.items()})
+        if len(self.val_samples):
+            row["val/loss"] = self.validate()
+        return row
+
+    def state(self) -> dict:
+        return {
+            "model": self.model.state_dict(), "loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict(),
+            "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
+            "epoch": self.epoch, "step": self.step, "history": json.dumps(self.history),
+            "best_loss": self.best[0], "best_model": self.best[1], "best_epoch": self.best[2],
+        }
+
+    def load_state(self, state: dict) -> None:
+        self.model.load_state_dict(state["model"])
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        self.epoch, self.step, self.history = state["epoch"], state["step"], json.loads(state["history"])
+        self.best = (state["best_loss"], state["best_model"], state["best_epoch"])
+
+    def fit(self, logger=None, resume_path: Path | None = None) -> torch.nn.Module:
+        key = fingerprint(self.cfg, self.arch, self.options, self.data, self.seed)
+        if resume_path is not None and resume_path.exists():
+            state = torch.load(resume_path, map_location=self.device, weights_only=True)
+            if state.get("fingerprint") == key and state["epoch"] <= self.cfg.epochs:
+                self.load_state(state)
+                log.info("train %s: resuming after epoch %d", self.variant, self.epoch)
+        for row in self.history:  # replay what was logged before a resume
+            self._log(logger, row)
+        log.info("train %s: %s on %d samples (%d validation), %d epochs, %s, autocast %s", self.variant, self.arch,
+                 len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
+        stopped = False
+        while self.epoch < self.cfg.epochs and not stopped:
+            row = self.run_epoch()
+            self.epoch += 1
+            if "val/loss" in row and row["val/loss"] < self.best[0]:
+                self.best = (row["val/loss"], copy.deepcopy(self.model.state_dict()), self.epoch)
+            stopped = bool(self.cfg.patience) and self.epoch - self.best[2] >= self.cfg.patience
+            row["epoch"] = self.epoch
+            self.history.append(row)
+            self._log(logger, row)
+            log.info("train %s: epoch %d/%d %s", self.variant, self.epoch, self.cfg.epochs,
+                     " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
+            if resume_path is not None:
+                with atomic_file(resume_path) as tmp:
+                    torch.save({**self.state(), "fingerprint": key}, tmp)
+        if self.best[1] is not None:  # early stopping: keep the best validated weights
+            self.model.load_state_dict(self.best[1])
+        return self.model
+
+    @staticmethod
+    def _log(logger, row: dict) -> None:
+        if logger is None:
+            return
+        for k, v in row.items():
+            if k != "epoch":
+                logger.log_metric(k, v)
+        logger.next_step()
+
+    def summary(self) -> dict:
+        out = {"epochs_run": self.epoch, "steps": self.step}
+        if self.best[1] is not None:
+            out.update(best_epoch=self.best[2], best_val_loss=self.best[0])
+        return out
 
 
 def checkpoint(model: torch.nn.Module, variant: str, arch: str, options: dict, cfg: TrainConfig, extra: dict) -> dict:
@@ -198,3 +360,27 @@ def checkpoint(model: torch.nn.Module, variant: str, arch: str, options: dict, c
         "variant": variant, "arch": arch, "options": options, "train": asdict(cfg),
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}, **extra,
     }
+
+
+def prepare_data(table, frames_dir: Path, labels_dir: Path, stats: dict, cfg: TrainConfig) -> TrainData:
+    """Decode the training rows once: images, targets, sequences and, when asked for, depth and SfM points."""
+    names = table["image"].tolist()
+    data = TrainData(
+        images=load_images(frames_dir / "frames", names, cfg.image_size),
+        targets=pose_targets(table),
+        groups=table["sequence"].to_numpy(),
+    )
+    if cfg.depth_weight > 0 and (frames_dir / "depth").is_dir():
+        data.depth = load_depths(frames_dir / "depth", names, cfg.image_size, cfg.depth_max_mm)
+    if cfg.loss == "reprojection":
+        from posereg.sfm import observed_points
+
+        sfm_info = io.read_json(labels_dir / "sfm.json")
+        if sfm_info.get("source") != "sfm":
+            raise PoseregError(f"loss: 'reprojection' needs SfM labels, but {labels_dir / 'sfm.json'} says {sfm_info.get('source')!r}")
+        points, mask = observed_points(labels_dir / "model", names, sfm_info.get("sim3"))
+        data.reprojection = ReprojectionTargets(
+            torch.from_numpy(points), torch.from_numpy(mask), torch.from_numpy(io.camera_matrix(io.read_camera(frames_dir / "camera.json"))),
+            data.targets, torch.tensor(stats["mean"]), torch.tensor(stats["std"]),
+        )
+    return data

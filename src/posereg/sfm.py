@@ -1,0 +1,415 @@
+"""SfM labelling of camera frames from the images alone, with pycolmap.
+
+Seed 001 (SpaceYNet) labels unlabelled RGB frames with VisualSfM; here pycolmap's incremental
+mapper does the same job: SIFT features into a database with one shared PINHOLE camera of the
+known intrinsics, sequential (or exhaustive) matching, incremental mapping with the
+intrinsics held fixed, and the largest model kept. The poses come back in our convention
+(DESIGN.md, Conventions) through :func:`posereg.geometry.pose_from_world_to_camera`.
+
+pycolmap reports most failures only in its log (an empty dict of models, images with no
+features, pairs with no verified matches); :func:`run_sfm` checks for each of them and raises
+:class:`~posereg.errors.PoseregError` with the counts.
+
+SfM poses live in an arbitrary similarity frame; :func:`align_to_reference` brings them into
+the frame of ground-truth camera centres with pycolmap's Sim(3) estimator and measures the
+label error there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pycolmap
+
+from posereg.errors import PoseregError
+from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, world_to_camera_from_pose
+
+logger = logging.getLogger(__name__)
+
+MATCHING = ("sequential", "exhaustive")
+
+
+@dataclass
+class SfmResult:
+    """Per-image SfM poses, in ``names`` order, and the summary of the kept model.
+
+    ``centres`` (N, 3) and ``quats`` (N, 4, w x y z camera-to-world, ``qw >= 0``) are NaN
+    where ``registered`` is False. ``model_dir`` holds the kept model in COLMAP binary format.
+    """
+
+    names: list[str]
+    registered: np.ndarray  # (N,) bool
+    centres: np.ndarray  # (N, 3)
+    quats: np.ndarray  # (N, 4)
+    num_points3d: int
+    mean_reprojection_error: float  # pixels
+    num_models: int
+    num_features: np.ndarray  # (N,) SIFT keypoints per image
+    num_verified_pairs: int
+    model_dir: Path | None = None
+    reconstruction: pycolmap.Reconstruction | None = field(default=None, repr=False)
+
+    @property
+    def num_registered(self) -> int:
+        return int(np.count_nonzero(self.registered))
+
+    @property
+    def num_images(self) -> int:
+        return len(self.names)
+
+
+@dataclass
+class Alignment:
+    """The SfM poses mapped into the reference frame, the Sim(3) that did it, the label error.
+
+    ``ref = scale * rotation @ sfm + translation``. ``error`` holds ``position_rmse``,
+    ``position_median``, ``position_max`` (reference units), ``rotation_median_deg``,
+    ``rotation_max_deg`` and the counts ``num_aligned``, ``num_registered``, ``num_images``;
+    ``position_errors`` / ``rotation_errors_deg`` are per image, NaN where not aligned.
+    """
+
+    centres: np.ndarray  # (N, 3), NaN where not registered
+    quats: np.ndarray  # (N, 4)
+    scale: float
+    rotation: np.ndarray  # (3, 3)
+    translation: np.ndarray  # (3,)
+    error: dict[str, float | int]
+    position_errors: np.ndarray  # (N,)
+    rotation_errors_deg: np.ndarray  # (N,)
+
+    def __iter__(self) -> Iterator:
+        # Unpacks as ``poses, (scale, R, t), error``.
+        yield (self.centres, self.quats)
+        yield (self.scale, self.rotation, self.translation)
+        yield self.error
+
+
+def _pinhole_params(camera: Mapping) -> tuple[int, int, str]:
+    model = camera.get("model")
+    if model != "PINHOLE":
+        raise PoseregError(f"sfm: camera model {model!r} is not supported; expected 'PINHOLE'")
+    missing = [k for k in ("width", "height", "fx", "fy", "cx", "cy") if k not in camera]
+    if missing:
+        raise PoseregError(f"sfm: camera.json lacks {', '.join(missing)}")
+    params = [float(camera[k]) for k in ("fx", "fy", "cx", "cy")]
+    if not all(np.isfinite(params)) or params[0] <= 0 or params[1] <= 0:
+        raise PoseregError(f"sfm: camera focal lengths must be positive, got fx={params[0]}, fy={params[1]}")
+    return int(camera["width"]), int(camera["height"]), ",".join(repr(p) for p in params)
+
+
+@contextlib.contextmanager
+def _glog_level(level: int) -> Iterator[None]:
+    before = pycolmap.logging.minloglevel
+    pycolmap.logging.minloglevel = level
+    try:
+        yield
+    finally:
+        pycolmap.logging.minloglevel = before
+
+
+@dataclass
+class _DatabaseCounts:
+    features: np.ndarray  # (N,) keypoints per image, names order; -1 where not in the database
+    verified_pairs: int
+    camera_sizes: list[tuple[int, int]]
+
+
+def _database_counts(database: Path, names: list[str]) -> _DatabaseCounts:
+    with pycolmap.Database.open(database) as db:
+        ids = {image.name: image.image_id for image in db.read_all_images()}
+        features = np.array([db.num_keypoints_for_image(ids[n]) if n in ids else -1 for n in names])
+        sizes = [(c.width, c.height) for c in db.read_all_cameras()]
+        _, inliers = db.read_two_view_geometry_num_inliers()
+    return _DatabaseCounts(features, int(np.count_nonzero(np.asarray(inliers) > 0)), sizes)
+
+
+def _count_summary(counts: np.ndarray) -> str:
+    return f"min {counts.min()}, median {int(np.median(counts))}, max {counts.max()}"
+
+
+def run_sfm(
+    image_dir: Path,
+    image_names: list[str],
+    camera: Mapping,
+    work_dir: Path,
+    *,
+    matching: str = "sequential",
+    overlap: int = 10,
+    quadratic_overlap: bool = True,
+    max_num_features: int = 8192,
+    max_image_size: int = 3200,
+    min_num_inliers: int = 15,
+    init_min_num_inliers: int = 100,
+    abs_pose_min_num_inliers: int = 30,
+    seed: int = 0,
+    num_threads: int = 1,
+    mapper_options: Mapping | None = None,
+    quiet: bool = True,
+) -> SfmResult:
+    """Label ``image_names`` (files under ``image_dir``) with SfM poses; see :class:`SfmResult`.
+
+    ``camera`` is our camera.json dict (PINHOLE; every image shares it, intrinsics fixed).
+    ``work_dir`` receives ``database.db`` and ``model/`` (the largest model, COLMAP binary);
+    both are rebuilt from scratch on every call. ``matching`` is ``"sequential"`` (each image
+    against the next ``overlap`` ones, ordered by name as COLMAP does; no loop detection,
+    which needs a vocabulary tree) or ``"exhaustive"``. ``mapper_options`` are extra
+    :class:`pycolmap.IncrementalPipelineOptions` fields, e.g. ``{"mapper": {"init_min_tri_angle": 8}}``.
+    Runs on the CPU with ``num_threads`` threads and pycolmap's PRNG seeded with ``seed``;
+    with one thread the result repeats exactly.
+    """
+    image_dir, work_dir = Path(image_dir), Path(work_dir)
+    names = list(image_names)
+    if matching not in MATCHING:
+        raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
+    if len(names) < 2:
+        raise PoseregError(f"sfm: needs at least 2 images, got {len(names)}")
+    if len(set(names)) != len(names):
+        raise PoseregError(f"sfm: image names repeat ({len(names) - len(set(names))} duplicates)")
+    missing = [n for n in names if not (image_dir / n).is_file()]
+    if missing:
+        raise PoseregError(f"sfm: {len(missing)} of {len(names)} images not found in {image_dir}, e.g. {missing[0]}")
+    width, height, params = _pinhole_params(camera)
+    if matching == "sequential" and names != sorted(names):
+        logger.warning("sfm: sequential matching orders images by name, not by the order given")
+
+    work_dir.mkdir(parents=True, exist_ok=True)
+    database = work_dir / "database.db"
+    model_dir = work_dir / "model"
+    database.unlink(missing_ok=True)
+    shutil.rmtree(model_dir, ignore_errors=True)
+
+    pycolmap.set_random_seed(seed)
+    device = pycolmap.Device.cpu
+    reader = pycolmap.ImageReaderOptions(camera_model="PINHOLE", camera_params=params)
+    extraction = pycolmap.FeatureExtractionOptions(
+        num_threads=num_threads, use_gpu=False, max_image_size=max_image_size
+    )
+    extraction.sift.max_num_features = max_num_features
+    matching_options = pycolmap.FeatureMatchingOptions(num_threads=num_threads, use_gpu=False)
+    verification = pycolmap.TwoViewGeometryOptions(min_num_inliers=min_num_inliers)
+    verification.ransac.random_seed = seed
+    verification.ransac.num_threads = num_threads
+
+    level = pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel
+    with _glog_level(level):
+        pycolmap.extract_features(
+            database,
+            image_dir,
+            image_names=names,
+            camera_mode=pycolmap.CameraMode.SINGLE,
+            reader_options=reader,
+            extraction_options=extraction,
+            device=device,
+        )
+        found = _database_counts(database, names)
+        counts = found.features
+        if found.camera_sizes != [(width, height)]:
+            sizes = ", ".join(f"{w}x{h}" for w, h in found.camera_sizes)
+            raise PoseregError(f"sfm: images are {sizes} but camera.json says {width}x{height}")
+        unread = [n for n, c in zip(names, counts) if c < 0]
+        if unread:
+            raise PoseregError(
+                f"sfm: pycolmap could not read {len(unread)} of {len(names)} images, e.g. "
+                f"{unread[0]} (unreadable, or not the size of the first image)"
+            )
+        with_features = int(np.count_nonzero(counts))
+        if with_features < 2:
+            raise PoseregError(
+                f"sfm: SIFT found features in {with_features} of {len(names)} images "
+                f"(features per image: {_count_summary(counts)}); expected at least 2"
+            )
+
+        if matching == "sequential":
+            pairing = pycolmap.SequentialPairingOptions(
+                overlap=overlap, quadratic_overlap=quadratic_overlap, loop_detection=False,
+                num_threads=num_threads,
+            )
+            pycolmap.match_sequential(database, matching_options, pairing, verification, device=device)
+        else:
+            pycolmap.match_exhaustive(
+                database, matching_options, pycolmap.ExhaustivePairingOptions(), verification, device=device
+            )
+        verified = _database_counts(database, names).verified_pairs
+        if verified == 0:
+            raise PoseregError(
+                f"sfm: no image pair of {len(names)} images passed geometric verification "
+                f"({matching} matching, at least {min_num_inliers} inliers; features per image: "
+                f"{_count_summary(counts)}); expected at least one"
+            )
+
+        options = pycolmap.IncrementalPipelineOptions(
+            num_threads=num_threads,
+            random_seed=seed,
+            ba_refine_focal_length=False,
+            ba_refine_principal_point=False,
+            ba_refine_extra_params=False,
+            ba_use_gpu=False,
+            extract_colors=False,
+        )
+        options.mapper.num_threads = num_threads
+        options.mapper.random_seed = seed
+        options.mapper.abs_pose_refine_focal_length = False
+        options.mapper.abs_pose_refine_extra_params = False
+        options.mapper.init_min_num_inliers = init_min_num_inliers
+        options.mapper.abs_pose_min_num_inliers = abs_pose_min_num_inliers
+        options.triangulation.random_seed = seed
+        if mapper_options:
+            options.mergedict(dict(mapper_options))
+        with tempfile.TemporaryDirectory(dir=work_dir) as scratch:
+            models = pycolmap.incremental_mapping(database, image_dir, scratch, options)
+    if not models:
+        raise PoseregError(
+            f"sfm: pycolmap reconstructed no model from {len(names)} images (features per image: "
+            f"{_count_summary(counts)}; {verified} verified pairs); expected at least one"
+        )
+    rec = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
+    model_dir.mkdir(parents=True)
+    rec.write(model_dir)
+
+    registered = np.zeros(len(names), dtype=bool)
+    centres = np.full((len(names), 3), np.nan)
+    quats = np.full((len(names), 4), np.nan)
+    for i, name in enumerate(names):
+        image = rec.find_image_with_name(name)
+        if image is None or not image.has_pose:
+            continue
+        cam_from_world = image.cam_from_world()
+        centres[i], quats[i] = pose_from_world_to_camera(
+            cam_from_world.rotation.matrix(), cam_from_world.translation
+        )
+        registered[i] = True
+    result = SfmResult(
+        names=names,
+        registered=registered,
+        centres=centres,
+        quats=quats,
+        num_points3d=int(rec.num_points3D()),
+        mean_reprojection_error=float(rec.compute_mean_reprojection_error()),
+        num_models=len(models),
+        num_features=counts,
+        num_verified_pairs=verified,
+        model_dir=model_dir,
+        reconstruction=rec,
+    )
+    logger.info(
+        "sfm: registered %d of %d images in the largest of %d models; %d points, "
+        "mean reprojection error %.3f px",
+        result.num_registered, len(names), len(models), result.num_points3d,
+        result.mean_reprojection_error,
+    )
+    return result
+
+
+def align_to_reference(
+    result: SfmResult,
+    ref_centres: Mapping[str, np.ndarray],
+    ref_quats: Mapping[str, np.ndarray],
+    *,
+    max_error: float | None = None,
+) -> Alignment:
+    """Sim(3)-align the registered SfM poses to reference camera centres; see :class:`Alignment`.
+
+    The similarity is fitted to the centres of the images that are both registered and in
+    ``ref_centres`` (at least 3, not all on one line): least squares with
+    ``pycolmap.estimate_sim3d``, or, when ``max_error`` (reference units) is given,
+    LO-RANSAC with ``pycolmap.estimate_sim3d_robust``. It is then applied to every registered
+    pose, rotation included; the rotation error is measured against ``ref_quats``.
+    """
+    names = result.names
+    common = [i for i, n in enumerate(names) if result.registered[i] and n in ref_centres]
+    if len(common) < 3:
+        raise PoseregError(
+            f"sfm: only {len(common)} of {result.num_registered} registered images have a "
+            f"reference pose; Sim(3) alignment needs at least 3"
+        )
+    src = np.ascontiguousarray(result.centres[common], dtype=np.float64)
+    tgt = np.ascontiguousarray([np.asarray(ref_centres[names[i]], dtype=np.float64) for i in common])
+    if max_error is None:
+        tgt_from_src = pycolmap.estimate_sim3d(src, tgt)
+    else:
+        ransac = pycolmap.RANSACOptions(max_error=max_error, random_seed=0)
+        found = pycolmap.estimate_sim3d_robust(src, tgt, ransac)
+        tgt_from_src = found["tgt_from_src"] if found else None
+    if tgt_from_src is None or not np.isfinite(tgt_from_src.scale) or tgt_from_src.scale <= 0:
+        raise PoseregError(
+            f"sfm: Sim(3) alignment of {len(common)} camera centres failed (degenerate: "
+            f"coincident or collinear centres?)"
+        )
+
+    centres = np.full_like(result.centres, np.nan)
+    quats = np.full_like(result.quats, np.nan)
+    for i in np.flatnonzero(result.registered):
+        R_cw, t_cw = world_to_camera_from_pose(result.centres[i], result.quats[i])
+        cam_from_world = tgt_from_src.transform_camera_world(
+            pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), t_cw)
+        )
+        centres[i], quats[i] = pose_from_world_to_camera(
+            cam_from_world.rotation.matrix(), cam_from_world.translation
+        )
+
+    position_errors = np.full(len(names), np.nan)
+    rotation_errors = np.full(len(names), np.nan)
+    position_errors[common] = np.linalg.norm(centres[common] - tgt, axis=1)
+    with_quat = [i for i in common if names[i] in ref_quats]
+    if with_quat:
+        rotation_errors[with_quat] = rotation_error_deg(
+            quats[with_quat], np.array([ref_quats[names[i]] for i in with_quat], dtype=np.float64)
+        )
+    err = position_errors[common]
+    rot = rotation_errors[with_quat]
+    error = {
+        "position_rmse": float(np.sqrt(np.mean(err**2))),
+        "position_median": float(np.median(err)),
+        "position_max": float(np.max(err)),
+        "rotation_median_deg": float(np.median(rot)) if len(rot) else float("nan"),
+        "rotation_max_deg": float(np.max(rot)) if len(rot) else float("nan"),
+        "num_aligned": len(common),
+        "num_registered": result.num_registered,
+        "num_images": result.num_images,
+    }
+    return Alignment(
+        centres=centres,
+        quats=quats,
+        scale=float(tgt_from_src.scale),
+        rotation=np.array(tgt_from_src.rotation.matrix()),
+        translation=np.array(tgt_from_src.translation).reshape(3),
+        error=error,
+        position_errors=position_errors,
+        rotation_errors_deg=rotation_errors,
+    )
+
+
+def observed_points(
+    model_dir: Path, names: list[str], sim3: Mapping | None = None, max_points: int = 64
+) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``max_points`` SfM 3-D points seen in each image of ``names``: (N, M, 3) and a (N, M) mask.
+
+    Points are mapped by the ``sim3`` of sfm.json (``scale``, ``rotation``, ``translation``) into
+    the labels' frame; an image the model does not hold gets an all-False mask row. The points of
+    an image are taken evenly over its observations, so the choice is deterministic.
+    """
+    rec = pycolmap.Reconstruction(str(model_dir))
+    by_name = {img.name: img for img in rec.images.values()}
+    points = np.zeros((len(names), max_points, 3))
+    mask = np.zeros((len(names), max_points), dtype=bool)
+    for i, name in enumerate(names):
+        img = by_name.get(name)
+        if img is None or not img.has_pose:
+            continue
+        ids = sorted(p.point3D_id for p in img.points2D if p.has_point3D())
+        if not ids:
+            continue
+        pick = [ids[j] for j in np.linspace(0, len(ids) - 1, min(max_points, len(ids))).round().astype(int)]
+        xyz = np.array([rec.points3D[pid].xyz for pid in pick])
+        if sim3 is not None:
+            xyz = sim3["scale"] * xyz @ np.asarray(sim3["rotation"]).T + np.asarray(sim3["translation"])
+        points[i, : len(pick)] = xyz
+        mask[i, : len(pick)] = True
+    return points, mask

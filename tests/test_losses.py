@@ -1,0 +1,83 @@
+"""Every loss against a value computed by hand."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from posereg.errors import PoseregError
+from posereg.geometry import project, quat_to_rotmat
+from posereg.losses import PoseLoss, ReprojectionTargets, quat_to_rotmat_torch
+
+PRED = torch.tensor([[1.0, 2.0, 2.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
+TARGET = torch.tensor([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]])
+
+
+def test_l2_and_l1_by_hand():
+    # row 1: position diff (1, 2, 2), quaternion 0; row 2: position (0, 0, -1), quaternion (-1, 1, 0, 0)
+    l2 = PoseLoss("l2", beta=2.0)(PRED, TARGET)[0].item()
+    assert l2 == pytest.approx(((1 + 4 + 4) + (1 + 2 * (1 + 1))) / 2)
+    l1 = PoseLoss("l1", beta=2.0)(PRED, TARGET)[0].item()
+    assert l1 == pytest.approx(((1 + 2 + 2) + (1 + 2 * 2)) / 2)
+
+
+def test_scaled_losses_use_training_ranges_only():
+    train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 1, 0.5, 0, 0]])  # ranges 2, 4, 1, 0->1, 0.5, 0->1, 0->1
+    loss = PoseLoss("scaled_l1", 1.0, train_targets=train)
+    got = loss(PRED, TARGET)[0].item()
+    row1 = 1 / 2 + 2 / 4 + 2 / 1
+    row2 = 1 / 1 + 1 / 1 + 1 / 0.5
+    assert got == pytest.approx((row1 + row2) / 2)
+    got2 = PoseLoss("scaled_l2", 1.0, train_targets=train)(PRED, TARGET)[0].item()
+    assert got2 == pytest.approx(((1 / 2 + 4 / 4 + 4 / 1) + (1 + 1 + 1 / 0.5)) / 2)
+    with pytest.raises(ValueError):
+        PoseLoss("scaled_l1", 1.0)
+
+
+def test_posenet_loss_by_hand():
+    got = PoseLoss("posenet", beta=500.0)(PRED, TARGET)[0].item()
+    l_x = (3.0 + 1.0) / 2
+    l_q = (0.0 + math.sqrt(2)) / 2
+    assert got == pytest.approx(l_x + 500 * l_q)
+
+
+def test_homoscedastic_starts_at_0_and_minus_3_and_learns():
+    loss = PoseLoss("homoscedastic")
+    total, parts = loss(PRED, TARGET)
+    l_x, l_q = 2.0, math.sqrt(2) / 2
+    assert parts["position_term"] == pytest.approx(l_x)
+    assert parts["rotation_term"] == pytest.approx(l_q * math.exp(3) - 3)
+    assert total.item() == pytest.approx(l_x + l_q * math.exp(3) - 3)
+    total.backward()
+    assert loss.s_x.grad is not None and loss.s_q.grad is not None
+
+
+def test_reprojection_loss_by_hand():
+    K = torch.tensor([[100.0, 0, 50], [0, 100.0, 40], [0, 0, 1]])
+    points = torch.tensor([[[0.0, 0.0, 2.0], [0.5, -0.2, 3.0]]])
+    labels = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0]])
+    targets = ReprojectionTargets(points, torch.ones(1, 2, dtype=torch.bool), K, labels, torch.zeros(3), torch.ones(3))
+    loss = PoseLoss("reprojection", reprojection=targets)
+    moved = torch.tensor([[0.1, 0.0, 0.0, 1, 0, 0, 0]])  # 0.1 to the right
+    got = loss(moved, labels, torch.tensor([0]))[0].item()
+    # each point shifts left by f * 0.1 / z pixels
+    assert got == pytest.approx((100 * 0.1 / 2 + 100 * 0.1 / 3) / 2)
+    # and agrees with the numpy projection of the geometry module
+    uv = targets.project(moved, torch.tensor([0]))[0].numpy()
+    np.testing.assert_allclose(uv, project(K.numpy(), [0.1, 0, 0], [1, 0, 0, 0], points[0].numpy()), atol=1e-4)
+
+
+def test_reprojection_needs_an_sfm_model():
+    with pytest.raises(PoseregError, match="reprojection"):
+        PoseLoss("reprojection")
+
+
+def test_torch_rotation_matches_numpy():
+    q = torch.tensor([[0.9, 0.1, -0.3, 0.2], [0.1, 0.7, 0.7, 0.1]])
+    np.testing.assert_allclose(quat_to_rotmat_torch(q).numpy(), quat_to_rotmat(q.numpy()), atol=1e-6)
+
+
+def test_unknown_loss():
+    with pytest.raises(PoseregError, match="loss: expected one of"):
+        PoseLoss("l3")

@@ -1,0 +1,254 @@
+"""SfM labelling: real calibrated views, pycolmap's silent failures, and Sim(3) alignment."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from posereg.errors import PoseregError
+from posereg.geometry import (
+    axis_angle_quat,
+    pose_from_world_to_camera,
+    quat_to_rotmat,
+    rotation_error_deg,
+    rotmat_to_quat,
+)
+from posereg.sfm import SfmResult, align_to_reference, run_sfm
+
+TEMPLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "middlebury" / "templeRing"
+
+# templeR_par.txt projects into a 640x480 landscape frame (u reaches ~590), but the PNGs are
+# 480x640 with the temple upright: views with negative latitude are that frame turned 90°
+# counter-clockwise (x' = v, y' = 640 - u), those with positive latitude 90° clockwise
+# (x' = 480 - v, y' = u). The same turn about the optical axis maps the rotation.
+_TURN = {
+    "ccw": np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+    "cw": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+}
+
+
+def _temple_views() -> dict[str, tuple[dict, np.ndarray, np.ndarray]]:
+    """Per view: camera.json dict in the PNG's frame, centre, quaternion (our convention)."""
+    lat = {
+        line.split()[2]: float(line.split()[0])
+        for line in (TEMPLE / "templeR_ang.txt").read_text().splitlines()
+        if line.strip()
+    }
+    views = {}
+    for line in (TEMPLE / "templeR_par.txt").read_text().splitlines()[1:]:
+        name, *values = line.split()
+        v = np.array(values, dtype=np.float64)
+        K, R, t = v[:9].reshape(3, 3), v[9:18].reshape(3, 3), v[18:21]
+        turn = "ccw" if lat[name] < 0 else "cw"
+        fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+        if turn == "ccw":
+            params = dict(fx=fy, fy=fx, cx=cy, cy=640.0 - cx)
+        else:
+            params = dict(fx=fy, fy=fx, cx=480.0 - cy, cy=cx)
+        camera = dict(model="PINHOLE", width=480, height=640, **params)
+        centre, quat = pose_from_world_to_camera(_TURN[turn] @ R, _TURN[turn] @ t)
+        views[name] = (camera, centre, quat)
+    return views
+
+
+@pytest.fixture(scope="module")
+def temple():
+    if not TEMPLE.is_dir():
+        pytest.skip(f"{TEMPLE} is absent (only the development checkout has ../shared)")
+    return _temple_views()
+
+
+# 14 consecutive views on one side of the ring (latitude -82°, longitude 50° to 149°), all
+# sharing one camera in the PNG frame.
+TEMPLE_SUBSET = [f"templeR{i:04d}.png" for i in range(13, 27)]
+
+
+@pytest.fixture(scope="module")
+def temple_sfm(temple, tmp_path_factory):
+    camera = temple[TEMPLE_SUBSET[0]][0]
+    assert all(temple[n][0] == camera for n in TEMPLE_SUBSET)
+    return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), seed=0)
+
+
+def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
+    result = temple_sfm
+    assert result.names == TEMPLE_SUBSET
+    assert result.num_registered >= 12
+    assert result.num_points3d > 500
+    assert result.mean_reprojection_error < 1.0
+    assert (result.model_dir / "images.bin").is_file()
+
+    registered = result.quats[result.registered]
+    np.testing.assert_allclose(np.linalg.norm(registered, axis=1), 1.0, atol=1e-9)
+    assert np.all(registered[:, 0] >= 0)
+
+    # Intrinsics are known: the model keeps them exactly.
+    camera = temple[TEMPLE_SUBSET[0]][0]
+    (colmap_camera,) = result.reconstruction.cameras.values()
+    assert colmap_camera.model.name == "PINHOLE"
+    np.testing.assert_allclose(
+        colmap_camera.params, [camera[k] for k in ("fx", "fy", "cx", "cy")], rtol=1e-12
+    )
+
+    poses, (scale, R, t), error = align_to_reference(
+        result, {n: temple[n][1] for n in TEMPLE_SUBSET}, {n: temple[n][2] for n in TEMPLE_SUBSET}
+    )
+    centres = np.array([temple[n][1] for n in TEMPLE_SUBSET])
+    extent = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
+    # Measured: 14/14 registered, RMSE 0.86 mm over a 0.89 m arc (0.1 %), median 0.13°.
+    assert error["num_aligned"] == result.num_registered
+    assert error["position_rmse"] < 0.01 * extent
+    assert error["position_max"] < 0.02 * extent
+    assert error["rotation_median_deg"] < 1.0
+    assert error["rotation_max_deg"] < 2.0
+    assert scale > 0 and np.isclose(np.linalg.det(R), 1.0)
+    assert np.all(np.isfinite(poses[0][result.registered]))
+
+
+def test_sfm_repeats_exactly_with_one_thread(temple, tmp_path):
+    names = TEMPLE_SUBSET[:6]
+    camera = temple[names[0]][0]
+    first = run_sfm(TEMPLE, names, camera, tmp_path, matching="exhaustive", seed=3)
+    second = run_sfm(TEMPLE, names, camera, tmp_path, matching="exhaustive", seed=3)
+    assert first.num_registered >= 5
+    np.testing.assert_array_equal(first.registered, second.registered)
+    np.testing.assert_array_equal(first.centres, second.centres)
+    np.testing.assert_array_equal(first.quats, second.quats)
+    assert first.num_points3d == second.num_points3d
+
+
+CAMERA = dict(model="PINHOLE", width=160, height=120, fx=150.0, fy=150.0, cx=80.0, cy=60.0)
+
+
+def _write(folder: Path, images: list[np.ndarray]) -> list[str]:
+    folder.mkdir(parents=True, exist_ok=True)
+    names = [f"{i:03d}.png" for i in range(len(images))]
+    for name, image in zip(names, images):
+        cv2.imwrite(str(folder / name), image)
+    return names
+
+
+def _texture(seed: int = 0) -> np.ndarray:
+    coarse = np.random.default_rng(seed).integers(0, 256, (30, 40, 3)).astype(np.uint8)
+    return cv2.resize(coarse, (160, 120), interpolation=cv2.INTER_CUBIC)
+
+
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("flat", r"SIFT found features in 0 of 6 images \(features per image: min 0"),
+        ("noise", r"no image pair of 6 images passed geometric verification"),
+        ("identical", r"reconstructed no model from 6 images .*verified pairs\); expected at least one"),
+    ],
+)
+def test_silent_pycolmap_failures_raise(tmp_path, kind, message):
+    rng = np.random.default_rng(0)
+    images = {
+        "flat": lambda i: np.full((120, 160, 3), 90 + i, np.uint8),
+        "noise": lambda i: rng.integers(0, 256, (120, 160, 3)).astype(np.uint8),
+        "identical": lambda i: _texture(),
+    }[kind]
+    names = _write(tmp_path / "images", [images(i) for i in range(6)])
+    with pytest.raises(PoseregError, match=message) as caught:
+        run_sfm(tmp_path / "images", names, CAMERA, tmp_path / "work")
+    assert "\n" not in str(caught.value)
+
+
+def test_bad_inputs_raise(tmp_path):
+    names = _write(tmp_path / "images", [_texture(), _texture(1)])
+    image_dir, work = tmp_path / "images", tmp_path / "work"
+    with pytest.raises(PoseregError, match="at least 2 images, got 1"):
+        run_sfm(image_dir, names[:1], CAMERA, work)
+    with pytest.raises(PoseregError, match="1 of 3 images not found"):
+        run_sfm(image_dir, names + ["absent.png"], CAMERA, work)
+    with pytest.raises(PoseregError, match="camera model 'SIMPLE_RADIAL'"):
+        run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work)
+    with pytest.raises(PoseregError, match="matching 'vocab'"):
+        run_sfm(image_dir, names, CAMERA, work, matching="vocab")
+    with pytest.raises(PoseregError, match="images are 160x120 but camera.json says 200x120"):
+        run_sfm(image_dir, names, dict(CAMERA, width=200), work)
+    cv2.imwrite(str(image_dir / "big.png"), cv2.resize(_texture(2), (200, 150)))
+    with pytest.raises(PoseregError, match="could not read 1 of 3 images, e.g. big.png"):
+        run_sfm(image_dir, names + ["big.png"], CAMERA, work)
+
+
+def _fake_result(centres: np.ndarray, quats: np.ndarray, registered: np.ndarray) -> SfmResult:
+    n = len(centres)
+    return SfmResult(
+        names=[f"{i:03d}.png" for i in range(n)],
+        registered=registered,
+        centres=np.where(registered[:, None], centres, np.nan),
+        quats=np.where(registered[:, None], quats, np.nan),
+        num_points3d=0,
+        mean_reprojection_error=0.0,
+        num_models=1,
+        num_features=np.zeros(n, dtype=int),
+        num_verified_pairs=0,
+    )
+
+
+def _known_sim3(n: int = 12):
+    rng = np.random.default_rng(7)
+    centres = rng.normal(size=(n, 3))
+    quats = rotmat_to_quat(quat_to_rotmat(rng.normal(size=(n, 4))))
+    scale = 3.7
+    R = quat_to_rotmat(axis_angle_quat([0.3, -1.0, 0.5], 2.1))
+    t = np.array([10.0, -4.0, 2.5])
+    ref_centres = scale * centres @ R.T + t
+    ref_quats = rotmat_to_quat(R @ quat_to_rotmat(quats))
+    return centres, quats, (scale, R, t), ref_centres, ref_quats
+
+
+def test_align_to_reference_recovers_known_sim3():
+    centres, quats, (scale, R, t), ref_centres, ref_quats = _known_sim3()
+    registered = np.ones(len(centres), dtype=bool)
+    registered[4] = False
+    result = _fake_result(centres, quats, registered)
+    names = result.names
+    alignment = align_to_reference(
+        result, dict(zip(names, ref_centres)), dict(zip(names, ref_quats))
+    )
+    (aligned_c, aligned_q), (s, R_est, t_est), error = alignment
+
+    assert s == pytest.approx(scale, rel=1e-9)
+    np.testing.assert_allclose(R_est, R, atol=1e-9)
+    np.testing.assert_allclose(t_est, t, atol=1e-9)
+    np.testing.assert_allclose(aligned_c[registered], ref_centres[registered], atol=1e-9)
+    assert np.all(rotation_error_deg(aligned_q[registered], ref_quats[registered]) < 1e-5)
+    assert np.all(np.isnan(aligned_c[4])) and np.isnan(alignment.position_errors[4])
+    assert error["position_rmse"] < 1e-9 and error["position_max"] < 1e-9
+    assert error["rotation_max_deg"] < 1e-5
+    assert (error["num_aligned"], error["num_registered"], error["num_images"]) == (11, 11, 12)
+
+
+def test_align_to_reference_robust_ignores_an_outlier_and_reports_it():
+    centres, quats, (scale, R, t), ref_centres, ref_quats = _known_sim3()
+    result = _fake_result(centres, quats, np.ones(len(centres), dtype=bool))
+    names = result.names
+    bad = ref_centres.copy()
+    bad[2] += 50.0
+    alignment = align_to_reference(
+        result, dict(zip(names, bad)), dict(zip(names, ref_quats)), max_error=0.01
+    )
+    assert alignment.scale == pytest.approx(scale, rel=1e-9)
+    assert alignment.position_errors[2] == pytest.approx(50.0 * np.sqrt(3), rel=1e-6)
+    assert alignment.error["position_median"] < 1e-9
+    assert alignment.error["position_max"] == pytest.approx(50.0 * np.sqrt(3), rel=1e-6)
+
+
+def test_align_to_reference_needs_three_common_centres():
+    centres, quats, _, ref_centres, ref_quats = _known_sim3(5)
+    result = _fake_result(centres, quats, np.array([True, True, False, False, True]))
+    names = result.names
+    with pytest.raises(PoseregError, match="only 2 of 3 registered images have a reference pose"):
+        align_to_reference(result, dict(zip(names[:2], ref_centres)), dict(zip(names, ref_quats)))
+    line = np.outer(np.arange(5.0), [1.0, 2.0, 0.5])
+    with pytest.raises(PoseregError, match="degenerate"):
+        align_to_reference(
+            _fake_result(line, quats, np.ones(5, dtype=bool)),
+            dict(zip(names, 2 * line)),
+            dict(zip(names, ref_quats)),
+        )
