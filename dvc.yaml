@@ -91,14 +91,17 @@ stages:
         - src/posereg/__init__.py
         - src/posereg/data.py
         - src/posereg/errors.py
+        - src/posereg/geometry.py
         - src/posereg/io.py
         - src/posereg/losses.py
         - src/posereg/models
         - src/posereg/params.py
+        - src/posereg/sfm.py
         - src/posereg/stage.py
         - src/posereg/training.py
         - data/split/train.csv
-        - data/frames/frames
+        - data/frames
+        - data/labels
         - data/standardized/stats.json
       params:
         - seed
@@ -126,6 +129,7 @@ stages:
         - src/posereg/geometry.py
         - src/posereg/inference.py
         - src/posereg/io.py
+        - src/posereg/losses.py
         - src/posereg/metrics.py
         - src/posereg/models
         - src/posereg/params.py

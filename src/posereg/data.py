@@ -95,13 +95,18 @@ def covering_windows(groups: np.ndarray, length: int) -> tuple[np.ndarray, np.nd
     return win, offset
 
 
-def load_images(frames_dir: Path, names: list[str], size: int, channels: int = 3) -> torch.Tensor:
+def load_images(frames_dir: Path, names: list[str], size: int, channels: int | None = None) -> torch.Tensor:
     """Frames listed by name under ``frames_dir``, as :func:`load_image_files` gives them."""
     return load_image_files([io.resolve_inside(frames_dir, n) for n in names], size, channels)
 
 
-def load_image_files(paths: list[Path], size: int, channels: int = 3) -> torch.Tensor:
-    """Images decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor."""
+def load_image_files(paths: list[Path], size: int, channels: int | None = None) -> torch.Tensor:
+    """Images decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor.
+
+    ``channels`` 3 (RGB) or 1 (grayscale); None takes it from the first image.
+    """
+    if channels is None:
+        channels = 1 if paths and io.read_image(paths[0], cv2.IMREAD_UNCHANGED).ndim == 2 else 3
     flags = cv2.IMREAD_COLOR if channels == 3 else cv2.IMREAD_GRAYSCALE
     out = np.empty((len(paths), size, size, channels), dtype=np.uint8)
     for i, path in enumerate(paths):

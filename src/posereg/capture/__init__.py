@@ -1,12 +1,14 @@
 """The capture stage: produce ``data/raw`` from a source named in ``capture.source``.
 
-Writes ``frames/*.png``, ``depth/*.png`` (16-bit, mm) where the source has depth,
-``capture.csv`` (image, sequence, t and ground-truth or tracker pose columns), ``camera.json``
-(pinhole intrinsics) and ``capture.json`` (source, seed, units, counts).
+Every source returns a :class:`Capture`; :func:`write_capture` writes it in the raw layout of
+DESIGN.md: ``frames/*.png``, ``depth/*.png`` (16-bit, mm) where the source has depth,
+``capture.csv`` (image, sequence, t, pose columns, and ``split`` when the data set comes with
+its own), ``camera.json`` (pinhole intrinsics, where known) and ``capture.json``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,22 @@ from posereg.params import Section
 SOURCES = ("synthetic_room",)
 
 
+@dataclass
+class Capture:
+    """One captured data set, in our pose convention (DESIGN.md, Conventions)."""
+
+    images: list[np.ndarray]  # (H, W, 3) RGB or (H, W) grayscale, uint8
+    centres: np.ndarray  # (N, 3) in ``info["units"]``; NaN rows for frames without a pose
+    quats: np.ndarray  # (N, 4) w x y z camera-to-world
+    info: dict  # at least "source", "units" (m | cm | mm) and "labels" (sfm | tracker)
+    K: np.ndarray | None = None  # (3, 3) pinhole intrinsics, None where unknown (ultrasound)
+    depths_mm: list[np.ndarray] | None = None
+    sequences: np.ndarray | None = None  # (N,) sequence id per frame, default all 0
+    names: list[str] | None = None  # frame file names, default 000000.png, ...
+    split: list[str] | None = None  # "train" / "test" per frame when the data set brings a split
+    extra_columns: dict[str, np.ndarray] = field(default_factory=dict)
+
+
 def run_capture(cfg: Section, seed: int, out: Path) -> dict:
     """Capture the source configured in ``cfg`` into the folder ``out``; returns capture.json."""
     source = cfg.choice("source", SOURCES)
@@ -26,7 +44,7 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
         from posereg.capture.room import TRAJECTORIES, render_room
 
         trajectory = cfg.choice("trajectory", TRAJECTORIES)
-        cap = render_room(
+        room = render_room(
             frames=cfg.integer("frames", min=2),
             width=cfg.integer("width", min=16),
             height=cfg.integer("height", min=16),
@@ -34,36 +52,47 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
             seed=seed,
             fov_deg=cfg.number("fov_deg", 70.0, min=10.0, max=150.0),
         )
-        info = {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"}
-        return write_capture(out, cap.images, cap.depths_mm, cap.centres, cap.quats, cap.K, seed, info)
-    raise AssertionError(source)  # cfg.choice has already refused anything else
+        cap = Capture(room.images, room.centres, room.quats,
+                      {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
+                      K=room.K, depths_mm=room.depths_mm)
+    else:  # cfg.choice has already refused anything else
+        raise AssertionError(source)
+    return write_capture(out, cap, seed)
 
 
-def write_capture(
-    out: Path, images: list[np.ndarray], depths_mm: list[np.ndarray] | None, centres: np.ndarray,
-    quats: np.ndarray, K: np.ndarray | None, seed: int, info: dict,
-) -> dict:
-    """Write one captured sequence in the raw layout of DESIGN.md."""
+def write_capture(out: Path, cap: Capture, seed: int) -> dict:
+    """Write one capture in the raw layout of DESIGN.md; returns what capture.json holds."""
     (out / "frames").mkdir(parents=True)
-    if depths_mm is not None:
+    if cap.depths_mm is not None:
         (out / "depth").mkdir()
-    names = [f"{i:06d}.png" for i in range(len(images))]
+    n = len(cap.images)
+    names = cap.names or [f"{i:06d}.png" for i in range(n)]
     for i, name in enumerate(tqdm(names, desc="capture", leave=False)):
-        io.write_image(images[i], out / "frames" / name)
-        if depths_mm is not None:
-            io.write_depth(depths_mm[i], out / "depth" / name)
-    table = pd.DataFrame({"image": names, "sequence": 0, "t": np.arange(len(names))})
-    table[io.POSITION] = centres
-    table[io.QUATERNION] = quats
+        io.write_image(cap.images[i], out / "frames" / name)
+        if cap.depths_mm is not None:
+            io.write_depth(cap.depths_mm[i], out / "depth" / name)
+    sequences = np.zeros(n, dtype=int) if cap.sequences is None else np.asarray(cap.sequences)
+    t = np.zeros(n, dtype=int)
+    for s in np.unique(sequences):
+        t[sequences == s] = np.arange(np.sum(sequences == s))
+    table = pd.DataFrame({"image": names, "sequence": sequences, "t": t})
+    table[io.POSITION] = cap.centres
+    table[io.QUATERNION] = cap.quats
+    if cap.split is not None:
+        table["split"] = cap.split
+    for key, values in cap.extra_columns.items():
+        table[key] = values
     io.write_table(table, out / "capture.csv")
-    height, width = images[0].shape[:2]
-    if K is not None:
+    height, width = cap.images[0].shape[:2]
+    if cap.K is not None:
         io.write_json(
             {"model": "PINHOLE", "width": width, "height": height,
-             "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2]},
+             "fx": cap.K[0, 0], "fy": cap.K[1, 1], "cx": cap.K[0, 2], "cy": cap.K[1, 2]},
             out / "camera.json",
         )
-    info = dict(info, seed=seed, frames=len(names), width=width, height=height,
-                has_depth=depths_mm is not None, has_ground_truth=True)
+    has_pose = np.isfinite(np.asarray(cap.centres, dtype=float)).all(axis=1)
+    info = dict(cap.info, seed=seed, frames=n, width=width, height=height,
+                channels=1 if cap.images[0].ndim == 2 else 3, has_depth=cap.depths_mm is not None,
+                has_ground_truth=bool(has_pose.any()), frames_with_pose=int(has_pose.sum()))
     io.write_json(info, out / "capture.json")
     return info
