@@ -137,12 +137,13 @@ stages:
         - src/posereg/stage.py
         - models/${key}/model.pt
         - data/split/test.csv
-        - data/frames/frames
+        - data/frames
         - data/standardized/stats.json
       params:
         - evaluate
       outs:
         - results/${key}/predictions.csv
+        - results/${key}/depth
       metrics:
         - results/${key}/metrics.json:
             cache: false
@@ -152,17 +153,30 @@ stages:
     deps:
       - stages/report.py
       - src/posereg/__init__.py
+      - src/posereg/data.py
       - src/posereg/errors.py
+      - src/posereg/figures.py
+      - src/posereg/geometry.py
+      - src/posereg/inference.py
       - src/posereg/io.py
+      - src/posereg/losses.py
+      - src/posereg/metrics.py
+      - src/posereg/models
       - src/posereg/params.py
+      - src/posereg/poses.py
       - src/posereg/report.py
       - src/posereg/stage.py
+      - src/posereg/visualize.py
       - data/raw/capture.json
       - data/labels/sfm.json
       - data/split/split.json
+      - data/frames
       - results
+      - dvclive
+      - models
     params:
       - models
+      - report
     outs:
       - reports
 

@@ -65,4 +65,8 @@ evaluate:
     cm: [[1, null], [2, null], [null, 10], [1, 10]]
     mm: [[10, null], [20, null], [null, 10], [10, 10]]
 
-report: {}
+report:
+  baselines: []            # baseline stages whose results/<name>/ the report includes
+  visualize:               # seed 002 §5.1.1: inputs that maximally activate chosen units
+    - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
+  visualize_steps: 48

@@ -4,12 +4,14 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.data import load_images
-from posereg.inference import load_checkpoint, predict_standardized, predictions_table, to_real_units
-from posereg.metrics import read_thresholds, summarize
+from posereg.data import load_depths, load_images
+from posereg.inference import load_checkpoint, predict_depth, predict_standardized, predictions_table, to_real_units
+from posereg.metrics import depth_metrics, read_thresholds, score
 from posereg.params import Section, load_params
 from posereg.poses import PoseStats
 from posereg.stage import atomic_dir, run_stage
+
+DEPTH_EXAMPLES = 3
 
 
 def main() -> None:
@@ -26,13 +28,22 @@ def main() -> None:
     thresholds = read_thresholds(Section.of(load_params(args.params), "evaluate"), stats.units)
     model, ckpt = load_checkpoint(args.model or f"models/{args.variant}/model.pt", args.variant)
     test = io.read_table(args.test, ["image", "sequence", *io.POSE_COLUMNS])
-    images = load_images(Path(args.frames) / "frames", test["image"].tolist(), ckpt["image_size"], ckpt["in_channels"])
+    names = test["image"].tolist()
+    frames = Path(args.frames)
+    images = load_images(frames / "frames", names, ckpt["image_size"], ckpt["in_channels"])
     pred_pos, pred_q = to_real_units(predict_standardized(model, images, test["sequence"].to_numpy()), stats)
     ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
-    table = predictions_table(test["image"], pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
-    metrics = summarize(table["position_error"].to_numpy(), table["rotation_error_deg"].to_numpy(), thresholds, stats.units)
-    metrics["units"] = stats.units
+    table = predictions_table(names, pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
+    metrics = score(table, thresholds, stats.units)
     with atomic_dir(args.out or f"results/{args.variant}") as tmp:
+        (tmp / "depth").mkdir()  # predicted depth examples; stays empty for pose-only models
+        if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():
+            max_mm = ckpt["train"]["depth_max_mm"]
+            pred = predict_depth(model, images, max_mm)
+            ref = load_depths(frames / "depth", names, ckpt["image_size"], max_mm).numpy()[:, 0] * max_mm
+            metrics.update(depth_metrics(pred, ref))
+            for name, d in list(zip(names, pred))[:DEPTH_EXAMPLES]:
+                io.write_depth(d, tmp / "depth" / name)
         io.write_table(table, tmp / "predictions.csv")
         io.write_json(metrics, tmp / "metrics.json")
     print(f"evaluate@{args.variant}: median {metrics['position_error_median']:.3f} {stats.units}, "

@@ -1,12 +1,29 @@
-"""report: reports/report.md from the capture, label, split and evaluation outputs."""
+"""report: reports/report.md and a self-contained report.html, with figures and lineage."""
 
 import argparse
 from pathlib import Path
 
 from posereg import io
+from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_grid, per_axis, top_view,
+                             training_curves)
+from posereg.inference import load_checkpoint
 from posereg.params import Section, load_params
-from posereg.report import build_report, load_results
+from posereg.report import build_report, depth_examples, load_methods, method_axis_errors, to_html, write_metrics_csv
 from posereg.stage import atomic_dir, run_stage
+from posereg.visualize import maximize_activation
+
+
+def feature_images(cfg: Section, variants: list[str]) -> list[tuple[str, object]]:
+    images = []
+    for i, entry in enumerate(cfg.get("visualize", [])):
+        item = Section(entry, f"report.visualize[{i}]")
+        variant = item.choice("variant", variants)
+        model, ckpt = load_checkpoint(Path("models") / variant / "model.pt", variant)
+        for channel in item.get("channels", [0]):
+            img = maximize_activation(model, item.get("layer"), int(channel), ckpt["image_size"], ckpt["in_channels"],
+                                      steps=cfg.integer("visualize_steps", 64, min=1))
+            images.append((f"{variant} {item.get('layer')}[{channel}]", img))
+    return images
 
 
 def main() -> None:
@@ -14,15 +31,44 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--out", default="reports")
     args = ap.parse_args()
-    variants = list(Section.of(load_params(args.params), "models").data)
-    results = load_results(Path("results"), variants)
-    text = build_report(
-        io.read_json("data/raw/capture.json"), io.read_json("data/labels/sfm.json"),
-        io.read_json("data/split/split.json"), results,
-    )
+    params = load_params(args.params)
+    cfg = Section.of(params, "report")
+    variants = list(Section.of(params, "models").data)
+    methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"))
+    capture = io.read_json("data/raw/capture.json")
+    units = capture["units"]
     with atomic_dir(args.out) as tmp:
+        figs = tmp / "figures"
+        figs.mkdir()
+        figures = []
+
+        def add(name: str, caption: str) -> None:
+            figures.append((caption, f"figures/{name}"))
+
+        error_cdfs(methods, units, figs / "error_cdf.png")
+        add("error_cdf.png", "Error CDFs on the test split")
+        per_axis(methods, units, figs / "per_axis.png")
+        add("per_axis.png", "Each axis along the test sequence: predictions against the reference (seed 001 Fig 5.3)")
+        top_view(methods, units, figs / "top_view.png")
+        add("top_view.png", "Top view of the test trajectory (seed 001 Fig 5.13)")
+        accumulated_error(methods, {m.name: method_axis_errors(m) for m in methods}, units, figs / "accumulated_error.png")
+        add("accumulated_error.png", "Accumulated absolute error per axis along the test sequence (seed 001 Fig 5.4)")
+        if training_curves(methods, figs / "training_curves.png"):
+            add("training_curves.png", "Training curves per variant (dvclive)")
+        depth_rows = depth_examples(methods, Path("results"), Path("data/frames"))
+        if depth_rows:
+            depth_pairs(depth_rows, figs / "depth.png")
+            add("depth.png", "Depth predictions beside the ground truth (seed 001 Fig 5.5)")
+        features = feature_images(cfg, variants)
+        if features:
+            image_grid(features, figs / "features.png")
+            add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
+        text = build_report(Path("."), params, capture, io.read_json("data/labels/sfm.json"),
+                            io.read_json("data/split/split.json"), methods, figures)
         (tmp / "report.md").write_text(text)
-    print(f"report: {Path(args.out) / 'report.md'} with {len(results)} methods")
+        (tmp / "report.html").write_text(to_html(text, figs))
+        write_metrics_csv(methods, tmp / "metrics.csv")
+    print(f"report: {Path(args.out) / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
 
 
 if __name__ == "__main__":

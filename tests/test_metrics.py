@@ -31,3 +31,40 @@ def test_thresholds_follow_the_data_unit():
         read_thresholds(cfg, "m")
     with pytest.raises(PoseregError, match="positive numbers"):
         read_thresholds(Section({"thresholds": {"cm": [[-1, 2]]}}, "evaluate"), "cm")
+
+
+def test_euler_distance_and_yaw_by_hand():
+    from posereg.geometry import axis_angle_quat, look_at_rotation, rotmat_to_quat
+    from posereg.metrics import euler_distance_deg, yaw_deg
+
+    ident = np.array([[1.0, 0, 0, 0]])
+    q = axis_angle_quat([0, 0, 1], np.radians(30))[None]
+    assert euler_distance_deg(q, ident)[0] == pytest.approx(30)
+    # camera looking along world +y has yaw 90
+    assert yaw_deg(rotmat_to_quat(look_at_rotation([0.0, 1.0, 0.0]))[None])[0] == pytest.approx(90)
+
+
+def test_pose_mse_ignores_quaternion_sign():
+    from posereg.metrics import pose_mse
+
+    q = np.array([[0.0, 1.0, 0.0, 0.0]])
+    assert pose_mse([[1.0, 0, 0]], -q, [[0.0, 0, 0]], q) == pytest.approx(1 / 7)
+
+
+def test_depth_metrics_by_hand():
+    from posereg.metrics import depth_metrics
+
+    ref = np.array([[1000.0, 2000.0], [0.0, 4000.0]])
+    pred = np.array([[1100.0, 2000.0], [5.0, 6000.0]])
+    d = depth_metrics(pred, ref)
+    assert d["depth_rmse_mm"] == pytest.approx(np.sqrt((100**2 + 0 + 2000**2) / 3))
+    assert d["depth_abs_rel"] == pytest.approx((0.1 + 0 + 0.5) / 3)
+    assert d["depth_delta_1.25"] == pytest.approx(200 / 3)
+
+
+def test_head_to_head_counts_strict_wins():
+    from posereg.metrics import head_to_head
+
+    a = {k: np.array([1.0, 2.0, 3.0, np.nan]) for k in ("x", "y", "z", "yaw")}
+    b = {k: np.array([2.0, 2.0, 1.0, 5.0]) for k in ("x", "y", "z", "yaw")}
+    assert head_to_head(a, b)["x"] == 25.0 and head_to_head(b, a)["x"] == 50.0

@@ -85,3 +85,10 @@ def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.
     df = pd.DataFrame({"image": [str(p) for p in image_paths]})
     df[io.POSE_COLUMNS] = np.hstack([pos, q])
     return df
+
+
+@torch.no_grad()
+def predict_depth(model: torch.nn.Module, images: torch.Tensor, max_mm: float, batch_size: int = 16) -> np.ndarray:
+    """(N, H, W) depth in mm of a depth-predicting model, its [0, 1] output scaled back by ``max_mm``."""
+    outs = [model(to_input(images[s : s + batch_size]))["depth"].float()[:, 0] for s in range(0, len(images), batch_size)]
+    return torch.cat(outs).numpy() * max_mm

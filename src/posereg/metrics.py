@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from posereg.geometry import rotation_error_deg
+from posereg.geometry import normalize_quat, quat_to_rotmat, rotation_error_deg
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
@@ -66,4 +66,86 @@ def read_thresholds(cfg, unit: str) -> list[tuple[float | None, float | None]]:
         if not ok:
             raise table.fail(unit, pair, "a pair [position or null, angle_deg or null] of positive numbers")
         out.append((None if pair[0] is None else float(pair[0]), None if pair[1] is None else float(pair[1])))
+    return out
+
+
+AXES = ("x", "y", "z", "yaw")
+
+
+def yaw_deg(q: np.ndarray) -> np.ndarray:
+    """Heading of the camera's forward (z) axis in the world xy-plane, degrees in (-180, 180]."""
+    fwd = quat_to_rotmat(q)[..., :, 2]
+    return np.degrees(np.arctan2(fwd[..., 1], fwd[..., 0]))
+
+
+def wrap_deg(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + 180.0) % 360.0 - 180.0
+
+
+def axis_errors(pred_pos, pred_q, ref_pos, ref_q) -> dict[str, np.ndarray]:
+    """Absolute error per axis: x, y, z (data units) and yaw (degrees, wrapped)."""
+    diff = np.abs(np.asarray(pred_pos, float) - np.asarray(ref_pos, float))
+    out = {a: diff[:, i] for i, a in enumerate("xyz")}
+    out["yaw"] = np.abs(wrap_deg(yaw_deg(pred_q) - yaw_deg(ref_q)))
+    return out
+
+
+def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Seed 000's "Euclidean angle distance": norm of the wrapped difference of xyz Euler angles.
+
+    Not a rotation metric (it depends on the axes and has singularities); reported beside the
+    geodesic error, never instead of it.
+    """
+    from scipy.spatial.transform import Rotation
+
+    def euler(q):
+        q = normalize_quat(q)
+        return Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("xyz", degrees=True)
+
+    return np.linalg.norm(wrap_deg(euler(q_pred) - euler(q_ref)), axis=-1)
+
+
+def pose_mse(pred_pos, pred_q, ref_pos, ref_q) -> float:
+    """Mean squared error over the 7 pose elements (seed 002), quaternion signs aligned first."""
+    pq, rq = normalize_quat(pred_q), normalize_quat(ref_q)
+    pq = np.where(np.sum(pq * rq, axis=-1, keepdims=True) < 0, -pq, pq)
+    diff = np.hstack([np.asarray(pred_pos, float) - ref_pos, pq - rq])
+    return float(np.mean(diff ** 2))
+
+
+def depth_metrics(pred_mm: np.ndarray, ref_mm: np.ndarray) -> dict:
+    """RMSE (mm), absolute relative error and the share of pixels with max(p/r, r/p) < 1.25, over pixels with depth."""
+    valid = ref_mm > 0
+    p = np.maximum(pred_mm[valid].astype(np.float64), 1e-6)
+    r = ref_mm[valid].astype(np.float64)
+    return {
+        "depth_rmse_mm": float(np.sqrt(np.mean((p - r) ** 2))),
+        "depth_abs_rel": float(np.mean(np.abs(p - r) / r)),
+        "depth_delta_1.25": 100.0 * float(np.mean(np.maximum(p / r, r / p) < 1.25)),
+    }
+
+
+def head_to_head(errors_a: dict[str, np.ndarray], errors_b: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per axis, the % of test images where A is strictly closer to the reference than B (seed 001 Fig 5.2)."""
+    return {a: 100.0 * float(np.mean(np.nan_to_num(errors_a[a], nan=np.inf) < np.nan_to_num(errors_b[a], nan=np.inf)))
+            for a in AXES}
+
+
+def score(predictions, thresholds: list, unit: str) -> dict:
+    """Every pose metric of a predictions table (inference.predictions_table layout)."""
+    pred_pos = predictions[["pred_tx", "pred_ty", "pred_tz"]].to_numpy(float)
+    pred_q = predictions[["pred_qw", "pred_qx", "pred_qy", "pred_qz"]].to_numpy(float)
+    ref_pos = predictions[["ref_tx", "ref_ty", "ref_tz"]].to_numpy(float)
+    ref_q = predictions[["ref_qw", "ref_qx", "ref_qy", "ref_qz"]].to_numpy(float)
+    out = summarize(predictions["position_error"].to_numpy(float), predictions["rotation_error_deg"].to_numpy(float),
+                    thresholds, unit)
+    ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
+    out["units"] = unit
+    if ok.any():
+        euler = euler_distance_deg(pred_q[ok], ref_q[ok])
+        out["euler_distance_deg_mean"] = float(np.mean(euler))
+        out["euler_distance_deg_median"] = float(np.median(euler))
+        out["pose_mse"] = pose_mse(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok])
+        for axis, err in axis_errors(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok]).items():
+            out[f"axis_{axis}_error_mean"] = float(np.mean(err))
     return out

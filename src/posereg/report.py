@@ -1,47 +1,248 @@
-"""The report: dataset summary, SfM label quality and one table of every method's metrics."""
+"""The report reviewers audit: every number comes from results/*/metrics.json, and the lineage
+section ties it to the data hashes and params in dvc.lock.
+
+Sections: dataset summary, SfM label quality, the seed-000-style threshold table with means
+and medians, further metrics, the per-axis head-to-head matrix (seed 001 Figs 5.2, 5.8, 5.19),
+figures (error CDFs, per-axis predictions along the test sequence (Fig 5.3), top view
+(Fig 5.13), accumulated error (Fig 5.4), training curves, depth (Fig 5.5), feature
+visualisations (seed 002 §5.1.1)), and lineage (git commit, dvc.lock hashes and params, the DAG).
+"""
 
 from __future__ import annotations
 
+import base64
+import html
+import re
+import subprocess
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
+import numpy as np
+import pandas as pd
+import yaml
+
 from posereg import io
+from posereg.data import load_images
 from posereg.errors import PoseregError
+from posereg.metrics import AXES, axis_errors, head_to_head
+
+PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
+PRED_Q = ["pred_qw", "pred_qx", "pred_qy", "pred_qz"]
+REF_POS = ["ref_tx", "ref_ty", "ref_tz"]
+REF_Q = ["ref_qw", "ref_qx", "ref_qy", "ref_qz"]
 
 
-def _fmt(value) -> str:
+def fmt(value) -> str:
+    """How every number appears in the report (tests parse it back)."""
     if value is None:
         return "–"
-    if isinstance(value, float):
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return "inf" if value > 0 else "nan"
         return f"{value:.4g}"
     return str(value)
 
 
 def markdown_table(header: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in rows]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
-def load_results(results_dir: Path, methods: list[str]) -> dict[str, dict]:
-    out = {}
-    for name in methods:
-        path = results_dir / name / "metrics.json"
-        if not path.exists():
-            raise PoseregError(f"{path}: missing; expected metrics for method {name!r}")
-        out[name] = io.read_json(path)
-    return out
+@dataclass
+class Method:
+    name: str
+    metrics: dict
+    predictions: pd.DataFrame
+    kind: str  # "variant" or "baseline"
+    curves: dict[str, pd.DataFrame] = field(default_factory=dict)
 
 
-def metric_columns(results: dict[str, dict]) -> list[str]:
-    """The metrics every method reports, in a stable order: errors first, then thresholds."""
-    first = next(iter(results.values()))
-    keys = [k for k in first if isinstance(first[k], (int, float)) and k not in ("count", "failed")]
-    errors = [k for k in keys if not k.startswith("within_")]
-    within = [k for k in keys if k.startswith("within_")]
-    return ["count", "failed", *errors, *within]
+def load_methods(results_dir: Path, variants: list[str], baselines: list[str], live_dir: Path) -> list[Method]:
+    methods = []
+    for kind, names in (("variant", variants), ("baseline", baselines)):
+        for name in names:
+            folder = results_dir / name
+            metrics = io.read_json(folder / "metrics.json")
+            predictions = io.read_table(folder / "predictions.csv", ["image", *PRED_POS, *PRED_Q, *REF_POS, *REF_Q])
+            curves = {}
+            plots = live_dir / name / "plots" / "metrics"
+            for tsv in sorted(plots.rglob("*.tsv")) if plots.is_dir() else []:
+                curves[tsv.relative_to(plots).with_suffix("").as_posix()] = pd.read_csv(tsv, sep="\t")
+            methods.append(Method(name, metrics, predictions, kind, curves))
+    if not methods:
+        raise PoseregError("report: no methods to report; expected models in params.yaml")
+    return methods
 
 
-def build_report(capture: dict, sfm: dict, split: dict, results: dict[str, dict]) -> str:
+def threshold_table(methods: list[Method], units: str) -> str:
+    within = [k for k in methods[0].metrics if k.startswith("within_")]
+    cols = ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
+    header = ["method", "count", "failed", *[f"% {k}" for k in within],
+              f"mean pos ({units})", f"median pos ({units})", "mean rot (deg)", "median rot (deg)"]
+    rows = [[m.name, m.metrics.get("count"), m.metrics.get("failed"), *[m.metrics.get(k) for k in within],
+             *[m.metrics.get(c) for c in cols]] for m in methods]
+    return markdown_table(header, rows)
+
+
+EXTRA = ["position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
+         "euler_distance_deg_mean", "euler_distance_deg_median", "pose_mse",
+         "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
+
+
+def extra_table(methods: list[Method]) -> str:
+    keys = [k for k in EXTRA if any(k in m.metrics for m in methods)]
+    keys += sorted({k for m in methods for k in m.metrics if k.startswith(("depth_", "azimuth_", "elevation_"))})
+    return markdown_table(["method", *keys], [[m.name, *[m.metrics.get(k) for k in keys]] for m in methods])
+
+
+def method_axis_errors(m: Method) -> dict[str, np.ndarray]:
+    p = m.predictions
+    return axis_errors(p[PRED_POS].to_numpy(float), _safe_q(p[PRED_Q].to_numpy(float)),
+                       p[REF_POS].to_numpy(float), p[REF_Q].to_numpy(float))
+
+
+def _safe_q(q: np.ndarray) -> np.ndarray:
+    # A failed image has no quaternion: give it the identity so the axis maths runs; its
+    # position is NaN, so its errors stay NaN and it loses every comparison.
+    bad = ~np.isfinite(q).all(axis=1)
+    q = q.copy()
+    q[bad] = [1.0, 0.0, 0.0, 0.0]
+    return q
+
+
+def head_to_head_tables(methods: list[Method]) -> str:
+    errors = {m.name: method_axis_errors(m) for m in methods}
+    for m in methods:  # failures lose on every axis
+        fail = ~np.isfinite(m.predictions[PRED_POS].to_numpy(float)).all(axis=1)
+        for a in AXES:
+            errors[m.name][a] = np.where(fail, np.inf, errors[m.name][a])
+    names = [m.name for m in methods]
+    parts = []
+    for axis in AXES:
+        rows = [[a, *[None if a == b else head_to_head(errors[a], errors[b])[axis] for b in names]] for a in names]
+        parts += [f"**{axis}**: % of test images where the row method is closer to the reference than the column method.",
+                  "", markdown_table(["row beats column", *names], rows), ""]
+    return "\n".join(parts)
+
+
+def lineage(root: Path, params: dict, methods: list[Method]) -> str:
+    lines = []
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10)
+        sha = commit.stdout.strip() or "unknown"
+        lines.append(f"- git commit: `{sha}`" + (" (with uncommitted changes)" if dirty.stdout.strip() else ""))
+    except (OSError, subprocess.SubprocessError):
+        lines.append("- git commit: unknown (git not available)")
+    lock_path = root / "dvc.lock"
+    if lock_path.exists():
+        lock = yaml.safe_load(lock_path.read_text()) or {}
+        lines += ["", "Inputs and params of every stage, from `dvc.lock` (md5 of each dependency):", ""]
+        rows = []
+        for stage, entry in sorted((lock.get("stages") or {}).items()):
+            for dep in entry.get("deps", []):
+                if not dep["path"].startswith(("stages/", "src/")):
+                    rows.append([stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"])
+        lines.append(markdown_table(["stage", "input", "md5"], rows))
+        lines += ["", "Params behind each method's numbers (the train stage's params in `dvc.lock`):", ""]
+        for m in methods:
+            entry = (lock.get("stages") or {}).get(f"train@{m.name}") or (lock.get("stages") or {}).get(m.name)
+            if entry and entry.get("params"):
+                flat = yaml.safe_dump(entry["params"], sort_keys=True, default_flow_style=True, width=10**6).strip()
+                lines.append(f"- **{m.name}**: `{flat}`")
+    else:
+        lines.append("- dvc.lock: not yet written (run through `dvc repro` for the full lineage)")
+    lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(root, params), "```"]
+    return "\n".join(lines)
+
+
+def mermaid_dag(root: Path, params: dict) -> str:
+    """The stage graph of dvc.yaml as a Mermaid flowchart, foreach stages expanded (as `dvc dag --mermaid`)."""
+    spec = yaml.safe_load((root / "dvc.yaml").read_text())
+    stages = {}
+    for name, st in spec["stages"].items():
+        if "foreach" in st:
+            key = re.fullmatch(r"\$\{(\w+)\}", st["foreach"]).group(1)
+            for item in params.get(key, {}):
+                sub = lambda v: v.replace("${key}", item) if isinstance(v, str) else v  # noqa: E731
+                stages[f"{name}@{item}"] = ([sub(d) for d in st["do"].get("deps", [])],
+                                            [sub(_path(o)) for k in ("outs", "metrics", "plots") for o in st["do"].get(k, [])])
+        else:
+            stages[name] = (st.get("deps", []), [_path(o) for k in ("outs", "metrics", "plots") for o in st.get(k, [])])
+    ids = {name: f"s{i}" for i, name in enumerate(stages)}
+    lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in stages]
+    for b, (deps, _) in stages.items():
+        for a, (_, outs) in stages.items():
+            if a != b and any(d == o or d.startswith(o + "/") or o.startswith(d + "/") for d in deps for o in outs):
+                lines.append(f"  {ids[a]} --> {ids[b]}")
+    return "\n".join(dict.fromkeys(lines))
+
+
+def _path(entry) -> str:
+    return next(iter(entry)) if isinstance(entry, dict) else entry
+
+
+def to_html(markdown: str, fig_dir: Path) -> str:
+    """A self-contained HTML page of the report's markdown subset, figures embedded as data URIs."""
+    out, table, code = [], [], None
+    for line in markdown.split("\n"):
+        if code is not None:
+            if line.startswith("```"):
+                cls = ' class="mermaid"' if code[0] == "mermaid" else ""
+                out.append(f"<pre{cls}>" + html.escape("\n".join(code[1:])) + "</pre>")
+                code = None
+            else:
+                code.append(line)
+            continue
+        if line.startswith("```"):
+            code = [line[3:].strip()]
+            continue
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        if table:
+            out.append(_html_table(table))
+            table = []
+        if m := re.match(r"(#+) (.*)", line):
+            level = len(m.group(1))
+            out.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
+        elif m := re.match(r"!\[(.*)\]\((.*)\)", line):
+            data = base64.b64encode((fig_dir.parent / m.group(2)).read_bytes()).decode()
+            out.append(f'<figure><img alt="{html.escape(m.group(1))}" src="data:image/png;base64,{data}">'
+                       f"<figcaption>{html.escape(m.group(1))}</figcaption></figure>")
+        elif line.startswith("- "):
+            out.append(f"<li>{_inline(line[2:])}</li>")
+        elif line.strip():
+            out.append(f"<p>{_inline(line)}</p>")
+    if table:
+        out.append(_html_table(table))
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
+             "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
+             "img{max-width:100%}pre{background:#f4f4f4;padding:.5em;overflow:auto}")
+    return ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>posereg report</title>"
+            f"<style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+
+
+def _inline(text: str) -> str:
+    text = html.escape(text)
+    text = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", text)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", text)
+
+
+def _html_table(lines: list[str]) -> str:
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in lines if not re.match(r"\|(-+\|)+$", line)]
+    head = "".join(f"<th>{_inline(c)}</th>" for c in rows[0])
+    body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in rows[1:])
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict, methods: list[Method],
+                 figures: list[tuple[str, str]]) -> str:
     units = capture["units"]
     lines = ["# posereg report", "", "## Dataset", ""]
     lines.append(markdown_table(
@@ -49,6 +250,8 @@ def build_report(capture: dict, sfm: dict, split: dict, results: dict[str, dict]
         [[capture["source"], capture["frames"], f"{capture['width']}x{capture['height']}", units,
           sfm["source"], split["train"], split["test"], split["strategy"]]],
     ))
+    if split.get("excluded_unregistered"):
+        lines += ["", f"Excluded from the split (not registered by SfM): {', '.join(split['excluded_unregistered'])}"]
     lines += ["", "## Labels", ""]
     if sfm["source"] == "sfm":
         rows = [["registered", f"{sfm['registered']} / {sfm['total']}"],
@@ -63,10 +266,34 @@ def build_report(capture: dict, sfm: dict, split: dict, results: dict[str, dict]
                      ["max rotation error (deg)", err["rotation_max_deg"]]]
         lines.append(markdown_table(["SfM label quality", "value"], rows))
     else:
-        lines.append(f"Labels come from the {sfm['source']} ({sfm['total']} frames), not from SfM.")
+        lines.append(f"Labels come from the {sfm['source']} ({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
     lines += ["", "## Results", "",
-              f"Test-split errors in {units} and degrees (geodesic rotation error); "
-              "`within_*` columns are % of test images inside both bounds.", ""]
-    columns = metric_columns(results)
-    lines.append(markdown_table(["method", *columns], [[name, *[r.get(c) for c in columns]] for name, r in results.items()]))
+              f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
+              "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",
+              threshold_table(methods, units), "",
+              "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
+              "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
+              f"({units}; yaw in degrees).", "", extra_table(methods), "",
+              "## Head to head", "", head_to_head_tables(methods), "## Figures", ""]
+    lines += [f"![{caption}]({path})\n" for caption, path in figures]
+    lines += ["## Lineage", "", lineage(root, params, methods)]
     return "\n".join(lines) + "\n"
+
+
+def write_metrics_csv(methods: list[Method], path: Path) -> None:
+    """One row per method, every metric a column: reports/metrics.csv."""
+    rows = [{"method": m.name, "kind": m.kind, **{k: v for k, v in m.metrics.items() if not isinstance(v, (dict, list))}}
+            for m in methods]
+    io.write_table(pd.DataFrame(rows), path)
+
+
+def depth_examples(methods: list[Method], results_dir: Path, frames_dir: Path) -> list[tuple]:
+    """(title, input image, ground-truth depth, predicted depth) for each saved depth prediction."""
+    rows = []
+    for m in methods:
+        for png in sorted((results_dir / m.name / "depth").glob("*.png")):
+            pred = io.read_depth(png)
+            ref = cv2.resize(io.read_depth(frames_dir / "depth" / png.name), pred.shape[::-1], interpolation=cv2.INTER_NEAREST)
+            img = load_images(frames_dir / "frames", [png.name], pred.shape[0])[0].permute(1, 2, 0).numpy()
+            rows.append((f"{m.name}: {png.name}", img.squeeze(), ref, pred))
+    return rows
