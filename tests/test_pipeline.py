@@ -72,3 +72,34 @@ def test_repro_is_then_up_to_date(repo):
     assert "up to date" in status, status
     again = run(["dvc", "repro"], repo).stdout
     assert "Running stage" not in again, again
+
+
+def _table_after(text: str, marker: str) -> list[list[str]]:
+    lines = text[text.index(marker):].split("\n")
+    start = next(i for i, l in enumerate(lines) if l.startswith("|"))
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return [rows[0]] + rows[2:]
+
+
+def test_report_numbers_match_the_metrics_files(repo):
+    from posereg.report import fmt
+
+    text = (repo / "reports/report.md").read_text()
+    header, *rows = _table_after(text, "## Results")
+    keys = ["count", "failed"] + [h[2:] for h in header if h.startswith("% ")] + [
+        "position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
+    assert len(rows) >= 2
+    for row in rows:
+        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        assert row[1:] == [fmt(metrics[k]) for k in keys], row[0]
+    header, *rows = _table_after(text, "Further metrics")
+    for row in rows:
+        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        assert row[1:] == [fmt(metrics.get(k)) for k in header[1:]], row[0]
+    html = (repo / "reports/report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 5 and "src=\"figures/" not in html
+    assert "flowchart TD" in text and "train@posenet" in text

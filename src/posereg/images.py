@@ -90,7 +90,7 @@ def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section) -> d
     if has_depth:
         (out / "depth").mkdir()
     plan, first = None, None
-    for name in tqdm(table["image"], desc="crop_resize", leave=False):
+    for name in tqdm(table["image"], desc="crop_resize", leave=False, disable=None):
         img = io.read_image(io.resolve_inside(raw / "frames", name))
         if plan is None:
             first = (name, img.shape[:2])

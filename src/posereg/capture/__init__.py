@@ -67,7 +67,7 @@ def write_capture(out: Path, cap: Capture, seed: int) -> dict:
         (out / "depth").mkdir()
     n = len(cap.images)
     names = cap.names or [f"{i:06d}.png" for i in range(n)]
-    for i, name in enumerate(tqdm(names, desc="capture", leave=False)):
+    for i, name in enumerate(tqdm(names, desc="capture", leave=False, disable=None)):
         io.write_image(cap.images[i], out / "frames" / name)
         if cap.depths_mm is not None:
             io.write_depth(cap.depths_mm[i], out / "depth" / name)

@@ -1,0 +1,224 @@
+"""Bad input, stage by stage: a non-zero exit, one line naming the file, row or param and what
+was expected, no traceback, no half-written output, and nothing the user gave is modified."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import os
+import re
+import runpy
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from posereg import io
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
+
+
+def tiny_params(**overrides) -> dict:
+    params = copy.deepcopy(BASE)
+    params["capture"].update(frames=6, width=160, height=120)
+    params["image"].update(resize="none")
+    params["train"].update(epochs=1, batch_size=2, image_size=32, precision="fp32")
+    params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}
+    for dotted, value in overrides.items():
+        node = params
+        *parents, last = dotted.split(".")
+        for p in parents:
+            node = node[p]
+        node[last] = value
+    return params
+
+
+def run_stage(workdir: Path, script: str, args: list[str], params: dict, capsys) -> tuple[int, str]:
+    (workdir / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    argv, cwd = sys.argv, Path.cwd()
+    sys.argv = [script, *args]  # the stage reads params.yaml from its working folder, as under dvc
+    try:
+        os.chdir(workdir)
+        capsys.readouterr()
+        try:
+            runpy.run_path(str(ROOT / "stages" / script), run_name="__main__")
+            code = 0
+        except SystemExit as exc:
+            code = exc.code
+        return code, capsys.readouterr().err
+    finally:
+        sys.argv = argv
+        os.chdir(cwd)
+
+
+def digest(path: Path) -> str:
+    h = hashlib.sha256()
+    for f in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(f.relative_to(path).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def captured(tmp_path_factory) -> Path:
+    """A real tiny capture, crop_resize output and labels, made once and copied per case."""
+    from posereg.capture import run_capture
+    from posereg.images import crop_resize_folder
+    from posereg.params import Section
+
+    base = tmp_path_factory.mktemp("captured")
+    params = tiny_params()
+    run_capture(Section(params["capture"], "capture"), 0, base / "data/raw")
+    crop_resize_folder(base / "data/raw", base / "data/frames", Section(params["crop"], "crop"), Section(params["image"], "image"))
+    labels = base / "data/labels"
+    labels.mkdir()
+    table = io.read_table(base / "data/frames/frames.csv")
+    table["source"], table["registered"] = "tracker", True
+    io.write_table(table, labels / "poses.csv")
+    io.write_json({"source": "tracker", "units": "m", "total": 6, "registered": 6, "unregistered": []}, labels / "sfm.json")
+    return base
+
+
+@pytest.fixture
+def work(captured, tmp_path) -> Path:
+    dest = tmp_path / "w"
+    shutil.copytree(captured, dest)
+    return dest
+
+
+def write_split(work: Path, mutate=None) -> None:
+    from posereg.poses import standardize_table
+
+    table = io.read_table(work / "data/labels/poses.csv")
+    std, stats = standardize_table(table, "m")
+    (work / "data/standardized").mkdir(exist_ok=True)
+    io.write_json(stats.to_dict(), work / "data/standardized/stats.json")
+    (work / "data/split").mkdir(exist_ok=True)
+    train, test = std.iloc[:4].copy(), std.iloc[4:].copy()
+    if mutate:
+        mutate(train)
+    io.write_table(train, work / "data/split/train.csv")
+    io.write_table(test, work / "data/split/test.csv")
+
+
+def edit_csv(path: Path, fn) -> None:
+    df = pd.read_csv(path, dtype={"image": str})
+    df = fn(df)
+    df.to_csv(path, index=False)
+
+
+def _frame(work: Path, i: int = 1, where: str = "raw") -> Path:
+    return work / f"data/{where}/frames/{i:06d}.png"
+
+
+CASES = {
+    # capture
+    "unknown capture source": ("capture.py", ["--out", "data/raw2"], {"capture.source": "lidar"}, None,
+                               r"capture.source: expected one of \['synthetic_room"),
+    "too few frames": ("capture.py", ["--out", "data/raw2"], {"capture.frames": 1}, None, r"capture.frames: expected an integer >= 2"),
+    # crop_resize
+    "crop box outside the image": ("crop_resize.py", ["--out", "data/f2"], {"crop.mode": "box", "crop.box": [100, 0, 100, 50]},
+                                   None, r"crop.box: expected a box inside the 160x120 image"),
+    "missing image file": ("crop_resize.py", ["--out", "data/f2"], {}, lambda w: _frame(w).unlink(), r"000001.png: image file not found"),
+    "zero-byte image": ("crop_resize.py", ["--out", "data/f2"], {}, lambda w: _frame(w).write_bytes(b""),
+                        r"000001.png: not a readable image"),
+    "truncated image": ("crop_resize.py", ["--out", "data/f2"], {},
+                        lambda w: _frame(w).write_bytes(_frame(w).read_bytes()[:200]), r"000001.png: not a readable image"),
+    "not an image": ("crop_resize.py", ["--out", "data/f2"], {}, lambda w: _frame(w).write_text("hello"),
+                     r"000001.png: not a readable image"),
+    "images of mixed sizes": ("crop_resize.py", ["--out", "data/f2"], {},
+                              lambda w: io.write_image(np.zeros((50, 70, 3), np.uint8), _frame(w)),
+                              r"000001.png: image is 70x50, but 000000.png is 160x120"),
+    "unreadable frames folder": ("crop_resize.py", ["--out", "data/f2"], {},
+                                 lambda w: (shutil.rmtree(w / "data/raw/frames"), (w / "data/raw/frames").write_text("x")),
+                                 r"000000.png: image file not found"),
+    "manifest entry escaping the data root": ("crop_resize.py", ["--out", "data/f2"], {},
+                                              lambda w: edit_csv(w / "data/raw/capture.csv", lambda d: d.assign(image=["../../x.png"] + list(d.image[1:]))),
+                                              r"'../../x.png': path escapes the data folder"),
+    "absolute manifest path": ("crop_resize.py", ["--out", "data/f2"], {},
+                               lambda w: edit_csv(w / "data/raw/capture.csv", lambda d: d.assign(image=["/etc/passwd"] + list(d.image[1:]))),
+                               r"'/etc/passwd': path escapes the data folder"),
+    "duplicate image names": ("crop_resize.py", ["--out", "data/f2"], {},
+                              lambda w: edit_csv(w / "data/raw/capture.csv", lambda d: d.assign(image=[d.image[0]] * 2 + list(d.image[2:]))),
+                              r"capture.csv: row 3: duplicate image name '000000.png'"),
+    # sfm
+    "too few frames for SfM": ("sfm.py", ["--out", "data/l2", "--capture", "data/frames/capture.json"], {},
+                               lambda w: (edit_csv(w / "data/frames/frames.csv", lambda d: d.iloc[:1]),
+                                          io.write_json({"labels": "sfm", "units": "m", "has_ground_truth": True}, w / "data/frames/capture.json")),
+                               r"sfm: needs at least 2 images, got 1"),
+    # standardize
+    "pose with NaN": ("standardize.py", ["--out", "data/s2"], {},
+                      lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(tx=[np.nan] + list(d.tx[1:]))),
+                      r"poses.csv: row 2 \(000000.png\): pose .* is not finite"),
+    "pose with infinity": ("standardize.py", ["--out", "data/s2"], {},
+                           lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(ty=list(d.ty[:2]) + [np.inf] + list(d.ty[3:]))),
+                           r"poses.csv: row 4 \(000002.png\): pose"),
+    "zero quaternion": ("standardize.py", ["--out", "data/s2"], {},
+                        lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(qw=0.0, qx=0.0, qy=0.0, qz=0.0)),
+                        r"zero quaternion"),
+    "every axis with zero spread": ("standardize.py", ["--out", "data/s2"], {},
+                                    lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(tx=1.0, ty=2.0, tz=3.0)),
+                                    r"every position axis has zero spread"),
+    "pose file with missing columns": ("standardize.py", ["--out", "data/s2"], {},
+                                       lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.drop(columns=["qz"])),
+                                       r"poses.csv: missing columns \['qz'\]"),
+    # split
+    "train_fraction outside (0, 1)": ("split.py", ["--poses", "data/labels/poses.csv", "--out", "data/sp2"],
+                                      {"split.train_fraction": 1.5}, None, r"split.train_fraction: expected a number in \(0.0, 1.0\)"),
+    "split leaving one side empty": ("split.py", ["--poses", "data/labels/poses.csv", "--out", "data/sp2"],
+                                     {"split.train_fraction": 0.95}, None, r"expected both sides non-empty"),
+    "unknown split strategy": ("split.py", ["--poses", "data/labels/poses.csv", "--out", "data/sp2"],
+                               {"split.strategy": "kfold"}, None, r"split.strategy: expected one of \['random', 'blocks'"),
+    # train
+    "unknown variant": ("train.py", ["--variant", "nope", "--out", "m2", "--live", "l2"], {}, write_split, r"models.nope: unknown variant"),
+    "unknown architecture": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"],
+                             {"models.posenet.arch": "resnet"}, write_split, r"unknown architecture 'resnet'"),
+    "unknown loss": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"], {"loss": "huber"}, write_split,
+                     r"models.posenet.loss: expected one of"),
+    "unknown optimiser": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"],
+                          {"train.optimizer": "lbfgs"}, write_split, r"models.posenet.optimizer: expected one of"),
+    "negative learning rate": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"],
+                               {"train.lr": -0.001}, write_split, r"models.posenet.lr: expected a number in \(0.0, inf\)"),
+    "NaN loss during training": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2", "--resume-dir", "r2"], {},
+                                 lambda w: write_split(w, lambda t: t.__setitem__("tx", np.nan)), r"train@posenet: loss became nan"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_input_gives_one_clear_line(case, work, capsys):
+    script, args, overrides, setup, message = CASES[case]
+    if setup:
+        setup(work)
+    inputs = {p: digest(work / p) for p in ("data/raw", "data/frames", "data/labels") if (work / p).is_dir()}
+    before = {p for p in work.rglob("*")}
+    code, err = run_stage(work, script, args, tiny_params(**overrides), capsys)
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    assert re.search(message, lines[0]), lines[0]
+    new = {p for p in work.rglob("*") if p not in before and p.name != "params.yaml"}
+    assert not new, f"half-written output left behind: {sorted(map(str, new))}"
+    assert inputs == {p: digest(work / p) for p in inputs}, "an input was modified"
+
+
+def test_model_of_another_variant_is_refused(work, capsys, tmp_path):
+    write_split(work)
+    params = tiny_params()
+    code, err = run_stage(work, "train.py", ["--variant", "other", "--out", "models/other", "--live", "dvclive/other"], params, capsys)
+    assert code == 0, err
+    code, err = run_stage(work, "evaluate.py", ["--variant", "posenet", "--model", "models/other/model.pt", "--out", "results/p"],
+                          params, capsys)
+    assert code == 2 and "holds variant 'other', expected 'posenet'" in err, err
+    assert not (work / "results/p").exists()
+    (work / "junk.pt").write_bytes(b"not a model")
+    from posereg.__main__ import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["predict", "--model", str(work / "junk.pt"), str(_frame(work, 0, "frames"))])
+    assert exc.value.code == 2 and "junk.pt: not a posereg model file" in capsys.readouterr().err
