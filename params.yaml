@@ -4,13 +4,21 @@ seed: 0            # training and evaluation randomness
 loss: l2           # default loss of every variant that sets none: l2 | l1
 
 capture:
-  source: synthetic_room   # synthetic_room
+  source: synthetic_room   # synthetic_room | folder | video (README: Sources)
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
   frames: 60
   width: 320
   height: 240
   fov_deg: 70.0
   seed: 0
+  # folder / video sources: path, format (plus | cambridge | 7scenes | tum | middlebury | colmap |
+  # nerf | csv | images), units, every (keep every k-th frame), keep_split, options (per format)
+  path: null
+  format: images
+  units: null
+  every: 1
+  keep_split: false
+  options: {}
 
 crop:
   mode: none               # none | center_square | box
@@ -21,6 +29,7 @@ image:
   size: 240
 
 sfm:
+  labels: auto             # auto (SfM unless the source brings tracker/known poses) | sfm (always SfM; known poses become the reference)
   matching: sequential     # sequential | exhaustive
   overlap: 10              # sequential matching: neighbours matched per frame
   max_num_features: 4096
@@ -31,7 +40,7 @@ sfm:
 standardize: {}
 
 split:
-  strategy: random         # random | blocks
+  strategy: random         # random | blocks | given (the data set's own split; capture.keep_split)
   train_fraction: 0.7
   block_size: 10           # frames per block, for strategy: blocks
   seed: 0

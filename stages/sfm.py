@@ -70,7 +70,8 @@ def main() -> None:
     capture = io.read_json(args.capture)
     table = io.read_table(frames / "frames.csv", ["image", "sequence", "t", *io.POSE_COLUMNS])
     with atomic_dir(args.out) as tmp:
-        if capture.get("labels") == "tracker":
+        use_sfm = cfg.choice("labels", ("auto", "sfm"), "auto") == "sfm"
+        if capture.get("labels") == "tracker" and not use_sfm:
             info = pass_through_tracker(capture, table, frames / "frames.csv")
         else:
             info = label_with_sfm(cfg, frames, capture, table, tmp)

@@ -8,7 +8,7 @@ import torch
 from posereg import io
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
-from posereg.training import Trainer, checkpoint, prepare_data, resolve_variant
+from posereg.training import Trainer, checkpoint, init_distributed, prepare_data, resolve_variant
 
 
 def main() -> None:
@@ -31,9 +31,13 @@ def main() -> None:
     train = io.read_table(Path(args.split) / "train.csv", ["image", "sequence", *io.POSE_COLUMNS])
     stats = io.read_json(args.stats)
     data = prepare_data(train, Path(args.frames), Path(args.labels), stats, cfg)
+    init_distributed()
     trainer = Trainer(arch, options, cfg, data, seed, args.variant)
     resume = Path(args.resume_dir) / f"{args.variant}.pt"
     out = Path(args.out or f"models/{args.variant}")
+    if trainer.rank != 0:  # under torchrun only rank 0 logs and writes
+        trainer.fit(None, None)
+        return
     with atomic_dir(args.live or f"dvclive/{args.variant}") as live_dir, atomic_dir(out) as tmp:
         with Live(dir=str(live_dir), dvcyaml=False, save_dvc_exp=False, report=None) as live:
             model = trainer.fit(live, resume)

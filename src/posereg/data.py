@@ -12,7 +12,7 @@ import torch
 from posereg import io
 from posereg.errors import PoseregError
 
-STRATEGIES = ("random", "blocks")
+STRATEGIES = ("random", "blocks", "given")
 
 
 def split_indices(
@@ -55,7 +55,17 @@ def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed:
     """Split the registered rows of ``table``; returns (train, test, summary)."""
     registered = table["registered"].astype(bool)
     usable = table[registered].sort_values(["sequence", "t"], kind="stable").reset_index(drop=True)
-    train_idx, test_idx = split_indices(len(usable), train_fraction, strategy, seed, block_size)
+    if strategy == "given":  # the data set's own split (capture.keep_split)
+        if "split" not in usable.columns:
+            raise PoseregError("split.strategy: 'given' needs a data set that brings its own split "
+                               "(an importer with capture.keep_split: true); this capture has none")
+        train_idx = np.flatnonzero(usable["split"].to_numpy() == "train")
+        test_idx = np.flatnonzero(usable["split"].to_numpy() == "test")
+        if len(train_idx) == 0 or len(test_idx) == 0:
+            raise PoseregError(f"split: the given split has {len(train_idx)} train and {len(test_idx)} test frames; "
+                               "expected both sides non-empty")
+    else:
+        train_idx, test_idx = split_indices(len(usable), train_fraction, strategy, seed, block_size)
     summary = {
         "strategy": strategy, "train_fraction": train_fraction, "seed": seed,
         "train": len(train_idx), "test": len(test_idx),

@@ -108,6 +108,10 @@ def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section) -> d
             io.write_depth(plan.apply(depth, nearest=True), out / "depth" / name)
     if plan is None:
         raise PoseregError(f"{raw / 'capture.csv'}: lists no frames")
+    if {"fx", "fy", "cx", "cy"} <= set(table.columns):  # per-frame intrinsics travel like camera.json's
+        cams = [plan.camera(dict(zip(("fx", "fy", "cx", "cy"), row))) for row in table[["fx", "fy", "cx", "cy"]].to_numpy()]
+        for key in ("fx", "fy", "cx", "cy"):
+            table[key] = [c[key] for c in cams]
     io.write_table(table, out / "frames.csv")
     if (raw / "camera.json").exists():
         io.write_json(plan.camera(io.read_camera(raw / "camera.json")), out / "camera.json")

@@ -104,12 +104,44 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     return arch, options, cfg
 
 
-def pick_device(name: str) -> torch.device:
+def pick_device(name: str, distributed: bool = False) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise PoseregError("train.device: 'cuda' asked for, but no CUDA device is available; use 'auto' or 'cpu'")
     if name == "auto":
         name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and distributed:
+        return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
     return torch.device(name)
+
+
+def distributed_rank() -> tuple[int, int]:
+    """(rank, world size) of this process; (0, 1) unless launched by torchrun."""
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
+
+
+def init_distributed() -> None:
+    """Join the process group when launched by torchrun (gloo on CPU, NCCL on CUDA)."""
+    import torch.distributed as dist
+
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1 and not dist.is_initialized():
+        backend = "nccl" if torch.cuda.is_available() else "gloo"
+        if backend == "nccl":
+            torch.cuda.set_device(int(os.environ.get("LOCAL_RANK", 0)))
+        dist.init_process_group(backend)
+
+
+def mean_over_ranks(value: torch.Tensor, world: int) -> float:
+    if world > 1:
+        import torch.distributed as dist
+
+        value = value.clone()
+        dist.all_reduce(value)
+        value /= world
+    return value.item()
 
 
 def cpu_has_bf16() -> bool:
@@ -204,7 +236,8 @@ class Trainer:
     def __init__(self, arch: str, options: dict, cfg: TrainConfig, data: TrainData, seed: int, variant: str = ""):
         seed_everything(seed, cfg.threads)
         self.arch, self.options, self.cfg, self.data, self.seed, self.variant = arch, options, cfg, data, seed, variant
-        self.device = pick_device(cfg.device)
+        self.rank, self.world = distributed_rank()
+        self.device = pick_device(cfg.device, self.world > 1)
         self.dtype = pick_dtype(cfg.precision, self.device)
         self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
         self.window = int(getattr(self.model, "sequence_window", 1))
@@ -216,6 +249,10 @@ class Trainer:
             )
         self.memory_format = torch.channels_last if self.window == 1 else torch.contiguous_format
         self.model = self.model.to(memory_format=self.memory_format)
+        self.forward = self.model
+        if self.world > 1:  # DistributedDataParallel averages the gradients of the ranks' shards
+            self.forward = torch.nn.parallel.DistributedDataParallel(
+                self.model, device_ids=[self.device.index] if self.device.type == "cuda" else None)
         rows = np.arange(len(data.images))
         samples = windows(data.groups, rows, self.window)
         train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
@@ -243,7 +280,7 @@ class Trainer:
     def losses(self, samples: np.ndarray) -> tuple[torch.Tensor, dict]:
         idx, x, y, depth = self.batch(samples)
         with torch.autocast(self.device.type, dtype=self.dtype or torch.float32, enabled=self.dtype is not None):
-            out = self.model(x)
+            out = self.forward(x)
         total, parts = self.loss(out["pose"], y, idx.to(self.device))
         for weight, aux in out.get("aux", []):
             total = total + weight * self.loss(aux, y, idx.to(self.device))[0]
@@ -272,7 +309,8 @@ class Trainer:
         for b in batches:
             for group in self.optimizer.param_groups:
                 group["lr"] = learning_rate(self.cfg, self.step, self.epoch)
-            loss, parts = self.losses(self.train_samples[b])
+            # Every rank draws the same global batch and trains on its own shard of it.
+            loss, parts = self.losses(self.train_samples[b[self.rank :: self.world]])
             if not torch.isfinite(loss):
                 raise PoseregError(
                     f"train@{self.variant}: loss became {loss.item()} at epoch {self.epoch + 1} step {self.step}; "
@@ -281,7 +319,7 @@ class Trainer:
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
-            totals.append(loss.item())
+            totals.append(mean_over_ranks(loss.detach(), self.world))
             for k, v in parts.items():
                 parts_sum.setdefault(k, []).append(v)
             self.step += 1
@@ -331,7 +369,7 @@ class Trainer:
             self._log(logger, row)
             log.info("train %s: epoch %d/%d %s", self.variant, self.epoch, self.cfg.epochs,
                      " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
-            if resume_path is not None:
+            if resume_path is not None and self.rank == 0:
                 with atomic_file(resume_path) as tmp:
                     torch.save({**self.state(), "fingerprint": key}, tmp)
         if self.best[1] is not None:  # early stopping: keep the best validated weights
@@ -340,7 +378,7 @@ class Trainer:
 
     @staticmethod
     def _log(logger, row: dict) -> None:
-        if logger is None:
+        if logger is None:  # also on ranks other than 0, which get no logger
             return
         for k, v in row.items():
             if k != "epoch":

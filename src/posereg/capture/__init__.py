@@ -18,7 +18,7 @@ from tqdm import tqdm
 from posereg import io
 from posereg.params import Section
 
-SOURCES = ("synthetic_room",)
+SOURCES = ("synthetic_room", "folder", "video")
 
 
 @dataclass
@@ -55,8 +55,20 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
         cap = Capture(room.images, room.centres, room.quats,
                       {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
                       K=room.K, depths_mm=room.depths_mm)
-    else:  # cfg.choice has already refused anything else
-        raise AssertionError(source)
+    else:  # folder or video: a data set the user already has
+        from posereg.capture.importers import FORMATS, import_dataset
+
+        path = cfg.get("path")
+        if not isinstance(path, str) or not Path(path).exists():
+            raise cfg.fail("path", path, "an existing file or folder to import")
+        fmt = "video" if source == "video" else cfg.choice("format", [f for f in FORMATS if f != "video"])
+        options = cfg.get("options", None) or {}
+        if not isinstance(options, dict):
+            raise cfg.fail("options", options, "a mapping of format options")
+        cap = import_dataset(
+            Path(path), fmt, units=cfg.get("units", None), every=cfg.integer("every", 1, min=1),
+            keep_split=cfg.boolean("keep_split", False), options=options,
+        )
     return write_capture(out, cap, seed)
 
 
