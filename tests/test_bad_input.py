@@ -3,8 +3,6 @@ was expected, no traceback, no half-written output, and nothing the user gave is
 
 from __future__ import annotations
 
-import copy
-import hashlib
 import os
 import re
 import runpy
@@ -17,25 +15,8 @@ import pandas as pd
 import pytest
 import yaml
 
+from conftest import ROOT, digest, tiny_params, write_split
 from posereg import io
-
-ROOT = Path(__file__).resolve().parents[1]
-BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
-
-
-def tiny_params(**overrides) -> dict:
-    params = copy.deepcopy(BASE)
-    params["capture"].update(frames=6, width=160, height=120)
-    params["image"].update(resize="none")
-    params["train"].update(epochs=1, batch_size=2, image_size=32, precision="fp32")
-    params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}
-    for dotted, value in overrides.items():
-        node = params
-        *parents, last = dotted.split(".")
-        for p in parents:
-            node = node[p]
-        node[last] = value
-    return params
 
 
 def run_stage(workdir: Path, script: str, args: list[str], params: dict, capsys) -> tuple[int, str]:
@@ -54,56 +35,6 @@ def run_stage(workdir: Path, script: str, args: list[str], params: dict, capsys)
     finally:
         sys.argv = argv
         os.chdir(cwd)
-
-
-def digest(path: Path) -> str:
-    h = hashlib.sha256()
-    for f in sorted(p for p in path.rglob("*") if p.is_file()):
-        h.update(f.relative_to(path).as_posix().encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-@pytest.fixture(scope="module")
-def captured(tmp_path_factory) -> Path:
-    """A real tiny capture, crop_resize output and labels, made once and copied per case."""
-    from posereg.capture import run_capture
-    from posereg.images import crop_resize_folder
-    from posereg.params import Section
-
-    base = tmp_path_factory.mktemp("captured")
-    params = tiny_params()
-    run_capture(Section(params["capture"], "capture"), 0, base / "data/raw")
-    crop_resize_folder(base / "data/raw", base / "data/frames", Section(params["crop"], "crop"), Section(params["image"], "image"))
-    labels = base / "data/labels"
-    labels.mkdir()
-    table = io.read_table(base / "data/frames/frames.csv")
-    table["source"], table["registered"] = "tracker", True
-    io.write_table(table, labels / "poses.csv")
-    io.write_json({"source": "tracker", "units": "m", "total": 6, "registered": 6, "unregistered": []}, labels / "sfm.json")
-    return base
-
-
-@pytest.fixture
-def work(captured, tmp_path) -> Path:
-    dest = tmp_path / "w"
-    shutil.copytree(captured, dest)
-    return dest
-
-
-def write_split(work: Path, mutate=None) -> None:
-    from posereg.poses import standardize_table
-
-    table = io.read_table(work / "data/labels/poses.csv")
-    std, stats = standardize_table(table, "m")
-    (work / "data/standardized").mkdir(exist_ok=True)
-    io.write_json(stats.to_dict(), work / "data/standardized/stats.json")
-    (work / "data/split").mkdir(exist_ok=True)
-    train, test = std.iloc[:4].copy(), std.iloc[4:].copy()
-    if mutate:
-        mutate(train)
-    io.write_table(train, work / "data/split/train.csv")
-    io.write_table(test, work / "data/split/test.csv")
 
 
 def edit_csv(path: Path, fn) -> None:
