@@ -25,7 +25,8 @@ import yaml
 from posereg import io
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import AXES, axis_errors, head_to_head
+from posereg.metrics import AXES, axis_errors, head_to_head, read_thresholds, threshold_name
+from posereg.params import Section
 
 PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
 PRED_Q = ["pred_qw", "pred_qx", "pred_qy", "pred_qz"]
@@ -78,8 +79,7 @@ def load_methods(results_dir: Path, variants: list[str], baselines: list[str], l
     return methods
 
 
-def threshold_table(methods: list[Method], units: str) -> str:
-    within = [k for k in methods[0].metrics if k.startswith("within_")]
+def threshold_table(methods: list[Method], units: str, within: list[str]) -> str:
     cols = ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
     header = ["method", "count", "failed", *[f"% {k}" for k in within],
               f"mean pos ({units})", f"median pos ({units})", "mean rot (deg)", "median rot (deg)"]
@@ -157,7 +157,8 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
                 lines.append(f"- **{m.name}**: `{flat}`")
     else:
         lines.append("- dvc.lock: not yet written (run through `dvc repro` for the full lineage)")
-    lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(root, params), "```"]
+    if (root / "dvc.yaml").exists():
+        lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(root, params), "```"]
     return "\n".join(lines)
 
 
@@ -244,6 +245,8 @@ def _html_table(lines: list[str]) -> str:
 def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict, methods: list[Method],
                  figures: list[tuple[str, str]]) -> str:
     units = capture["units"]
+    # the threshold columns in the order params.yaml lists them
+    within = [threshold_name(p, a, units) for p, a in read_thresholds(Section.of(params, "evaluate"), units)]
     lines = ["# posereg report", "", "## Dataset", ""]
     lines.append(markdown_table(
         ["source", "frames", "image size", "units", "labels", "train", "test", "split"],
@@ -270,7 +273,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
               "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",
-              threshold_table(methods, units), "",
+              threshold_table(methods, units, within), "",
               "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
               f"({units}; yaw in degrees).", "", extra_table(methods), "",

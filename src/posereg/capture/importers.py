@@ -202,7 +202,7 @@ def _assemble(src: _Source, fmt: str, units: str | None, every: int, keep_split:
         seen[f.name] = f.where
 
     images = [f.image if isinstance(f.image, np.ndarray) else io.read_image(f.image)
-              for f in tqdm(frames, desc=f"import {fmt}", leave=False)]
+              for f in tqdm(frames, desc=f"import {fmt}", leave=False, disable=None)]
     shape = images[0].shape
     for f, img in zip(frames, images):
         if img.shape != shape:
