@@ -139,6 +139,7 @@ stages:
         - data/split/test.csv
         - data/frames
         - data/standardized/stats.json
+        - data/raw/capture.json
       params:
         - evaluate
       outs:
@@ -178,5 +179,10 @@ stages:
       - models
       - report
     outs:
-      - reports
+      - reports/report.md:
+          cache: false
+      - reports/report.html
+      - reports/figures
+      - reports/metrics.csv:
+          cache: false
 

@@ -4,13 +4,27 @@ seed: 0            # training and evaluation randomness
 loss: l2           # default loss of every variant that sets none: l2 | l1
 
 capture:
-  source: synthetic_room   # synthetic_room | folder | video (README: Sources)
+  source: synthetic_room   # synthetic_room | synthetic_ultrasound | synthetic_turntable | folder | video (README: Sources)
+  seed: 0
+  # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
   frames: 60
   width: 320
   height: 240
   fov_deg: 70.0
-  seed: 0
+  # synthetic_ultrasound (seed 000): B-mode in an 850x649 machine screen, tracker poses in cm
+  preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | phantom (CIRS-like)
+  ultrasound:
+    frames: 150
+    noise_mm: 1.0          # tracker position noise
+  # synthetic_turntable (seed 002, small NORB): 9 elevations x 18 azimuths x lightings
+  turntable:
+    frames: null           # null = the full grid; a number picks views evenly
+    width: 96
+    height: 96
+    lightings: 1
+    distance: 0.6          # m
+    rgb: false
   # folder / video sources: path, format (plus | cambridge | 7scenes | tum | middlebury | colmap |
   # nerf | csv | images), units, every (keep every k-th frame), keep_split, options (per format)
   path: null
@@ -21,7 +35,7 @@ capture:
   options: {}
 
 crop:
-  mode: none               # none | center_square | box
+  mode: auto               # auto (the capture's image region, e.g. ultrasound's 555x555; else none) | none | center_square | box
   box: null                # [x, y, width, height] in pixels, for mode: box
 
 image:

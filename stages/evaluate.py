@@ -22,6 +22,7 @@ def main() -> None:
     ap.add_argument("--test", default="data/split/test.csv")
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--stats", default="data/standardized/stats.json")
+    ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default=None, help="default results/<variant>")
     args = ap.parse_args()
     stats = PoseStats.from_dict(io.read_json(args.stats))
@@ -34,7 +35,8 @@ def main() -> None:
     pred_pos, pred_q = to_real_units(predict_standardized(model, images, test["sequence"].to_numpy()), stats)
     ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
     table = predictions_table(names, pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
-    metrics = score(table, thresholds, stats.units)
+    capture = io.read_json(args.capture)
+    metrics = score(table, thresholds, stats.units, capture.get("target") if capture.get("viewing_sphere") else None)
     with atomic_dir(args.out or f"results/{args.variant}") as tmp:
         (tmp / "depth").mkdir()  # predicted depth examples; stays empty for pose-only models
         if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():

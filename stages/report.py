@@ -9,7 +9,7 @@ from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_g
 from posereg.inference import load_checkpoint
 from posereg.params import Section, load_params
 from posereg.report import build_report, depth_examples, load_methods, method_axis_errors, to_html, write_metrics_csv
-from posereg.stage import atomic_dir, run_stage
+from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.visualize import maximize_activation
 
 
@@ -37,9 +37,8 @@ def main() -> None:
     methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"))
     capture = io.read_json("data/raw/capture.json")
     units = capture["units"]
-    with atomic_dir(args.out) as tmp:
-        figs = tmp / "figures"
-        figs.mkdir()
+    out = Path(args.out)
+    with atomic_dir(out / "figures") as figs:
         figures = []
 
         def add(name: str, caption: str) -> None:
@@ -65,10 +64,14 @@ def main() -> None:
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
         text = build_report(Path("."), params, capture, io.read_json("data/labels/sfm.json"),
                             io.read_json("data/split/split.json"), methods, figures)
-        (tmp / "report.md").write_text(text)
-        (tmp / "report.html").write_text(to_html(text, figs))
-        write_metrics_csv(methods, tmp / "metrics.csv")
-    print(f"report: {Path(args.out) / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
+        page = to_html(text, figs)
+    with atomic_file(out / "report.md") as tmp:
+        tmp.write_text(text)
+    with atomic_file(out / "report.html") as tmp:
+        tmp.write_text(page)
+    with atomic_file(out / "metrics.csv") as tmp:
+        write_metrics_csv(methods, tmp)
+    print(f"report: {out / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
 
 
 if __name__ == "__main__":

@@ -76,3 +76,10 @@ def test_folder_with_depth_and_mixed_sizes(tmp_path):
     io.write_image(np.zeros((40, 64, 3), np.uint8), raw / "frames" / "b.png")
     with pytest.raises(PoseregError, match=r"b.png: image is 64x40, but a.png is 64x48"):
         crop_resize_folder(raw, tmp_path / "out2", Section({"mode": "none"}, "crop"), Section({"resize": "none"}, "image"))
+
+
+def test_auto_crop_takes_the_capture_region_or_nothing():
+    boxed = plan_crop_resize(850, 649, Section({"mode": "auto"}, "crop"), Section({"resize": "none"}, "image"), [150, 62, 555, 555])
+    assert (boxed.x, boxed.y, boxed.w, boxed.h) == (150, 62, 555, 555)
+    whole = plan(320, 240, {"mode": "auto"}, {"resize": "none"})
+    assert (whole.x, whole.y, whole.w, whole.h) == (0, 0, 320, 240)

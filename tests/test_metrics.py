@@ -68,3 +68,22 @@ def test_head_to_head_counts_strict_wins():
     a = {k: np.array([1.0, 2.0, 3.0, np.nan]) for k in ("x", "y", "z", "yaw")}
     b = {k: np.array([2.0, 2.0, 1.0, 5.0]) for k in ("x", "y", "z", "yaw")}
     assert head_to_head(a, b)["x"] == 25.0 and head_to_head(b, a)["x"] == 50.0
+
+
+def test_viewing_sphere_errors_by_hand():
+    import pandas as pd
+
+    from posereg.metrics import score
+
+    # reference on the sphere at azimuth 350, elevation 30; prediction at azimuth 10, elevation 40
+    def on_sphere(az, el):
+        a, e = np.radians(az), np.radians(el)
+        return [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)]
+
+    row = {"image": "a.png", "position_error": 0.1, "rotation_error_deg": 1.0}
+    for prefix, pos in (("pred", on_sphere(10, 40)), ("ref", on_sphere(350, 30))):
+        row.update({f"{prefix}_t{k}": v for k, v in zip("xyz", pos)})
+        row.update({f"{prefix}_qw": 1.0, f"{prefix}_qx": 0.0, f"{prefix}_qy": 0.0, f"{prefix}_qz": 0.0})
+    s = score(pd.DataFrame([row]), [(0.5, 5.0)], "m", sphere_target=[0, 0, 0])
+    assert s["azimuth_error_deg_mean"] == pytest.approx(20)
+    assert s["elevation_error_deg_median"] == pytest.approx(10)

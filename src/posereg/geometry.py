@@ -123,3 +123,14 @@ def look_at_rotation(forward: np.ndarray, up_hint: np.ndarray = (0.0, 0.0, 1.0))
     x = x / np.linalg.norm(x)
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=1)
+
+
+def azimuth_elevation(centres: np.ndarray, target=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Azimuth in [0, 360) and elevation in [-90, 90] (degrees) of camera centres (N, 3) seen
+    from ``target``: azimuth anticlockwise about +z from +x, elevation above the xy-plane
+    (the convention of :func:`render_turntable`). Straight above or below, azimuth is 0."""
+    v = np.atleast_2d(np.asarray(centres, dtype=np.float64)) - np.asarray(target, dtype=np.float64)
+    az = np.degrees(np.arctan2(v[:, 1], v[:, 0])) % 360.0
+    az = np.where(az >= 360.0, 0.0, az)  # -1e-17 % 360 rounds to 360
+    el = np.degrees(np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1])))
+    return az, el

@@ -18,7 +18,7 @@ from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section
 
-CROP_MODES = ("none", "center_square", "box")
+CROP_MODES = ("auto", "none", "center_square", "box")
 RESIZE_MODES = ("none", "shorter", "square")
 
 
@@ -52,9 +52,19 @@ class CropResize:
         )
 
 
-def plan_crop_resize(width: int, height: int, crop: Section, image: Section) -> CropResize:
-    """The crop box and output size that the ``crop`` and ``image`` params ask for on a W x H frame."""
+def plan_crop_resize(width: int, height: int, crop: Section, image: Section, auto_box: list | None = None) -> CropResize:
+    """The crop box and output size that the ``crop`` and ``image`` params ask for on a W x H frame.
+
+    ``auto`` takes ``auto_box``, the image region the capture names (``crop_box`` in
+    capture.json: the ultrasound image inside its machine screen), and crops nothing without one.
+    """
     mode = crop.choice("mode", CROP_MODES)
+    if mode == "auto":
+        if auto_box is None:
+            mode = "none"
+        else:
+            crop = Section({"mode": "box", "box": list(auto_box)}, "capture.json crop_box")
+            mode = "box"
     if mode == "none":
         x, y, w, h = 0, 0, width, height
     elif mode == "center_square":
@@ -94,7 +104,9 @@ def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section) -> d
         img = io.read_image(io.resolve_inside(raw / "frames", name))
         if plan is None:
             first = (name, img.shape[:2])
-            plan = plan_crop_resize(img.shape[1], img.shape[0], crop, image)
+            capture = raw / "capture.json"
+            auto_box = io.read_json(capture).get("crop_box") if capture.exists() else None
+            plan = plan_crop_resize(img.shape[1], img.shape[0], crop, image, auto_box)
         elif img.shape[:2] != first[1]:
             raise PoseregError(
                 f"{raw / 'frames' / name}: image is {img.shape[1]}x{img.shape[0]}, but "

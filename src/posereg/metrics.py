@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from posereg.geometry import normalize_quat, quat_to_rotmat, rotation_error_deg
+from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, rotation_error_deg
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
@@ -131,8 +131,12 @@ def head_to_head(errors_a: dict[str, np.ndarray], errors_b: dict[str, np.ndarray
             for a in AXES}
 
 
-def score(predictions, thresholds: list, unit: str) -> dict:
-    """Every pose metric of a predictions table (inference.predictions_table layout)."""
+def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
+    """Every pose metric of a predictions table (inference.predictions_table layout).
+
+    For viewing-sphere data (``sphere_target``: the point the cameras orbit, e.g. a turntable's
+    centre) also the azimuth and elevation errors of seed 002's small-NORB task, in degrees.
+    """
     pred_pos = predictions[["pred_tx", "pred_ty", "pred_tz"]].to_numpy(float)
     pred_q = predictions[["pred_qw", "pred_qx", "pred_qy", "pred_qz"]].to_numpy(float)
     ref_pos = predictions[["ref_tx", "ref_ty", "ref_tz"]].to_numpy(float)
@@ -148,4 +152,12 @@ def score(predictions, thresholds: list, unit: str) -> dict:
         out["pose_mse"] = pose_mse(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok])
         for axis, err in axis_errors(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok]).items():
             out[f"axis_{axis}_error_mean"] = float(np.mean(err))
+    if sphere_target is not None:
+        pa, pe = azimuth_elevation(np.where(ok[:, None], pred_pos, 0.0), sphere_target)
+        ra, re = azimuth_elevation(ref_pos, sphere_target)
+        errs = {"azimuth": np.abs(wrap_deg(pa - ra)), "elevation": np.abs(pe - re)}
+        for name, err in errs.items():
+            err = np.where(ok, err, np.inf)  # a failed image counts, as everywhere
+            out[f"{name}_error_deg_mean"] = float(np.mean(err))
+            out[f"{name}_error_deg_median"] = float(np.median(err))
     return out

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from posereg import io
 from posereg.params import Section
 
-SOURCES = ("synthetic_room", "folder", "video")
+SOURCES = ("synthetic_room", "synthetic_ultrasound", "synthetic_turntable", "folder", "video")
 
 
 @dataclass
@@ -55,6 +55,22 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
         cap = Capture(room.images, room.centres, room.quats,
                       {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
                       K=room.K, depths_mm=room.depths_mm)
+    elif source == "synthetic_ultrasound":
+        from posereg.capture.ultrasound import PRESETS, render_ultrasound
+
+        us = cfg.section("ultrasound")
+        cap = render_ultrasound(cfg.choice("preset", PRESETS), us.integer("frames", min=2), seed,
+                                us.number("noise_mm", 1.0, min=0.0))
+    elif source == "synthetic_turntable":
+        from posereg.capture.turntable import render_turntable
+
+        tt = cfg.section("turntable")
+        frames = tt.get("frames", None)
+        cap = render_turntable(
+            None if frames is None else tt.integer("frames", min=2), tt.integer("width", min=16), tt.integer("height", min=16),
+            seed, lightings=tt.integer("lightings", 1, min=1), distance=tt.number("distance", 0.6, min=0.0, exclusive=True),
+            rgb=tt.boolean("rgb", False),
+        )
     else:  # folder or video: a data set the user already has
         from posereg.capture.importers import FORMATS, import_dataset
 

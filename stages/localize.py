@@ -1,0 +1,51 @@
+"""localize: structure-based baseline; a SIFT map of the training images, test images localised in it."""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from posereg import io
+from posereg.baselines import read_split, run_localize, score
+from posereg.metrics import read_thresholds
+from posereg.params import Section, load_params
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--frames", default="data/frames")
+    ap.add_argument("--database", default="data/labels/database.db")
+    ap.add_argument("--train", default="data/split/train.csv")
+    ap.add_argument("--test", default="data/split/test.csv")
+    ap.add_argument("--stats", default="data/standardized/stats.json")
+    ap.add_argument("--out", default="results/localize")
+    args = ap.parse_args()
+    params = load_params(args.params)
+    cfg = Section.of(params, "localize")
+    options = dict(
+        min_tri_angle_deg=cfg.number("min_tri_angle_deg", min=0.0),
+        max_reprojection_error_px=cfg.number("max_reprojection_error_px", min=0.0, exclusive=True),
+        ratio=cfg.number("ratio", min=0.0, max=1.0, exclusive=True),
+        max_error_px=cfg.number("max_error_px", min=0.0, exclusive=True),
+        min_inliers=cfg.integer("min_inliers", min=4),
+        seed=cfg.integer("seed", min=0),
+    )
+    split = read_split(args.train, args.test, args.stats)
+    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units)
+    frames = Path(args.frames)
+    found, scene = run_localize(Path(args.database), frames / "frames", io.read_camera(frames / "camera.json"), split, **options)
+    table, metrics = score(split, found.centres, found.quats, thresholds)
+    metrics.update(map_points=scene.num_points, map_images=len(scene.names),
+                   inliers_median=float(np.median(found.num_inliers)))
+    with atomic_dir(args.out) as tmp:
+        io.write_table(table, tmp / "predictions.csv")
+        io.write_json(metrics, tmp / "metrics.json")
+    print(f"localize: median {metrics['position_error_median']:.4f} {split.units}, "
+          f"{metrics['rotation_error_deg_median']:.3f} deg, {metrics['failed']} of {metrics['count']} failed "
+          f"(map of {scene.num_points} points from {len(scene.names)} training images)")
+
+
+if __name__ == "__main__":
+    run_stage(main)

@@ -1,0 +1,46 @@
+"""retrieve: nearest-neighbour baseline; each test image takes the pose of its most similar training images."""
+
+import argparse
+from pathlib import Path
+
+from posereg import io
+from posereg.baselines import DESCRIPTORS, WEIGHTINGS, read_split, run_retrieve, score
+from posereg.metrics import read_thresholds
+from posereg.params import Section, load_params
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--frames", default="data/frames")
+    ap.add_argument("--train", default="data/split/train.csv")
+    ap.add_argument("--test", default="data/split/test.csv")
+    ap.add_argument("--stats", default="data/standardized/stats.json")
+    ap.add_argument("--out", default="results/retrieve")
+    args = ap.parse_args()
+    params = load_params(args.params)
+    cfg = Section.of(params, "retrieve")
+    options = dict(
+        descriptor=cfg.choice("descriptor", DESCRIPTORS),
+        k=cfg.integer("k", min=1),
+        weighting=cfg.choice("weighting", WEIGHTINGS),
+        vocabulary_size=cfg.integer("vocabulary_size", min=1),
+        dense_step=cfg.integer("dense_step", min=1),
+        max_features=cfg.integer("max_features", min=1),
+        seed=cfg.integer("seed", min=0),
+    )
+    split = read_split(args.train, args.test, args.stats)
+    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units)
+    found = run_retrieve(Path(args.frames) / "frames", split, **options)
+    table, metrics = score(split, found.centres, found.quats, thresholds)
+    with atomic_dir(args.out) as tmp:
+        io.write_table(table, tmp / "predictions.csv")
+        io.write_json(metrics, tmp / "metrics.json")
+    print(f"retrieve: median {metrics['position_error_median']:.4f} {split.units}, "
+          f"{metrics['rotation_error_deg_median']:.3f} deg over {metrics['count']} test images "
+          f"({options['descriptor']}, k={options['k']})")
+
+
+if __name__ == "__main__":
+    run_stage(main)
