@@ -149,6 +149,67 @@ stages:
         - results/${key}/metrics.json:
             cache: false
 
+  localize:
+    cmd: >-
+      python stages/localize.py --camera data/frames/camera.json --database data/labels/database.db
+      --train data/split/train.csv --test data/split/test.csv --stats data/standardized/stats.json
+      --capture data/raw/capture.json --out results/localize
+    deps:
+      - stages/localize.py
+      - src/posereg/__init__.py
+      - src/posereg/baselines.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/metrics.py
+      - src/posereg/params.py
+      - src/posereg/poses.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - data/labels
+      - data/split/train.csv
+      - data/split/test.csv
+      - data/standardized/stats.json
+      - data/raw/capture.json
+    params:
+      - localize
+      - evaluate
+    outs:
+      - results/localize/predictions.csv
+    metrics:
+      - results/localize/metrics.json:
+          cache: false
+
+  retrieve:
+    cmd: >-
+      python stages/retrieve.py --frames data/frames --train data/split/train.csv --test data/split/test.csv
+      --stats data/standardized/stats.json --capture data/raw/capture.json --out results/retrieve
+    deps:
+      - stages/retrieve.py
+      - src/posereg/__init__.py
+      - src/posereg/baselines.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/metrics.py
+      - src/posereg/params.py
+      - src/posereg/poses.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - data/frames/frames
+      - data/split/train.csv
+      - data/split/test.csv
+      - data/standardized/stats.json
+      - data/raw/capture.json
+    params:
+      - retrieve
+      - evaluate
+    outs:
+      - results/retrieve/predictions.csv
+    metrics:
+      - results/retrieve/metrics.json:
+          cache: false
+
   report:
     cmd: python stages/report.py --out reports
     deps:

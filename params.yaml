@@ -82,6 +82,23 @@ models:
     arch: posenet
     norm: batch
 
+localize:                  # structure-based baseline (hloc-like): map from training images only
+  min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)
+  max_reprojection_error_px: 4.0
+  ratio: 0.8               # Lowe ratio, 2D-3D matches
+  max_error_px: 12.0       # absolute-pose RANSAC threshold
+  min_inliers: 12          # fewer inliers: the image is a failure
+  seed: 0
+
+retrieve:                  # nearest training image by a global descriptor (Sattler et al. 2019)
+  descriptor: dense_vlad   # dense_vlad | vlad | thumbnail
+  k: 1                     # poses of the k nearest averaged
+  weighting: uniform       # uniform | similarity
+  vocabulary_size: 64
+  dense_step: 8            # px
+  max_features: 2000       # vlad: DoG keypoints per image
+  seed: 0
+
 evaluate:
   thresholds:              # [position, angle_deg] pairs, both must hold; null = no bound; per data unit
     m: [[0.25, 2], [0.5, 5], [5, 10]]
@@ -89,7 +106,7 @@ evaluate:
     mm: [[10, null], [20, null], [null, 10], [10, 10]]
 
 report:
-  baselines: []            # baseline stages whose results/<name>/ the report includes
+  baselines: [localize, retrieve]   # baseline stages whose results/<name>/ the report includes
   visualize:               # seed 002 §5.1.1: inputs that maximally activate chosen units
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
   visualize_steps: 48

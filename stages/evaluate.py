@@ -5,8 +5,8 @@ from pathlib import Path
 
 from posereg import io
 from posereg.data import load_depths, load_images
-from posereg.inference import load_checkpoint, predict_depth, predict_standardized, predictions_table, to_real_units
-from posereg.metrics import depth_metrics, read_thresholds, score
+from posereg.inference import load_checkpoint, predict_depth, predict_standardized, to_real_units
+from posereg.metrics import depth_metrics, predictions_table, read_thresholds, score, sphere_target
 from posereg.params import Section, load_params
 from posereg.poses import PoseStats
 from posereg.stage import atomic_dir, run_stage
@@ -35,8 +35,7 @@ def main() -> None:
     pred_pos, pred_q = to_real_units(predict_standardized(model, images, test["sequence"].to_numpy()), stats)
     ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
     table = predictions_table(names, pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
-    capture = io.read_json(args.capture)
-    metrics = score(table, thresholds, stats.units, capture.get("target") if capture.get("viewing_sphere") else None)
+    metrics = score(table, thresholds, stats.units, sphere_target(io.read_json(args.capture)))
     with atomic_dir(args.out or f"results/{args.variant}") as tmp:
         (tmp / "depth").mkdir()  # predicted depth examples; stays empty for pose-only models
         if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():

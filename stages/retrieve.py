@@ -5,7 +5,7 @@ from pathlib import Path
 
 from posereg import io
 from posereg.baselines import DESCRIPTORS, WEIGHTINGS, read_split, run_retrieve, score
-from posereg.metrics import read_thresholds
+from posereg.metrics import read_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
 
@@ -17,6 +17,7 @@ def main() -> None:
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
     ap.add_argument("--stats", default="data/standardized/stats.json")
+    ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/retrieve")
     args = ap.parse_args()
     params = load_params(args.params)
@@ -33,7 +34,7 @@ def main() -> None:
     split = read_split(args.train, args.test, args.stats)
     thresholds = read_thresholds(Section.of(params, "evaluate"), split.units)
     found = run_retrieve(Path(args.frames) / "frames", split, **options)
-    table, metrics = score(split, found.centres, found.quats, thresholds)
+    table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)))
     with atomic_dir(args.out) as tmp:
         io.write_table(table, tmp / "predictions.csv")
         io.write_json(metrics, tmp / "metrics.json")

@@ -12,7 +12,6 @@ from posereg import io
 from posereg.data import covering_windows, to_input
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
-from posereg.metrics import pose_errors
 from posereg.models import create_model
 from posereg.poses import PoseStats
 
@@ -61,30 +60,6 @@ def predict_standardized(
 def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
     """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output."""
     return stats.destandardize(raw[:, :3]), normalize_quat(raw[:, 3:7])
-
-
-def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
-    """One row per test image: predicted and reference pose, position and rotation error."""
-    pos_err, rot_err = pose_errors(pred_pos, pred_q, ref_pos, ref_q)
-    df = pd.DataFrame({"image": list(names)})
-    df[[f"pred_{c}" for c in io.POSE_COLUMNS]] = np.hstack([pred_pos, pred_q])
-    df[[f"ref_{c}" for c in io.POSE_COLUMNS]] = np.hstack([ref_pos, ref_q])
-    df["position_error"] = pos_err
-    df["rotation_error_deg"] = rot_err
-    return df
-
-
-def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.DataFrame:
-    """Poses, in real units, of new images under the model saved at ``model_path``."""
-    from posereg.data import load_image_files
-
-    model, ckpt = load_checkpoint(model_path)
-    images = load_image_files([Path(p) for p in image_paths], ckpt["image_size"], ckpt["in_channels"])
-    # New images are treated as one sequence, in the order given.
-    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
-    df = pd.DataFrame({"image": [str(p) for p in image_paths]})
-    df[io.POSE_COLUMNS] = np.hstack([pos, q])
-    return df
 
 
 @torch.no_grad()

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, rotation_error_deg
+from posereg.io import POSE_COLUMNS
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
@@ -49,7 +51,24 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: 
 
 
 def pose_errors(pred_pos, pred_q, ref_pos, ref_q) -> tuple[np.ndarray, np.ndarray]:
-    return position_error(pred_pos, ref_pos), rotation_error_deg(pred_q, ref_q)
+    """Position and geodesic rotation errors; a prediction that is not finite (a failed image) gets inf."""
+    pred_pos, pred_q = np.asarray(pred_pos, dtype=np.float64), np.asarray(pred_q, dtype=np.float64)
+    ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
+    pos, rot = np.full(len(ok), np.inf), np.full(len(ok), np.inf)
+    pos[ok] = position_error(pred_pos[ok], np.asarray(ref_pos, dtype=np.float64)[ok])
+    rot[ok] = rotation_error_deg(pred_q[ok], np.asarray(ref_q, dtype=np.float64)[ok])
+    return pos, rot
+
+
+def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
+    """predictions.csv: per test image, predicted and reference pose and both errors (inf for a failure)."""
+    pos_err, rot_err = pose_errors(pred_pos, pred_q, ref_pos, ref_q)
+    df = pd.DataFrame({"image": list(names)})
+    df[[f"pred_{c}" for c in POSE_COLUMNS]] = np.hstack([pred_pos, pred_q])
+    df[[f"ref_{c}" for c in POSE_COLUMNS]] = np.hstack([ref_pos, ref_q])
+    df["position_error"] = pos_err
+    df["rotation_error_deg"] = rot_err
+    return df
 
 
 def read_thresholds(cfg, unit: str) -> list[tuple[float | None, float | None]]:
@@ -129,6 +148,11 @@ def head_to_head(errors_a: dict[str, np.ndarray], errors_b: dict[str, np.ndarray
     """Per axis, the % of test images where A is strictly closer to the reference than B (seed 001 Fig 5.2)."""
     return {a: 100.0 * float(np.mean(np.nan_to_num(errors_a[a], nan=np.inf) < np.nan_to_num(errors_b[a], nan=np.inf)))
             for a in AXES}
+
+
+def sphere_target(capture: dict):
+    """The point a viewing-sphere capture orbits (capture.json ``target``), or None for other captures."""
+    return capture.get("target") if capture.get("viewing_sphere") else None
 
 
 def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:

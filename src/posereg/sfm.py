@@ -104,8 +104,34 @@ def _pinhole_params(camera: Mapping) -> tuple[int, int, str]:
     return int(camera["width"]), int(camera["height"]), ",".join(repr(p) for p in params)
 
 
+def pinhole_camera(camera: Mapping, camera_id: int = 1) -> pycolmap.Camera:
+    """The pycolmap camera of our camera.json dict (PINHOLE), validated as :func:`run_sfm` does."""
+    width, height, _ = _pinhole_params(camera)
+    params = [float(camera[k]) for k in ("fx", "fy", "cx", "cy")]
+    return pycolmap.Camera(model="PINHOLE", width=width, height=height, params=params, camera_id=camera_id)
+
+
+def fixed_intrinsics_options(seed: int = 0, num_threads: int = 1) -> pycolmap.IncrementalPipelineOptions:
+    """pycolmap's mapping/triangulation options with the intrinsics held fixed, on the CPU, seeded."""
+    options = pycolmap.IncrementalPipelineOptions(
+        num_threads=num_threads,
+        random_seed=seed,
+        ba_refine_focal_length=False,
+        ba_refine_principal_point=False,
+        ba_refine_extra_params=False,
+        ba_use_gpu=False,
+        extract_colors=False,
+    )
+    options.mapper.num_threads = num_threads
+    options.mapper.random_seed = seed
+    options.mapper.abs_pose_refine_focal_length = False
+    options.mapper.abs_pose_refine_extra_params = False
+    options.triangulation.random_seed = seed
+    return options
+
+
 @contextlib.contextmanager
-def _glog_level(level: int) -> Iterator[None]:
+def glog_level(level: int) -> Iterator[None]:
     before = pycolmap.logging.minloglevel
     pycolmap.logging.minloglevel = level
     try:
@@ -198,7 +224,7 @@ def run_sfm(
     verification.ransac.num_threads = num_threads
 
     level = pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel
-    with _glog_level(level):
+    with glog_level(level):
         pycolmap.extract_features(
             database,
             image_dir,
@@ -244,22 +270,9 @@ def run_sfm(
                 f"{_count_summary(counts)}); expected at least one"
             )
 
-        options = pycolmap.IncrementalPipelineOptions(
-            num_threads=num_threads,
-            random_seed=seed,
-            ba_refine_focal_length=False,
-            ba_refine_principal_point=False,
-            ba_refine_extra_params=False,
-            ba_use_gpu=False,
-            extract_colors=False,
-        )
-        options.mapper.num_threads = num_threads
-        options.mapper.random_seed = seed
-        options.mapper.abs_pose_refine_focal_length = False
-        options.mapper.abs_pose_refine_extra_params = False
+        options = fixed_intrinsics_options(seed, num_threads)
         options.mapper.init_min_num_inliers = init_min_num_inliers
         options.mapper.abs_pose_min_num_inliers = abs_pose_min_num_inliers
-        options.triangulation.random_seed = seed
         if mapper_options:
             options.mergedict(dict(mapper_options))
         with tempfile.TemporaryDirectory(dir=work_dir) as scratch:
