@@ -8,11 +8,22 @@ import shutil
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
 from posereg import io
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(autouse=True, scope="session")
+def one_torch_thread():
+    # The tests' tensors are small: on a 2-core machine that is busy with anything else, a
+    # second intra-op thread spins at its barriers (10-30x slower measured); one is steady.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 

@@ -21,15 +21,6 @@ SIZE = {"posecap": 32, "posecap_split": 32, "emposecap": 24}
 ARCHS = tuple(SMALL)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # These models are a few MFLOPs per image: on shared cores a second thread mostly waits.
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def _images(batch=2, size=32, channels=3):
     """Distinct low-frequency images: unlike i.i.d. noise, their statistics differ as real views' do."""
     g = torch.Generator().manual_seed(batch * 1000 + size)

@@ -16,16 +16,6 @@ NORMS = ("lrn", "batch")
 GOOGLENET_BN_TRUNK_PARAMS = 5_599_904 + 380_928
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    # On a busy 2-core machine two intra-op threads spin at their barriers whenever a core is
-    # taken (a 10-step training loop went from 4 s to 100 s); one thread is steady.
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def _images(batch=2, channels=3, size=64):
     return torch.rand(batch, channels, size, size)
 

@@ -110,3 +110,23 @@ def quat_to_rotmat_torch(q: torch.Tensor) -> torch.Tensor:
         2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
         2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
     ], -1).reshape(q.shape[:-1] + (3, 3))
+
+
+def depth_loss(pred_depth: torch.Tensor, target_depth: torch.Tensor,
+               valid_mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Eq. 4.2 without its weight α: ``(1/n) Σ_i |d̂_i − d_i|²`` over the n valid pixels of the batch.
+
+    ``valid_mask`` (bool, broadcastable to the depth maps) marks the pixels that have a reference
+    depth (the Kinect leaves holes); ``None`` counts every pixel. A batch without a valid pixel
+    gives 0. The training loss is ``spaceynet_pose_loss + α · depth_loss`` (§4.3.1: α brings the
+    depth term to the magnitude of the pose terms).
+    """
+    if pred_depth.shape != target_depth.shape:
+        raise ValueError(
+            f"depth shapes differ: predicted {tuple(pred_depth.shape)}, reference {tuple(target_depth.shape)}"
+        )
+    sq = (pred_depth.float() - target_depth.float()).square()
+    if valid_mask is None:
+        return sq.mean()
+    mask = valid_mask.expand_as(sq).to(sq.dtype)
+    return (sq * mask).sum() / mask.sum().clamp_min(1.0)

@@ -213,7 +213,7 @@ def to_html(markdown: str, fig_dir: Path) -> str:
             level = len(m.group(1))
             out.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
         elif m := re.match(r"!\[(.*)\]\((.*)\)", line):
-            data = base64.b64encode((fig_dir.parent / m.group(2)).read_bytes()).decode()
+            data = base64.b64encode((fig_dir / Path(m.group(2)).name).read_bytes()).decode()
             out.append(f'<figure><img alt="{html.escape(m.group(1))}" src="data:image/png;base64,{data}">'
                        f"<figcaption>{html.escape(m.group(1))}</figcaption></figure>")
         elif line.startswith("- "):

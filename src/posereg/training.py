@@ -26,7 +26,7 @@ import torch
 from posereg import io
 from posereg.data import load_depths, load_images, pose_targets, to_input, windows
 from posereg.errors import PoseregError
-from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets
+from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import create_model
 from posereg.params import Section
 from posereg.stage import atomic_file
@@ -213,12 +213,6 @@ def split_validation(n_samples: int, fraction: float, seed: int) -> tuple[np.nda
     return np.sort(order[n_val:]), np.sort(order[:n_val])
 
 
-def depth_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """Mean absolute depth error over pixels with depth (target > 0)."""
-    mask = (target > 0).float()
-    return ((pred.float() - target).abs() * mask).sum() / mask.sum().clamp_min(1.0)
-
-
 def fingerprint(cfg: TrainConfig, arch: str, options: dict, data: TrainData, seed: int) -> str:
     """Identifies a training run: a resume state is only used for the same settings and data.
 
@@ -285,7 +279,7 @@ class Trainer:
         for weight, aux in out.get("aux", []):
             total = total + weight * self.loss(aux, y, idx.to(self.device))[0]
         if self.wants_depth:
-            d = depth_loss(out["depth"], depth)
+            d = depth_loss(out["depth"], depth, depth > 0)  # seed 001 Eq. 4.2 over pixels with depth
             parts["depth"] = d.item()
             total = total + self.cfg.depth_weight * d
         return total, parts

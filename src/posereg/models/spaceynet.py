@@ -1,0 +1,242 @@
+"""SpaceYNet: a U-Net depth path and an inception pose path on one shared encoder.
+
+Seed ``001_e209dc5d0f27c904.txt`` §4.3 (Figs 4.6–4.11, Eqs 4.2 and 4.3), with U-Net as the seed
+describes it in §2.2.6.1:
+
+- encoder (shared, ten convolutions): four partitions conv 3x3 → dropout → conv 3x3 → max pool
+  2x2/2 (Fig 4.8), channels doubled at every down-sampling step, then a fifth partition
+  conv 3x3 → dropout → conv 3x3 without the pool (Fig 4.9);
+- depth path (eight convolutions): four partitions transposed conv 2x2/2 → concatenation with
+  the encoder map of the same width → conv 3x3 → dropout → conv 3x3 (Fig 4.10), then a 1x1
+  convolution with a sigmoid, the depth map at input resolution;
+- pose path: five inception modules on the encoder's last map, average pool → flatten →
+  dropout 30% → a dense position (3) and a dense quaternion (4) output (Fig 4.11);
+- v2 (Fig 4.7): two LSTM layers between the dropout and the dense outputs.
+
+Every convolution is "same"-padded with a ReLU and no normalisation (§4.3: "43 convolutions with
+the same paddings and ReLU activation").
+
+Where the seed is silent or cannot be followed literally, we chose:
+
+- widths: "U-Net with less than half neurons number"; ``base_width`` 32 halves U-Net's
+  64..1024 to 32..512 (half the filters and a quarter of U-Net's parameters in the depth path).
+- dropout inside the encoder and decoder partitions: the seed gives one rate, 30% (§4.3), so
+  ``dropout`` serves every dropout layer.
+- the transposed convolutions halve the channels and have no activation (U-Net's up-convolution);
+  the seed's 43 convolutions do not count them.
+- the pose path branches off the fifth encoder partition (after all ten shared convolutions),
+  at H/16 with 16·``base_width`` channels; its five modules are GoogLeNet's inception 4a–4e, the
+  five modules GoogLeNet runs at H/16 (widths scaled by ``base_width``/32). The seed counts 25
+  pose convolutions, five per module, but GoogLeNet's module (which the seed names) has six:
+  ours has 30, so the network has 48 convolutions (besides the 1x1 depth output), not 43.
+- Fig 4.11's "AveragePool 7x7 s:1" is PoseNet's pool, which covers PoseNet's whole 7x7 map; our
+  map is H/16 (16x16 for the seed's 256 px input, 4x4 for 64 px), so we pool globally, which is
+  what PoseNet's pool does and keeps the dense layers independent of the image size.
+- v2's LSTMs: the seed says only that two LSTM layers are inserted before the pose regression,
+  and the model stays single-image (§5.1.3.2: "from monocular image RGB"). We read the flattened
+  feature vector as a sequence, as PoseLSTM (Walch et al. 2017) does with its 2048-vector
+  (32 steps of 32): it is cut into ``lstm_steps`` equal chunks (zero-padded at the front when
+  the length does not divide), the LSTMs run over the chunks, and the last output of the second
+  regresses the pose. The sizes default to ContextualNet's 512 and 50 (§2.2.5.2), since §4.4
+  calls v2 "similar to ContextualNet".
+- v2 additions the seed does not have, both needed to train it: a LayerNorm on the feature vector
+  before the LSTMs (``lstm_layer_norm``; the unnormalised ReLU features grow during training and
+  saturate the LSTM gates, after which every image gets the same output), and PyTorch's default
+  init for the dense outputs instead of PoseNet's near-zero one (see ``SpaceYNet.__init__``).
+  With neither, or only one, eight images do not overfit tenfold in 200 Adam steps at lr 1e-4
+  to 1e-3; with both they do in 100 to 250.
+
+Losses: :func:`spaceynet_pose_loss` (Eq. 4.3) + α · :func:`posereg.losses.depth_loss` (Eq. 4.2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import ClassVar
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from posereg.errors import PoseregError
+from posereg.losses import PoseLoss
+from posereg.models import register_model
+from posereg.models.posenet import INCEPTION_TABLE, ConvUnit, Inception, PoseHead, init_weights
+from posereg.params import Section
+
+SEED_BASE_WIDTH = 32  # half of U-Net's 64
+DOWNSAMPLING = 16  # four 2x2 max pools
+POSE_INCEPTIONS = ("4a", "4b", "4c", "4d", "4e")
+PLAIN = "none"  # posenet's ConvUnit adds batch norm only for "batch": conv → ReLU, as in the seed
+
+
+@dataclass
+class SpaceYNetConfig:
+    """Settings of ``spaceynet_v1`` (the keys of a ``models.<variant>`` entry)."""
+
+    arch: ClassVar[str] = "spaceynet_v1"  # names the model in error messages
+    in_channels: int = 3
+    base_width: int = SEED_BASE_WIDTH
+    dropout: float = 0.3
+
+    def __post_init__(self):
+        keys = Section(asdict(self), self.arch)
+        keys.integer("in_channels", min=1)
+        keys.integer("base_width", min=1)
+        d = self.dropout
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0 <= d < 1:
+            raise keys.fail("dropout", d, "a number in [0, 1)")
+
+
+@dataclass
+class SpaceYNetV2Config(SpaceYNetConfig):
+    """Settings of ``spaceynet_v2``: v1's plus the two LSTM layers."""
+
+    arch: ClassVar[str] = "spaceynet_v2"
+    lstm_hidden: tuple[int, int] = (512, 50)
+    lstm_steps: int = 32
+    lstm_layer_norm: bool = True
+
+    def __post_init__(self):
+        super().__post_init__()
+        keys = Section(asdict(self), self.arch)
+        hidden = self.lstm_hidden
+        if (not isinstance(hidden, (list, tuple)) or len(hidden) != 2
+                or any(isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in hidden)):
+            raise keys.fail("lstm_hidden", hidden, "two integers >= 1 (the sizes of the two LSTM layers)")
+        self.lstm_hidden = tuple(hidden)
+        keys.integer("lstm_steps", min=1)
+        keys.boolean("lstm_layer_norm")
+
+
+class Partition(nn.Sequential):
+    """Conv 3x3 → dropout → conv 3x3: the body of every encoder and decoder partition (Figs 4.8–4.10)."""
+
+    def __init__(self, cin: int, cout: int, dropout: float):
+        super().__init__(ConvUnit(cin, cout, 3, PLAIN), nn.Dropout(dropout), ConvUnit(cout, cout, 3, PLAIN))
+
+
+class UpPartition(nn.Module):
+    """Transposed conv 2x2/2 → concatenation with the encoder map → :class:`Partition` (Fig 4.10)."""
+
+    def __init__(self, cin: int, cout: int, dropout: float):
+        super().__init__()
+        self.up = nn.ConvTranspose2d(cin, cout, 2, stride=2)
+        self.convs = Partition(2 * cout, cout, dropout)
+
+    def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        return self.convs(torch.cat([self.up(x), skip], dim=1))
+
+
+def scaled_row(name: str, base_width: int) -> tuple[int, ...]:
+    """GoogLeNet's inception ``name`` with every width scaled by ``base_width``/32."""
+    return tuple(max(1, round(c * base_width / SEED_BASE_WIDTH)) for c in INCEPTION_TABLE[name])
+
+
+class SpaceYNet(nn.Module):
+    predicts_depth = True
+    sequence_window = 1
+
+    def __init__(self, cfg: SpaceYNetConfig):
+        super().__init__()
+        self.cfg = cfg
+        w = [cfg.base_width * 2**k for k in range(5)]  # 32, 64, 128, 256, 512 at the seed's width
+        self.down1 = Partition(cfg.in_channels, w[0], cfg.dropout)
+        self.down2 = Partition(w[0], w[1], cfg.dropout)
+        self.down3 = Partition(w[1], w[2], cfg.dropout)
+        self.down4 = Partition(w[2], w[3], cfg.dropout)
+        self.bottom = Partition(w[3], w[4], cfg.dropout)
+        self.up4 = UpPartition(w[4], w[3], cfg.dropout)
+        self.up3 = UpPartition(w[3], w[2], cfg.dropout)
+        self.up2 = UpPartition(w[2], w[1], cfg.dropout)
+        self.up1 = UpPartition(w[1], w[0], cfg.dropout)
+        self.depth_out = nn.Conv2d(w[0], 1, 1)
+
+        modules, channels = [], w[4]
+        for name in POSE_INCEPTIONS:
+            modules.append(Inception(channels, scaled_row(name, cfg.base_width), PLAIN))
+            channels = modules[-1].out_channels
+        self.inception = nn.Sequential(*modules)
+        self.feature_dim = channels  # 832 at the seed's width
+        self.dropout = nn.Dropout(cfg.dropout)
+
+        self.lstms = nn.ModuleList()
+        head_features = channels
+        if isinstance(cfg, SpaceYNetV2Config):
+            self.lstm_steps = cfg.lstm_steps
+            sizes = (math.ceil(channels / cfg.lstm_steps), *cfg.lstm_hidden)
+            # Two layers rather than nn.LSTM(num_layers=2): ContextualNet's layers differ in width.
+            self.lstms.extend(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
+            head_features = sizes[-1]
+            self.lstm_norm = nn.LayerNorm(channels) if cfg.lstm_layer_norm else nn.Identity()
+        self.head = PoseHead(head_features)
+        init_weights(self)  # He init for the ReLU convs; the pose head gets its near-zero init
+        if self.lstms:
+            # The LSTM's output is bounded by 1, so a near-zero head can only reach the targets
+            # by saturating the LSTM, which then gives every image the same output; the default
+            # init (|w| < 1/sqrt(50)) lets the head scale the output itself.
+            for fc in (self.head.position, self.head.orientation):
+                fc.reset_parameters()
+
+    def forward(self, x: torch.Tensor) -> dict:
+        h, w = x.shape[-2:]
+        if h % DOWNSAMPLING or w % DOWNSAMPLING:
+            raise PoseregError(
+                f"SpaceYNet: image size {w}x{h} (width x height) is not divisible by {DOWNSAMPLING}; "
+                f"expected both sides to be multiples of {DOWNSAMPLING} (four 2x2 poolings and their "
+                "up-sampling); resize the images (image.size and image.resize in params.yaml)"
+            )
+        # Shared encoder; shapes at the seed's widths (base_width 32).
+        s1 = self.down1(x)  # (B, 32, H, W)
+        s2 = self.down2(F.max_pool2d(s1, 2))  # (B, 64, H/2, W/2)
+        s3 = self.down3(F.max_pool2d(s2, 2))  # (B, 128, H/4, W/4)
+        s4 = self.down4(F.max_pool2d(s3, 2))  # (B, 256, H/8, W/8)
+        code = self.bottom(F.max_pool2d(s4, 2))  # (B, 512, H/16, W/16)
+
+        # Depth path: up-sample and concatenate the encoder map of the same width.
+        d = self.up4(code, s4)  # (B, 256, H/8, W/8)
+        d = self.up3(d, s3)  # (B, 128, H/4, W/4)
+        d = self.up2(d, s2)  # (B, 64, H/2, W/2)
+        d = self.up1(d, s1)  # (B, 32, H, W)
+        depth = torch.sigmoid(self.depth_out(d))  # (B, 1, H, W) in [0, 1]
+
+        # Pose path.
+        p = self.inception(code)  # (B, 832, H/16, W/16)
+        p = F.adaptive_avg_pool2d(p, 1).flatten(1)  # (B, 832)
+        if self.lstms:  # v2
+            p = self.recur(self.dropout(self.lstm_norm(p)))  # (B, 50)
+        else:
+            p = self.dropout(p)
+        return {"pose": self.head(p), "depth": depth}  # (B, 7), (B, 1, H, W)
+
+    def recur(self, features: torch.Tensor) -> torch.Tensor:
+        """v2: the feature vector read as ``lstm_steps`` chunks through the two LSTMs; the last output."""
+        b, n = features.shape
+        step = math.ceil(n / self.lstm_steps)
+        seq = F.pad(features, (self.lstm_steps * step - n, 0)).view(b, self.lstm_steps, step)  # (B, 32, 26)
+        for lstm in self.lstms:
+            seq, _ = lstm(seq)  # (B, 32, 512) then (B, 32, 50)
+        return seq[:, -1]  # (B, 50)
+
+
+def spaceynet_pose_loss(pred_pose: torch.Tensor, target_pose: torch.Tensor, beta: float) -> torch.Tensor:
+    """Eq. 4.3: ``(1/n) Σ_i ||p̂_i − p_i||² + (β/n) Σ_i ||q̂_i − q_i||²`` over the n poses of the batch.
+
+    Squared, as the equation is written (the text's "root on the Euclidean function" is not in
+    it), with the reference quaternion as given (unit already) and the predicted one not
+    normalised. This is the ``l2`` pose loss of :mod:`posereg.losses`, so it is computed there.
+    """
+    return PoseLoss("l2", beta).to(pred_pose.device)(pred_pose, target_pose)[0]
+
+
+@register_model
+def spaceynet_v1(**cfg) -> SpaceYNet:
+    """SpaceYNet v.1 (seed 001 Fig 4.6); keys of :class:`SpaceYNetConfig`."""
+    return SpaceYNet(SpaceYNetConfig(**cfg))
+
+
+@register_model
+def spaceynet_v2(**cfg) -> SpaceYNet:
+    """SpaceYNet v.2 (seed 001 Fig 4.7), v.1 with two LSTM layers; keys of :class:`SpaceYNetV2Config`."""
+    return SpaceYNet(SpaceYNetV2Config(**cfg))
