@@ -8,7 +8,7 @@ capture:
   seed: 0
   # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
-  frames: 60
+  frames: 80
   width: 320
   height: 240
   fov_deg: 70.0
@@ -66,7 +66,7 @@ train:
   lr_schedule: none        # none | exponential (a = lr * lr_decay^(step / decay_steps))
   lr_decay: 0.96
   decay_steps: 1000
-  epochs: 8
+  epochs: 10
   batch_size: 8
   image_size: 96           # network input, square
   beta: 1.0                # weight of the quaternion elements in the loss
@@ -75,12 +75,72 @@ train:
   threads: 0               # torch CPU threads; 0 = torch's default
 
 models:
-  posenet:                 # GoogLeNet PoseNet with LRN (seed 000 baseline, Kendall et al. 2015)
+  # Seed 000 Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)
+  posenet:                 # baseline: LRN, L2 (the top-level loss)
     arch: posenet
     norm: lrn
-  posenet_bn:              # batch norm after every conv, no LRN (seed 000 §3.2)
+  posenet_bn:              # batch norm after every conv, no LRN (§3.2)
     arch: posenet
     norm: batch
+  posenet_bn_scaled_l2:    # each element weighted by 1/range of the training set (§3.3)
+    arch: posenet
+    norm: batch
+    loss: scaled_l2
+  posenet_bn_l1:           # the seed's best (§3.4)
+    arch: posenet
+    norm: batch
+    loss: l1
+  posenet_bn_scaled_l1:
+    arch: posenet
+    norm: batch
+    loss: scaled_l1
+  posenet_bn_large:        # the larger input (seed: 512 vs 256; here 2x the default)
+    arch: posenet
+    norm: batch
+    image_size: 192
+  posenet_bn_l1_large:
+    arch: posenet
+    norm: batch
+    loss: l1
+    image_size: 192
+  posenet_bn_nodropout:
+    arch: posenet
+    norm: batch
+    dropout: 0.0
+  # Seed 001
+  contextualnet:           # PoseNet features -> LSTM 512 -> LSTM 50, windows of consecutive frames (§2.2.5.2)
+    arch: contextualnet
+    norm: batch
+    sequence_window: 3
+    epochs: 6
+  spaceynet_v1:            # U-Net depth path + inception pose path, loss = Eq 4.3 + alpha Eq 4.2 (§4.3)
+    arch: spaceynet_v1
+    base_width: 8          # the seed's widths are base_width 32
+    depth_weight: 1.0
+  spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
+    arch: spaceynet_v2
+    base_width: 8
+    lstm_hidden: [128, 50]
+    depth_weight: 1.0
+  # Seed 002
+  posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
+    arch: posecap
+    conv_channels: 64      # Table 3.1: 256
+    primary_types: 8       # Table 3.1: 32
+    image_size: 48
+    input_size: 48
+  posecap_split:           # Caps-Pos-Net + Caps-Ori-Net, evaluated together (Table 4.5)
+    arch: posecap_split
+    conv_channels: 64
+    primary_types: 8
+    image_size: 48
+    input_size: 48
+  emposecap:               # matrix capsules with EM routing (Appendix A, Table A.1)
+    arch: emposecap
+    primary_types: 8       # Table A.1: 32
+    convcaps1_types: 8
+    convcaps2_types: 8
+    image_size: 32
 
 localize:                  # structure-based baseline (hloc-like): map from training images only
   min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)
@@ -109,4 +169,5 @@ report:
   baselines: [localize, retrieve]   # baseline stages whose results/<name>/ the report includes
   visualize:               # seed 002 §5.1.1: inputs that maximally activate chosen units
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
+    - {variant: posecap, layer: net.primary, channels: [0, 5]}
   visualize_steps: 48

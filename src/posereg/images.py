@@ -7,6 +7,8 @@ point and a resize scales every intrinsic by the size ratio.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,34 +94,43 @@ def plan_crop_resize(width: int, height: int, crop: Section, image: Section, aut
     return CropResize(x, y, w, h, out_w, out_h)
 
 
-def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section) -> dict:
-    """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``."""
+def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section, workers: int | None = None) -> dict:
+    """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``.
+
+    Frames are independent, and OpenCV's decode, resize and encode release the GIL, so a thread
+    per core does them in parallel (``workers``, default the number of cores).
+    """
     table = io.read_table(raw / "capture.csv")
+    names = table["image"].tolist()
+    if not names:
+        raise PoseregError(f"{raw / 'capture.csv'}: lists no frames")
     has_depth = (raw / "depth").is_dir()
     (out / "frames").mkdir(parents=True)
     if has_depth:
         (out / "depth").mkdir()
-    plan, first = None, None
-    for name in tqdm(table["image"], desc="crop_resize", leave=False, disable=None):
-        img = io.read_image(io.resolve_inside(raw / "frames", name))
-        if plan is None:
-            first = (name, img.shape[:2])
-            capture = raw / "capture.json"
-            auto_box = io.read_json(capture).get("crop_box") if capture.exists() else None
-            plan = plan_crop_resize(img.shape[1], img.shape[0], crop, image, auto_box)
-        elif img.shape[:2] != first[1]:
+    first = io.read_image(io.resolve_inside(raw / "frames", names[0]), cv2.IMREAD_UNCHANGED, rgb=False)
+    capture = raw / "capture.json"
+    auto_box = io.read_json(capture).get("crop_box") if capture.exists() else None
+    plan = plan_crop_resize(first.shape[1], first.shape[0], crop, image, auto_box)
+
+    def one(name: str) -> None:
+        # Pixels go through untouched in channel order (BGR on disk stays BGR): no conversion needed.
+        img = io.read_image(io.resolve_inside(raw / "frames", name), cv2.IMREAD_UNCHANGED, rgb=False)
+        if img.shape[:2] != first.shape[:2]:
             raise PoseregError(
                 f"{raw / 'frames' / name}: image is {img.shape[1]}x{img.shape[0]}, but "
-                f"{first[0]} is {first[1][1]}x{first[1][0]}; expected frames of one size"
+                f"{names[0]} is {first.shape[1]}x{first.shape[0]}; expected frames of one size"
             )
-        io.write_image(plan.apply(img), out / "frames" / name)
+        io.write_image(plan.apply(img), out / "frames" / name, rgb=False)
         if has_depth:
             depth = io.read_depth(io.resolve_inside(raw / "depth", name))
             if depth.shape != img.shape[:2]:
                 raise PoseregError(f"{raw / 'depth' / name}: depth map size {depth.shape} differs from its frame's")
             io.write_depth(plan.apply(depth, nearest=True), out / "depth" / name)
-    if plan is None:
-        raise PoseregError(f"{raw / 'capture.csv'}: lists no frames")
+
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        # list() re-raises the first failing frame's error, in frame order
+        list(tqdm(pool.map(one, names), total=len(names), desc="crop_resize", leave=False, disable=None))
     if {"fx", "fy", "cx", "cy"} <= set(table.columns):  # per-frame intrinsics travel like camera.json's
         cams = [plan.camera(dict(zip(("fx", "fy", "cx", "cy"), row))) for row in table[["fx", "fy", "cx", "cy"]].to_numpy()]
         for key in ("fx", "fy", "cx", "cy"):

@@ -116,21 +116,21 @@ def resolve_inside(root: str | Path, name: str) -> Path:
     return path
 
 
-def read_image(path: str | Path, flags: int = cv2.IMREAD_COLOR) -> np.ndarray:
-    """An image as uint8 (RGB for colour), or one clear error naming the file."""
+def read_image(path: str | Path, flags: int = cv2.IMREAD_COLOR, rgb: bool = True) -> np.ndarray:
+    """An image (RGB for colour unless ``rgb`` is False: OpenCV's BGR), or one clear error naming the file."""
     path = Path(path)
     if not path.is_file():
         raise PoseregError(f"{path}: image file not found")
     img = cv2.imread(str(path), flags)
     if img is None or img.size == 0:
         raise PoseregError(f"{path}: not a readable image (empty, truncated or not an image)")
-    if img.ndim == 3:
+    if img.ndim == 3 and img.shape[2] == 3 and rgb:
         img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
     return img
 
 
-def write_image(img: np.ndarray, path: str | Path) -> None:
-    out = cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img
+def write_image(img: np.ndarray, path: str | Path, rgb: bool = True) -> None:
+    out = cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 and img.shape[2] == 3 and rgb else img
     if not cv2.imwrite(str(path), out):
         raise PoseregError(f"{path}: could not write image")
 

@@ -1,0 +1,130 @@
+"""PoseNet training throughput: posereg's training path (channels-last + bf16 autocast where the
+CPU or GPU supports it, data decoded once) against a plain PyTorch GoogLeNet loop written the
+obvious way (fp32, NCHW), same batch and input size, measured side by side in one run.
+
+With --accuracy it also trains posenet_bn on a small synthetic room under fp32 and bf16 for
+several seeds and compares the final test errors with their run-to-run spread.
+
+    python bench/train_throughput.py [--size 112] [--batch 8] [--steps 12] [--accuracy]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+import numpy as np
+import torch
+
+from posereg.models import create_model
+from posereg.training import TrainConfig, TrainData, Trainer, pick_dtype
+
+
+def config(size: int, batch: int, precision: str, epochs: int = 1) -> TrainConfig:
+    return TrainConfig(loss="l2", beta=1.0, optimizer="adam", lr=1e-3, weight_decay=0.0, lr_schedule="none",
+                       lr_decay=1.0, decay_steps=1, step_epochs=1, epochs=epochs, batch_size=batch, image_size=size,
+                       validation_fraction=0.0, patience=0, depth_weight=0.0, depth_max_mm=1e4, device="auto",
+                       precision=precision, threads=0)
+
+
+def random_data(n: int, size: int) -> TrainData:
+    g = torch.Generator().manual_seed(0)
+    q = torch.nn.functional.normalize(torch.randn(n, 4, generator=g), dim=1)
+    return TrainData(torch.randint(0, 256, (n, 3, size, size), dtype=torch.uint8, generator=g),
+                     torch.cat([torch.randn(n, 3, generator=g), q * q[:, :1].sign()], 1), np.zeros(n, int))
+
+
+def plain_loop(data: TrainData, batch: int, steps: int) -> float:
+    """The obvious loop: fp32, NCHW, images converted per batch. Returns images per second."""
+    torch.manual_seed(0)
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    model = create_model("posenet", norm="batch").to(device).train()
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+    def step(i):
+        idx = slice((i * batch) % len(data.images), (i * batch) % len(data.images) + batch)
+        x = data.images[idx].float().div(255).to(device)
+        y = data.targets[idx].to(device)
+        out = model(x)
+        loss = (out["pose"] - y).square().sum(1).mean() + sum(w * (a - y).square().sum(1).mean() for w, a in out["aux"])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    step(0)  # warm-up
+    t = time.perf_counter()
+    for i in range(steps):
+        step(i + 1)
+    return steps * batch / (time.perf_counter() - t)
+
+
+def posereg_loop(data: TrainData, size: int, batch: int, steps: int, precision: str = "auto") -> float:
+    trainer = Trainer("posenet", {"norm": "batch"}, config(size, batch, precision), data, seed=0)
+    trainer.train_samples = trainer.train_samples[: batch]  # warm-up epoch of one batch
+    trainer.run_epoch()
+    trainer.train_samples = np.arange(steps * batch)[:, None] % len(data.images)
+    t = time.perf_counter()
+    trainer.run_epoch()
+    return steps * batch / (time.perf_counter() - t)
+
+
+def accuracy(seeds: int, epochs: int) -> None:
+    """Final test error of posenet_bn trained under fp32 and bf16, several seeds each."""
+    from posereg.capture.room import render_room
+    from posereg.geometry import rotation_error_deg
+    from posereg.inference import predict_standardized
+    from posereg.poses import PoseStats
+
+    import cv2
+
+    room = render_room(frames=60, width=160, height=120, seed=0)
+    imgs = torch.from_numpy(np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])).permute(0, 3, 1, 2).contiguous()
+    stats = PoseStats.fit(room.centres, "m")
+    targets = torch.from_numpy(np.hstack([stats.standardize(room.centres), room.quats]).astype(np.float32))
+    train, test = np.arange(60) % 4 != 0, np.arange(60) % 4 == 0
+    results = {}
+    for precision in ("fp32", "bf16"):
+        errs = []
+        for seed in range(seeds):
+            data = TrainData(imgs[train], targets[train], np.zeros(int(train.sum()), int))
+            model = Trainer("posenet", {"norm": "batch"}, replace(config(64, 8, precision, epochs)), data, seed=seed).fit()
+            model.eval()
+            raw = predict_standardized(model, imgs[test])
+            pos = np.linalg.norm(stats.destandardize(raw[:, :3]) - room.centres[test], axis=1)
+            rot = rotation_error_deg(raw[:, 3:], room.quats[test])
+            errs.append((np.median(pos), np.median(rot)))
+        results[precision] = np.array(errs)
+        m, s = results[precision].mean(0), results[precision].std(0)
+        print(f"{precision}: median position error {m[0]:.3f} ± {s[0]:.3f} m, rotation {m[1]:.1f} ± {s[1]:.1f} deg "
+              f"over {seeds} seeds")
+    diff = np.abs(results["bf16"].mean(0) - results["fp32"].mean(0))
+    noise = 2 * np.maximum(results["bf16"].std(0), results["fp32"].std(0))
+    print(f"bf16 - fp32: position {diff[0]:.3f} m (noise 2σ {noise[0]:.3f}), rotation {diff[1]:.1f} deg "
+          f"(noise 2σ {noise[1]:.1f}): {'within' if (diff <= noise).all() else 'OUTSIDE'} run-to-run noise")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--size", type=int, default=112)
+    ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--steps", type=int, default=12)
+    ap.add_argument("--accuracy", action="store_true")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--epochs", type=int, default=15)
+    args = ap.parse_args()
+    data = random_data(args.batch * 4, args.size)
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
+          f"batch {args.batch}, {args.size} px, {args.steps} steps")
+    plain = plain_loop(data, args.batch, args.steps)
+    ours = posereg_loop(data, args.size, args.batch, args.steps)
+    print(f"plain fp32 NCHW loop: {plain:.1f} img/s")
+    print(f"posereg (channels-last, autocast auto): {ours:.1f} img/s")
+    print(f"ratio posereg / plain: {ours / plain:.2f}x (target >= 2.0x)")
+    if args.accuracy:
+        accuracy(args.seeds, args.epochs)
+
+
+if __name__ == "__main__":
+    main()
