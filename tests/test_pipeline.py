@@ -22,6 +22,11 @@ def tiny_params() -> dict:
     params["capture"].update(frames=16, width=160, height=120)
     params["image"].update(resize="shorter", size=120)
     params["train"].update(epochs=1, batch_size=4, image_size=64)
+    # one variant of each family keeps the run short; every default variant is its own stage the same way
+    keep = ["posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
+    params["models"] = {k: params["models"][k] for k in keep}
+    params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in keep]
+    params["report"]["visualize_steps"] = 4
     return params
 
 
@@ -72,6 +77,53 @@ def test_repro_is_then_up_to_date(repo):
     assert "up to date" in status, status
     again = run(["dvc", "repro"], repo).stdout
     assert "Running stage" not in again, again
+
+
+def test_dag_shows_the_pipeline(repo):
+    dag = run(["dvc", "dag", "--mermaid"], repo).stdout
+    for stage in ("capture", "crop_resize", "sfm", "standardize", "split", "train@posenet", "train@posenet_bn",
+                  "evaluate@posenet", "localize", "retrieve", "report"):
+        assert stage in dag, stage
+
+
+def test_predict_reproduces_a_row_of_predictions_csv(repo):
+    import pandas as pd
+
+    row = pd.read_csv(repo / "results/posenet_bn/predictions.csv").iloc[0]
+    out = run([sys.executable, "-m", "posereg", "predict", "--model", "models/posenet_bn/model.pt",
+               f"data/frames/frames/{row['image']}"], repo).stdout
+    pred = pd.read_csv(__import__("io").StringIO(out)).iloc[0]
+    for c in ("tx", "ty", "tz", "qw", "qx", "qy", "qz"):
+        assert pred[c] == pytest.approx(row[f"pred_{c}"], abs=1e-6), c
+
+
+def test_localize_beats_every_regressor(repo):
+    loc = json.loads((repo / "results/localize/metrics.json").read_text())
+    for variant in yaml.safe_load((repo / "params.yaml").read_text())["models"]:
+        reg = json.loads((repo / "results" / variant / "metrics.json").read_text())
+        assert loc["position_error_median"] < 0.2 * reg["position_error_median"], variant
+
+
+def test_repro_force_is_byte_identical(repo):
+    """Run last: it re-runs everything and compares with the first run's bytes."""
+    files = [p for v in ("posenet_bn", "spaceynet_v1", "localize", "retrieve")
+             for p in (repo / "results" / v / "metrics.json", repo / "results" / v / "predictions.csv")]
+    before = {p: p.read_bytes() for p in files}
+    run(["dvc", "repro", "--force"], repo)
+    for p in files:
+        assert p.read_bytes() == before[p], f"{p.relative_to(repo)} changed between two dvc repro --force"
+
+
+def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
+    """Run last: it changes the workspace's params through an experiment."""
+    out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
+    ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    expected = {f"{s}@{v}" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
+    assert expected <= ran and ran <= expected | {"report"}, sorted(ran)
+    show = run(["dvc", "exp", "show", "--csv"], repo).stdout
+    assert "results/posenet_bn/metrics.json:position_error_median" in show.splitlines()[0]
+    assert len([l for l in show.splitlines()[1:] if l.strip()]) >= 2, show
 
 
 def _table_after(text: str, marker: str) -> list[list[str]]:

@@ -34,6 +34,7 @@ a failure in :func:`posereg.metrics.summarize`.
 from __future__ import annotations
 
 import logging
+import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -245,7 +246,8 @@ def build_map(
     pycolmap.set_random_seed(seed)
     model_dir = work_dir / "model"
     model_dir.mkdir(exist_ok=True)
-    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
+    # ERROR: the triangulator warns for every image it has no file of, and it needs none
+    with glog_level(pycolmap.logging.ERROR if quiet else pycolmap.logging.minloglevel):
         rec = pycolmap.triangulate_points(rec, map_db, work_dir, model_dir, clear_points=True, options=options)
     if rec.num_points3D() == 0:
         raise PoseregError(
@@ -358,8 +360,15 @@ def run_localize(
     min_tri_angle_deg: float = 1.5, max_reprojection_error_px: float = 4.0,
     ratio: float = 0.8, max_error_px: float = 12.0, min_inliers: int = 12, seed: int = 0,
 ) -> tuple[Localization, SceneMap]:
-    """The localize baseline: a map of ``split``'s training images, its test images localised in it."""
+    """The localize baseline: a map of ``split``'s training images, its test images localised in it.
+
+    Opening an SQLite database can write to it, so only a copy of the sfm stage's is opened:
+    the stage's output stays as DVC hashed it.
+    """
     with tempfile.TemporaryDirectory(prefix="posereg-localize-") as work:
+        if not Path(database).is_file():
+            raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
+        database = Path(shutil.copy2(database, Path(work) / "sfm.db"))
         scene = build_map(
             database, split.train_names, split.train_centres, split.train_quats, camera, Path(work),
             min_tri_angle_deg=min_tri_angle_deg, max_reprojection_error_px=max_reprojection_error_px, seed=seed,
