@@ -27,6 +27,22 @@ def one_torch_thread():
 BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 
+def falls_tenfold(model: torch.nn.Module, loss_fn, lr: float, max_steps: int, floor: float | None = None) -> bool:
+    """Adam on ``loss_fn(model)`` until the loss is a tenth of its first value (or of ``floor``, if lower)."""
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    first = None
+    for _ in range(max_steps):
+        loss = loss_fn(model)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if first is None:
+            first = loss.item() if floor is None else min(loss.item(), floor)
+        if loss.item() < first / 10:
+            return True
+    return False
+
+
 def tiny_params(**overrides) -> dict:
     params = copy.deepcopy(BASE)
     params["capture"].update(frames=6, width=160, height=120)

@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from conftest import falls_tenfold
 import torch
 import torch.nn.functional as F
 
@@ -226,18 +227,9 @@ def test_bf16_autocast_channels_last(arch):
 def test_overfits_eight_images(arch, lr, max_steps):
     model = _small(arch)
     images, target = _images(batch=8, size=SIZE[arch]), _poses(8)
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    first = None
-    for step in range(max_steps):
-        loss = F.mse_loss(model(images)["pose"], target)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        # Tenfold below both the first loss and the targets' spread: each image fitted, not just the mean.
-        first = first if first is not None else min(loss.item(), target.var(0, unbiased=False).mean().item())
-        if loss.item() < first / 10:
-            break
-    assert loss.item() < first / 10, (step, first, loss.item())
+    # Tenfold below both the first loss and the targets' spread: each image fitted, not just the mean.
+    spread = target.var(0, unbiased=False).mean().item()
+    assert falls_tenfold(model, lambda m: F.mse_loss(m(images)["pose"], target), lr, max_steps, floor=spread)
 
 
 def _numel(module):

@@ -1,4 +1,5 @@
 import pytest
+from conftest import falls_tenfold
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
@@ -93,17 +94,7 @@ def test_overfits_eight_images():
     torch.manual_seed(0)
     model = create_model("posenet", norm="batch", dropout=0.0, aux_dropout=0.0)
     images, target = _images(batch=8), torch.randn(8, 7)
-    optimizer = torch.optim.Adam(model.parameters(), lr=3e-4)
-    first = None
-    for _ in range(60):
-        loss = _loss(model(images), target)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        first = first if first is not None else loss.item()
-        if loss.item() < first / 10:
-            break
-    assert loss.item() < first / 10, (first, loss.item())
+    assert falls_tenfold(model, lambda m: _loss(m(images), target), lr=3e-4, max_steps=60)
 
 
 def test_trunk_parameter_count_matches_googlenet():
@@ -182,3 +173,11 @@ def test_contextualnet_loads_posenet_encoder():
 def test_bad_settings_are_user_errors(name, cfg):
     with pytest.raises(PoseregError):
         create_model(name, **cfg)
+
+
+def test_contextualnet_overfits_eight_windows():
+    torch.manual_seed(0)
+    model = create_model("contextualnet", norm="batch", dropout=0.0, sequence_window=2)
+    windows = torch.rand(8, 2, 3, 64, 64)
+    target = torch.randn(8, 2, 7)
+    assert falls_tenfold(model, lambda m: (m(windows)["pose"] - target).square().mean(), lr=1e-3, max_steps=150)

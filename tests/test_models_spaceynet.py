@@ -1,4 +1,5 @@
 import pytest
+from conftest import falls_tenfold
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
@@ -107,17 +108,7 @@ def test_overfits_eight_images(name, options, lr, max_steps):
     model = create_model(name, base_width=8, dropout=0.0, **options)
     images, pose = _images(batch=8, size=32), torch.randn(8, 7)
     depth, mask = _depth_targets(8, 32)
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    first = None
-    for _ in range(max_steps):
-        loss = _total_loss(model(images), pose, depth, mask)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        first = first if first is not None else loss.item()
-        if loss.item() < first / 10:
-            break
-    assert loss.item() < first / 10, (first, loss.item())
+    assert falls_tenfold(model, lambda m: _total_loss(m(images), pose, depth, mask), lr, max_steps)
 
 
 def test_depth_loss_by_hand():

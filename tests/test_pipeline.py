@@ -67,7 +67,8 @@ def test_repro_writes_real_outputs(repo):
         metrics = json.loads((repo / "results" / variant / "metrics.json").read_text())
         assert metrics["count"] == json.loads((repo / "data/split/split.json").read_text())["test"]
         assert math.isfinite(metrics["position_error_median"]) and math.isfinite(metrics["rotation_error_deg_median"])
-        assert (repo / "models" / variant / "model.pt").stat().st_size > 1_000_000
+        ckpt = __import__("torch").load(repo / "models" / variant / "model.pt", weights_only=True)
+        assert ckpt["variant"] == variant and len(ckpt["state_dict"]) > 4
     report = (repo / "reports/report.md").read_text()
     assert all(f"| {v} |" in report for v in params["models"])
 

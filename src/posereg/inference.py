@@ -9,7 +9,7 @@ import pandas as pd
 import torch
 
 from posereg import io
-from posereg.data import covering_windows, to_input
+from posereg.data import covering_windows, load_image_files, to_input
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
 from posereg.models import create_model
@@ -60,6 +60,19 @@ def predict_standardized(
 def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
     """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output."""
     return stats.destandardize(raw[:, :3]), normalize_quat(raw[:, 3:7])
+
+
+def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.DataFrame:
+    """Poses, in real units, of new images under the model saved at ``model_path``.
+
+    A sequence model sees the images as one sequence, in the order given.
+    """
+    model, ckpt = load_checkpoint(model_path)
+    images = load_image_files([Path(p) for p in image_paths], ckpt["image_size"], ckpt["in_channels"])
+    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
+    df = pd.DataFrame({"image": [str(p) for p in image_paths]})
+    df[io.POSE_COLUMNS] = np.hstack([pos, q])
+    return df
 
 
 @torch.no_grad()
