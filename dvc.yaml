@@ -240,10 +240,8 @@ stages:
       - models
       - report
     outs:
-      - reports/report.md:
-          cache: false
+      - reports/report.md
       - reports/report.html
       - reports/figures
-      - reports/metrics.csv:
-          cache: false
+      - reports/metrics.csv
 
