@@ -80,3 +80,12 @@ def test_the_import_scan_sees_transitive_imports():
     files = imported_files(ROOT / "stages" / "evaluate.py")
     rel = {f.relative_to(SRC).as_posix() for f in files}
     assert {"posereg/inference.py", "posereg/geometry.py", "posereg/errors.py", "posereg/__init__.py"} <= rel
+
+
+def test_no_unsafe_loading_or_shell():
+    """No torch.load without weights_only=True, no pickle, no shell=True anywhere in the code."""
+    for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "stages").glob("*.py")]:
+        text = path.read_text()
+        for match in re.finditer(r"torch\.load\(([^)]*)\)", text):
+            assert "weights_only=True" in match.group(1), f"{path}: {match.group(0)}"
+        assert "shell=True" not in text and "import pickle" not in text, path

@@ -45,8 +45,9 @@ def repo(tmp_path_factory) -> Path:
         ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
         cwd=ROOT, capture_output=True, text=True, check=True,
     ).stdout.split("\0")
+    outputs = ("data/", "models/", "results/", "reports/", "dvclive/")  # a local run's outputs stay behind
     for rel in filter(None, files):
-        if (ROOT / rel).is_file():
+        if (ROOT / rel).is_file() and (not rel.startswith(outputs) or rel.endswith(".gitignore") or rel.endswith(".gitkeep")):
             (dest / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / rel, dest / rel)
     (dest / "params.yaml").write_text(yaml.safe_dump(tiny_params(), sort_keys=False))
@@ -122,6 +123,12 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     params = yaml.safe_load((repo / "params.yaml").read_text())
     expected = {f"{s}@{v}" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
     assert expected <= ran and ran <= expected | {"report"}, sorted(ran)
+    # the declared plots render, for the workspace and against the experiment
+    run(["dvc", "plots", "show", "-o", "plots_show"], repo)
+    assert "train/loss" in (repo / "plots_show/index.html").read_text()
+    exp = run(["dvc", "exp", "list", "--name-only"], repo).stdout.split()[0]
+    run(["dvc", "plots", "diff", exp, "-o", "plots_diff"], repo)
+    assert exp in (repo / "plots_diff/index.html").read_text()
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
     assert "results/posenet_bn/metrics.json:position_error_median" in show.splitlines()[0]
     assert len([l for l in show.splitlines()[1:] if l.strip()]) >= 2, show
