@@ -111,11 +111,9 @@ stages:
       outs:
         - models/${key}
       plots:
-        - dvclive/${key}/plots/metrics:
-            cache: false
+        - dvclive/${key}/plots/metrics
       metrics:
-        - dvclive/${key}/metrics.json:
-            cache: false
+        - dvclive/${key}/metrics.json
 
   evaluate:
     foreach: ${models}
@@ -146,8 +144,7 @@ stages:
         - results/${key}/predictions.csv
         - results/${key}/depth
       metrics:
-        - results/${key}/metrics.json:
-            cache: false
+        - results/${key}/metrics.json
 
   localize:
     cmd: >-
@@ -177,8 +174,7 @@ stages:
     outs:
       - results/localize/predictions.csv
     metrics:
-      - results/localize/metrics.json:
-          cache: false
+      - results/localize/metrics.json
 
   retrieve:
     cmd: >-
@@ -207,8 +203,7 @@ stages:
     outs:
       - results/retrieve/predictions.csv
     metrics:
-      - results/retrieve/metrics.json:
-          cache: false
+      - results/retrieve/metrics.json
 
   report:
     cmd: python stages/report.py --out reports

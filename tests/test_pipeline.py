@@ -127,8 +127,10 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     run(["dvc", "plots", "show", "-o", "plots_show"], repo)
     assert "train/loss" in (repo / "plots_show/index.html").read_text()
     exp = run(["dvc", "exp", "list", "--name-only"], repo).stdout.split()[0]
-    run(["dvc", "plots", "diff", exp, "-o", "plots_diff"], repo)
-    assert exp in (repo / "plots_diff/index.html").read_text()
+    diff = json.loads(run(["dvc", "plots", "diff", exp, "--json"], repo).stdout)
+    assert not diff.get("errors"), diff["errors"][:2]
+    revs = {r for plots in diff["data"].values() for p in plots for r in p.get("revisions", [])}
+    assert {"workspace", exp} <= revs, revs
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
     assert "results/posenet_bn/metrics.json:position_error_median" in show.splitlines()[0]
     assert len([l for l in show.splitlines()[1:] if l.strip()]) >= 2, show
