@@ -19,7 +19,7 @@ from posereg.sfm import run_sfm
 def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
     room = render_room(frames=frames, width=320, height=240, seed=0)
     folder = tmp / f"f{frames}_{features}"
-    (folder / "images").mkdir(parents=True)
+    (folder / "images").mkdir(parents=True, exist_ok=True)
     names = [f"{i:06d}.png" for i in range(frames)]
     for name, img in zip(names, room.images):
         io.write_image(img, folder / "images" / name)
