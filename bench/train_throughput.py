@@ -1,11 +1,14 @@
 """PoseNet training throughput: posereg's training path (channels-last + bf16 autocast where the
-CPU or GPU supports it, data decoded once) against a plain PyTorch GoogLeNet loop written the
-obvious way (fp32, NCHW), same batch and input size, measured side by side in one run.
+CPU or GPU supports it, fused optimiser, data decoded once) against a plain PyTorch GoogLeNet loop
+written the obvious way (fp32, NCHW), same batch and input size, measured side by side in one run.
+
+The two loops take turns, a few steps each, for several rounds; the ratio printed is the median of
+the per-round ratios, so a neighbour loading this shared machine slows both sides of a round alike.
 
 With --accuracy it also trains posenet_bn on a small synthetic room under fp32 and bf16 for
 several seeds and compares the final test errors with their run-to-run spread.
 
-    python bench/train_throughput.py [--size 112] [--batch 8] [--steps 12] [--accuracy]
+    python bench/train_throughput.py [--size 112] [--batch 8 32] [--rounds 6] [--steps 3] [--accuracy]
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 import torch
 
 from posereg.models import create_model
-from posereg.training import TrainConfig, TrainData, Trainer, pick_dtype
+from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype
 
 
 def config(size: int, batch: int, precision: str, epochs: int = 1) -> TrainConfig:
@@ -35,38 +38,66 @@ def random_data(n: int, size: int) -> TrainData:
                      torch.cat([torch.randn(n, 3, generator=g), q * q[:, :1].sign()], 1), np.zeros(n, int))
 
 
-def plain_loop(data: TrainData, batch: int, steps: int) -> float:
-    """The obvious loop: fp32, NCHW, images converted per batch. Returns images per second."""
+def plain_loop(data: TrainData, batch: int):
+    """The obvious loop: fp32, NCHW, default optimiser, images converted per batch. Returns run(steps)."""
     torch.manual_seed(0)
     device = "cuda" if torch.cuda.is_available() else "cpu"
     model = create_model("posenet", norm="batch").to(device).train()
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    cursor = [0]
 
-    def step(i):
-        idx = slice((i * batch) % len(data.images), (i * batch) % len(data.images) + batch)
-        x = data.images[idx].float().div(255).to(device)
-        y = data.targets[idx].to(device)
+    def step():
+        start = cursor[0] % len(data.images)
+        cursor[0] += batch
+        x = data.images[start : start + batch].float().div(255).to(device)
+        y = data.targets[start : start + batch].to(device)
         out = model(x)
         loss = (out["pose"] - y).square().sum(1).mean() + sum(w * (a - y).square().sum(1).mean() for w, a in out["aux"])
         opt.zero_grad()
         loss.backward()
         opt.step()
 
-    step(0)  # warm-up
-    t = time.perf_counter()
-    for i in range(steps):
-        step(i + 1)
-    return steps * batch / (time.perf_counter() - t)
+    def run(steps: int) -> None:
+        torch.use_deterministic_algorithms(False)  # the obvious loop does not ask for determinism
+        for _ in range(steps):
+            step()
+
+    return run
 
 
-def posereg_loop(data: TrainData, size: int, batch: int, steps: int, precision: str = "auto") -> float:
+def posereg_loop(data: TrainData, size: int, batch: int, precision: str = "auto"):
+    """posereg's Trainer, as the train stage runs it (deterministic mode included). Returns run(steps)."""
     trainer = Trainer("posenet", {"norm": "batch"}, config(size, batch, precision), data, seed=0)
-    trainer.train_samples = trainer.train_samples[: batch]  # warm-up epoch of one batch
-    trainer.run_epoch()
-    trainer.train_samples = np.arange(steps * batch)[:, None] % len(data.images)
-    t = time.perf_counter()
-    trainer.run_epoch()
-    return steps * batch / (time.perf_counter() - t)
+
+    def run(steps: int) -> None:
+        deterministic_mode()
+        trainer.train_samples = np.arange(steps * batch)[:, None] % len(data.images)
+        trainer.run_epoch()
+
+    return run
+
+
+def synchronize() -> None:
+    if torch.cuda.is_available():
+        torch.cuda.synchronize()
+
+
+def compare(size: int, batch: int, rounds: int, steps: int) -> tuple[float, float, float]:
+    """(plain img/s, posereg img/s, median per-round ratio), the two loops alternating."""
+    data = random_data(batch * 4, size)
+    loops = {"plain": plain_loop(data, batch), "posereg": posereg_loop(data, size, batch)}
+    seconds = {name: [] for name in loops}
+    for r in range(rounds + 1):  # round 0 warms up (first-call kernel selection, optimiser state)
+        for name, run in loops.items():
+            synchronize()
+            t = time.perf_counter()
+            run(steps)
+            synchronize()
+            if r:
+                seconds[name].append(time.perf_counter() - t)
+    plain, ours = np.array(seconds["plain"]), np.array(seconds["posereg"])
+    rate = lambda s: steps * batch / float(np.median(s))  # noqa: E731
+    return rate(plain), rate(ours), float(np.median(plain / ours))
 
 
 def accuracy(seeds: int, epochs: int) -> None:
@@ -106,22 +137,22 @@ def accuracy(seeds: int, epochs: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--size", type=int, default=112)
-    ap.add_argument("--batch", type=int, default=8)
-    ap.add_argument("--steps", type=int, default=12)
+    ap.add_argument("--size", type=int, nargs="+", default=[112])
+    ap.add_argument("--batch", type=int, nargs="+", default=[8, 32])
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--steps", type=int, default=3, help="steps of each loop per round")
     ap.add_argument("--accuracy", action="store_true")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--epochs", type=int, default=15)
     args = ap.parse_args()
-    data = random_data(args.batch * 4, args.size)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
-          f"batch {args.batch}, {args.size} px, {args.steps} steps")
-    plain = plain_loop(data, args.batch, args.steps)
-    ours = posereg_loop(data, args.size, args.batch, args.steps)
-    print(f"plain fp32 NCHW loop: {plain:.1f} img/s")
-    print(f"posereg (channels-last, autocast auto): {ours:.1f} img/s")
-    print(f"ratio posereg / plain: {ours / plain:.2f}x (target >= 2.0x)")
+          f"{args.rounds} rounds of {args.steps} steps per loop")
+    for size in args.size:
+        for batch in args.batch:
+            plain, ours, ratio = compare(size, batch, args.rounds, args.steps)
+            print(f"{size} px, batch {batch}: plain fp32 NCHW {plain:.1f} img/s, posereg {ours:.1f} img/s, "
+                  f"ratio {ratio:.2f}x (target >= 2.0x)", flush=True)
     if args.accuracy:
         accuracy(args.seeds, args.epochs)
 

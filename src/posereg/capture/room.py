@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from posereg.capture import check_int
 from posereg.errors import PoseregError
 from posereg.geometry import look_at_rotation, quat_to_rotmat, rotmat_to_quat
 
@@ -92,10 +93,10 @@ def render_room(
     fov_deg: float = 70.0,
 ) -> RoomCapture:
     """Render ``frames`` views of the room of ``seed`` along ``trajectory``; see the module doc."""
-    _check_int("frames", frames, 2)
-    _check_int("width", width, 16)
-    _check_int("height", height, 16)
-    _check_int("seed", seed, 0)
+    check_int("frames", frames, 2)
+    check_int("width", width, 16)
+    check_int("height", height, 16)
+    check_int("seed", seed, 0)
     _check_trajectory(trajectory)
     if not isinstance(fov_deg, numbers.Real) or isinstance(fov_deg, bool) or not 10.0 <= fov_deg <= 150.0:
         raise PoseregError(f"capture.fov_deg: expected a number in [10, 150], got {fov_deg!r}")
@@ -746,11 +747,6 @@ def _render_view(
         colour += weight[..., None] * sampled
     image = np.clip(np.rint(colour), 0, 255).astype(np.uint8)
     return image, (t * 1000.0).astype(np.float32)
-
-
-def _check_int(name: str, value, minimum: int) -> None:
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
-        raise PoseregError(f"capture.{name}: expected an integer >= {minimum}, got {value!r}")
 
 
 def _check_trajectory(trajectory) -> None:

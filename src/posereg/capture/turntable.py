@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from posereg.capture import Capture
-from posereg.capture.room import _check_int, intrinsics
+from posereg.capture import Capture, check_int
+from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, azimuth_elevation, look_at_rotation, quat_to_rotmat, rotmat_to_quat
 
@@ -81,10 +81,10 @@ def render_turntable(
 ) -> Capture:
     """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the seed's
     object, or ``frames`` views spread evenly over it; see the module doc."""
-    _check_int("width", width, 16)
-    _check_int("height", height, 16)
-    _check_int("seed", seed, 0)
-    _check_int("lightings", lightings, 1)
+    check_int("width", width, 16)
+    check_int("height", height, 16)
+    check_int("seed", seed, 0)
+    check_int("lightings", lightings, 1)
     if lightings > len(LIGHTINGS):
         raise PoseregError(f"capture.lightings: expected an integer in [1, {len(LIGHTINGS)}], got {lightings!r}")
     elevations = _angles("elevations", elevations, -89.0, 89.0, "[-89, 89]")

@@ -57,8 +57,7 @@ import numpy as np
 from scipy import ndimage
 from tqdm import tqdm
 
-from posereg.capture import Capture
-from posereg.capture.room import _check_int
+from posereg.capture import Capture, check_int
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotmat_to_quat
 
@@ -112,8 +111,8 @@ _CYST = (0.002, 0.02, 1.53)
 def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float = 1.0) -> Capture:
     """``frames`` machine screens of ``preset`` with tracker poses in cm; see the module doc."""
     _check_preset(preset)
-    _check_int("frames", frames, 2)
-    _check_int("seed", seed, 0)
+    check_int("frames", frames, 2)
+    check_int("seed", seed, 0)
     if not isinstance(noise_mm, numbers.Real) or isinstance(noise_mm, bool) or not 0.0 <= noise_mm <= 50.0:
         raise PoseregError(f"capture.noise_mm: expected a number in [0, 50], got {noise_mm!r}")
     settings = PRESET_SETTINGS[preset]
@@ -148,7 +147,7 @@ def probe_path(preset: str, frames: int, seed: int) -> tuple[np.ndarray, np.ndar
 def probe_states(preset: str, frames: int, seed: int) -> np.ndarray:
     """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm)."""
     _check_preset(preset)
-    _check_int("frames", frames, 2)
+    check_int("frames", frames, 2)
     motion = {"freehand": _freehand, "one_axis": _one_axis, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
     return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames))
 
