@@ -71,8 +71,9 @@ train:
   image_size: 96           # network input, square
   beta: 1.0                # weight of the quaternion elements in the loss
   device: auto             # auto (CUDA when present) | cpu | cuda
-  precision: auto          # auto (bf16 where the CPU/GPU supports it) | fp32 | bf16
+  precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 0               # torch CPU threads; 0 = torch's default
+  cudnn_benchmark: false   # CUDA: time cuDNN's deterministic algorithms, keep the fastest (faster; last bits may vary between runs)
 
 models:
   # Seed 000 Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)

@@ -28,7 +28,7 @@ def config(size: int, batch: int, precision: str, epochs: int = 1) -> TrainConfi
     return TrainConfig(loss="l2", beta=1.0, optimizer="adam", lr=1e-3, weight_decay=0.0, lr_schedule="none",
                        lr_decay=1.0, decay_steps=1, step_epochs=1, epochs=epochs, batch_size=batch, image_size=size,
                        validation_fraction=0.0, patience=0, depth_weight=0.0, depth_max_mm=1e4, device="auto",
-                       precision=precision, threads=0)
+                       precision=precision, threads=0, cudnn_benchmark=True)
 
 
 def random_data(n: int, size: int) -> TrainData:

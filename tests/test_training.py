@@ -102,6 +102,26 @@ def test_resume_ends_with_the_same_weights(tmp_path):
     assert len(other.history) == 3 and other.history[0] != second.history[0]
 
 
+def test_fp16_scales_the_loss_and_resumes_the_scale():
+    # fp16 autocast is emulated (slow) on this CPU: one step of two images is enough here.
+    cfg = replace(resolve_variant(PARAMS, "a")[2], precision="fp16", batch_size=2)
+    trainer = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")
+    assert trainer.dtype == torch.float16 and trainer.scaler.is_enabled()
+    trainer.train_samples = trainer.train_samples[:2]
+    before = [p.detach().clone() for p in trainer.model.parameters()]
+    trainer.run_epoch()
+    scale, grown = trainer.scaler.get_scale(), trainer.scaler.state_dict()["_growth_tracker"]
+    # the scaler saw the step: it was taken at the initial scale (one good step counted), or it
+    # overflowed, was skipped and the scale backed off
+    changed = any(not torch.equal(a, b) for a, b in zip(before, trainer.model.parameters()))
+    assert (changed, scale, grown) in [(True, 2.0**16, 1), (False, 2.0**15, 0)]
+    again = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")
+    again.load_state(trainer.state())
+    assert again.scaler.get_scale() == scale
+    fp32 = Trainer("posenet", {"norm": "batch"}, resolve_variant(PARAMS, "a")[2], tiny_data(), seed=0, variant="a")
+    assert not fp32.scaler.is_enabled() and fp32.scaler.state_dict() == {}
+
+
 def test_nan_loss_stops_with_a_clear_error():
     data = tiny_data()
     data.targets[0, 0] = float("nan")

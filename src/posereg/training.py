@@ -37,7 +37,7 @@ log = logging.getLogger("posereg.training")
 OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
 SCHEDULES = ("none", "exponential", "step")
 DEVICES = ("auto", "cpu", "cuda")
-PRECISIONS = ("auto", "fp32", "bf16")
+PRECISIONS = ("auto", "fp32", "bf16", "fp16")
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ class TrainConfig:
     device: str
     precision: str
     threads: int
+    cudnn_benchmark: bool
 
 
 TRAIN_KEYS = set(TrainConfig.__dataclass_fields__)
@@ -98,6 +99,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         device=merged.choice("device", DEVICES, "auto"),
         precision=merged.choice("precision", PRECISIONS, "auto"),
         threads=merged.integer("threads", 0, min=0),
+        cudnn_benchmark=merged.boolean("cudnn_benchmark", False),
     )
     if cfg.patience and not cfg.validation_fraction:
         raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
@@ -153,6 +155,8 @@ def pick_dtype(precision: str, device: torch.device) -> torch.dtype | None:
         return None
     if precision == "bf16":
         return torch.bfloat16
+    if precision == "fp16":
+        return torch.float16
     if device.type == "cuda":
         return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
     return torch.bfloat16 if cpu_has_bf16() else None
@@ -236,6 +240,12 @@ class Trainer:
         self.rank, self.world = distributed_rank()
         self.device = pick_device(cfg.device, self.world > 1)
         self.dtype = pick_dtype(cfg.precision, self.device)
+        # fp16 (CUDA without bf16) needs its loss scaled against gradient underflow; bf16 does not.
+        self.scaler = torch.amp.GradScaler(self.device.type, enabled=self.dtype == torch.float16)
+        if self.device.type == "cuda":
+            # Autotuning times the deterministic cuDNN algorithms and keeps the fastest; which one wins
+            # can differ between runs, so it is off unless asked for (results then vary in the last bits).
+            torch.backends.cudnn.benchmark = cfg.cudnn_benchmark
         self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
         self.window = int(getattr(self.model, "sequence_window", 1))
         self.wants_depth = bool(getattr(self.model, "predicts_depth", False)) and cfg.depth_weight > 0
@@ -314,8 +324,9 @@ class Trainer:
                     "expected a finite loss (try a lower lr); the last good checkpoint is kept"
                 )
             self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            self.optimizer.step()
+            self.scaler.scale(loss).backward()
+            self.scaler.step(self.optimizer)
+            self.scaler.update()
             totals.append(mean_over_ranks(loss.detach(), self.world))
             for k, v in parts.items():
                 parts_sum.setdefault(k, []).append(v)
@@ -329,7 +340,7 @@ class Trainer:
     def state(self) -> dict:
         return {
             "model": self.model.state_dict(), "loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict(),
-            "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
+            "scaler": self.scaler.state_dict(), "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
             "epoch": self.epoch, "step": self.step, "history": json.dumps(self.history),
             "best_loss": self.best[0], "best_model": self.best[1], "best_epoch": self.best[2],
         }
@@ -338,6 +349,8 @@ class Trainer:
         self.model.load_state_dict(state["model"])
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
+        if state.get("scaler"):  # empty where the scaler was off
+            self.scaler.load_state_dict(state["scaler"])
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
         self.epoch, self.step, self.history = state["epoch"], state["step"], json.loads(state["history"])
