@@ -101,13 +101,15 @@ def compare(size: int, batch: int, rounds: int, steps: int) -> tuple[float, floa
 
 
 def accuracy(seeds: int, epochs: int) -> None:
-    """Final test error of posenet_bn trained under fp32 and bf16, several seeds each."""
+    """Final test error of posenet_bn trained under fp32 and bf16, the same seeds (same initial
+    weights and batch order) under both, so each seed gives one paired difference."""
     from posereg.capture.room import render_room
     from posereg.geometry import rotation_error_deg
     from posereg.inference import predict_standardized
     from posereg.poses import PoseStats
 
     import cv2
+    from scipy import stats as st
 
     room = render_room(frames=60, width=160, height=120, seed=0)
     imgs = torch.from_numpy(np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])).permute(0, 3, 1, 2).contiguous()
@@ -126,13 +128,16 @@ def accuracy(seeds: int, epochs: int) -> None:
             rot = rotation_error_deg(raw[:, 3:], room.quats[test])
             errs.append((np.median(pos), np.median(rot)))
         results[precision] = np.array(errs)
-        m, s = results[precision].mean(0), results[precision].std(0)
+        m, s = results[precision].mean(0), results[precision].std(0, ddof=1)
         print(f"{precision}: median position error {m[0]:.3f} ± {s[0]:.3f} m, rotation {m[1]:.1f} ± {s[1]:.1f} deg "
-              f"over {seeds} seeds")
-    diff = np.abs(results["bf16"].mean(0) - results["fp32"].mean(0))
-    noise = 2 * np.maximum(results["bf16"].std(0), results["fp32"].std(0))
-    print(f"bf16 - fp32: position {diff[0]:.3f} m (noise 2σ {noise[0]:.3f}), rotation {diff[1]:.1f} deg "
-          f"(noise 2σ {noise[1]:.1f}): {'within' if (diff <= noise).all() else 'OUTSIDE'} run-to-run noise")
+              f"(mean ± sd over {seeds} seeds; per seed: "
+              + ", ".join(f"{p:.3f} m {r:.1f}°" for p, r in results[precision]) + ")")
+    diff = results["bf16"] - results["fp32"]
+    for k, (name, unit) in enumerate([("position", "m"), ("rotation", "deg")]):
+        p = st.ttest_rel(results["bf16"][:, k], results["fp32"][:, k]).pvalue
+        print(f"bf16 - fp32 {name}: {diff[:, k].mean():+.3f} ± {diff[:, k].std(ddof=1) / np.sqrt(seeds):.3f} {unit} "
+              f"(paired, mean ± s.e.), seed-to-seed sd {results['fp32'][:, k].std(ddof=1):.3f}; paired t-test p = {p:.2f}: "
+              + ("no difference at the 5 % level" if p >= 0.05 else "DIFFERENT at the 5 % level"))
 
 
 def main() -> None:
