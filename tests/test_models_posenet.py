@@ -88,13 +88,14 @@ def test_dropout_zero_disables_main_head_dropout():
         assert torch.equal(model(x)["pose"], model(x)["pose"]) is same
 
 
-def test_overfits_eight_images():
-    # norm=batch gets there in ~10 steps; the LRN variant needs ~80-150 (about 20 s here), so
-    # it is left to the gradient test above to keep this file fast.
+@pytest.mark.parametrize("norm, max_steps", [("batch", 60), ("lrn", 250)])
+def test_overfits_eight_images(norm, max_steps):
+    # norm=batch gets there in ~10 steps, the LRN baseline (seed 000's first row) in ~80-150:
+    # why the default 70-step run leaves that row near chance while the BN rows learn.
     torch.manual_seed(0)
-    model = create_model("posenet", norm="batch", dropout=0.0, aux_dropout=0.0)
+    model = create_model("posenet", norm=norm, dropout=0.0, aux_dropout=0.0)
     images, target = _images(batch=8), torch.randn(8, 7)
-    assert falls_tenfold(model, lambda m: _loss(m(images), target), lr=3e-4, max_steps=60)
+    assert falls_tenfold(model, lambda m: _loss(m(images), target), lr=3e-4, max_steps=max_steps)
 
 
 def test_trunk_parameter_count_matches_googlenet():
