@@ -6,7 +6,7 @@ The two loops take turns, a few steps each, for several rounds; the ratio printe
 the per-round ratios, so a neighbour loading this shared machine slows both sides of a round alike.
 
 With --accuracy it also trains posenet_bn on a small synthetic room under fp32 and bf16 for
-several seeds and compares the final test errors with their run-to-run spread.
+several seeds, the same seeds under both, and tests the paired differences of the final test errors.
 
     python bench/train_throughput.py [--size 112] [--batch 8 32] [--rounds 6] [--steps 3] [--accuracy]
 """
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 
 import numpy as np
 import torch
@@ -96,8 +95,7 @@ def compare(size: int, batch: int, rounds: int, steps: int) -> tuple[float, floa
             if r:
                 seconds[name].append(time.perf_counter() - t)
     plain, ours = np.array(seconds["plain"]), np.array(seconds["posereg"])
-    rate = lambda s: steps * batch / float(np.median(s))  # noqa: E731
-    return rate(plain), rate(ours), float(np.median(plain / ours))
+    return steps * batch / np.median(plain), steps * batch / np.median(ours), float(np.median(plain / ours))
 
 
 def accuracy(seeds: int, epochs: int) -> None:
@@ -121,7 +119,7 @@ def accuracy(seeds: int, epochs: int) -> None:
         errs = []
         for seed in range(seeds):
             data = TrainData(imgs[train], targets[train], np.zeros(int(train.sum()), int))
-            model = Trainer("posenet", {"norm": "batch"}, replace(config(64, 8, precision, epochs)), data, seed=seed).fit()
+            model = Trainer("posenet", {"norm": "batch"}, config(64, 8, precision, epochs), data, seed=seed).fit()
             model.eval()
             raw = predict_standardized(model, imgs[test])
             pos = np.linalg.norm(stats.destandardize(raw[:, :3]) - room.centres[test], axis=1)
