@@ -20,14 +20,15 @@ import numpy as np
 import torch
 
 from posereg.models import create_model
-from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype
+from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype, resolve_variant
 
 
 def config(size: int, batch: int, precision: str, epochs: int = 1) -> TrainConfig:
-    return TrainConfig(loss="l2", beta=1.0, optimizer="adam", lr=1e-3, weight_decay=0.0, lr_schedule="none",
-                       lr_decay=1.0, decay_steps=1, step_epochs=1, epochs=epochs, batch_size=batch, image_size=size,
-                       validation_fraction=0.0, patience=0, depth_weight=0.0, depth_max_mm=1e4, device="auto",
-                       precision=precision, threads=0, cudnn_benchmark=True)
+    """The train stage's config for these settings, every other key at its params default."""
+    params = {"loss": "l2", "models": {"bench": {"arch": "posenet", "norm": "batch"}},
+              "train": {"optimizer": "adam", "lr": 1e-3, "epochs": epochs, "batch_size": batch, "image_size": size,
+                        "precision": precision, "cudnn_benchmark": True}}
+    return resolve_variant(params, "bench")[2]
 
 
 def random_data(n: int, size: int) -> TrainData:

@@ -45,8 +45,7 @@ def main() -> None:
             metrics.update(depth_metrics(pred, ref))
             for name, d in list(zip(names, pred))[:DEPTH_EXAMPLES]:
                 io.write_depth(d, tmp / "depth" / name)
-        io.write_table(table, tmp / "predictions.csv")
-        io.write_json(metrics, tmp / "metrics.json")
+        io.write_results(tmp, table, metrics)
     print(f"evaluate@{args.variant}: median {metrics['position_error_median']:.3f} {stats.units}, "
           f"{metrics['rotation_error_deg_median']:.2f} deg over {metrics['count']} test images")
 

@@ -49,8 +49,7 @@ def main() -> None:
         metrics.update(applicable=True, map_points=scene.num_points, map_images=len(scene.names),
                        inliers_median=float(np.median(found.num_inliers)))
     with atomic_dir(args.out) as tmp:
-        io.write_table(table, tmp / "predictions.csv")
-        io.write_json(metrics, tmp / "metrics.json")
+        io.write_results(tmp, table, metrics)
     print(f"localize: median {metrics['position_error_median']:.4f} {split.units}, "
           f"{metrics['rotation_error_deg_median']:.3f} deg, {metrics['failed']} of {metrics['count']} failed "
           + (f"(map of {scene.num_points} points from {len(scene.names)} training images)" if scene else "(not applicable)"))

@@ -36,8 +36,7 @@ def main() -> None:
     found = run_retrieve(Path(args.frames) / "frames", split, **options)
     table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)))
     with atomic_dir(args.out) as tmp:
-        io.write_table(table, tmp / "predictions.csv")
-        io.write_json(metrics, tmp / "metrics.json")
+        io.write_results(tmp, table, metrics)
     print(f"retrieve: median {metrics['position_error_median']:.4f} {split.units}, "
           f"{metrics['rotation_error_deg_median']:.3f} deg over {metrics['count']} test images "
           f"({options['descriptor']}, k={options['k']})")

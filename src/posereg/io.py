@@ -81,6 +81,12 @@ def write_json(obj: Any, path: str | Path) -> None:
         f.write("\n")
 
 
+def write_results(folder: Path, table: pd.DataFrame, metrics: dict) -> None:
+    """A method's results folder (evaluate, localize, retrieve): predictions.csv and metrics.json."""
+    write_table(table, folder / "predictions.csv")
+    write_json(metrics, folder / "metrics.json")
+
+
 def read_json(path: str | Path) -> Any:
     path = Path(path)
     try:
