@@ -89,6 +89,7 @@ stages:
       deps:
         - stages/train.py
         - src/posereg/__init__.py
+        - src/posereg/chance.py
         - src/posereg/data.py
         - src/posereg/errors.py
         - src/posereg/geometry.py
@@ -145,6 +146,34 @@ stages:
         - results/${key}/depth
       metrics:
         - results/${key}/metrics.json
+
+  mean:
+    cmd: >-
+      python stages/mean.py --train data/split/train.csv --test data/split/test.csv
+      --stats data/standardized/stats.json --capture data/raw/capture.json --out results/mean
+    deps:
+      - stages/mean.py
+      - src/posereg/__init__.py
+      - src/posereg/baselines.py
+      - src/posereg/chance.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/metrics.py
+      - src/posereg/params.py
+      - src/posereg/poses.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - data/split/train.csv
+      - data/split/test.csv
+      - data/standardized/stats.json
+      - data/raw/capture.json
+    params:
+      - evaluate
+    outs:
+      - results/mean/predictions.csv
+    metrics:
+      - results/mean/metrics.json
 
   localize:
     cmd: >-

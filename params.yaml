@@ -1,16 +1,17 @@
 # Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
-# minutes on a 2-core CPU; README "Paper-scale settings" lists the seed-scale overrides.
+# about 12 minutes on a 2-core CPU and every variant learns (README "Learning on the default");
+# README "Paper-scale settings" lists the seed-scale overrides.
 seed: 0            # training and evaluation randomness
-loss: l2           # default loss of every variant that sets none: l2 | l1
+loss: l2           # default loss of every variant that sets none: l2 | l1 | scaled_l2 | scaled_l1 | posenet | homoscedastic | reprojection
 
 capture:
   source: synthetic_room   # synthetic_room | synthetic_ultrasound | synthetic_turntable | folder | video (README: Sources)
   seed: 0
   # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
-  frames: 80
-  width: 320
-  height: 240
+  frames: 240              # 2.1 loops of the room; more views at a lower resolution than SfM needs
+  width: 160
+  height: 120
   fov_deg: 70.0
   # synthetic_ultrasound (seed 000): B-mode in an 850x649 machine screen, tracker poses in cm
   preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | phantom (CIRS-like)
@@ -40,7 +41,7 @@ crop:
 
 image:
   resize: shorter          # none | shorter (shorter side to size) | square (size x size)
-  size: 240
+  size: 120
 
 sfm:
   labels: auto             # auto (SfM unless the source brings tracker/known poses) | sfm (always SfM; known poses become the reference)
@@ -60,15 +61,22 @@ split:
   seed: 0
 
 train:
-  optimizer: adam          # adam | sgd
+  optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0
-  lr_schedule: none        # none | exponential (a = lr * lr_decay^(step / decay_steps))
+  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run)
   lr_decay: 0.96
   decay_steps: 1000
-  epochs: 10
-  batch_size: 8
-  image_size: 96           # network input, square
+  step_epochs: 10
+  warmup_steps: 30         # linear warm-up of the first steps, under any schedule
+  epochs: 20
+  batch_size: 32
+  image_size: 64           # network input, square
+  random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop
+  validation_fraction: 0.0 # share of the training split held out for validation (never the test split)
+  patience: 0              # epochs without validation gain before stopping; 0 = no early stopping
+  depth_weight: 0.0        # weight of the depth loss (depth-predicting models)
+  depth_max_mm: 10000.0    # depth scaled to [0, 1] by this
   beta: 1.0                # weight of the quaternion elements in the loss
   device: auto             # auto (CUDA when present) | cpu | cuda
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
@@ -80,6 +88,7 @@ models:
   posenet:                 # baseline: LRN, L2 (the top-level loss)
     arch: posenet
     norm: lrn
+    lr: 0.0003             # no batch norm: at 1e-3 most ReLUs die in the first steps (README)
   posenet_bn:              # batch norm after every conv, no LRN (§3.2)
     arch: posenet
     norm: batch
@@ -95,15 +104,15 @@ models:
     arch: posenet
     norm: batch
     loss: scaled_l1
-  posenet_bn_large:        # the larger input (seed: 512 vs 256; here 2x the default)
+  posenet_bn_large:        # the larger input (seed: 512 vs 256, 2x; here 1.5x the default)
     arch: posenet
     norm: batch
-    image_size: 192
+    image_size: 96
   posenet_bn_l1_large:
     arch: posenet
     norm: batch
     loss: l1
-    image_size: 192
+    image_size: 96
   posenet_bn_nodropout:
     arch: posenet
     norm: batch
@@ -113,15 +122,17 @@ models:
     arch: contextualnet
     norm: batch
     sequence_window: 3
-    epochs: 6
+    epochs: 10             # three frames a sample: half the epochs of the single-image rows
   spaceynet_v1:            # U-Net depth path + inception pose path, loss = Eq 4.3 + alpha Eq 4.2 (§4.3)
     arch: spaceynet_v1
     base_width: 8          # the seed's widths are base_width 32
+    partition_dropout: 0.0 # the seed's 30% in every partition stops the unnormalised encoder learning (README)
     depth_weight: 1.0
   spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
     arch: spaceynet_v2
     base_width: 8
     lstm_hidden: [128, 50]
+    partition_dropout: 0.0
     depth_weight: 1.0
   # Seed 002
   posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
@@ -130,12 +141,14 @@ models:
     primary_types: 8       # Table 3.1: 32
     image_size: 48
     input_size: 48
+    epochs: 40             # fast (about 25 s); 20 epochs left 0.43x chance in position, 40 give 0.33x
   posecap_split:           # Caps-Pos-Net + Caps-Ori-Net, evaluated together (Table 4.5)
     arch: posecap_split
     conv_channels: 64
     primary_types: 8
     image_size: 48
     input_size: 48
+    epochs: 40
   emposecap:               # matrix capsules with EM routing (Appendix A, Table A.1)
     arch: emposecap
     primary_types: 8       # Table A.1: 32
@@ -167,7 +180,10 @@ evaluate:
     mm: [[10, null], [20, null], [null, 10], [10, 10]]
 
 report:
-  baselines: [localize, retrieve]   # baseline stages whose results/<name>/ the report includes
+  baselines: [mean, localize, retrieve]   # baseline stages whose results/<name>/ the report includes; mean is chance
+  chance_factor: 0.5       # a variant learned if each median error is at most this x the mean baseline's
+  chance_min_rotation_deg: 2.0   # chance rotation error below this: rotation not judged (translation-only capture)
+  chance_min_position: 0.0       # the same for position, in data units (rotation-only capture)
   visualize:               # seed 002 §5.1.1: inputs that maximally activate chosen units
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
     - {variant: posecap, layer: net.primary, channels: [0, 5]}

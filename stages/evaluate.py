@@ -4,8 +4,8 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.data import load_depths, load_images
-from posereg.inference import load_checkpoint, predict_depth, predict_standardized, to_real_units
+from posereg.data import centre_crop, load_depths
+from posereg.inference import load_checkpoint, model_images, predict_depth, predict_standardized, to_real_units
 from posereg.metrics import depth_metrics, predictions_table, read_thresholds, score, sphere_target
 from posereg.params import Section, load_params
 from posereg.poses import PoseStats
@@ -31,7 +31,7 @@ def main() -> None:
     test = io.read_table(args.test, ["image", "sequence", *io.POSE_COLUMNS])
     names = test["image"].tolist()
     frames = Path(args.frames)
-    images = load_images(frames / "frames", names, ckpt["image_size"], ckpt["in_channels"])
+    images = model_images(ckpt, [io.resolve_inside(frames / "frames", n) for n in names])
     pred_pos, pred_q = to_real_units(predict_standardized(model, images, test["sequence"].to_numpy()), stats)
     ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
     table = predictions_table(names, pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
@@ -41,7 +41,8 @@ def main() -> None:
         if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():
             max_mm = ckpt["train"]["depth_max_mm"]
             pred = predict_depth(model, images, max_mm)
-            ref = load_depths(frames / "depth", names, ckpt["image_size"], max_mm).numpy()[:, 0] * max_mm
+            ref = load_depths(frames / "depth", names, ckpt.get("load_size", ckpt["image_size"]), max_mm)
+            ref = centre_crop(ref, ckpt["image_size"]).numpy()[:, 0] * max_mm
             metrics.update(depth_metrics(pred, ref))
             for name, d in list(zip(names, pred))[:DEPTH_EXAMPLES]:
                 io.write_depth(d, tmp / "depth" / name)

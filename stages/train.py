@@ -6,6 +6,7 @@ from pathlib import Path
 import torch
 
 from posereg import io
+from posereg.data import PIXELS
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import Trainer, checkpoint, init_distributed, prepare_data, resolve_variant
@@ -43,8 +44,9 @@ def main() -> None:
             model = trainer.fit(live, resume)
             for key, value in trainer.summary().items():
                 live.summary[key] = value
-        extra = {"in_channels": int(data.images.shape[1]), "image_size": cfg.image_size, "stats": stats,
-                 "sequence_window": trainer.window}
+        extra = {"in_channels": int(data.images.shape[1]), "image_size": cfg.image_size,
+                 "load_size": cfg.image_size + cfg.random_crop, "stats": stats,
+                 "sequence_window": trainer.window, "pixels": PIXELS}
         torch.save(checkpoint(model, args.variant, arch, options, cfg, extra), tmp / "model.pt")
     resume.unlink(missing_ok=True)
     print(f"train@{args.variant}: {arch} trained on {len(train)} images -> {out / 'model.pt'}")

@@ -56,7 +56,7 @@ def test_output_shape(arch):
 def test_emposecap_takes_any_size_from_13_px():
     model = _small("emposecap")
     assert model(_images(size=13))["pose"].shape == (2, 7)
-    assert model(torch.rand(1, 3, 40, 29))["pose"].shape == (1, 7)
+    assert model(torch.rand(2, 3, 40, 29))["pose"].shape == (2, 7)  # training batch norm needs two
     with pytest.raises(PoseregError, match="12x12"):
         model(_images(size=12))
 

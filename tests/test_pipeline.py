@@ -24,7 +24,7 @@ def tiny_params() -> dict:
     params["train"].update(epochs=1, batch_size=4, image_size=64)
     # one variant of each family keeps the run short; every default variant is its own stage the same way
     keep = ["posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
-    params["models"] = {k: params["models"][k] for k in keep}
+    params["models"] = {k: {o: v for o, v in params["models"][k].items() if o != "epochs"} for k in keep}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in keep]
     params["report"]["visualize_steps"] = 4
     return params
@@ -165,3 +165,14 @@ def test_report_numbers_match_the_metrics_files(repo):
     html = (repo / "reports/report.html").read_text()
     assert html.count("data:image/png;base64,") >= 5 and "src=\"figures/" not in html
     assert "flowchart TD" in text and "train@posenet" in text
+    # the first section answers: best variant, chance and the baselines, and which variants did not learn
+    assert text.index("## Summary") < text.index("## Learning audit") < text.index("## Dataset")
+    chance = json.loads((repo / "results/mean/metrics.json").read_text())
+    header, *rows = _table_after(text, "## Learning audit")
+    assert {r[0] for r in rows} == set(yaml.safe_load((repo / "params.yaml").read_text())["models"])
+    for row in rows:
+        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        ratios = [metrics[k] / chance[k] for k in ("position_error_median", "rotation_error_deg_median")]
+        assert row[header.index("median pos / chance")] == fmt(ratios[0]), row[0]
+        counted = ratios if chance["rotation_error_deg_median"] > 2.0 else ratios[:1]
+        assert row[-1] == ("learned" if max(counted) <= 0.5 else "**AT CHANCE**"), row[0]

@@ -126,9 +126,44 @@ def load_image_files(paths: list[Path], size: int, channels: int | None = None) 
     return torch.from_numpy(out).permute(0, 3, 1, 2).contiguous()
 
 
+# Pixels enter every network centred: x / 255 in [0, 1], minus PIXEL_MEAN, over PIXEL_STD (about the
+# spread of natural images), so [-2, 2]. PoseNet subtracted a mean image (Kendall et al. 2015); the
+# seeds' networks without batch norm (GoogLeNet with LRN, SpaceYNet, the capsule nets) fed [0, 1]
+# pixels stay near their initial output or die: every first-layer unit sees a large common offset.
+# Batch-normalised networks are unaffected (their first BN removes any affine input change).
+PIXEL_MEAN = 0.5
+PIXEL_STD = 0.25
+PIXELS = {"mean": PIXEL_MEAN, "std": PIXEL_STD}  # recorded in every model file
+
+
+def centre_crop(images: torch.Tensor, size: int) -> torch.Tensor:
+    """The central ``size x size`` of (..., H, W) images (the evaluation view of random-crop training)."""
+    top, left = (images.shape[-2] - size) // 2, (images.shape[-1] - size) // 2
+    return images[..., top : top + size, left : left + size]
+
+
+def random_crops(images: torch.Tensor, size: int, generator: torch.Generator,
+                 depth: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """One random ``size x size`` crop per image of (B, [T,] C, H, W), the same place in its depth map.
+
+    Seed 002 (after PoseNet, Kendall et al. 2015) trains on random crops (loadSize 56 -> fineSize 48)
+    and tests on the centre crop; a window of a sequence model is cropped as one.
+    """
+    b, (h, w) = images.shape[0], images.shape[-2:]
+    tops = torch.randint(0, h - size + 1, (b,), generator=generator).tolist()
+    lefts = torch.randint(0, w - size + 1, (b,), generator=generator).tolist()
+    crop = lambda x: torch.stack([x[i, ..., t : t + size, l : l + size] for i, (t, l) in enumerate(zip(tops, lefts))])  # noqa: E731
+    return crop(images), None if depth is None else crop(depth)
+
+
 def to_input(batch_u8: torch.Tensor) -> torch.Tensor:
-    """uint8 images to the network's input: float in [0, 1] (seed 001 §3 pixel scaling)."""
-    return batch_u8.float().div_(255.0)
+    """uint8 images to the network's input: ``(x / 255 - PIXEL_MEAN) / PIXEL_STD``."""
+    return normalize_unit(batch_u8.float().div_(255.0))
+
+
+def normalize_unit(x: torch.Tensor) -> torch.Tensor:
+    """Images in [0, 1] (as the feature visualisations optimise them) to the network's input."""
+    return (x - PIXEL_MEAN) / PIXEL_STD
 
 
 def pose_targets(table: pd.DataFrame) -> torch.Tensor:

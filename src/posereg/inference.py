@@ -9,7 +9,7 @@ import pandas as pd
 import torch
 
 from posereg import io
-from posereg.data import covering_windows, load_image_files, to_input
+from posereg.data import PIXELS, centre_crop, covering_windows, load_image_files, to_input
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
 from posereg.models import create_model
@@ -27,6 +27,9 @@ def load_checkpoint(path: str | Path, variant: str | None = None) -> tuple[torch
         raise PoseregError(f"{path}: not a posereg model file ({type(exc).__name__})") from None
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "arch" not in ckpt:
         raise PoseregError(f"{path}: not a posereg model file (no state_dict/arch)")
+    if ckpt.get("pixels") != PIXELS:
+        raise PoseregError(f"{path}: trained on pixels scaled as {ckpt.get('pixels', '[0, 1]')}, this version feeds "
+                           f"{PIXELS}; expected a model trained by this version (dvc repro retrains it)")
     if variant is not None and ckpt.get("variant") != variant:
         raise PoseregError(f"{path}: holds variant {ckpt.get('variant')!r}, expected {variant!r}")
     model = create_model(ckpt["arch"], **{**ckpt["options"], "in_channels": ckpt["in_channels"]})
@@ -57,6 +60,12 @@ def predict_standardized(
     return torch.cat(outs).numpy().astype(np.float64)
 
 
+def model_images(ckpt: dict, paths: list[Path]) -> torch.Tensor:
+    """Images as the model of ``ckpt`` sees them at test time: decoded at its load size, centre-cropped."""
+    size = ckpt["image_size"]
+    return centre_crop(load_image_files(paths, ckpt.get("load_size", size), ckpt["in_channels"]), size)
+
+
 def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
     """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output."""
     return stats.destandardize(raw[:, :3]), normalize_quat(raw[:, 3:7])
@@ -68,7 +77,7 @@ def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.
     A sequence model sees the images as one sequence, in the order given.
     """
     model, ckpt = load_checkpoint(model_path)
-    images = load_image_files([Path(p) for p in image_paths], ckpt["image_size"], ckpt["in_channels"])
+    images = model_images(ckpt, [Path(p) for p in image_paths])
     pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
     df = pd.DataFrame({"image": [str(p) for p in image_paths]})
     df[io.POSE_COLUMNS] = np.hstack([pos, q])

@@ -60,6 +60,7 @@ class Method:
     predictions: pd.DataFrame
     kind: str  # "variant" or "baseline"
     curves: dict[str, pd.DataFrame] = field(default_factory=dict)
+    training: dict = field(default_factory=dict)  # dvclive's summary (steps, epochs_run, ...) for variants
 
 
 def load_methods(results_dir: Path, variants: list[str], baselines: list[str], live_dir: Path) -> list[Method]:
@@ -73,7 +74,9 @@ def load_methods(results_dir: Path, variants: list[str], baselines: list[str], l
             plots = live_dir / name / "plots" / "metrics"
             for tsv in sorted(plots.rglob("*.tsv")) if plots.is_dir() else []:
                 curves[tsv.relative_to(plots).with_suffix("").as_posix()] = pd.read_csv(tsv, sep="\t")
-            methods.append(Method(name, metrics, predictions, kind, curves))
+            summary = live_dir / name / "metrics.json"
+            training = io.read_json(summary) if kind == "variant" and summary.exists() else {}
+            methods.append(Method(name, metrics, predictions, kind, curves, training))
     if not methods:
         raise PoseregError("report: no methods to report; expected models in params.yaml")
     return methods
@@ -112,6 +115,93 @@ def _safe_q(q: np.ndarray) -> np.ndarray:
     q = q.copy()
     q[bad] = [1.0, 0.0, 0.0, 0.0]
     return q
+
+
+CHANCE = "mean"  # the chance baseline's method name (stages/mean.py)
+
+
+@dataclass(frozen=True)
+class ChanceRule:
+    """When a variant counts as having learned: each median error at most ``factor`` x the chance baseline's.
+
+    Where chance's median rotation error is under ``min_rotation_deg`` (a translation-only capture,
+    nothing to learn in rotation) only the position counts, and likewise for position below
+    ``min_position`` (a rotation-only capture; in data units).
+    """
+
+    factor: float = 0.5
+    min_rotation_deg: float = 2.0
+    min_position: float = 0.0
+
+    @classmethod
+    def of(cls, cfg: Section) -> "ChanceRule":
+        return cls(cfg.number("chance_factor", min=0.0, exclusive=True),
+                   cfg.number("chance_min_rotation_deg", min=0.0),
+                   cfg.number("chance_min_position", min=0.0))
+
+    def ratios(self, m: Method, chance: Method) -> tuple[float | None, float | None]:
+        """Median position and rotation errors of ``m`` over chance's (None where that part does not count)."""
+        out = []
+        for key, floor in (("position_error_median", self.min_position), ("rotation_error_deg_median", self.min_rotation_deg)):
+            ref = chance.metrics.get(key)
+            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 0
+            out.append(m.metrics[key] / ref if counts else None)
+        return out[0], out[1]
+
+    def learned(self, m: Method, chance: Method) -> bool:
+        return all(r is None or r <= self.factor for r in self.ratios(m, chance))
+
+
+def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[str]]:
+    """Per variant: optimiser steps, training loss first -> last, validation loss, median errors / chance's.
+
+    Returns the markdown table and the names of the variants that did not learn (empty without ``mean``).
+    """
+    chance = next((m for m in methods if m.name == CHANCE), None)
+    if chance is None:
+        return "No chance baseline (`mean` in `report.baselines`): learning cannot be judged.", []
+    rows, flagged = [], []
+    for m in (m for m in methods if m.kind == "variant"):
+        loss = m.curves.get("train/loss")
+        first, last = (loss.iloc[0, -1], loss.iloc[-1, -1]) if loss is not None and len(loss) else (None, None)
+        val = m.training.get("best_val_loss")
+        if val is None and "val/loss" in m.curves and len(m.curves["val/loss"]):
+            val = m.curves["val/loss"].iloc[-1, -1]
+        pos, rot = rule.ratios(m, chance)
+        ok = rule.learned(m, chance)
+        if not ok:
+            flagged.append(m.name)
+        rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val, pos, rot,
+                     "learned" if ok else "**AT CHANCE**"])
+    header = ["variant", "steps", "epochs", "train loss first", "train loss last", "val loss",
+              "median pos / chance", "median rot / chance", "verdict"]
+    return markdown_table(header, rows), flagged
+
+
+def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str]) -> list[str]:
+    """The report's first screen: the best variant per headline metric, the baselines for scale, what did not learn."""
+    variants = [m for m in methods if m.kind == "variant"]
+    lines = []
+    rows = []
+    for key, label in (("position_error_median", f"median position error ({units})"),
+                       ("rotation_error_deg_median", "median rotation error (deg)")):
+        finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
+        best = min(finite, key=lambda m: m.metrics[key], default=None)
+        rows.append([label, f"{best.name}: {fmt(best.metrics[key])}" if best else None,
+                     *[next((fmt(b.metrics.get(key)) for b in methods if b.name == name), None)
+                       for name in (CHANCE, "retrieve", "localize")]])
+    lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
+    lines.append("")
+    n = len(variants)
+    if not any(m.name == CHANCE for m in methods):
+        lines.append("Learning not judged: the chance baseline `mean` is not in `report.baselines`.")
+    elif flagged:
+        lines.append(f"**{len(flagged)} of {n} variants did not learn** (a median error above {rule.factor:g}x "
+                     f"the chance baseline's): {', '.join(flagged)}. Their numbers below compare nothing.")
+    else:
+        lines.append(f"All {n} variants learned: every median error counted is at most {rule.factor:g}x the "
+                     "chance baseline's (Learning audit).")
+    return lines
 
 
 def head_to_head_tables(methods: list[Method]) -> str:
@@ -247,7 +337,16 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
     within = [threshold_name(p, a, units) for p, a in read_thresholds(Section.of(params, "evaluate"), units)]
-    lines = ["# posereg report", "", "## Dataset", ""]
+    rule = ChanceRule.of(Section.of(params, "report"))
+    audit, flagged = learning_audit(methods, rule)
+    lines = ["# posereg report", "", "## Summary", "", *summary_section(methods, units, rule, flagged), "",
+             "## Learning audit", "",
+             "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
+             f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
+             f"(`mean`: the training split's mean pose for every test image). A ratio above {rule.factor:g} "
+             "flags the variant; a part chance cannot be beaten on "
+             f"(chance median rotation under {rule.min_rotation_deg:g} deg, position under "
+             f"{rule.min_position:g} {units}) does not count.", "", audit, "", "## Dataset", ""]
     lines.append(markdown_table(
         ["source", "frames", "image size", "units", "labels", "train", "test", "split"],
         [[capture["source"], capture["frames"], f"{capture['width']}x{capture['height']}", units,

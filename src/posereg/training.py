@@ -25,17 +25,19 @@ import torch
 import torch.distributed as dist
 
 from posereg import io
-from posereg.data import load_depths, load_images, pose_targets, to_input, windows
+from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
+from posereg.chance import chordal_mean_quaternion
 from posereg.models import create_model
+from posereg.models.posenet import start_at
 from posereg.params import Section
 from posereg.stage import atomic_file
 
 log = logging.getLogger("posereg.training")
 
 OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
-SCHEDULES = ("none", "exponential", "step")
+SCHEDULES = ("none", "exponential", "step", "cosine")
 DEVICES = ("auto", "cpu", "cuda")
 PRECISIONS = ("auto", "fp32", "bf16", "fp16")
 
@@ -51,9 +53,11 @@ class TrainConfig:
     lr_decay: float
     decay_steps: int
     step_epochs: int
+    warmup_steps: int
     epochs: int
     batch_size: int
     image_size: int
+    random_crop: int
     validation_fraction: float
     patience: int
     depth_weight: float
@@ -89,9 +93,11 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         lr_decay=merged.number("lr_decay", 1.0, min=0.0, max=1.0),
         decay_steps=merged.integer("decay_steps", 1, min=1),
         step_epochs=merged.integer("step_epochs", 10, min=1),
+        warmup_steps=merged.integer("warmup_steps", 0, min=0),
         epochs=merged.integer("epochs", min=1),
         batch_size=merged.integer("batch_size", min=1),
         image_size=merged.integer("image_size", min=16),
+        random_crop=merged.integer("random_crop", 0, min=0),
         validation_fraction=merged.number("validation_fraction", 0.0, min=0.0, max=0.5),
         patience=merged.integer("patience", 0, min=0),
         depth_weight=merged.number("depth_weight", 0.0, min=0.0),
@@ -191,13 +197,22 @@ def build_optimizer(params: list[dict], cfg: TrainConfig) -> torch.optim.Optimiz
     return torch.optim.RMSprop(groups, lr=cfg.lr, foreach=True)
 
 
-def learning_rate(cfg: TrainConfig, step: int, epoch: int) -> float:
-    """``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every step_epochs."""
+def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1) -> float:
+    """The learning rate of optimiser step ``step`` (0-based) in ``epoch`` of a run of ``total_steps``.
+
+    ``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every
+    step_epochs; ``cosine``: half a cosine from lr to 0 over the run. A linear warm-up over the
+    first ``warmup_steps`` multiplies any schedule: an unnormalised deep net (PoseNet with LRN)
+    trained from scratch at full rate kills most of its ReLUs in the first steps.
+    """
+    warm = min(1.0, (step + 1) / cfg.warmup_steps) if cfg.warmup_steps else 1.0
     if cfg.lr_schedule == "exponential":
-        return cfg.lr * cfg.lr_decay ** (step / cfg.decay_steps)
+        return warm * cfg.lr * cfg.lr_decay ** (step / cfg.decay_steps)
     if cfg.lr_schedule == "step":
-        return cfg.lr * cfg.lr_decay ** (epoch // cfg.step_epochs)
-    return cfg.lr
+        return warm * cfg.lr * cfg.lr_decay ** (epoch // cfg.step_epochs)
+    if cfg.lr_schedule == "cosine":
+        return warm * cfg.lr * 0.5 * (1 + math.cos(math.pi * min(step, total_steps) / max(total_steps, 1)))
+    return warm * cfg.lr
 
 
 @dataclass
@@ -265,7 +280,12 @@ class Trainer:
         train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
         self.train_samples, self.val_samples = samples[train_s], samples[val_s]
         train_rows = np.unique(self.train_samples)
-        self.loss = PoseLoss(cfg.loss, cfg.beta, data.targets[train_rows], data.reprojection).to(self.device)
+        # Every pose head starts at the training split's mean pose (the chance prediction).
+        train_targets = data.targets[train_rows]
+        mean_pose = torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(
+            chordal_mean_quaternion(train_targets[:, 3:].double().numpy())).float()])
+        start_at(self.model, mean_pose)
+        self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection).to(self.device)
         loss_params = list(self.loss.parameters())
         self.optimizer = build_optimizer(
             [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),
@@ -275,17 +295,24 @@ class Trainer:
         self.epoch, self.step, self.history = 0, 0, []
         self.best = (math.inf, None, 0)  # (validation loss, weights, epoch)
 
-    def batch(self, samples: np.ndarray):
+    def batch(self, samples: np.ndarray, train: bool = True):
+        """Inputs, targets and depth of ``samples``; random crops for training, centre crops otherwise."""
         idx = torch.from_numpy(samples)
-        x = to_input(self.data.images[idx]).to(self.device)
+        images = self.data.images[idx]  # (B, T, C, H, W) uint8
+        depth = self.data.depth[idx[:, 0]] if self.wants_depth else None
+        size = self.cfg.image_size
+        if self.cfg.random_crop and train:
+            images, depth = random_crops(images, size, self.generator, depth)
+        elif self.cfg.random_crop:
+            images, depth = centre_crop(images, size), None if depth is None else centre_crop(depth, size)
+        x = to_input(images).to(self.device)
         if self.window == 1:
             x = x[:, 0].contiguous(memory_format=self.memory_format)
         y = self.data.targets[idx].to(self.device)
-        depth = self.data.depth[idx[:, 0]].to(self.device) if self.wants_depth else None
-        return idx, x, y, depth
+        return idx, x, y, None if depth is None else depth.to(self.device)
 
-    def losses(self, samples: np.ndarray) -> tuple[torch.Tensor, dict]:
-        idx, x, y, depth = self.batch(samples)
+    def losses(self, samples: np.ndarray, train: bool = True) -> tuple[torch.Tensor, dict]:
+        idx, x, y, depth = self.batch(samples, train)
         with torch.autocast(self.device.type, dtype=self.dtype or torch.float32, enabled=self.dtype is not None):
             out = self.forward(x)
         total, parts = self.loss(out["pose"], y, idx.to(self.device))
@@ -300,22 +327,30 @@ class Trainer:
     @torch.no_grad()
     def validate(self) -> float:
         self.model.eval()
-        vals = [self.losses(self.val_samples[s : s + self.cfg.batch_size])[0].item()
+        vals = [self.losses(self.val_samples[s : s + self.cfg.batch_size], train=False)[0].item()
                 for s in range(0, len(self.val_samples), self.cfg.batch_size)]
         return float(np.mean(vals))
+
+    def batches(self, order: np.ndarray) -> list[np.ndarray]:
+        """One epoch's batches of sample positions; BatchNorm cannot train on a batch of one, so such a remainder is dropped."""
+        batches = [order[s : s + self.cfg.batch_size] for s in range(0, len(order), self.cfg.batch_size)]
+        if len(batches) > 1 and len(batches[-1]) == 1:
+            batches.pop()
+        return batches
+
+    @property
+    def total_steps(self) -> int:
+        return self.cfg.epochs * len(self.batches(np.arange(len(self.train_samples))))
 
     def run_epoch(self) -> dict:
         self.model.train()
         n = len(self.train_samples)
         order = torch.randperm(n, generator=self.generator).numpy()
-        # BatchNorm cannot train on a batch of one; drop such a remainder batch.
-        batches = [order[s : s + self.cfg.batch_size] for s in range(0, n, self.cfg.batch_size)]
-        if len(batches) > 1 and len(batches[-1]) == 1:
-            batches.pop()
+        batches = self.batches(order)
         totals, parts_sum = [], {}
         for b in batches:
             for group in self.optimizer.param_groups:
-                group["lr"] = learning_rate(self.cfg, self.step, self.epoch)
+                group["lr"] = learning_rate(self.cfg, self.step, self.epoch, self.total_steps)
             # Every rank draws the same global batch and trains on its own shard of it.
             loss, parts = self.losses(self.train_samples[b[self.rank :: self.world]])
             if not torch.isfinite(loss):
@@ -331,7 +366,7 @@ class Trainer:
             for k, v in parts.items():
                 parts_sum.setdefault(k, []).append(v)
             self.step += 1
-        row = {"train/loss": float(np.mean(totals)), "train/lr": learning_rate(self.cfg, self.step, self.epoch)}
+        row = {"train/loss": float(np.mean(totals)), "train/lr": learning_rate(self.cfg, self.step - 1, self.epoch, self.total_steps)}
         row.update({f"train/{k}": float(np.mean(v)) for k, v in parts_sum.items()})
         if len(self.val_samples):
             row["val/loss"] = self.validate()
@@ -414,12 +449,12 @@ def prepare_data(table, frames_dir: Path, labels_dir: Path, stats: dict, cfg: Tr
     """Decode the training rows once: images, targets, sequences and, when asked for, depth and SfM points."""
     names = table["image"].tolist()
     data = TrainData(
-        images=load_images(frames_dir / "frames", names, cfg.image_size),
+        images=load_images(frames_dir / "frames", names, cfg.image_size + cfg.random_crop),
         targets=pose_targets(table),
         groups=table["sequence"].to_numpy(),
     )
     if cfg.depth_weight > 0 and (frames_dir / "depth").is_dir():
-        data.depth = load_depths(frames_dir / "depth", names, cfg.image_size, cfg.depth_max_mm)
+        data.depth = load_depths(frames_dir / "depth", names, cfg.image_size + cfg.random_crop, cfg.depth_max_mm)
     if cfg.loss == "reprojection":
         from posereg.sfm import observed_points
 

@@ -11,6 +11,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from posereg.data import normalize_unit
 from posereg.errors import PoseregError
 
 
@@ -49,7 +50,7 @@ def maximize_activation(
     try:
         for step in range(steps):
             dx, dy = (int(v) for v in torch.randint(-2, 3, (2,), generator=g))
-            model(torch.roll(x, shifts=(dy, dx), dims=(2, 3)))
+            model(normalize_unit(torch.roll(x, shifts=(dy, dx), dims=(2, 3))))
             loss = -_activation(captured["out"], channel) + l2 * (x - 0.5).square().sum()
             opt.zero_grad()
             loss.backward()

@@ -7,6 +7,13 @@ regresses the pose of every frame. The PoseNet encoder is shared with
 :mod:`posereg.models.posenet` (same module names, so PoseNet weights load into it); the
 auxiliary heads are not used. Each window of ``sequence_window`` frames starts from a zero
 LSTM state.
+
+Two additions the seed does not have, the same two SpaceYNet v2 needs (see
+:mod:`posereg.models.spaceynet`): a LayerNorm on the feature vectors before LSTM₁
+(``lstm_layer_norm``), and PyTorch's default init for the pose layer instead of PoseNet's
+near-zero one. Measured without them (300-frame room, 64 px, 10 epochs): the unnormalised ReLU
+features saturate the LSTM gates and the near-zero head cannot scale LSTM₂'s output (bounded by
+1) up to the standardised targets, so the network stays near the mean pose.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ class ContextualNetConfig:
     feature_dim: int = 2048
     sequence_window: int = 4
     lstm_sizes: tuple[int, ...] = (512, 50)
+    lstm_layer_norm: bool = True
 
     def __post_init__(self):
         validate_backbone(self.norm, self.dropout, self.in_channels, self.feature_dim)
@@ -40,6 +48,8 @@ class ContextualNetConfig:
         self.lstm_sizes = tuple(self.lstm_sizes)
         if not self.lstm_sizes or any(isinstance(n, bool) or not isinstance(n, int) or n < 1 for n in self.lstm_sizes):
             raise PoseregError(f"lstm_sizes: expected a list of integers >= 1, got {list(self.lstm_sizes)!r}")
+        if not isinstance(self.lstm_layer_norm, bool):
+            raise PoseregError(f"lstm_layer_norm: expected true or false, got {self.lstm_layer_norm!r}")
 
 
 class ContextualNet(nn.Module):
@@ -52,17 +62,18 @@ class ContextualNet(nn.Module):
         self.sequence_window = cfg.sequence_window
         self.encoder = PoseNetEncoder(cfg.norm, cfg.in_channels, cfg.feature_dim)
         self.dropout = nn.Dropout(cfg.dropout)
+        self.lstm_norm = nn.LayerNorm(cfg.feature_dim) if cfg.lstm_layer_norm else nn.Identity()
         sizes = (cfg.feature_dim, *cfg.lstm_sizes)
         # Separate layers rather than nn.LSTM(num_layers=2): the seed's layers differ in width.
         self.lstms = nn.ModuleList(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
-        self.head = PoseHead(sizes[-1])
+        self.head = PoseHead(sizes[-1], small_init=False)  # see the module doc
 
     def forward(self, x: torch.Tensor) -> dict:
         if x.dim() != 5:
             raise ValueError(f"ContextualNet expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
         features = self.encoder(x.flatten(0, 1))[0]  # (B*T, 2048)
-        h = self.dropout(features).unflatten(0, (b, t))  # (B, T, 2048)
+        h = self.dropout(self.lstm_norm(features)).unflatten(0, (b, t))  # (B, T, 2048)
         for lstm in self.lstms:
             h, _ = lstm(h)  # (B, T, 512) then (B, T, 50)
         pose = self.head(h.flatten(0, 1))  # (B*T, 7)

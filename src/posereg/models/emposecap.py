@@ -38,7 +38,7 @@ import torch.nn.functional as F
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
-from posereg.models.posenet import init_weights
+from posereg.models.posenet import PoseHead, init_weights
 from posereg.params import Section
 
 POSE = 16  # entries of a 4x4 pose matrix
@@ -63,6 +63,7 @@ class EMPoseCapConfig:
     lambda_start: float = 1.0  # inverse temperature of the first iteration
     lambda_step: float = 1.0  # added after each iteration (§A.1)
     coordinate_addition: bool = True
+    head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the seed)
 
     def __post_init__(self):
         s = Section(vars(self), "emposecap")
@@ -71,8 +72,8 @@ class EMPoseCapConfig:
             s.integer(key, min=1)
         s.number("lambda_start", min=0, exclusive=True)
         s.number("lambda_step", min=0)
-        if not isinstance(self.coordinate_addition, bool):
-            raise s.fail("coordinate_addition", self.coordinate_addition, "true or false")
+        s.boolean("coordinate_addition")
+        s.boolean("head_norm")
 
 
 def weighted_mean(values: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -156,6 +157,19 @@ class ConvCaps(nn.Module):
         self.beta_u = nn.Parameter(torch.zeros(out_types))
         self.beta_a = nn.Parameter(torch.zeros(out_types))
 
+    def votes(self, m: torch.Tensor) -> torch.Tensor:
+        """V_ij = M_i W_ij: child poses (B, L, N, 4, 4) to votes (B, L, T_out, N, 16).
+
+        One batched product over the N children, (B·L·4, 4) rows by (4, T_out·4), rather than an
+        einsum that broadcasts W over B·L (whose backward summed the broadcast: 4x slower per step).
+        """
+        b, l, n = m.shape[:3]
+        c = self.out_types
+        rows = m.permute(2, 0, 1, 3, 4).reshape(n, b * l * 4, 4)  # (N, B·L·x, y)
+        w = self.transforms.permute(0, 2, 1, 3).reshape(n, 4, c * 4)  # (N, y, C·z)
+        v = torch.bmm(rows, w).view(n, b, l, 4, c, 4)  # (N, B, L, x, C, z)
+        return v.permute(1, 2, 4, 0, 3, 5).reshape(b, l, c, n, POSE)
+
     def forward(self, pose: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, _, h, w = act.shape
         k, s, t_in = self.kernel, self.stride, self.in_types
@@ -165,7 +179,7 @@ class ConvCaps(nn.Module):
         m = m.permute(0, 4, 3, 1, 2).reshape(b, oh * ow, k * k * t_in, 4, 4)  # (B, L, N, 4, 4)
         a = F.unfold(act, k, stride=s).view(b, t_in, k * k, oh * ow)  # (B, T_in, kk, L)
         a = a.permute(0, 3, 2, 1).reshape(b, oh * ow, k * k * t_in)  # (B, L, N)
-        votes = torch.einsum("blnxy,ncyz->blcnxz", m, self.transforms).flatten(-2)  # (B, L, T_out, N, 16)
+        votes = self.votes(m)  # (B, L, T_out, N, 16)
         mu, a_out = em_routing(votes, a, self.beta_u, self.beta_a, self.cfg.routing_iterations,
                                self.cfg.lambda_start, self.cfg.lambda_step)  # (B, L, T_out, 16), (B, L, T_out)
         pose = mu.permute(0, 2, 3, 1).reshape(b, self.out_types * POSE, oh, ow)  # (B, T_out*16, H', W')
@@ -211,7 +225,8 @@ class EMPoseCap(nn.Module):
         self.convcaps1 = ConvCaps(cfg.primary_types, cfg.convcaps1_types, CAPS_KERNEL, 2, cfg)
         self.convcaps2 = ConvCaps(cfg.convcaps1_types, cfg.convcaps2_types, CAPS_KERNEL, 1, cfg)
         self.pose_capsule = PoseCapsule(cfg.convcaps2_types, cfg.coordinate_addition)
-        self.head = nn.Linear(POSE, 7)
+        self.head_norm = nn.BatchNorm1d(POSE) if cfg.head_norm else nn.Identity()
+        self.head = PoseHead(POSE, small_init=False)  # the 16 pose entries to position 3 + quaternion 4
         init_weights(self)
 
     def forward(self, x: torch.Tensor) -> dict:
@@ -227,7 +242,7 @@ class EMPoseCap(nn.Module):
             pose, act = self.convcaps1(pose, act)  # (B, C*16, 11, 11), (B, C, 11, 11) at 48 px
             pose, act = self.convcaps2(pose, act)  # (B, D*16, 9, 9), (B, D, 9, 9)
             capsule = self.pose_capsule(pose, act)  # (B, 16): the final capsule's pose matrix
-            return {"pose": self.head(capsule)}  # (B, 7)
+            return {"pose": self.head(self.head_norm(capsule))}  # (B, 7)
 
 
 @register_model

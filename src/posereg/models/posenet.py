@@ -168,18 +168,39 @@ class GoogLeNet(nn.Module):
 
 
 class PoseHead(nn.Module):
-    """Linear position (3) and quaternion (4) regressors, concatenated to a (B, 7) pose."""
+    """Linear position (3) and quaternion (4) regressors, concatenated to a (B, 7) pose.
 
-    def __init__(self, in_features: int):
+    ``small_init``: weights ~ N(0, POSE_INIT_STD) (PoseNet's heads, fed 1024-2048 large ReLU
+    features); otherwise PyTorch's default init, which heads on few or bounded features (an LSTM's
+    50 outputs, a capsule's 16 entries) need to pass any gradient back. Biases start at zero; the
+    trainer moves them to the training split's mean pose (:meth:`start_at`).
+    """
+
+    def __init__(self, in_features: int, small_init: bool = True):
         super().__init__()
+        self.small_init = small_init
         self.position = nn.Linear(in_features, 3)
         self.orientation = nn.Linear(in_features, 4)
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
         for fc in (self.position, self.orientation):
-            nn.init.normal_(fc.weight, std=POSE_INIT_STD)
+            if self.small_init:
+                nn.init.normal_(fc.weight, std=POSE_INIT_STD)
+            else:
+                fc.reset_parameters()
             nn.init.zeros_(fc.bias)
+
+    @torch.no_grad()
+    def start_at(self, pose: torch.Tensor) -> None:
+        """Make the head's output, before any training, ``pose`` (7,) plus what the weights add.
+
+        A zero quaternion output has no rotation at all (its error is arbitrary), and a head
+        whose bias must travel to the mean quaternion under Adam's per-step bound takes hundreds
+        of steps to get there; starting at the mean pose, the network learns the residual.
+        """
+        self.position.bias.copy_(pose[:3])
+        self.orientation.bias.copy_(pose[3:])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([self.position(x), self.orientation(x)], dim=1)
@@ -238,6 +259,14 @@ def init_weights(module: nn.Module) -> None:
     for m in module.modules():
         if isinstance(m, PoseHead):
             m.reset_parameters()
+
+
+def start_at(model: nn.Module, pose: torch.Tensor) -> int:
+    """:meth:`PoseHead.start_at` on every pose head of ``model``; returns how many it found."""
+    heads = [m for m in model.modules() if isinstance(m, PoseHead)]
+    for head in heads:
+        head.start_at(pose.to(head.position.bias))
+    return len(heads)
 
 
 class PoseNet(nn.Module):

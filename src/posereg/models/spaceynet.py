@@ -21,7 +21,11 @@ Where the seed is silent or cannot be followed literally, we chose:
 - widths: "U-Net with less than half neurons number"; ``base_width`` 32 halves U-Net's
   64..1024 to 32..512 (half the filters and a quarter of U-Net's parameters in the depth path).
 - dropout inside the encoder and decoder partitions: the seed gives one rate, 30% (§4.3), so
-  ``dropout`` serves every dropout layer.
+  ``dropout`` serves every dropout layer unless ``partition_dropout`` sets the partitions' own.
+  Measured (240-frame room, 64 px, 120 Adam steps): with 30% after every partition's first conv
+  the 48 unnormalised layers pass almost no signal (median position error 0.94x the chance
+  baseline's, rotation 0.98x); with ``partition_dropout: 0`` and the head's 30% kept, 0.30x and
+  0.16x. The CPU default in params.yaml sets 0; the seed's protocol keeps 0.3.
 - the transposed convolutions halve the channels and have no activation (U-Net's up-convolution);
   the seed's 43 convolutions do not count them.
 - the pose path branches off the fifth encoder partition (after all ten shared convolutions),
@@ -79,14 +83,18 @@ class SpaceYNetConfig:
     in_channels: int = 3
     base_width: int = SEED_BASE_WIDTH
     dropout: float = 0.3
+    partition_dropout: float | None = None  # None: ``dropout``, as the seed gives one rate for all
 
     def __post_init__(self):
         keys = Section(asdict(self), self.arch)
         keys.integer("in_channels", min=1)
         keys.integer("base_width", min=1)
-        d = self.dropout
-        if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0 <= d < 1:
-            raise keys.fail("dropout", d, "a number in [0, 1)")
+        if self.partition_dropout is None:
+            self.partition_dropout = self.dropout
+        for key in ("dropout", "partition_dropout"):
+            d = getattr(self, key)
+            if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0 <= d < 1:
+                raise keys.fail(key, d, "a number in [0, 1)")
 
 
 @dataclass
@@ -142,15 +150,15 @@ class SpaceYNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         w = [cfg.base_width * 2**k for k in range(5)]  # 32, 64, 128, 256, 512 at the seed's width
-        self.down1 = Partition(cfg.in_channels, w[0], cfg.dropout)
-        self.down2 = Partition(w[0], w[1], cfg.dropout)
-        self.down3 = Partition(w[1], w[2], cfg.dropout)
-        self.down4 = Partition(w[2], w[3], cfg.dropout)
-        self.bottom = Partition(w[3], w[4], cfg.dropout)
-        self.up4 = UpPartition(w[4], w[3], cfg.dropout)
-        self.up3 = UpPartition(w[3], w[2], cfg.dropout)
-        self.up2 = UpPartition(w[2], w[1], cfg.dropout)
-        self.up1 = UpPartition(w[1], w[0], cfg.dropout)
+        self.down1 = Partition(cfg.in_channels, w[0], cfg.partition_dropout)
+        self.down2 = Partition(w[0], w[1], cfg.partition_dropout)
+        self.down3 = Partition(w[1], w[2], cfg.partition_dropout)
+        self.down4 = Partition(w[2], w[3], cfg.partition_dropout)
+        self.bottom = Partition(w[3], w[4], cfg.partition_dropout)
+        self.up4 = UpPartition(w[4], w[3], cfg.partition_dropout)
+        self.up3 = UpPartition(w[3], w[2], cfg.partition_dropout)
+        self.up2 = UpPartition(w[2], w[1], cfg.partition_dropout)
+        self.up1 = UpPartition(w[1], w[0], cfg.partition_dropout)
         self.depth_out = nn.Conv2d(w[0], 1, 1)
 
         modules, channels = [], w[4]
@@ -170,14 +178,11 @@ class SpaceYNet(nn.Module):
             self.lstms.extend(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
             head_features = sizes[-1]
             self.lstm_norm = nn.LayerNorm(channels) if cfg.lstm_layer_norm else nn.Identity()
-        self.head = PoseHead(head_features)
-        init_weights(self)  # He init for the ReLU convs; the pose head gets its near-zero init
-        if self.lstms:
-            # The LSTM's output is bounded by 1, so a near-zero head can only reach the targets
-            # by saturating the LSTM, which then gives every image the same output; the default
-            # init (|w| < 1/sqrt(50)) lets the head scale the output itself.
-            for fc in (self.head.position, self.head.orientation):
-                fc.reset_parameters()
+        # The LSTM's output is bounded by 1, so a near-zero head can only reach the targets by
+        # saturating the LSTM, which then gives every image the same output; the default init
+        # (|w| < 1/sqrt(50)) lets the head scale the output itself.
+        self.head = PoseHead(head_features, small_init=not self.lstms)
+        init_weights(self)  # He init for the ReLU convs; the pose head keeps its own init
 
     def forward(self, x: torch.Tensor) -> dict:
         h, w = x.shape[-2:]
