@@ -154,7 +154,9 @@ models:
     primary_types: 8       # Table A.1: 32
     convcaps1_types: 8
     convcaps2_types: 8
-    image_size: 32
+    image_size: 24         # 4.6x fewer routed votes than 48 px; EM routing dominates its step
+    lr: 0.01               # Table A.2: 0.001; at 1e-3 it stays at chance for the CPU budget (README)
+    epochs: 16
 
 localize:                  # structure-based baseline (hloc-like): map from training images only
   min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)
