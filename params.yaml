@@ -9,7 +9,7 @@ capture:
   seed: 0
   # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
-  frames: 240              # 2.1 loops of the room; more views at a lower resolution than SfM needs
+  frames: 200              # 1.7 loops of the room: more views, at a lower resolution, than the old 80 at 320x240
   width: 160
   height: 120
   fov_deg: 70.0
@@ -69,7 +69,7 @@ train:
   decay_steps: 1000
   step_epochs: 10
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
-  epochs: 20
+  epochs: 12
   batch_size: 32
   image_size: 64           # network input, square
   random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop
@@ -104,15 +104,15 @@ models:
     arch: posenet
     norm: batch
     loss: scaled_l1
-  posenet_bn_large:        # the larger input (seed: 512 vs 256, 2x; here 1.5x the default)
+  posenet_bn_large:        # the larger input (seed: 512 vs 256, 2x the side; here 1.25x, 80 vs 64 px, for the CPU budget)
     arch: posenet
     norm: batch
-    image_size: 96
+    image_size: 80
   posenet_bn_l1_large:
     arch: posenet
     norm: batch
     loss: l1
-    image_size: 96
+    image_size: 80
   posenet_bn_nodropout:
     arch: posenet
     norm: batch
@@ -122,18 +122,20 @@ models:
     arch: contextualnet
     norm: batch
     sequence_window: 3
-    epochs: 10             # three frames a sample: half the epochs of the single-image rows
+    epochs: 6              # three frames a sample: half the epochs of the single-image rows
   spaceynet_v1:            # U-Net depth path + inception pose path, loss = Eq 4.3 + alpha Eq 4.2 (§4.3)
     arch: spaceynet_v1
     base_width: 8          # the seed's widths are base_width 32
     partition_dropout: 0.0 # the seed's 30% in every partition stops the unnormalised encoder learning (README)
     depth_weight: 1.0
+    epochs: 20             # about 3x cheaper a step than PoseNet
   spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
     arch: spaceynet_v2
     base_width: 8
     lstm_hidden: [128, 50]
     partition_dropout: 0.0
     depth_weight: 1.0
+    epochs: 20
   # Seed 002
   posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
     arch: posecap

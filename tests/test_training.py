@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from posereg.data import to_input
 from posereg.errors import PoseregError
 from posereg.training import TrainData, Trainer, learning_rate, resolve_variant
 
@@ -52,6 +53,14 @@ def test_schedules():
     assert learning_rate(exp, 20, 0) == pytest.approx(0.025)
     step = replace(cfg, lr_schedule="step", lr=0.1, lr_decay=0.1, step_epochs=2)
     assert [learning_rate(step, 0, e) for e in (0, 1, 2, 4)] == pytest.approx([0.1, 0.1, 0.01, 0.001])
+    # cosine over 100 steps: lr at the start, half at the middle, 0 at the end; cos(pi/4) at a quarter
+    cos = replace(cfg, lr_schedule="cosine", lr=0.2)
+    assert [learning_rate(cos, t, 0, 100) for t in (0, 25, 50, 100)] == pytest.approx(
+        [0.2, 0.1 * (1 + 2**-0.5), 0.1, 0.0])
+    # warm-up multiplies any schedule by (step + 1) / warmup_steps until it reaches 1
+    warm = replace(cfg, lr_schedule="none", lr=0.2, warmup_steps=4)
+    assert [learning_rate(warm, t, 0) for t in (0, 1, 3, 10)] == pytest.approx([0.05, 0.1, 0.2, 0.2])
+    assert learning_rate(replace(cos, warmup_steps=4), 1, 0, 100) == pytest.approx(0.5 * 0.1 * (1 + np.cos(np.pi / 100)))
 
 
 def tiny_data(n=12, seed=0) -> TrainData:
@@ -128,3 +137,52 @@ def test_nan_loss_stops_with_a_clear_error():
     trainer = Trainer("posenet", {"norm": "batch"}, resolve_variant(PARAMS, "a")[2], data, seed=0, variant="a")
     with pytest.raises(PoseregError, match=r"train@a: loss became nan at epoch 1"):
         trainer.fit()
+
+
+def test_pose_heads_start_at_the_training_mean_pose():
+    data = tiny_data()
+    data.targets[:, :3] += torch.tensor([5.0, -3.0, 2.0])  # far from the zero a fresh head outputs
+    trainer = Trainer("posenet", {"norm": "batch"}, resolve_variant(PARAMS, "a")[2], data, seed=0, variant="a")
+    trainer.model.eval()
+    with torch.no_grad():
+        out = trainer.model(to_input(data.images[:4]).contiguous(memory_format=torch.channels_last))
+    q = data.targets[:, 3:].double().numpy()
+    top = np.linalg.eigh(q.T @ q)[1][:, -1]  # the chordal mean, up to sign
+    for pose in [out["pose"], *(aux for _, aux in out["aux"])]:
+        assert pose[:, :3].numpy() == pytest.approx(data.targets[:, :3].mean(0).expand(4, 3).numpy(), abs=0.3)
+        got = torch.nn.functional.normalize(pose[:, 3:].double(), dim=1).numpy()
+        assert np.abs(got @ top) == pytest.approx(np.ones(4), abs=0.01)  # a zero-bias head: about 0.5
+
+
+def test_random_crops_train_and_centre_crops_test():
+    data = tiny_data()  # 32 px images
+    cfg = replace(resolve_variant(PARAMS, "a")[2], image_size=24, random_crop=8)
+    trainer = Trainer("posenet", {"norm": "batch"}, cfg, data, seed=0, variant="a")
+    rows = trainer.train_samples[:6]
+    _, x, _, _ = trainer.batch(rows, train=True)
+    _, x_test, _, _ = trainer.batch(rows, train=False)
+    assert x.shape[-2:] == x_test.shape[-2:] == (24, 24)
+    full = to_input(data.images[rows[:, 0]])
+    assert torch.equal(x_test, full[..., 4:28, 4:28])
+    # each training image is some 24 x 24 window of its 32 x 32 original, not all the centre one
+    found = [[(t, l) for t in range(9) for l in range(9) if torch.equal(x[i], full[i, :, t : t + 24, l : l + 24])]
+             for i in range(len(rows))]
+    assert all(found) and any(f != [(4, 4)] for f in found)
+
+
+def test_pixels_enter_centred_and_a_model_file_records_how(tmp_path):
+    from posereg.data import PIXELS
+    from posereg.inference import load_checkpoint
+    from posereg.training import checkpoint
+
+    x = to_input(torch.tensor([[0, 64, 128, 255]], dtype=torch.uint8))
+    assert x.numpy()[0] == pytest.approx([(v / 255 - 0.5) / 0.25 for v in (0, 64, 128, 255)], abs=1e-6)
+    arch, options, cfg = resolve_variant(PARAMS, "a")
+    model = Trainer(arch, options, cfg, tiny_data(), seed=0, variant="a").model
+    extra = {"in_channels": 3, "image_size": 32, "stats": {}, "pixels": PIXELS}
+    torch.save(checkpoint(model, "a", arch, options, cfg, extra), tmp_path / "ok.pt")
+    assert load_checkpoint(tmp_path / "ok.pt", "a")[1]["pixels"] == PIXELS
+    # a model trained on [0, 1] pixels (before centring) would predict garbage: refused, by name
+    torch.save(checkpoint(model, "a", arch, options, cfg, {**extra, "pixels": None}), tmp_path / "old.pt")
+    with pytest.raises(PoseregError, match=r"old.pt: trained on pixels scaled as"):
+        load_checkpoint(tmp_path / "old.pt", "a")
