@@ -130,6 +130,7 @@ stages:
         - src/posereg/io.py
         - src/posereg/losses.py
         - src/posereg/metrics.py
+        - src/posereg/stats.py
         - src/posereg/models
         - src/posereg/params.py
         - src/posereg/poses.py
@@ -160,6 +161,7 @@ stages:
       - src/posereg/geometry.py
       - src/posereg/io.py
       - src/posereg/metrics.py
+      - src/posereg/stats.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -188,6 +190,7 @@ stages:
       - src/posereg/geometry.py
       - src/posereg/io.py
       - src/posereg/metrics.py
+      - src/posereg/stats.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -217,6 +220,7 @@ stages:
       - src/posereg/geometry.py
       - src/posereg/io.py
       - src/posereg/metrics.py
+      - src/posereg/stats.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -247,10 +251,12 @@ stages:
       - src/posereg/io.py
       - src/posereg/losses.py
       - src/posereg/metrics.py
+      - src/posereg/stats.py
       - src/posereg/models
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/report.py
+      - src/posereg/claims.py
       - src/posereg/stage.py
       - src/posereg/visualize.py
       - data/raw/capture.json

@@ -87,3 +87,17 @@ def test_viewing_sphere_errors_by_hand():
     s = score(pd.DataFrame([row]), [(0.5, 5.0)], "m", sphere_target=[0, 0, 0])
     assert s["azimuth_error_deg_mean"] == pytest.approx(20)
     assert s["elevation_error_deg_median"] == pytest.approx(10)
+
+
+def test_medians_and_within_figures_carry_bootstrap_intervals():
+    from posereg.metrics import summarize
+
+    rng = np.random.default_rng(0)
+    pos = rng.exponential(1.0, 100)
+    rot = np.where(np.arange(100) < 30, 1.0, 50.0)  # 30 % inside 10 degrees
+    out = summarize(pos, rot, [(None, 10.0)], "m")
+    assert out["position_error_median_ci_low"] < out["position_error_median"] < out["position_error_median_ci_high"]
+    # the percentile bootstrap of a proportion of 0.3 over 100 images: about 30 +- 1.96 * sqrt(.3 * .7 / 100)
+    assert out["within_10deg"] == 30.0
+    assert 19 <= out["within_10deg_ci_low"] <= 24 and 36 <= out["within_10deg_ci_high"] <= 41
+    assert out["rotation_error_deg_median_ci_low"] == out["rotation_error_deg_median_ci_high"] == 50.0

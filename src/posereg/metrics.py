@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from posereg import stats
 from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, rotation_error_deg
 from posereg.io import POSE_COLUMNS
+
+BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
@@ -28,6 +31,8 @@ def threshold_name(position: float | None, angle: float | None, unit: str) -> st
 def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: str) -> dict:
     """Means, medians, percentiles and % of images within each (position, angle) threshold pair.
 
+    Each median and each % within has a 95 % percentile-bootstrap interval over the test images
+    (``<key>_ci_low``, ``<key>_ci_high``; :func:`posereg.stats.bootstrap_ci`, fixed resampling seed).
     A failed image carries an infinite (or NaN) error: it counts as outside every threshold.
     """
     pos_err = np.where(np.isfinite(pos_err), pos_err, np.inf)
@@ -40,14 +45,23 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: 
             with np.errstate(invalid="ignore"):  # inf - inf while interpolating between failures
                 value = float(np.percentile(err, p))
             out[key] = np.inf if np.isnan(value) else value
+        _interval(out, f"{name}_median", err, "median")
     for position, angle in thresholds:
         ok = np.ones(len(pos_err), dtype=bool)
         if position is not None:
             ok &= pos_err <= position
         if angle is not None:
             ok &= rot_err <= angle
-        out[threshold_name(position, angle, unit)] = 100.0 * float(np.mean(ok))
+        name = threshold_name(position, angle, unit)
+        out[name] = 100.0 * float(np.mean(ok))
+        _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))  # % of images inside both bounds
     return out
+
+
+def _interval(out: dict, key: str, values: np.ndarray, statistic) -> None:
+    if len(values):
+        out[f"{key}_ci_low"], out[f"{key}_ci_high"] = stats.bootstrap_ci(
+            values, statistic, n_resamples=BOOTSTRAP_RESAMPLES, seed=0)
 
 
 def pose_errors(pred_pos, pred_q, ref_pos, ref_q) -> tuple[np.ndarray, np.ndarray]:

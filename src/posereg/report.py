@@ -23,6 +23,7 @@ import pandas as pd
 import yaml
 
 from posereg import io
+from posereg.claims import evaluate_claim, parse_claims
 from posereg.data import load_images
 from posereg.errors import PoseregError
 from posereg.metrics import AXES, axis_errors, head_to_head, read_thresholds, threshold_name
@@ -178,7 +179,13 @@ def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[s
     return markdown_table(header, rows), flagged
 
 
-def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str]) -> list[str]:
+def _with_interval(metrics: dict, key: str) -> str:
+    low, high = metrics.get(f"{key}_ci_low"), metrics.get(f"{key}_ci_high")
+    return fmt(metrics.get(key)) + (f" [{fmt(low)}, {fmt(high)}]" if low is not None else "")
+
+
+def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str],
+                    verdicts: dict[str, int]) -> list[str]:
     """The report's first screen: the best variant per headline metric, the baselines for scale, what did not learn."""
     variants = [m for m in methods if m.kind == "variant"]
     lines = []
@@ -187,10 +194,14 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
                        ("rotation_error_deg_median", "median rotation error (deg)")):
         finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
         best = min(finite, key=lambda m: m.metrics[key], default=None)
-        rows.append([label, f"{best.name}: {fmt(best.metrics[key])}" if best else None,
-                     *[next((fmt(b.metrics.get(key)) for b in methods if b.name == name), None)
+        rows.append([label, f"{best.name}: {_with_interval(best.metrics, key)}" if best else None,
+                     *[next((_with_interval(b.metrics, key) for b in methods if b.name == name), None)
                        for name in (CHANCE, "retrieve", "localize")]])
     lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
+    lines += ["", "Medians over the test images with 95 % bootstrap intervals over those images (one training seed)."]
+    if verdicts:
+        lines += ["", "Claims of the seeds on this run: " + ", ".join(
+            f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
     lines.append("")
     n = len(variants)
     if not any(m.name == CHANCE for m in methods):
@@ -202,6 +213,33 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
         lines.append(f"All {n} variants learned: every median error counted is at most {rule.factor:g}x the "
                      "chance baseline's (Learning audit).")
     return lines
+
+
+def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, int]]:
+    """``report.claims`` judged on this run: paired differences with 95 % intervals, tests, verdicts.
+
+    Returns the markdown (table, then any claims skipped because a method is not in this run) and the
+    verdict counts.
+    """
+    entries = Section.of(params, "report").get("claims", [])
+    if not isinstance(entries, list):
+        raise PoseregError(f"report.claims: expected a list of claims, got {entries!r}")
+    present = {m.name for m in methods}
+    run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
+    skipped = [e for e in entries if e not in run]
+    rows, counts = [], {}
+    predictions = {m.name: [m.predictions] for m in methods}
+    for claim in parse_claims(run, present):
+        r = evaluate_claim(claim, predictions)
+        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
+        rows.append([f"{claim.a} better than {claim.b}", claim.metric, claim.source, r["difference"],
+                     f"[{fmt(r['low'])}, {fmt(r['high'])}]", r["p_value"], r["test"], f"**{r['verdict']}**"])
+    parts = [markdown_table(["claim", "metric", "source", "difference a − b", "95 % interval", "p", "test",
+                             "verdict"], rows) if rows else "No claims in `report.claims`."]
+    if skipped:
+        names = ", ".join(f"{e.get('a')} vs {e.get('b')}" if isinstance(e, dict) else repr(e) for e in skipped)
+        parts += ["", f"Skipped (a method is not in this run): {names}."]
+    return "\n".join(parts), counts
 
 
 def head_to_head_tables(methods: list[Method]) -> str:
@@ -339,7 +377,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     within = [threshold_name(p, a, units) for p, a in read_thresholds(Section.of(params, "evaluate"), units)]
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
-    lines = ["# posereg report", "", "## Summary", "", *summary_section(methods, units, rule, flagged), "",
+    claims, verdicts = claims_table(params, methods)
+    lines = ["# posereg report", "", "## Summary", "", *summary_section(methods, units, rule, flagged, verdicts), "",
              "## Learning audit", "",
              "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
              f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
@@ -376,6 +415,13 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
               "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
               f"({units}; yaw in degrees).", "", extra_table(methods), "",
+              "## Claims", "",
+              "Each claim of the seeds (`report.claims`) as a paired comparison on the same test images: the "
+              "difference of the metric (a − b; negative means a is better, as claimed), its 95 % paired bootstrap "
+              "interval, and a Wilcoxon signed-rank test over the images (a paired t-test over seeds when both "
+              "methods have several). Verdict: **supported** (interval below 0 and p < 0.05), **reversed** (above "
+              "0 and p < 0.05), **not supported** (inside the claim's equivalence margin), else **inconclusive**. "
+              "Our data are simulated, not the seeds' captures: a verdict says what holds here.", "", claims, "",
               "## Head to head", "", head_to_head_tables(methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
     lines += ["## Lineage", "", lineage(root, params, methods)]
