@@ -257,6 +257,8 @@ stages:
       - src/posereg/poses.py
       - src/posereg/report.py
       - src/posereg/claims.py
+      - src/posereg/published.py
+      - src/posereg/published.yaml
       - src/posereg/stage.py
       - src/posereg/visualize.py
       - data/raw/capture.json

@@ -82,6 +82,7 @@ train:
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 0               # torch CPU threads; 0 = torch's default
   cudnn_benchmark: false   # CUDA: time cuDNN's deterministic algorithms, keep the fastest (faster; last bits may vary between runs)
+  resume_every_s: 60       # the resume state (.resume/<variant>.pt) is written after an epoch once this many seconds have passed; 0 = every epoch
 
 models:
   # Seed 000 Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)
@@ -122,7 +123,7 @@ models:
     arch: contextualnet
     norm: batch
     sequence_window: 3
-    epochs: 6              # three frames a sample: half the epochs of the single-image rows
+    epochs: 10             # three frames a sample; at 6 epochs its rotation stayed at 0.61x chance
   spaceynet_v1:            # U-Net depth path + inception pose path, loss = Eq 4.3 + alpha Eq 4.2 (§4.3)
     arch: spaceynet_v1
     base_width: 8          # the seed's widths are base_width 32

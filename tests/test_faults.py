@@ -22,7 +22,7 @@ def train_cmd(out: str, live: str) -> list[str]:
 
 def test_sigkill_mid_training_resumes_to_the_same_weights(work):
     write_split(work)
-    params = tiny_params(**{"train.epochs": 4})
+    params = tiny_params(**{"train.epochs": 4, "train.resume_every_s": 0})
     (work / "params.yaml").write_text(yaml.safe_dump(params))
     env = dict(os.environ, OMP_NUM_THREADS="1")
     subprocess.run(train_cmd("full", "live_full"), cwd=work, env=env, check=True, capture_output=True, timeout=600)

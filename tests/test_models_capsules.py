@@ -98,7 +98,7 @@ def test_posecap_scales_the_squashed_capsule():
     model = _small("posecap")
     capsule = model.net.capsule(x)
     assert (capsule.norm(dim=1) < 1).all()
-    assert torch.allclose(model(x)["pose"], 10.0 * capsule)  # the default output_scale
+    assert torch.allclose(model(x)["pose"], torch.tensor([3.0, 3, 3, 2, 2, 2, 2]) * capsule)  # the default output_scale
     seed_scales = [100, 100, 100, 1, 1, 1, 1]  # §4.1's joint net: only the position multiplied
     model = _small("posecap", output_scale=seed_scales)
     assert torch.allclose(model(x)["pose"], model.net.capsule(x) * torch.tensor(seed_scales, dtype=torch.float32))
@@ -254,4 +254,4 @@ def test_emposecap_at_table_a_1_sizes():
     assert model.convcaps1.transforms.numel() == 3 * 3 * 32 * 32 * 4 * 4  # "3x3x32x32x4x4"
     assert model.convcaps2.transforms.numel() == 3 * 3 * 32 * 32 * 4 * 4
     assert model.pose_capsule.transforms.numel() == 32 * 1 * 4 * 4  # "32x1x4x4"
-    assert _numel(model) == 316_055
+    assert _numel(model) == 316_055 + 2 * 16  # + the batch norm on the final capsule (head_norm)

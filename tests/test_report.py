@@ -51,3 +51,13 @@ def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
     text, counts = claims_table(params, methods)
     assert counts == {"supported": 1, "reversed": 1}
     assert "Skipped (a method is not in this run): a vs gone." in text
+
+
+def test_published_tables_print_with_our_numbers_beside_matching_rows():
+    from posereg.report import published_section
+
+    methods = [method("posenet_bn", 0.2, 5.0), method("mean", 1.0, 30.0, "baseline")]
+    text = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [])
+    assert "**Seed 000, Table 3.2**" in text and "**Seed 002, Table 4.5**" in text
+    row = next(line for line in text.splitlines() if line.startswith("| Batch Norm | posenet_bn |"))
+    assert row.rstrip(" |").endswith(f"{methods[0].metrics['rotation_error_deg_median']:.4g}")

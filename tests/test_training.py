@@ -14,7 +14,7 @@ PARAMS = {
     "seed": 0,
     "loss": "l2",
     "train": {"optimizer": "adam", "lr": 1e-3, "epochs": 2, "batch_size": 4, "image_size": 32,
-              "precision": "fp32", "threads": 1},
+              "precision": "fp32", "threads": 1, "resume_every_s": 0},
     "models": {"a": {"arch": "posenet", "norm": "batch"}, "b": {"arch": "posenet", "loss": "l1", "epochs": 3}},
 }
 

@@ -24,6 +24,7 @@ import yaml
 
 from posereg import io
 from posereg.claims import evaluate_claim, parse_claims
+from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
 from posereg.metrics import AXES, axis_errors, head_to_head, read_thresholds, threshold_name
@@ -242,6 +243,32 @@ def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, in
     return "\n".join(parts), counts
 
 
+def published_section(methods: list[Method], capture: dict, within: list[str]) -> str:
+    """Each result table of the seeds (``published.yaml``) with this run's numbers beside its rows.
+
+    A row whose ``variant`` is in this run gets our median errors and our % within figures (this run's
+    thresholds, in this run's units, not the seed's); the seed's data and ours are named side by side.
+    """
+    ours = {m.name: m for m in methods}
+    units = capture["units"]
+    parts = [f"Ours: the simulated `{capture['source']}` capture of this run ({capture['frames']} frames, {units}), "
+             "one training seed, sized for a CPU. Theirs: the real captures named under each table. The numbers "
+             "are set side by side to compare orderings, not values.", ""]
+    for table in load_published():
+        own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
+        rows = []
+        for row in table["rows"]:
+            m = ours.get(row["variant"]) if row["variant"] else None
+            mine = ([m.metrics.get("position_error_median"), m.metrics.get("rotation_error_deg_median"),
+                     *[m.metrics.get(k) for k in within]] if m else [None] * len(own))
+            rows.append([row["label"], row["variant"] or "–", *row["values"], *mine])
+        with_ours = any(r["variant"] in ours for r in table["rows"])
+        parts += [f"**Seed {table['seed'][:3]}, {table['table']}**: {table['caption']}. Their data: {table['data']}", "",
+                  markdown_table(["row", "posereg variant", *table["columns"], *(own if with_ours else [])],
+                                 [r if with_ours else r[: 2 + len(table["columns"])] for r in rows]), ""]
+    return "\n".join(parts)
+
+
 def head_to_head_tables(methods: list[Method]) -> str:
     errors = {m.name: method_axis_errors(m) for m in methods}
     for m in methods:  # failures lose on every axis
@@ -422,6 +449,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
               "methods have several). Verdict: **supported** (interval below 0 and p < 0.05), **reversed** (above "
               "0 and p < 0.05), **not supported** (inside the claim's equivalence margin), else **inconclusive**. "
               "Our data are simulated, not the seeds' captures: a verdict says what holds here.", "", claims, "",
+              "## Published numbers beside ours", "", published_section(methods, capture, within),
               "## Head to head", "", head_to_head_tables(methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
     lines += ["## Lineage", "", lineage(root, params, methods)]

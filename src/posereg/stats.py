@@ -35,7 +35,15 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy import stats as sps
+
+
+def _scipy_stats():
+    # Imported where a test or a t quantile is needed: scipy.stats takes 1.3-1.7 s to import, which every
+    # evaluate stage (bootstrap intervals only) would otherwise pay.
+    from scipy import stats
+
+    return stats
+
 
 # A statistic reduces one axis of an error array, like ``np.median(x, axis=1)``: ``statistic(x, axis=k)``.
 Statistic = Callable[..., np.ndarray]
@@ -168,7 +176,7 @@ def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
     mean = float(np.mean(x))
     if x.size == 1 or not np.all(np.isfinite(x)):
         return mean, math.nan, math.nan
-    half = float(sps.t.ppf(0.5 + level / 2.0, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
+    half = float(_scipy_stats().t.ppf(0.5 + level / 2.0, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
     return mean, mean - half, mean + half
 
 
@@ -193,7 +201,7 @@ def wilcoxon_p(d) -> float:
     d = d[d != 0]
     if d.size == 0:
         return 1.0
-    return float(sps.wilcoxon(d, alternative="two-sided").pvalue)
+    return float(_scipy_stats().wilcoxon(d, alternative="two-sided").pvalue)
 
 
 def paired_difference(
@@ -241,7 +249,7 @@ def paired_over_seeds(stat_a_per_seed, stat_b_per_seed, level: float = 0.95) -> 
     elif np.all(d == d[0]):
         p = 1.0 if d[0] == 0 else 0.0
     else:
-        p = float(sps.ttest_rel(a, b).pvalue)
+        p = float(_scipy_stats().ttest_rel(a, b).pvalue)
     return Paired(mean, low, high, p, int(a.size), "paired t over seeds")
 
 

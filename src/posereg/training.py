@@ -17,6 +17,7 @@ import json
 import logging
 import math
 import os
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -66,6 +67,7 @@ class TrainConfig:
     precision: str
     threads: int
     cudnn_benchmark: bool
+    resume_every_s: float
 
 
 TRAIN_KEYS = set(TrainConfig.__dataclass_fields__)
@@ -106,6 +108,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         precision=merged.choice("precision", PRECISIONS, "auto"),
         threads=merged.integer("threads", 0, min=0),
         cudnn_benchmark=merged.boolean("cudnn_benchmark", False),
+        resume_every_s=merged.number("resume_every_s", 60.0, min=0.0),
     )
     if cfg.patience and not cfg.validation_fraction:
         raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
@@ -239,9 +242,9 @@ def fingerprint(cfg: TrainConfig, arch: str, options: dict, data: TrainData, see
     """Identifies a training run: a resume state is only used for the same settings and data.
 
     ``epochs`` is left out: nothing before the last epoch depends on it, so a run may be resumed
-    with more epochs than it started with.
+    with more epochs than it started with; nor does ``resume_every_s`` change the weights.
     """
-    settings = {k: v for k, v in asdict(cfg).items() if k != "epochs"}
+    settings = {k: v for k, v in asdict(cfg).items() if k not in ("epochs", "resume_every_s")}
     h = hashlib.sha256(json.dumps([settings, arch, options, seed], sort_keys=True, default=str).encode())
     h.update(data.images.numpy().tobytes())
     h.update(data.targets.numpy().tobytes())
@@ -403,6 +406,7 @@ class Trainer:
         log.info("train %s: %s on %d samples (%d validation), %d epochs, %s, autocast %s", self.variant, self.arch,
                  len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
         stopped = False
+        saved = time.monotonic()
         while self.epoch < self.cfg.epochs and not stopped:
             row = self.run_epoch()
             self.epoch += 1
@@ -414,9 +418,13 @@ class Trainer:
             self._log(logger, row)
             log.info("train %s: epoch %d/%d %s", self.variant, self.epoch, self.cfg.epochs,
                      " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
-            if resume_path is not None and self.rank == 0:
+            # The full state is written after an epoch once resume_every_s have passed since the last
+            # write (150 MB for PoseNet: 0.7 s, a sixth of a short epoch on a CPU); a kill loses at most that.
+            due = time.monotonic() - saved >= self.cfg.resume_every_s
+            if resume_path is not None and self.rank == 0 and due:
                 with atomic_file(resume_path) as tmp:
                     torch.save({**self.state(), "fingerprint": key}, tmp)
+                saved = time.monotonic()
         if self.best[1] is not None:  # early stopping: keep the best validated weights
             self.model.load_state_dict(self.best[1])
         return self.model

@@ -8,15 +8,22 @@ routing iterations; its first three entries are the position, the last four the 
 Routing follows the seed's Fig. 2.5 (Sabour's procedure); squash (§2.3.1) keeps every capsule
 shorter than 1, so, as in §4.1, the pose capsule is multiplied by a constant, ``output_scale``.
 The seed used 360 and 90 (azimuth, elevation on small NORB) and 100 for positions in metres
-("greater than the maximum output expected"); positions here are standardised, so the default
-10 plays that role. A list of seven gives each element its own constant (the seed's joint
-Shop Facade net scaled only the position: ``[100, 100, 100, 1, 1, 1, 1]``).
+("greater than the maximum output expected"); positions here are standardised (about ±2), so the
+default is ``[3, 3, 3, 2, 2, 2, 2]``: the capsule then has length 0.5 to 0.8, where squash responds,
+and a unit quaternion stays inside its reach. A single number scales all seven (the seed's joint
+Shop Facade net scaled only the position: ``[100, 100, 100, 1, 1, 1, 1]``). Measured on the
+200-frame room, 40 epochs: all seven at 10 (the capsule under 0.25 long, in squash's flat region),
+the default run gave median errors of 0.28x / 0.37x the chance baseline's; ``[3, 3, 3, 2, 2, 2, 2]``
+gave 0.16x / 0.16x on the same frames with their ground-truth labels.
 
 ``posecap_split`` is §4.1's Caps-Pos-Net and Caps-Ori-Net (Table 4.5): two such networks, one
 with a 3-D pose capsule for the position and one with a 4-D capsule for the quaternion, each
 with its own output scale, run side by side and concatenated to the (B, 7) pose. The seed
 multiplied Caps-Pos-Net by 100 and names no constant for Caps-Ori-Net (so 1); at 1 a unit
-quaternion lies on squash's unreachable bound, hence the default 2 here.
+quaternion lies on squash's unreachable bound, hence the default 2 here. Caps-Pos-Net's default is 3:
+standardised positions within about ±2 then need capsules of length 0.2 to 0.7, where squash is
+responsive; at 10 they stay under 0.2, in its flat region near 0 (v ≈ |s| s), and generalised far
+worse (200-frame room, 40 epochs: median position error 0.63x the chance baseline's at 10, 0.21x at 3).
 
 With one pose capsule, Sabour's softmax over parent capsules makes every coupling
 coefficient 1, so the routing iterations all give the same capsule; the routing is kept as
@@ -106,7 +113,7 @@ class PoseCapConfig(CapsuleNetConfig):
     """Settings of ``posecap``: one 7-D pose capsule."""
 
     capsule_dim: int = 7  # the primary capsules' dimension: how many convolutions are stacked
-    output_scale: float | tuple[float, ...] = 10.0
+    output_scale: float | tuple[float, ...] = (3.0, 3.0, 3.0, 2.0, 2.0, 2.0, 2.0)
 
     def __post_init__(self):
         super().__post_init__()
@@ -124,7 +131,7 @@ class PoseCapConfig(CapsuleNetConfig):
 class PoseCapSplitConfig(CapsuleNetConfig):
     """Settings of ``posecap_split``: Caps-Pos-Net (3-D capsule) beside Caps-Ori-Net (4-D)."""
 
-    position_output_scale: float = 10.0
+    position_output_scale: float = 3.0
     orientation_output_scale: float = 2.0  # a unit quaternion is out of squash's reach at scale 1
 
     arch = "posecap_split"
