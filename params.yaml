@@ -158,8 +158,9 @@ models:
     convcaps1_types: 8
     convcaps2_types: 8
     image_size: 24         # 4.6x fewer routed votes than 48 px; EM routing dominates its step
+    routing_iterations: 2  # the seed ran 3 and notes many implementations do best with 2 (§A.3); a third of the cost
     lr: 0.01               # Table A.2: 0.001; at 1e-3 it stays at chance for the CPU budget (README)
-    epochs: 16
+    epochs: 24
 
 localize:                  # structure-based baseline (hloc-like): map from training images only
   min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)

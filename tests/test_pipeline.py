@@ -175,4 +175,4 @@ def test_report_numbers_match_the_metrics_files(repo):
         ratios = [metrics[k] / chance[k] for k in ("position_error_median", "rotation_error_deg_median")]
         assert row[header.index("median pos / chance")] == fmt(ratios[0]), row[0]
         counted = ratios if chance["rotation_error_deg_median"] > 2.0 else ratios[:1]
-        assert row[-1] == ("learned" if max(counted) <= 0.5 else "**AT CHANCE**"), row[0]
+        assert row[-1] == ("learned" if max(counted) <= 0.5 else "**not 2x better than chance**"), row[0]

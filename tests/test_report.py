@@ -23,7 +23,7 @@ def test_a_variant_above_half_of_chance_is_flagged():
     methods = [method("good", 0.2, 5.0), method("rot_only", 0.2, 20.0), method("mean", 1.0, 30.0, "baseline")]
     table, flagged = learning_audit(methods, rule)
     assert flagged == ["rot_only"]
-    assert "**AT CHANCE**" in table and table.count("learned") == 1
+    assert "**not 2x better than chance**" in table and table.count("learned") == 1
     lines = summary_section(methods, "m", rule, flagged, {})
     assert any("1 of 2 variants did not learn" in line and "rot_only" in line for line in lines)
 
