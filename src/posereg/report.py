@@ -174,7 +174,7 @@ def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[s
         if not ok:
             flagged.append(m.name)
         rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val, pos, rot,
-                     "learned" if ok else "**not 2x better than chance**"])
+                     "learned" if ok else f"**not {1 / rule.factor:g}x better than chance**"])
     header = ["variant", "steps", "epochs", "train loss first", "train loss last", "val loss",
               "median pos / chance", "median rot / chance", "verdict"]
     return markdown_table(header, rows), flagged

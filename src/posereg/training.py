@@ -26,10 +26,10 @@ import torch
 import torch.distributed as dist
 
 from posereg import io
+from posereg.chance import chordal_mean_quaternion
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
-from posereg.chance import chordal_mean_quaternion
 from posereg.models import create_model
 from posereg.models.posenet import start_at
 from posereg.params import Section
