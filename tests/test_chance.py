@@ -1,10 +1,10 @@
 """The chance baseline: the training split's mean pose, against independent formulas."""
 
 import numpy as np
+import pycolmap
 import pytest
 from scipy.spatial.transform import Rotation
 
-from posereg.baselines import average_quaternions
 from posereg.chance import chordal_mean_quaternion, mean_pose
 from posereg.geometry import rotation_error_deg
 
@@ -29,7 +29,8 @@ def test_sign_of_each_quaternion_does_not_matter_and_matches_pycolmap():
     mean = chordal_mean_quaternion(flipped)
     assert mean[0] >= 0
     assert rotation_error_deg(mean[None], chordal_mean_quaternion(q)[None])[0] == pytest.approx(0, abs=1e-4)
-    assert rotation_error_deg(mean[None], average_quaternions(q)[None])[0] == pytest.approx(0, abs=1e-4)
+    xyzw = pycolmap.average_quaternions([pycolmap.Rotation3d(np.r_[v[1:], v[:1]]) for v in q], [1.0] * len(q)).quat
+    assert rotation_error_deg(mean[None], np.r_[xyzw[3], xyzw[:3]][None])[0] == pytest.approx(0, abs=1e-4)
     # scipy's Rotation.mean is the same chordal L2 mean
     assert rotation_error_deg(mean[None], rots.mean().as_quat(scalar_first=True)[None])[0] == pytest.approx(0, abs=1e-4)
 

@@ -46,8 +46,9 @@ import pandas as pd
 import pycolmap
 
 from posereg import io
+from posereg.chance import chordal_mean_quaternion
 from posereg.errors import PoseregError
-from posereg.geometry import normalize_quat, pose_from_world_to_camera, world_to_camera_from_pose
+from posereg.geometry import pose_from_world_to_camera, world_to_camera_from_pose
 from posereg.metrics import predictions_table, score as metrics_score
 from posereg.poses import PoseStats
 from posereg.sfm import fixed_intrinsics_options, glog_level, pinhole_camera
@@ -494,17 +495,10 @@ def global_descriptors(
 
 
 def average_quaternions(quats: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
-    """The weighted mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4), blind to their sign.
-
-    Markley et al. 2007: the eigenvector of the largest eigenvalue of ``sum_i w_i q_i q_i^T``,
-    computed by pycolmap (whose quaternions are x y z w).
-    """
-    quats = normalize_quat(quats)
-    weights = np.ones(len(quats)) if weights is None else np.asarray(weights, dtype=np.float64)
-    mean = pycolmap.average_quaternions(
-        [pycolmap.Rotation3d(np.r_[q[1:], q[:1]]) for q in quats], [float(w) for w in weights]
-    ).quat
-    return normalize_quat(np.r_[mean[3], mean[:3]])
+    """The weighted mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4), blind to their sign:
+    :func:`posereg.chance.chordal_mean_quaternion`, the one implementation the chance baseline and
+    the trainer use too."""
+    return chordal_mean_quaternion(quats, weights)
 
 
 def average_poses(

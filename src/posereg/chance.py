@@ -14,10 +14,14 @@ import numpy as np
 from posereg.geometry import normalize_quat
 
 
-def chordal_mean_quaternion(quats: np.ndarray) -> np.ndarray:
-    """The chordal L2 mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4)."""
+def chordal_mean_quaternion(quats: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The (weighted) chordal L2 mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4).
+
+    The eigenvector of the largest eigenvalue of ``sum_i w_i q_i q_i^T`` (Markley et al. 2007).
+    """
     q = normalize_quat(np.asarray(quats, dtype=np.float64))
-    _, vectors = np.linalg.eigh(q.T @ q)  # eigenvalues ascending
+    w = np.ones(len(q)) if weights is None else np.asarray(weights, dtype=np.float64)
+    _, vectors = np.linalg.eigh((w[:, None] * q).T @ q)  # eigenvalues ascending
     return normalize_quat(vectors[:, -1])
 
 
