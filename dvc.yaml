@@ -186,6 +186,7 @@ stages:
       - stages/localize.py
       - src/posereg/__init__.py
       - src/posereg/baselines.py
+      - src/posereg/chance.py
       - src/posereg/errors.py
       - src/posereg/geometry.py
       - src/posereg/io.py
@@ -216,6 +217,7 @@ stages:
       - stages/retrieve.py
       - src/posereg/__init__.py
       - src/posereg/baselines.py
+      - src/posereg/chance.py
       - src/posereg/errors.py
       - src/posereg/geometry.py
       - src/posereg/io.py
