@@ -295,6 +295,7 @@ class Trainer:
             cfg,
         )
         self.generator = torch.Generator().manual_seed(seed)
+        self.total_steps = cfg.epochs * len(self.batches(np.arange(len(self.train_samples))))  # the cosine's length
         self.epoch, self.step, self.history = 0, 0, []
         self.best = (math.inf, None, 0)  # (validation loss, weights, epoch)
 
@@ -340,10 +341,6 @@ class Trainer:
         if len(batches) > 1 and len(batches[-1]) == 1:
             batches.pop()
         return batches
-
-    @property
-    def total_steps(self) -> int:
-        return self.cfg.epochs * len(self.batches(np.arange(len(self.train_samples))))
 
     def run_epoch(self) -> dict:
         self.model.train()

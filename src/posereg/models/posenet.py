@@ -261,12 +261,10 @@ def init_weights(module: nn.Module) -> None:
             m.reset_parameters()
 
 
-def start_at(model: nn.Module, pose: torch.Tensor) -> int:
-    """:meth:`PoseHead.start_at` on every pose head of ``model``; returns how many it found."""
-    heads = [m for m in model.modules() if isinstance(m, PoseHead)]
-    for head in heads:
+def start_at(model: nn.Module, pose: torch.Tensor) -> None:
+    """:meth:`PoseHead.start_at` on every pose head of ``model``."""
+    for head in (m for m in model.modules() if isinstance(m, PoseHead)):
         head.start_at(pose.to(head.position.bias))
-    return len(heads)
 
 
 class PoseNet(nn.Module):
