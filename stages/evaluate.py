@@ -5,7 +5,7 @@ from pathlib import Path
 
 from posereg import io
 from posereg.data import centre_crop, load_depths
-from posereg.inference import load_checkpoint, model_images, predict_depth, predict_standardized, to_real_units
+from posereg.inference import load_checkpoint, load_size, model_images, predict_depth, predict_standardized, to_real_units
 from posereg.metrics import depth_metrics, predictions_table, read_thresholds, score, sphere_target
 from posereg.params import Section, load_params
 from posereg.poses import PoseStats
@@ -41,7 +41,7 @@ def main() -> None:
         if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():
             max_mm = ckpt["train"]["depth_max_mm"]
             pred = predict_depth(model, images, max_mm)
-            ref = load_depths(frames / "depth", names, ckpt.get("load_size", ckpt["image_size"]), max_mm)
+            ref = load_depths(frames / "depth", names, load_size(ckpt), max_mm)
             ref = centre_crop(ref, ckpt["image_size"]).numpy()[:, 0] * max_mm
             metrics.update(depth_metrics(pred, ref))
             for name, d in list(zip(names, pred))[:DEPTH_EXAMPLES]:

@@ -60,10 +60,14 @@ def predict_standardized(
     return torch.cat(outs).numpy().astype(np.float64)
 
 
+def load_size(ckpt: dict) -> int:
+    """The size the model of ``ckpt`` decodes images (and depth) at before its centre crop to ``image_size``."""
+    return ckpt.get("load_size", ckpt["image_size"])
+
+
 def model_images(ckpt: dict, paths: list[Path]) -> torch.Tensor:
     """Images as the model of ``ckpt`` sees them at test time: decoded at its load size, centre-cropped."""
-    size = ckpt["image_size"]
-    return centre_crop(load_image_files(paths, ckpt.get("load_size", size), ckpt["in_channels"]), size)
+    return centre_crop(load_image_files(paths, load_size(ckpt), ckpt["in_channels"]), ckpt["image_size"])
 
 
 def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
