@@ -83,70 +83,75 @@ stages:
       - data/split
 
   train:
-    foreach: ${models}
-    do:
-      cmd: python stages/train.py --variant ${key} --out models/${key} --live dvclive/${key}
-      deps:
-        - stages/train.py
-        - src/posereg/__init__.py
-        - src/posereg/chance.py
-        - src/posereg/data.py
-        - src/posereg/errors.py
-        - src/posereg/geometry.py
-        - src/posereg/io.py
-        - src/posereg/losses.py
-        - src/posereg/models
-        - src/posereg/params.py
-        - src/posereg/sfm.py
-        - src/posereg/stage.py
-        - src/posereg/training.py
-        - data/split/train.csv
-        - data/frames
-        - data/labels
-        - data/standardized/stats.json
-      params:
-        - seed
-        - loss
-        - train
-        - models.${key}
-      outs:
-        - models/${key}
-      plots:
-        - dvclive/${key}/plots/metrics
-      metrics:
-        - dvclive/${key}/metrics.json
+    matrix:                # every variant x every training seed: train@<variant>-<seed>
+      variant: ${models}
+      seed: ${seeds}
+    cmd: >-
+      python stages/train.py --variant ${item.variant} --seed ${item.seed}
+      --out models/${item.variant}/seed${item.seed} --live dvclive/${item.variant}/seed${item.seed}
+    deps:
+      - stages/train.py
+      - src/posereg/__init__.py
+      - src/posereg/chance.py
+      - src/posereg/data.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/losses.py
+      - src/posereg/models
+      - src/posereg/params.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - src/posereg/training.py
+      - data/split/train.csv
+      - data/frames
+      - data/labels
+      - data/standardized/stats.json
+    params:
+      - loss
+      - train
+      - models.${item.variant}
+    outs:
+      - models/${item.variant}/seed${item.seed}
+    plots:
+      - dvclive/${item.variant}/seed${item.seed}/plots/metrics
+    metrics:
+      - dvclive/${item.variant}/seed${item.seed}/metrics.json
 
   evaluate:
-    foreach: ${models}
-    do:
-      cmd: python stages/evaluate.py --variant ${key} --model models/${key}/model.pt --out results/${key}
-      deps:
-        - stages/evaluate.py
-        - src/posereg/__init__.py
-        - src/posereg/data.py
-        - src/posereg/errors.py
-        - src/posereg/geometry.py
-        - src/posereg/inference.py
-        - src/posereg/io.py
-        - src/posereg/losses.py
-        - src/posereg/metrics.py
-        - src/posereg/stats.py
-        - src/posereg/models
-        - src/posereg/params.py
-        - src/posereg/poses.py
-        - src/posereg/stage.py
-        - models/${key}/model.pt
-        - data/split/test.csv
-        - data/frames
-        - data/standardized/stats.json
-        - data/raw/capture.json
-      params:
-        - evaluate
-      outs:
-        - results/${key}/predictions.csv
-        - results/${key}/depth
-      metrics:
-        - results/${key}/metrics.json
+    matrix:                # every variant x every training seed: evaluate@<variant>-<seed>
+      variant: ${models}
+      seed: ${seeds}
+    cmd: >-
+      python stages/evaluate.py --variant ${item.variant} --seed ${item.seed}
+      --model models/${item.variant}/seed${item.seed}/model.pt --out results/${item.variant}/seed${item.seed}
+    deps:
+      - stages/evaluate.py
+      - src/posereg/__init__.py
+      - src/posereg/data.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/inference.py
+      - src/posereg/io.py
+      - src/posereg/losses.py
+      - src/posereg/metrics.py
+      - src/posereg/stats.py
+      - src/posereg/models
+      - src/posereg/params.py
+      - src/posereg/poses.py
+      - src/posereg/stage.py
+      - models/${item.variant}/seed${item.seed}/model.pt
+      - data/split/test.csv
+      - data/frames
+      - data/standardized/stats.json
+      - data/raw/capture.json
+    params:
+      - evaluate
+    outs:
+      - results/${item.variant}/seed${item.seed}/predictions.csv
+      - results/${item.variant}/seed${item.seed}/depth
+    metrics:
+      - results/${item.variant}/seed${item.seed}/metrics.json
 
   mean:
     cmd: >-
@@ -271,11 +276,14 @@ stages:
       - dvclive
       - models
     params:
+      - seeds
       - models
       - report
+      - evaluate
     outs:
       - reports/report.md
       - reports/report.html
       - reports/figures
       - reports/metrics.csv
-
+    metrics:
+      - reports/metrics.json   # per method: headline numbers, bootstrap intervals, t-intervals over seeds

@@ -1,7 +1,8 @@
 # Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
 # about 12 minutes on a 2-core CPU and every variant learns (README "Learning on the default");
 # README "Paper-scale settings" lists the seed-scale overrides.
-seed: 0            # training and evaluation randomness
+seeds: [0]         # training seeds: every variant is trained and scored once per seed (train@<variant>-<seed>);
+                   # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Several seeds")
 loss: l2           # default loss of every variant that sets none: l2 | l1 | scaled_l2 | scaled_l1 | posenet | homoscedastic | reprojection
 
 capture:

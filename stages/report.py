@@ -7,18 +7,20 @@ from posereg import io
 from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_grid, per_axis, top_view,
                              training_curves)
 from posereg.inference import load_checkpoint
-from posereg.params import Section, load_params
-from posereg.report import build_report, depth_examples, load_methods, method_axis_errors, to_html, write_metrics_csv
+from posereg.metrics import headline_keys, read_thresholds
+from posereg.params import Section, load_params, read_seeds, run_dir
+from posereg.report import (build_report, depth_examples, load_methods, method_axis_errors, to_html, write_metrics_csv,
+                            write_metrics_json)
 from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.visualize import maximize_activation
 
 
-def feature_images(cfg: Section, variants: list[str]) -> list[tuple[str, object]]:
+def feature_images(cfg: Section, variants: list[str], seed: int) -> list[tuple[str, object]]:
     images = []
     for i, entry in enumerate(cfg.get("visualize", [])):
         item = Section(entry, f"report.visualize[{i}]")
         variant = item.choice("variant", variants)
-        model, ckpt = load_checkpoint(Path("models") / variant / "model.pt", variant)
+        model, ckpt = load_checkpoint(run_dir("models", variant, seed) / "model.pt", variant)
         for channel in item.get("channels", [0]):
             img = maximize_activation(model, item.get("layer"), int(channel), ckpt["image_size"], ckpt["in_channels"],
                                       steps=cfg.integer("visualize_steps", 64, min=1))
@@ -33,10 +35,14 @@ def main() -> None:
     args = ap.parse_args()
     params = load_params(args.params)
     cfg = Section.of(params, "report")
-    variants = list(Section.of(params, "models").data)
-    methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"))
+    models = Section.of(params, "models")
+    variants = {name: models.section(name).get("arch", name) for name in models.data}
+    seeds = read_seeds(params)
     capture = io.read_json("data/raw/capture.json")
     units = capture["units"]
+    thresholds = read_thresholds(Section.of(params, "evaluate"), units)
+    methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"), seeds,
+                           thresholds, units)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
         figures = []
@@ -54,11 +60,11 @@ def main() -> None:
         add("accumulated_error.png", "Accumulated absolute error per axis along the test sequence (seed 001 Fig 5.4)")
         if training_curves(methods, figs / "training_curves.png"):
             add("training_curves.png", "Training curves per variant (dvclive)")
-        depth_rows = depth_examples(methods, Path("results"), Path("data/frames"))
+        depth_rows = depth_examples(methods, Path("data/frames"))
         if depth_rows:
             depth_pairs(depth_rows, figs / "depth.png")
             add("depth.png", "Depth predictions beside the ground truth (seed 001 Fig 5.5)")
-        features = feature_images(cfg, variants)
+        features = feature_images(cfg, list(variants), seeds[0])
         if features:
             image_grid(features, figs / "features.png")
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
@@ -71,6 +77,8 @@ def main() -> None:
         tmp.write_text(page)
     with atomic_file(out / "metrics.csv") as tmp:
         write_metrics_csv(methods, tmp)
+    with atomic_file(out / "metrics.json") as tmp:
+        write_metrics_json(methods, headline_keys(thresholds, units), tmp)
     print(f"report: {out / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
 
 

@@ -1,4 +1,4 @@
-"""train@<variant>: fit one model variant on the training split; weights to models/<variant>."""
+"""train@<variant>-<seed>: fit one model variant with one training seed; weights to models/<variant>/seed<seed>."""
 
 import argparse
 from pathlib import Path
@@ -7,7 +7,7 @@ import torch
 
 from posereg import io
 from posereg.data import PIXELS
-from posereg.params import Section, load_params
+from posereg.params import Section, load_params, run_dir
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import Trainer, checkpoint, init_distributed, prepare_data, resolve_variant
 
@@ -15,31 +15,32 @@ from posereg.training import Trainer, checkpoint, init_distributed, prepare_data
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--variant", required=True)
+    ap.add_argument("--seed", type=int, default=0, help="training seed (one of params.yaml's seeds)")
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--split", default="data/split")
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--labels", default="data/labels")
     ap.add_argument("--stats", default="data/standardized/stats.json")
-    ap.add_argument("--out", default=None, help="default models/<variant>")
-    ap.add_argument("--live", default=None, help="default dvclive/<variant>")
+    ap.add_argument("--out", default=None, help="default models/<variant>/seed<seed>")
+    ap.add_argument("--live", default=None, help="default dvclive/<variant>/seed<seed>")
     ap.add_argument("--resume-dir", default=".resume", help="per-epoch resume state (git- and DVC-ignored)")
     args = ap.parse_args()
     from dvclive import Live
 
     params = load_params(args.params)
     arch, options, cfg = resolve_variant(params, args.variant)
-    seed = Section({"seed": params.get("seed")}, "params").integer("seed", min=0)
+    seed = Section({"seed": args.seed}, "--seed").integer("seed", min=0)
     train = io.read_table(Path(args.split) / "train.csv", ["image", "sequence", *io.POSE_COLUMNS])
     stats = io.read_json(args.stats)
     data = prepare_data(train, Path(args.frames), Path(args.labels), stats, cfg)
     init_distributed()
     trainer = Trainer(arch, options, cfg, data, seed, args.variant)
-    resume = Path(args.resume_dir) / f"{args.variant}.pt"
-    out = Path(args.out or f"models/{args.variant}")
+    resume = Path(args.resume_dir) / f"{args.variant}-seed{seed}.pt"
+    out = Path(args.out or run_dir("models", args.variant, seed))
     if trainer.rank != 0:  # under torchrun only rank 0 logs and writes
         trainer.fit(None, None)
         return
-    with atomic_dir(args.live or f"dvclive/{args.variant}") as live_dir, atomic_dir(out) as tmp:
+    with atomic_dir(args.live or run_dir("dvclive", args.variant, seed)) as live_dir, atomic_dir(out) as tmp:
         with Live(dir=str(live_dir), dvcyaml=False, save_dvc_exp=False, report=None) as live:
             model = trainer.fit(live, resume)
             for key, value in trainer.summary().items():
@@ -49,7 +50,7 @@ def main() -> None:
                  "sequence_window": trainer.window, "pixels": PIXELS}
         torch.save(checkpoint(model, args.variant, arch, options, cfg, extra), tmp / "model.pt")
     resume.unlink(missing_ok=True)
-    print(f"train@{args.variant}: {arch} trained on {len(train)} images -> {out / 'model.pt'}")
+    print(f"train@{args.variant}-{seed}: {arch} trained on {len(train)} images -> {out / 'model.pt'}")
 
 
 if __name__ == "__main__":

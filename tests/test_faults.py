@@ -27,7 +27,7 @@ def test_sigkill_mid_training_resumes_to_the_same_weights(work):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     subprocess.run(train_cmd("full", "live_full"), cwd=work, env=env, check=True, capture_output=True, timeout=600)
 
-    state = work / ".resume" / "posenet.pt"
+    state = work / ".resume" / "posenet-seed0.pt"
     proc = subprocess.Popen(train_cmd("resumed", "live_resumed"), cwd=work, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 300

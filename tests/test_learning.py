@@ -63,7 +63,7 @@ def depths(capture, rows, size: int) -> torch.Tensor:
 @pytest.mark.parametrize("family", list(FAMILIES))
 def test_family_beats_chance_on_unseen_frames(room, family):
     capture, train, test, mean, std, targets = room
-    params = {"seed": 0, "loss": "l2", "train": TRAIN, "models": {family: FAMILIES[family]}}
+    params = {"seeds": [0], "loss": "l2", "train": TRAIN, "models": {family: FAMILIES[family]}}
     arch, options, cfg = resolve_variant(params, family)
     data = TrainData(images(capture, train, cfg.image_size), targets[train], np.zeros(len(train), int),
                      depths(capture, train, cfg.image_size) if cfg.depth_weight else None)

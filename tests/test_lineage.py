@@ -57,9 +57,7 @@ def imported_files(script: Path) -> set[Path]:
 def _stages():
     spec = yaml.safe_load((ROOT / "dvc.yaml").read_text())
     for name, stage in spec["stages"].items():
-        cmd = stage["do"]["cmd"] if "foreach" in stage else stage["cmd"]
-        deps = stage["do"].get("deps", []) if "foreach" in stage else stage.get("deps", [])
-        yield name, cmd, deps
+        yield name, stage["cmd"], stage.get("deps", [])
 
 
 def test_every_stage_declares_the_modules_it_imports():

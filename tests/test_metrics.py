@@ -101,3 +101,49 @@ def test_medians_and_within_figures_carry_bootstrap_intervals():
     assert out["within_10deg"] == 30.0
     assert 19 <= out["within_10deg_ci_low"] <= 24 and 36 <= out["within_10deg_ci_high"] <= 41
     assert out["rotation_error_deg_median_ci_low"] == out["rotation_error_deg_median_ci_high"] == 50.0
+
+
+def test_several_seeds_average_each_seeds_statistic():
+    from posereg.metrics import across_seeds, score
+
+    rng = np.random.default_rng(1)
+    pos, rot = rng.exponential(0.3, (50, 3)), rng.exponential(5.0, (50, 3))
+    pos[0, 2] = np.inf  # seed 2 failed one image
+    thresholds = [(0.25, 2.0), (None, 10.0)]
+    per_seed = [summarize(pos[:, k], rot[:, k], thresholds, "m") | {"pose_mse": float(k), "units": "m"}
+                for k in range(3)]
+    out = across_seeds(per_seed, pos, rot, thresholds, "m")
+    assert out["seeds"] == 3 and out["units"] == "m" and out["pose_mse"] == pytest.approx(1.0)
+    assert out["failed"] == pytest.approx(1 / 3) and out["count"] == 50
+    for key in ("position_error_median", "rotation_error_deg_p90", "within_0.25m_2deg", "within_10deg"):
+        assert out[key] == pytest.approx(np.mean([m[key] for m in per_seed])), key
+    assert out["position_error_mean"] == np.inf  # a failure makes a mean inf, as in one seed's
+    # the t interval over seeds, by the textbook formula (scipy's t quantile, sample sd / sqrt(n))
+    from scipy import stats as sps
+
+    medians = np.array([m["rotation_error_deg_median"] for m in per_seed])
+    half = sps.t.ppf(0.975, 2) * medians.std(ddof=1) / np.sqrt(3)
+    assert out["rotation_error_deg_median_t_low"] == pytest.approx(medians.mean() - half)
+    assert out["rotation_error_deg_median_t_high"] == pytest.approx(medians.mean() + half)
+    assert np.isnan(out["position_error_mean_t_low"])  # no spread to speak of when a seed's mean is inf
+    # the bootstrap resamples images jointly for the seeds, around the seed-averaged median
+    assert out["rotation_error_deg_median_ci_low"] < out["rotation_error_deg_median"] < out["rotation_error_deg_median_ci_high"]
+    # one column is one run: the same numbers as the 1-D call
+    one = summarize(pos[:, :1], rot[:, :1], thresholds, "m")
+    assert one == summarize(pos[:, 0], rot[:, 0], thresholds, "m") and isinstance(one["failed"], int)
+
+
+def test_t_intervals_over_seeds_cover_the_true_mean():
+    """Planted: 4 seeds whose median errors scatter around 0.3; the 95 % interval covers 0.3 about 95 % of the time."""
+    from posereg.metrics import across_seeds
+
+    rng = np.random.default_rng(7)
+    covered = 0
+    trials = 300
+    for _ in range(trials):
+        offsets = rng.normal(0.0, 0.05, 4)  # seed-to-seed variation of the whole run
+        pos = 0.3 + offsets[None, :] + rng.normal(0.0, 0.001, (21, 4))
+        per_seed = [summarize(pos[:, k], np.ones(21), [], "m") for k in range(4)]
+        out = across_seeds(per_seed, pos, np.ones((21, 4)), [], "m")
+        covered += out["position_error_median_t_low"] <= 0.3 <= out["position_error_median_t_high"]
+    assert 0.91 <= covered / trials <= 0.99, covered / trials

@@ -65,10 +65,10 @@ def test_repro_writes_real_outputs(repo):
     assert sfm["label_error"]["position_rmse"] < 0.2
     params = yaml.safe_load((repo / "params.yaml").read_text())
     for variant in params["models"]:
-        metrics = json.loads((repo / "results" / variant / "metrics.json").read_text())
+        metrics = json.loads((repo / "results" / variant / "seed0" / "metrics.json").read_text())
         assert metrics["count"] == json.loads((repo / "data/split/split.json").read_text())["test"]
         assert math.isfinite(metrics["position_error_median"]) and math.isfinite(metrics["rotation_error_deg_median"])
-        ckpt = __import__("torch").load(repo / "models" / variant / "model.pt", weights_only=True)
+        ckpt = __import__("torch").load(repo / "models" / variant / "seed0" / "model.pt", weights_only=True)
         assert ckpt["variant"] == variant and len(ckpt["state_dict"]) > 4
     report = (repo / "reports/report.md").read_text()
     assert all(f"| {v} |" in report for v in params["models"])
@@ -83,16 +83,16 @@ def test_repro_is_then_up_to_date(repo):
 
 def test_dag_shows_the_pipeline(repo):
     dag = run(["dvc", "dag", "--mermaid"], repo).stdout
-    for stage in ("capture", "crop_resize", "sfm", "standardize", "split", "train@posenet", "train@posenet_bn",
-                  "evaluate@posenet", "localize", "retrieve", "report"):
+    for stage in ("capture", "crop_resize", "sfm", "standardize", "split", "train@posenet-0", "train@posenet_bn-0",
+                  "evaluate@posenet-0", "localize", "retrieve", "report"):
         assert stage in dag, stage
 
 
 def test_predict_reproduces_a_row_of_predictions_csv(repo):
     import pandas as pd
 
-    row = pd.read_csv(repo / "results/posenet_bn/predictions.csv").iloc[0]
-    out = run([sys.executable, "-m", "posereg", "predict", "--model", "models/posenet_bn/model.pt",
+    row = pd.read_csv(repo / "results/posenet_bn/seed0/predictions.csv").iloc[0]
+    out = run([sys.executable, "-m", "posereg", "predict", "--model", "models/posenet_bn/seed0/model.pt",
                f"data/frames/frames/{row['image']}"], repo).stdout
     pred = pd.read_csv(__import__("io").StringIO(out)).iloc[0]
     for c in ("tx", "ty", "tz", "qw", "qx", "qy", "qz"):
@@ -102,14 +102,15 @@ def test_predict_reproduces_a_row_of_predictions_csv(repo):
 def test_localize_beats_every_regressor(repo):
     loc = json.loads((repo / "results/localize/metrics.json").read_text())
     for variant in yaml.safe_load((repo / "params.yaml").read_text())["models"]:
-        reg = json.loads((repo / "results" / variant / "metrics.json").read_text())
+        reg = json.loads((repo / "results" / variant / "seed0" / "metrics.json").read_text())
         assert loc["position_error_median"] < 0.2 * reg["position_error_median"], variant
 
 
 def test_repro_force_is_byte_identical(repo):
     """Run last: it re-runs everything and compares with the first run's bytes."""
-    files = [p for v in ("posenet_bn", "spaceynet_v1", "localize", "retrieve")
-             for p in (repo / "results" / v / "metrics.json", repo / "results" / v / "predictions.csv")]
+    folders = [repo / "results" / v / "seed0" for v in ("posenet_bn", "spaceynet_v1")]
+    folders += [repo / "results" / v for v in ("localize", "retrieve")]
+    files = [f / name for f in folders for name in ("metrics.json", "predictions.csv")]
     before = {p: p.read_bytes() for p in files}
     run(["dvc", "repro", "--force"], repo)
     for p in files:
@@ -121,7 +122,7 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
     ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    expected = {f"{s}@{v}" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
+    expected = {f"{s}@{v}-0" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
     assert expected <= ran and ran <= expected | {"report"}, sorted(ran)
     # the declared plots render, for the workspace and against the experiment
     run(["dvc", "plots", "show", "-o", "plots_show"], repo)
@@ -132,8 +133,14 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     revs = {r for plots in diff["data"].values() for p in plots for r in p.get("revisions", [])}
     assert {"workspace", exp} <= revs, revs
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
-    assert "results/posenet_bn/metrics.json:position_error_median" in show.splitlines()[0]
+    assert "results/posenet_bn/seed0/metrics.json:position_error_median" in show.splitlines()[0]
     assert len([l for l in show.splitlines()[1:] if l.strip()]) >= 2, show
+
+
+def method_metrics(repo: Path, name: str) -> dict:
+    """A method's metrics.json: a variant's first seed (results/<v>/seed0/), a baseline's own folder."""
+    folder = repo / "results" / name
+    return json.loads(((folder / "seed0") if (folder / "seed0").is_dir() else folder).joinpath("metrics.json").read_text())
 
 
 def _table_after(text: str, marker: str) -> list[list[str]]:
@@ -156,11 +163,11 @@ def test_report_numbers_match_the_metrics_files(repo):
         "position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
     assert len(rows) >= 2
     for row in rows:
-        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        metrics = method_metrics(repo, row[0])
         assert row[1:] == [fmt(metrics[k]) for k in keys], row[0]
     header, *rows = _table_after(text, "Further metrics")
     for row in rows:
-        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        metrics = method_metrics(repo, row[0])
         assert row[1:] == [fmt(metrics.get(k)) for k in header[1:]], row[0]
     html = (repo / "reports/report.html").read_text()
     assert html.count("data:image/png;base64,") >= 5 and "src=\"figures/" not in html
@@ -171,8 +178,35 @@ def test_report_numbers_match_the_metrics_files(repo):
     header, *rows = _table_after(text, "## Learning audit")
     assert {r[0] for r in rows} == set(yaml.safe_load((repo / "params.yaml").read_text())["models"])
     for row in rows:
-        metrics = json.loads((repo / "results" / row[0] / "metrics.json").read_text())
+        metrics = method_metrics(repo, row[0])
         ratios = [metrics[k] / chance[k] for k in ("position_error_median", "rotation_error_deg_median")]
         assert row[header.index("median pos / chance")] == fmt(ratios[0]), row[0]
         counted = ratios if chance["rotation_error_deg_median"] > 2.0 else ratios[:1]
         assert row[-1] == ("learned" if max(counted) <= 0.5 else "**not 2x better than chance**"), row[0]
+
+
+def test_three_seeds_give_t_intervals_in_the_report(repo):
+    """Run last: trains two more seeds of two variants, reports means over seeds with t-intervals."""
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["models"] = {k: params["models"][k] for k in ("posecap", "emposecap")}
+    params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
+    params["seeds"] = [0, 1, 2]
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    out = run(["dvc", "repro"], repo).stdout
+    ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
+    assert ran == {f"{s}@{v}-{k}" for s in ("train", "evaluate") for v in params["models"] for k in (1, 2)} | {"report"}
+    summary = json.loads((repo / "reports/metrics.json").read_text())
+    for variant in params["models"]:
+        per_seed = [json.loads((repo / f"results/{variant}/seed{k}/metrics.json").read_text()) for k in (0, 1, 2)]
+        got = summary[variant]
+        assert got["seeds"] == 3
+        medians = [m["position_error_median"] for m in per_seed]
+        assert got["position_error_median"] == pytest.approx(sum(medians) / 3)
+        assert got["position_error_median_t_low"] <= got["position_error_median"] <= got["position_error_median_t_high"]
+    assert summary["mean"]["seeds"] == 1 and "position_error_median_t_low" not in summary["mean"]
+    text = (repo / "reports/report.md").read_text()
+    assert "3 training seeds" in text and "; seeds [" in text
+    header, *rows = _table_after(text, "Across seeds")
+    assert header[:2] == ["variant", "seeds"] and {r[0] for r in rows} == set(params["models"])
+    claims = text[text.index("## Claims"):text.index("## Published")]
+    assert "posecap better than emposecap" in claims and "paired t over seeds" in claims

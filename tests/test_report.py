@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pytest
 
-from posereg.report import ChanceRule, Method, claims_table, learning_audit, summary_section
+from posereg.report import ChanceRule, Method, claims_table, fmt, learning_audit, summary_section
 
 
 def method(name: str, pos: float, rot: float, kind: str = "variant", n: int = 40, seed: int = 0) -> Method:
@@ -61,3 +62,85 @@ def test_published_tables_print_with_our_numbers_beside_matching_rows():
     assert "**Seed 000, Table 3.2**" in text and "**Seed 002, Table 4.5**" in text
     row = next(line for line in text.splitlines() if line.startswith("| Batch Norm | posenet_bn |"))
     assert row.rstrip(" |").endswith(f"{methods[0].metrics['rotation_error_deg_median']:.4g}")
+
+
+def write_run(folder, pos_err: np.ndarray, rot_err: np.ndarray) -> dict:
+    """A results folder as evaluate writes it: predictions.csv with the errors, and its metrics.json."""
+    from posereg import io
+    from posereg.metrics import summarize
+
+    n = len(pos_err)
+    cols = {c: np.zeros(n) for c in ("pred_tx", "pred_ty", "pred_tz", "ref_tx", "ref_ty", "ref_tz",
+                                     "pred_qx", "pred_qy", "pred_qz", "ref_qx", "ref_qy", "ref_qz")}
+    table = pd.DataFrame({"image": [f"{i:03d}.png" for i in range(n)], **cols, "pred_qw": 1.0, "ref_qw": 1.0,
+                          "position_error": pos_err, "rotation_error_deg": rot_err})
+    metrics = summarize(pos_err, rot_err, [(0.25, None)], "m")
+    folder.mkdir(parents=True)
+    io.write_results(folder, table, metrics)
+    return metrics
+
+
+def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_path):
+    from scipy import stats as sps
+
+    from posereg.report import load_methods, seeds_table
+
+    rng = np.random.default_rng(3)
+    seeds, medians = [0, 1, 2], {}
+    for name, level in (("good", 0.2), ("bad", 0.6)):
+        for s in seeds:
+            pos = level * (1 + 0.1 * s) * rng.uniform(0.5, 1.5, 30)
+            medians.setdefault(name, []).append(write_run(tmp_path / "results" / name / f"seed{s}", pos,
+                                                          rng.uniform(1, 9, 30))["position_error_median"])
+    write_run(tmp_path / "results" / "mean", rng.uniform(1, 2, 30), rng.uniform(20, 40, 30))
+    methods = load_methods(tmp_path / "results", {"good": "posenet", "bad": "posecap"}, ["mean"], tmp_path / "dvclive",
+                           seeds, [(0.25, None)], "m")
+    good = methods[0]
+    assert good.seeds == seeds and len(good.runs) == 3 and good.arch == "posenet" and methods[2].kind == "baseline"
+    m = np.array(medians["good"])
+    low, high = sps.t.interval(0.95, 2, loc=m.mean(), scale=sps.sem(m))
+    assert good.metrics["position_error_median"] == pytest.approx(m.mean())
+    assert (good.metrics["position_error_median_t_low"], good.metrics["position_error_median_t_high"]) == (
+        pytest.approx(low), pytest.approx(high))
+    table = seeds_table(methods, ["position_error_median"])
+    assert f"| good | 3 | {fmt(m.mean())} [{fmt(low)}, {fmt(high)}] |" in table and "| mean |" not in table
+    lines = summary_section(methods, "m", ChanceRule(), [], {})
+    assert any("3 training seeds" in line for line in lines)
+    params = {"report": {"claims": [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x",
+                                     "statement": "good wins"}]}}
+    text, counts = claims_table(params, methods)
+    assert counts == {"supported": 1} and "paired t over seeds" in text
+
+
+def test_seeds_of_one_variant_must_share_the_test_images(tmp_path):
+    from posereg.errors import PoseregError
+    from posereg.report import load_methods
+
+    write_run(tmp_path / "results/v/seed0", np.ones(5), np.ones(5))
+    write_run(tmp_path / "results/v/seed1", np.ones(6), np.ones(6))
+    with pytest.raises(PoseregError, match="seed1/predictions.csv: not the test images"):
+        load_methods(tmp_path / "results", {"v": "posenet"}, [], tmp_path / "dvclive", [0, 1], [], "m")
+
+
+def test_the_dag_expands_every_variant_and_seed():
+    from pathlib import Path
+
+    from posereg.report import mermaid_dag
+
+    root = Path(__file__).resolve().parents[1]
+    dag = mermaid_dag(root, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]})
+    ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in dag.splitlines() if "[" in line}
+    assert {"train@posenet-0", "train@posenet-4", "evaluate@posecap-4", "report"} <= set(ids)
+    assert f"{ids['train@posecap-4']} --> {ids['evaluate@posecap-4']}" in dag
+    assert f"{ids['train@posecap-4']} --> {ids['evaluate@posecap-0']}" not in dag
+
+
+@pytest.mark.parametrize("seeds", [None, [], [0, 0], [-1], ["0"], 3, [True]])
+def test_bad_seeds_are_refused_with_the_param_named(seeds):
+    from posereg.errors import PoseregError
+    from posereg.params import read_seeds
+
+    params = {} if seeds is None else {"seeds": seeds}
+    with pytest.raises(PoseregError, match="seeds"):
+        read_seeds(params)
+    assert read_seeds({"seeds": [3, 0]}) == [3, 0]

@@ -11,7 +11,7 @@ from posereg.errors import PoseregError
 from posereg.training import TrainData, Trainer, learning_rate, resolve_variant
 
 PARAMS = {
-    "seed": 0,
+    "seeds": [0],
     "loss": "l2",
     "train": {"optimizer": "adam", "lr": 1e-3, "epochs": 2, "batch_size": 4, "image_size": 32,
               "precision": "fp32", "threads": 1, "resume_every_s": 0},

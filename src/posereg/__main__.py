@@ -1,4 +1,4 @@
-"""Command line: ``python -m posereg predict --model models/<variant>/model.pt IMAGE...``."""
+"""Command line: ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="posereg", description="posereg command line")
     sub = ap.add_subparsers(dest="command", required=True)
     predict = sub.add_parser("predict", help="poses, in real units, of new images")
-    predict.add_argument("--model", required=True, help="a models/<variant>/model.pt")
+    predict.add_argument("--model", required=True, help="a models/<variant>/seed<seed>/model.pt")
     predict.add_argument("--out", help="write a CSV here instead of printing it")
     predict.add_argument("images", nargs="+")
     args = ap.parse_args(argv)

@@ -31,23 +31,28 @@ def threshold_name(position: float | None, angle: float | None, unit: str) -> st
 def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: str) -> dict:
     """Means, medians, percentiles and % of images within each (position, angle) threshold pair.
 
+    Errors are (n_images,) for one run, or (n_images, n_seeds) for a method trained with several
+    seeds (row i the same test image in every column): each statistic is then the mean over seeds
+    of the per-seed statistic, and ``failed`` the mean count of failed images per seed.
     Each median and each % within has a 95 % percentile-bootstrap interval over the test images
-    (``<key>_ci_low``, ``<key>_ci_high``; :func:`posereg.stats.bootstrap_ci`, fixed resampling seed).
-    A failed image carries an infinite (or NaN) error: it counts as outside every threshold.
+    (``<key>_ci_low``, ``<key>_ci_high``; :func:`posereg.stats.bootstrap_ci`, fixed resampling seed,
+    images resampled jointly for all seeds). A failed image carries an infinite (or NaN) error: it
+    counts as outside every threshold.
     """
-    pos_err = np.where(np.isfinite(pos_err), pos_err, np.inf)
-    rot_err = np.where(np.isfinite(rot_err), rot_err, np.inf)
-    out: dict = {"count": int(len(pos_err)), "failed": int(np.sum(~np.isfinite(pos_err) | ~np.isfinite(rot_err)))}
+    pos_err, rot_err = stats.as_errors(pos_err), stats.as_errors(rot_err)
+    pos_err, rot_err = pos_err.reshape(len(pos_err), -1), rot_err.reshape(len(rot_err), -1)
+    failed = np.sum(~np.isfinite(pos_err) | ~np.isfinite(rot_err), axis=0)
+    out: dict = {"count": int(len(pos_err)), "failed": int(failed[0]) if len(failed) == 1 else float(np.mean(failed))}
     for name, err in (("position_error", pos_err), ("rotation_error_deg", rot_err)):
         out[f"{name}_mean"] = float(np.mean(err))
         for p in (50, 75, 90):
             key = f"{name}_median" if p == 50 else f"{name}_p{p}"
             with np.errstate(invalid="ignore"):  # inf - inf while interpolating between failures
-                value = float(np.percentile(err, p))
-            out[key] = np.inf if np.isnan(value) else value
+                value = np.percentile(err, p, axis=0)
+            out[key] = float(np.mean(np.where(np.isnan(value), np.inf, value)))
         _interval(out, f"{name}_median", err, "median")
     for position, angle in thresholds:
-        ok = np.ones(len(pos_err), dtype=bool)
+        ok = np.ones(pos_err.shape, dtype=bool)
         if position is not None:
             ok &= pos_err <= position
         if angle is not None:
@@ -55,6 +60,36 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: 
         name = threshold_name(position, angle, unit)
         out[name] = 100.0 * float(np.mean(ok))
         _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))  # % of images inside both bounds
+    return out
+
+
+def headline_keys(thresholds: list, unit: str) -> list[str]:
+    """The numbers a method is compared by: mean and median errors, and each % within figure."""
+    return ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median",
+            *[threshold_name(p, a, unit) for p, a in thresholds]]
+
+
+def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: str) -> dict:
+    """One method's metrics over its training seeds, from each seed's metrics and the per-image errors.
+
+    ``pos_err``, ``rot_err``: (n_images, n_seeds), column j from the run whose metrics are ``per_seed[j]``.
+    Every number is the mean over seeds (every other metric of the seeds' files too, e.g. ``pose_mse``),
+    with the bootstrap intervals over images of :func:`summarize`, and for each headline number
+    (:func:`headline_keys`) a 95 % Student t interval over seeds (``<key>_t_low``, ``<key>_t_high``;
+    NaN with one seed). ``seeds`` counts them.
+    """
+    out: dict = {}
+    for key, value in per_seed[0].items():
+        values = [m.get(key) for m in per_seed]
+        if not key.endswith(("_ci_low", "_ci_high")) and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            out[key] = float(np.mean(values))
+        elif all(v == value for v in values):
+            out[key] = value
+    out.update(summarize(pos_err, rot_err, thresholds, unit))
+    out["seeds"] = len(per_seed)
+    for key in headline_keys(thresholds, unit):
+        _, out[f"{key}_t_low"], out[f"{key}_t_high"] = stats.t_interval([m[key] for m in per_seed])
     return out
 
 

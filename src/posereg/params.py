@@ -94,3 +94,20 @@ class Section:
         if not isinstance(value, bool):
             raise self.fail(key, value, "true or false")
         return value
+
+
+def read_seeds(params: dict) -> list[int]:
+    """The top-level ``seeds``: the training seeds every variant is trained with (a DVC matrix axis)."""
+    seeds = params.get("seeds", _MISSING)
+    if seeds is _MISSING:
+        raise PoseregError("params.yaml: missing 'seeds' (the training seeds, e.g. seeds: [0])")
+    ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                                   for s in seeds)
+    if not ok or len(set(seeds)) != len(seeds):
+        raise PoseregError(f"params.yaml: seeds: expected a non-empty list of distinct integers >= 0, got {seeds!r}")
+    return list(seeds)
+
+
+def run_dir(root: str | Path, variant: str, seed: int) -> Path:
+    """Where one training run of a variant lives under models/, dvclive/ and results/: <root>/<variant>/seed<seed>."""
+    return Path(root) / variant / f"seed{seed}"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import html
+import itertools
 import re
 import subprocess
 from dataclasses import dataclass, field
@@ -27,13 +28,14 @@ from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import AXES, axis_errors, head_to_head, read_thresholds, threshold_name
-from posereg.params import Section
+from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, headline_keys, read_thresholds, threshold_name
+from posereg.params import Section, run_dir
 
 PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
 PRED_Q = ["pred_qw", "pred_qx", "pred_qy", "pred_qz"]
 REF_POS = ["ref_tx", "ref_ty", "ref_tz"]
 REF_Q = ["ref_qw", "ref_qx", "ref_qy", "ref_qz"]
+ERRORS = ["position_error", "rotation_error_deg"]
 
 
 def fmt(value) -> str:
@@ -57,28 +59,72 @@ def markdown_table(header: list[str], rows: list[list]) -> str:
 
 @dataclass
 class Method:
+    """One method of the report: a variant (trained once per seed) or a baseline (one run).
+
+    ``metrics`` are the method's numbers: a single run's metrics.json, or for several seeds their
+    means with t-intervals (:func:`posereg.metrics.across_seeds`). ``runs`` holds each run's predictions
+    (one table per seed, paired by image); ``predictions``, ``curves`` and ``training`` are the first
+    seed's, for the figures.
+    """
+
     name: str
     metrics: dict
     predictions: pd.DataFrame
     kind: str  # "variant" or "baseline"
     curves: dict[str, pd.DataFrame] = field(default_factory=dict)
     training: dict = field(default_factory=dict)  # dvclive's summary (steps, epochs_run, ...) for variants
+    arch: str | None = None
+    seeds: list[int] = field(default_factory=list)  # the training seeds of a variant; empty for a baseline
+    runs: list[pd.DataFrame] = field(default_factory=list)
+    folder: Path | None = None  # the first run's results folder
+
+    def __post_init__(self):
+        if not self.runs:
+            self.runs = [self.predictions]
 
 
-def load_methods(results_dir: Path, variants: list[str], baselines: list[str], live_dir: Path) -> list[Method]:
+def _read_run(folder: Path) -> tuple[dict, pd.DataFrame]:
+    metrics = io.read_json(folder / "metrics.json")
+    return metrics, io.read_table(folder / "predictions.csv", ["image", *PRED_POS, *PRED_Q, *REF_POS, *REF_Q, *ERRORS])
+
+
+def _read_live(folder: Path) -> tuple[dict[str, pd.DataFrame], dict]:
+    curves = {}
+    plots = folder / "plots" / "metrics"
+    for tsv in sorted(plots.rglob("*.tsv")) if plots.is_dir() else []:
+        curves[tsv.relative_to(plots).with_suffix("").as_posix()] = pd.read_csv(tsv, sep="\t")
+    summary = folder / "metrics.json"
+    return curves, io.read_json(summary) if summary.exists() else {}
+
+
+def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> list[pd.DataFrame]:
+    first = tables[0]["image"].tolist()
+    for folder, table in zip(folders[1:], tables[1:]):
+        if sorted(table["image"]) != sorted(first):
+            raise PoseregError(f"{folder / 'predictions.csv'}: not the test images of {folders[0]}; "
+                               f"expected every seed of {name} scored on the same split")
+    return [t.set_index("image").loc[first].reset_index() for t in tables]
+
+
+def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
+                 seeds: list[int], thresholds: list, units: str) -> list[Method]:
+    """Each variant (name -> arch) from results/<variant>/seed<s>/ for every seed, then each baseline."""
     methods = []
-    for kind, names in (("variant", variants), ("baseline", baselines)):
-        for name in names:
-            folder = results_dir / name
-            metrics = io.read_json(folder / "metrics.json")
-            predictions = io.read_table(folder / "predictions.csv", ["image", *PRED_POS, *PRED_Q, *REF_POS, *REF_Q])
-            curves = {}
-            plots = live_dir / name / "plots" / "metrics"
-            for tsv in sorted(plots.rglob("*.tsv")) if plots.is_dir() else []:
-                curves[tsv.relative_to(plots).with_suffix("").as_posix()] = pd.read_csv(tsv, sep="\t")
-            summary = live_dir / name / "metrics.json"
-            training = io.read_json(summary) if kind == "variant" and summary.exists() else {}
-            methods.append(Method(name, metrics, predictions, kind, curves, training))
+    for name, arch in variants.items():
+        folders = [run_dir(results_dir, name, s) for s in seeds]
+        runs = [_read_run(f) for f in folders]
+        tables = _paired_runs(name, folders, [t for _, t in runs])
+        metrics = runs[0][0]
+        if len(seeds) > 1:
+            pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1)
+                        for c in ("position_error", "rotation_error_deg"))
+            metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds, units)
+        curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
+        methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
+                              folders[0]))
+    for name in baselines:
+        metrics, table = _read_run(results_dir / name)
+        methods.append(Method(name, metrics, table, "baseline", folder=results_dir / name))
     if not methods:
         raise PoseregError("report: no methods to report; expected models in params.yaml")
     return methods
@@ -181,8 +227,26 @@ def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[s
 
 
 def _with_interval(metrics: dict, key: str) -> str:
-    low, high = metrics.get(f"{key}_ci_low"), metrics.get(f"{key}_ci_high")
-    return fmt(metrics.get(key)) + (f" [{fmt(low)}, {fmt(high)}]" if low is not None else "")
+    """``value [bootstrap low, high]``, then ``; seeds [t low, high]`` where the value is a mean over seeds."""
+    text = fmt(metrics.get(key))
+    if metrics.get(f"{key}_ci_low") is not None:
+        text += f" [{fmt(metrics[f'{key}_ci_low'])}, {fmt(metrics[f'{key}_ci_high'])}]"
+    if metrics.get(f"{key}_t_low") is not None:
+        text += f"; seeds [{fmt(metrics[f'{key}_t_low'])}, {fmt(metrics[f'{key}_t_high'])}]"
+    return text
+
+
+def seed_count_text(methods: list[Method]) -> str:
+    n = max((len(m.seeds) for m in methods), default=1)
+    return "one training seed" if n <= 1 else f"{n} training seeds"
+
+
+def seeds_table(methods: list[Method], keys: list[str]) -> str:
+    """Each variant's headline numbers as means over its seeds with 95 % t-intervals over seeds."""
+    rows = [[m.name, len(m.seeds), *[f"{fmt(m.metrics.get(k))} [{fmt(m.metrics.get(f'{k}_t_low'))}, "
+                                     f"{fmt(m.metrics.get(f'{k}_t_high'))}]" for k in keys]]
+            for m in methods if len(m.seeds) > 1]
+    return markdown_table(["variant", "seeds", *keys], rows)
 
 
 def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str],
@@ -199,7 +263,13 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
                      *[next((_with_interval(b.metrics, key) for b in methods if b.name == name), None)
                        for name in (CHANCE, "retrieve", "localize")]])
     lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
-    lines += ["", "Medians over the test images with 95 % bootstrap intervals over those images (one training seed)."]
+    if max(len(m.seeds) for m in methods) > 1:
+        lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
+                  "in brackets the 95 % bootstrap interval over those images (seeds averaged in each resample), "
+                  "then the 95 % t-interval over seeds. Baselines have one run: their bootstrap interval only."]
+    else:
+        lines += ["", "Medians over the test images with 95 % bootstrap intervals over those images (one training "
+                  "seed: set `seeds` in params.yaml for intervals over seeds)."]
     if verdicts:
         lines += ["", "Claims of the seeds on this run: " + ", ".join(
             f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
@@ -229,7 +299,7 @@ def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, in
     run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
     skipped = [e for e in entries if e not in run]
     rows, counts = [], {}
-    predictions = {m.name: [m.predictions] for m in methods}
+    predictions = {m.name: m.runs for m in methods}
     for claim in parse_claims(run, present):
         r = evaluate_claim(claim, predictions)
         counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
@@ -252,7 +322,7 @@ def published_section(methods: list[Method], capture: dict, within: list[str]) -
     ours = {m.name: m for m in methods}
     units = capture["units"]
     parts = [f"Ours: the simulated `{capture['source']}` capture of this run ({capture['frames']} frames, {units}), "
-             "one training seed, sized for a CPU. Theirs: the real captures named under each table. The numbers "
+             f"{seed_count_text(methods)}, sized for a CPU. Theirs: the real captures named under each table. The numbers "
              "are set side by side to compare orderings, not values.", ""]
     for table in load_published():
         own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
@@ -306,7 +376,8 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
         lines.append(markdown_table(["stage", "input", "md5"], rows))
         lines += ["", "Params behind each method's numbers (the train stage's params in `dvc.lock`):", ""]
         for m in methods:
-            entry = (lock.get("stages") or {}).get(f"train@{m.name}") or (lock.get("stages") or {}).get(m.name)
+            stages = lock.get("stages") or {}
+            entry = stages.get(f"train@{m.name}-{m.seeds[0]}") if m.seeds else stages.get(m.name)
             if entry and entry.get("params"):
                 flat = yaml.safe_dump(entry["params"], sort_keys=True, default_flow_style=True, width=10**6).strip()
                 lines.append(f"- **{m.name}**: `{flat}`")
@@ -317,19 +388,27 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
     return "\n".join(lines)
 
 
+def _matrix_axis(value, params: dict) -> list:
+    """A matrix axis of dvc.yaml: a list, or ``${key}`` naming a params list (its items) or mapping (its keys)."""
+    ref = re.fullmatch(r"\$\{(\w+)\}", value) if isinstance(value, str) else None
+    return list(params.get(ref.group(1), [])) if ref else list(value)
+
+
 def mermaid_dag(root: Path, params: dict) -> str:
-    """The stage graph of dvc.yaml as a Mermaid flowchart, foreach stages expanded (as `dvc dag --mermaid`)."""
+    """The stage graph of dvc.yaml as a Mermaid flowchart, matrix stages expanded (as `dvc dag --mermaid`)."""
     spec = yaml.safe_load((root / "dvc.yaml").read_text())
     stages = {}
     for name, st in spec["stages"].items():
-        if "foreach" in st:
-            key = re.fullmatch(r"\$\{(\w+)\}", st["foreach"]).group(1)
-            for item in params.get(key, {}):
-                sub = lambda v: v.replace("${key}", item) if isinstance(v, str) else v  # noqa: E731
-                stages[f"{name}@{item}"] = ([sub(d) for d in st["do"].get("deps", [])],
-                                            [sub(_path(o)) for k in ("outs", "metrics", "plots") for o in st["do"].get(k, [])])
-        else:
+        if "matrix" not in st:
             stages[name] = (st.get("deps", []), [_path(o) for k in ("outs", "metrics", "plots") for o in st.get(k, [])])
+            continue
+        axes = {k: _matrix_axis(v, params) for k, v in st["matrix"].items()}
+        for combo in itertools.product(*axes.values()):
+            item = dict(zip(axes, combo))
+            sub = lambda v: re.sub(r"\$\{item\.(\w+)\}", lambda m: str(item[m.group(1)]), v)  # noqa: E731
+            stages[f"{name}@" + "-".join(map(str, combo))] = (
+                [sub(d) for d in st.get("deps", [])],
+                [sub(_path(o)) for k in ("outs", "metrics", "plots") for o in st.get(k, [])])
     ids = {name: f"s{i}" for i, name in enumerate(stages)}
     lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in stages]
     for b, (deps, _) in stages.items():
@@ -438,7 +517,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
               "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",
-              threshold_table(methods, units, within), "",
+              threshold_table(methods, units, within), "", *_across_seeds_part(methods, units, within),
               "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
               f"({units}; yaw in degrees).", "", extra_table(methods), "",
@@ -456,6 +535,24 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     return "\n".join(lines) + "\n"
 
 
+def _across_seeds_part(methods: list[Method], units: str, within: list[str]) -> list[str]:
+    if max(len(m.seeds) for m in methods) < 2:
+        return []
+    keys = ["position_error_median", "rotation_error_deg_median", *within]
+    return [f"Each variant's numbers above are means over its {seed_count_text(methods)}. Across seeds: the mean "
+            "with its 95 % Student t interval over seeds (training variation, where the bootstrap intervals give "
+            f"the test images' variation); positions in {units}.", "", seeds_table(methods, keys), ""]
+
+
+def write_metrics_json(methods: list[Method], keys: list[str], path: Path) -> None:
+    """reports/metrics.json, a DVC metrics file: per method its headline numbers (``keys``) with their
+    bootstrap and (several seeds) t intervals, so that ``dvc exp show`` lists them per experiment."""
+    suffixes = ("", "_ci_low", "_ci_high", "_t_low", "_t_high")
+    out = {m.name: {"seeds": len(m.seeds) or 1, **{k + x: m.metrics[k + x] for k in keys for x in suffixes
+                                                    if k + x in m.metrics}} for m in methods}
+    io.write_json(out, path)
+
+
 def write_metrics_csv(methods: list[Method], path: Path) -> None:
     """One row per method, every metric a column: reports/metrics.csv."""
     rows = [{"method": m.name, "kind": m.kind, **{k: v for k, v in m.metrics.items() if not isinstance(v, (dict, list))}}
@@ -463,11 +560,11 @@ def write_metrics_csv(methods: list[Method], path: Path) -> None:
     io.write_table(pd.DataFrame(rows), path)
 
 
-def depth_examples(methods: list[Method], results_dir: Path, frames_dir: Path) -> list[tuple]:
+def depth_examples(methods: list[Method], frames_dir: Path) -> list[tuple]:
     """(title, input image, ground-truth depth, predicted depth) for each saved depth prediction."""
     rows = []
     for m in methods:
-        for png in sorted((results_dir / m.name / "depth").glob("*.png")):
+        for png in sorted((m.folder / "depth").glob("*.png")) if m.folder else []:
             pred = io.read_depth(png)
             ref = cv2.resize(io.read_depth(frames_dir / "depth" / png.name), pred.shape[::-1], interpolation=cv2.INTER_NEAREST)
             img = load_images(frames_dir / "frames", [png.name], pred.shape[0])[0].permute(1, 2, 0).numpy()
