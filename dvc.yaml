@@ -250,6 +250,7 @@ stages:
     deps:
       - stages/report.py
       - src/posereg/__init__.py
+      - src/posereg/chance.py
       - src/posereg/data.py
       - src/posereg/errors.py
       - src/posereg/figures.py

@@ -13,6 +13,8 @@ import numpy as np
 
 from posereg.geometry import normalize_quat
 
+CHANCE = "mean"  # the chance baseline's method name: stages/mean.py writes results/mean/
+
 
 def chordal_mean_quaternion(quats: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """The (weighted) chordal L2 mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4).

@@ -1,7 +1,15 @@
-"""The report's figures, one function each, written as PNG with matplotlib's Agg backend."""
+"""The report's figures, one function each, written as PNG with matplotlib's Agg backend.
+
+With 14 variants and three baselines in a run, the method comparisons are small multiples: one
+panel (grid column) per family of variants (``FAMILIES``, from each variant's ``arch``), every
+family read against the baselines, each method in one colour and line style in every figure
+(``method_styles``), and each column's legend in its own row under the data, never over it.
+A ``*_figure`` function builds a figure; the function without the suffix writes it.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -9,10 +17,185 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.colors import to_hex  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from posereg.metrics import AXES, yaw_deg  # noqa: E402
+from posereg.chance import CHANCE  # noqa: E402
 
 DPI = 90
+MAX_WIDTH_IN = 14.0  # 1260 px at DPI: fits the report's 1400 px page without scaling
+MIN_WIDTH_IN = 6.0
+ERRORS = ("position_error", "rotation_error_deg")
+MAIN_CURVES = ("train/loss", "val/loss")  # first rows of the training curves; the loss's parts follow
+
+# The seeds' families of variants, keyed by a variant's ``arch`` (params.yaml models.<name>.arch).
+FAMILIES = {
+    "posenet": "PoseNet (seed 000)",
+    "contextualnet": "seed 001: ContextualNet, SpaceYNet",
+    "spaceynet_v1": "seed 001: ContextualNet, SpaceYNet",
+    "spaceynet_v2": "seed 001: ContextualNet, SpaceYNet",
+    "posecap": "capsules (seed 002)",
+    "posecap_split": "capsules (seed 002)",
+    "emposecap": "capsules (seed 002)",
+}
+UNKNOWN_FAMILY = "variants"  # a variant that names no arch
+BASELINES_PANEL = "baselines"
+
+
+@dataclass(frozen=True)
+class Style:
+    color: str
+    linestyle: object = "-"
+    linewidth: float = 1.0
+    marker: str = "."
+
+    def line(self) -> dict:
+        return {"color": self.color, "linestyle": self.linestyle, "linewidth": self.linewidth}
+
+
+BASELINE_STYLES = {
+    CHANCE: Style("#000000", "--", 1.4, "X"),
+    "retrieve": Style("#7f7f7f", "-.", 1.3, "^"),
+    "localize": Style("#000080", ":", 1.8, "s"),
+}
+# Any other baseline, in the order the run lists them (cycled past the third).
+OTHER_BASELINE_STYLES = (
+    Style("#a9a9a9", (0, (5, 1, 1, 1, 1, 1)), 1.3, "v"),
+    Style("#555555", (0, (3, 1, 1, 1)), 1.3, "D"),
+    Style("#c4c4c4", (0, (8, 2)), 1.3, "P"),
+)
+REFERENCE = {"color": "#000000", "linestyle": "-", "linewidth": 2.2, "zorder": 1.5}
+
+
+def _variant_palette(n: int) -> list[str]:
+    # tab20's ten strong hues, then their light partners, so the first variants of a family (and
+    # the whole PoseNet family) get hues that differ; its grey pair is left to the baselines.
+    tab20 = [to_hex(c) for c in matplotlib.colormaps["tab20"].colors]
+    palette = [c for i, c in enumerate(tab20[0::2] + tab20[1::2]) if i % 10 != 7]
+    if n <= len(palette):
+        return palette[:n]
+    return [to_hex(c) for c in matplotlib.colormaps["turbo"](np.linspace(0.05, 0.95, n))]
+
+
+def _is_variant(m) -> bool:
+    return m.kind == "variant"
+
+
+def method_styles(methods) -> dict[str, Style]:
+    """Each method's colour and line style, the same in every figure of a run.
+
+    Variants take the palette in the order the run lists them (params.yaml ``models``), so all
+    figures built from one run agree, and a method keeps its colour when a later one is dropped;
+    dropping an earlier variant shifts the ones after it. Baselines do not take palette slots:
+    chance (``mean``) is black dashed, ``retrieve`` grey dash-dot, ``localize`` navy dotted, in any run.
+    """
+    variants = [m.name for m in methods if _is_variant(m)]
+    styles = {name: Style(c) for name, c in zip(variants, _variant_palette(len(variants)))}
+    others = 0
+    for m in methods:
+        if not _is_variant(m) and m.name in BASELINE_STYLES:
+            styles[m.name] = BASELINE_STYLES[m.name]
+        elif not _is_variant(m):
+            styles[m.name] = OTHER_BASELINE_STYLES[others % len(OTHER_BASELINE_STYLES)]
+            others += 1
+    return styles
+
+
+def method_colours(methods) -> dict[str, str]:
+    """Method name -> colour (hex) of ``method_styles``."""
+    return {name: s.color for name, s in method_styles(methods).items()}
+
+
+def family(method) -> str | None:
+    """The panel title of a variant's family (``FAMILIES`` by its arch, else the arch); None for a baseline."""
+    if not _is_variant(method):
+        return None
+    arch = getattr(method, "arch", None)
+    return FAMILIES.get(arch, arch or UNKNOWN_FAMILY)
+
+
+def families(methods) -> list[tuple[str, list]]:
+    """(family, its variants in run order) for each family with a variant: seeds' order first, then unknown archs."""
+    groups: dict[str, list] = {}
+    for m in methods:
+        if _is_variant(m):
+            groups.setdefault(family(m), []).append(m)
+    known = list(dict.fromkeys(FAMILIES.values()))
+    return sorted(groups.items(), key=lambda kv: known.index(kv[0]) if kv[0] in known else len(known))
+
+
+def panels(methods, all_baselines: bool = True) -> list[tuple[str, list]]:
+    """A figure's columns: (title, methods drawn) per family, its variants then the baselines.
+
+    ``all_baselines``: every baseline in every family's panel; else only chance, and one more panel
+    of all the baselines (where there is more than chance to show). A run without variants gets the
+    baselines panel alone.
+    """
+    base = [m for m in methods if not _is_variant(m)]
+    shown = base if all_baselines else [m for m in base if m.name == CHANCE]
+    cols = [(title, [*vs, *shown]) for title, vs in families(methods)]
+    if not cols or len(shown) < len(base):
+        cols.append((BASELINES_PANEL, base))
+    return cols
+
+
+@dataclass
+class _Grid:
+    """Rows x cols data axes and, under each column, an axes that only holds that column's legend."""
+
+    fig: Figure
+    axes: np.ndarray  # (rows, cols) of Axes
+    legend_axes: list
+    legend_ncol: int
+
+    def finish(self, cols: list[tuple[str, list]]) -> Figure:
+        """Titles from ``cols`` (title, methods), and under each column its legend: reference, then its methods."""
+        for ax, (title, _) in zip(self.axes[0], cols):
+            ax.set_title(title, fontsize=9)
+        for c, (lax, (_, shown)) in enumerate(zip(self.legend_axes, cols)):
+            entries: dict[str, object] = {}
+            for ax in self.axes[:, c]:
+                for handle, label in zip(*ax.get_legend_handles_labels()):
+                    entries.setdefault(label, handle)
+            order = ["reference", *(m.name for m in shown)]
+            labels = sorted(entries, key=lambda label: order.index(label) if label in order else len(order))
+            if labels:
+                lax.legend([entries[k] for k in labels], labels, loc="upper center", ncol=self.legend_ncol,
+                           fontsize=7, frameon=False, borderaxespad=0.0, handlelength=2.6)
+        return self.fig
+
+
+def _grid(rows: int, cols: int, panel: tuple[float, float], legend_entries: int,
+          sharex: str | None = None, sharey: str | None = None) -> _Grid:
+    """``panel``: (width, height) in inches of one panel; ``share*``: "all", "row", "col" or None."""
+    width = float(np.clip(panel[0] * cols, MIN_WIDTH_IN, MAX_WIDTH_IN))
+    ncol = max(1, int(width / cols // 1.7))  # legend columns: a long variant name and its line are ~1.6 in
+    legend_h = 0.15 * -(-legend_entries // ncol) + 0.15
+    fig = Figure(figsize=(width, panel[1] * rows + legend_h), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(rows + 1, cols, height_ratios=[panel[1]] * rows + [legend_h])
+    axes = np.empty((rows, cols), dtype=object)
+    for r in range(rows):
+        for c in range(cols):
+            first = {"all": axes[0, 0], "col": axes[0, c], "row": axes[r, 0]}
+            ax = axes[r, c] = fig.add_subplot(gs[r, c], sharex=first.get(sharex), sharey=first.get(sharey))
+            ax.grid(alpha=0.3)
+            ax.tick_params(which="both", labelsize=7)
+            if sharex in ("all", "col") and r < rows - 1:
+                ax.tick_params(labelbottom=False)
+            if sharey in ("all", "row") and c > 0:
+                ax.tick_params(labelleft=False)
+    legend_axes = [fig.add_subplot(gs[rows, c]) for c in range(cols)]
+    for ax in legend_axes:
+        ax.set_axis_off()
+    return _Grid(fig, axes, legend_axes, ncol)
+
+
+def _most_entries(cols: list[tuple[str, list]], extra: int = 0) -> int:
+    return max(len(ms) for _, ms in cols) + extra
 
 
 def _save(fig, path: Path) -> None:
@@ -22,21 +205,49 @@ def _save(fig, path: Path) -> None:
     plt.close(fig)
 
 
+def _save_lines(fig: Figure, path: Path) -> None:
+    """A figure of lines and points as a 256-colour PNG: a third of the bytes of matplotlib's RGBA
+    (17 methods along a sequence: 300 KB -> 100 KB), no visible change. PIL writes no time or
+    software chunk, so the same data give the same bytes."""
+    fig.canvas.draw()
+    image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())).convert("RGB")
+    image.quantize(256, method=Image.Quantize.FASTOCTREE).save(path, format="PNG", optimize=True, dpi=(DPI, DPI))
+
+
+def _zorder(m) -> float:
+    return 2.0 if _is_variant(m) else 1.8  # the baselines' dashes under the variants' lines
+
+
+def _finite_cdf(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted finite errors and the fraction of all images at or below each (failures never count)."""
+    values = np.asarray(values, float)
+    err = np.sort(np.where(np.isnan(values), np.inf, values))  # nan_to_num would make inf the largest float
+    frac = np.arange(1, len(err) + 1) / max(len(err), 1)
+    ok = np.isfinite(err)
+    return err[ok], frac[ok]
+
+
+def error_cdfs_figure(methods, units: str) -> Figure:
+    """Position (top row) and rotation (bottom row) error CDFs, one column per family, every baseline in each."""
+    styles, cols = method_styles(methods), panels(methods)
+    grid = _grid(2, len(cols), (3.6, 2.4), _most_entries(cols), sharex="row", sharey="all")
+    for c, (_, shown) in enumerate(cols):
+        for r, col in enumerate(ERRORS):
+            ax = grid.axes[r, c]
+            for m in shown:
+                err, frac = _finite_cdf(m.predictions[col].to_numpy(float))
+                ax.step(err, frac, where="post", label=m.name, zorder=_zorder(m), **styles[m.name].line())
+            ax.set_xscale("symlog", linthresh=1e-2)
+            ax.set_ylim(0, 1.02)
+        grid.axes[0, c].set_xlabel(f"position error ({units})", fontsize=8)
+        grid.axes[1, c].set_xlabel("rotation error (deg)", fontsize=8)
+    for ax in grid.axes[:, 0]:
+        ax.set_ylabel("fraction of test images", fontsize=8)
+    return grid.finish(cols)
+
+
 def error_cdfs(methods, units: str, path: Path) -> None:
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for m in methods:
-        for ax, col in zip(axes, ("position_error", "rotation_error_deg")):
-            err = np.sort(np.nan_to_num(m.predictions[col].to_numpy(float), nan=np.inf))
-            frac = np.arange(1, len(err) + 1) / len(err)
-            ax.step(err[np.isfinite(err)], frac[np.isfinite(err)], where="post", label=m.name)
-    axes[0].set_xlabel(f"position error ({units})")
-    axes[1].set_xlabel("rotation error (deg)")
-    for ax in axes:
-        ax.set_ylabel("fraction of test images")
-        ax.set_xscale("symlog", linthresh=1e-2)
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7)
-    _save(fig, path)
+    _save_lines(error_cdfs_figure(methods, units), path)
 
 
 def _axis_values(pred_or_ref: str, m) -> dict[str, np.ndarray]:
@@ -49,66 +260,138 @@ def _axis_values(pred_or_ref: str, m) -> dict[str, np.ndarray]:
     return {"x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2], "yaw": yaw}
 
 
-def per_axis(methods, units: str, path: Path) -> None:
-    """Seed 001 Fig 5.3: each axis along the test sequence, predictions against the reference."""
-    fig, axes = plt.subplots(len(AXES), 1, figsize=(10, 2.0 * len(AXES)), sharex=True)
+def _axis_label(a: str, units: str) -> str:
+    return f"{a} ({'deg' if a == 'yaw' else units})"
+
+
+def per_axis_figure(methods, units: str) -> Figure:
+    """Seed 001 Fig 5.3: each axis (row) along the test sequence, one column per family.
+
+    A family's column draws the reference (thick black), its variants and chance; retrieval,
+    localization and any other baseline are drawn once, in a last "baselines" column, rather than in
+    every family's: their jumps along the sequence would hide the variants.
+    """
+    styles, cols = method_styles(methods), panels(methods, all_baselines=False)
+    grid = _grid(len(AXES), len(cols), (3.6, 1.6), _most_entries(cols, 1), sharex="all", sharey="row")
     ref = _axis_values("ref", methods[0])
-    for ax, a in zip(axes, AXES):
-        ax.plot(ref[a], "k-", lw=2, label="reference")
-        for m in methods:
-            ax.plot(_axis_values("pred", m)[a], ".-", lw=0.8, ms=3, label=m.name)
-        ax.set_ylabel(f"{a} ({'deg' if a == 'yaw' else units})")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=4)
-    axes[-1].set_xlabel("test image (sequence order)")
-    _save(fig, path)
+    for c, (_, shown) in enumerate(cols):
+        values = [(m, _axis_values("pred", m)) for m in shown]
+        for r, a in enumerate(AXES):
+            grid.axes[r, c].plot(ref[a], label="reference", **REFERENCE)
+            for m, v in values:
+                line = styles[m.name].line()
+                if _is_variant(m):
+                    line.update(linewidth=0.8, marker=".", ms=2.5)
+                grid.axes[r, c].plot(v[a], label=m.name, zorder=_zorder(m), **line)
+        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=8)
+    for ax, a in zip(grid.axes[:, 0], AXES):
+        ax.set_ylabel(_axis_label(a, units), fontsize=8)
+    return grid.finish(cols)
+
+
+def per_axis(methods, units: str, path: Path) -> None:
+    _save_lines(per_axis_figure(methods, units), path)
+
+
+def _view_limits(ref: np.ndarray, preds: list[np.ndarray]) -> tuple[tuple[float, float], tuple[float, float]]:
+    # The reference and the bulk (1st-99th percentile) of each method's predictions: a few wild ones
+    # go out of view rather than shrink every panel's trajectory to a dot.
+    bulk = [np.nanpercentile(p, [1, 99], axis=0) for p in preds if np.isfinite(p).all(axis=1).any()]
+    pts = np.vstack([ref, *bulk])
+    lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
+    pad = 0.05 * max(float(np.max(hi - lo)), 1e-9)
+    return (lo[0] - pad, hi[0] + pad), (lo[1] - pad, hi[1] + pad)
+
+
+def top_view_figure(methods, units: str) -> Figure:
+    """Seed 001 Fig 5.13: the trajectory seen from above, one panel per family, all on the same axes.
+
+    As in ``per_axis_figure``, a family's panel draws the reference, its variants and chance (one
+    point, the mean pose); the other baselines are in a last "baselines" panel.
+    """
+    styles, cols = method_styles(methods), panels(methods, all_baselines=False)
+    grid = _grid(1, len(cols), (3.4, 3.4), _most_entries(cols, 1), sharex="all", sharey="all")
+    ref = methods[0].predictions[["ref_tx", "ref_ty"]].to_numpy(float)
+    xlim, ylim = _view_limits(ref, [m.predictions[["pred_tx", "pred_ty"]].to_numpy(float) for m in methods])
+    for ax, (_, shown) in zip(grid.axes[0], cols):
+        ax.plot(ref[:, 0], ref[:, 1], label="reference", **{**REFERENCE, "linewidth": 1.4})
+        for m in shown:
+            s, p = styles[m.name], m.predictions
+            ax.plot(p["pred_tx"], p["pred_ty"], linestyle="none", marker=s.marker, color=s.color,
+                    ms=9 if m.name == CHANCE else 4, alpha=0.85 if _is_variant(m) else 1.0, label=m.name)
+        ax.set_xlabel(f"x ({units})", fontsize=8)
+        ax.set_aspect("equal", adjustable="box")
+    grid.axes[0, 0].set_xlim(*xlim)
+    grid.axes[0, 0].set_ylim(*ylim)
+    grid.axes[0, 0].set_ylabel(f"y ({units})", fontsize=8)
+    return grid.finish(cols)
 
 
 def top_view(methods, units: str, path: Path) -> None:
-    """Seed 001 Fig 5.13: the trajectory seen from above."""
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ref = methods[0].predictions
-    ax.plot(ref["ref_tx"], ref["ref_ty"], "k.-", lw=2, label="reference")
-    for m in methods:
-        ax.plot(m.predictions["pred_tx"], m.predictions["pred_ty"], ".", ms=5, label=m.name)
-    ax.set_xlabel(f"x ({units})")
-    ax.set_ylabel(f"y ({units})")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    _save(fig, path)
+    _save_lines(top_view_figure(methods, units), path)
+
+
+def accumulated_error_figure(methods, errors: dict, units: str) -> Figure:
+    """Seed 001 Fig 5.4: absolute error per axis (row) summed along the test sequence, one column per
+    family with every baseline; a failed image adds nothing (its error is not known)."""
+    styles, cols = method_styles(methods), panels(methods)
+    grid = _grid(len(AXES), len(cols), (3.6, 1.6), _most_entries(cols), sharex="all", sharey="row")
+    for c, (_, shown) in enumerate(cols):
+        for r, a in enumerate(AXES):
+            for m in shown:
+                total = np.cumsum(np.nan_to_num(np.asarray(errors[m.name][a], float), nan=0.0, posinf=0.0))
+                grid.axes[r, c].plot(total, label=m.name, zorder=_zorder(m), **styles[m.name].line())
+        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=8)
+    for ax, a in zip(grid.axes[:, 0], AXES):
+        ax.set_ylabel(f"accumulated |{_axis_label(a, units)}|", fontsize=8)
+    return grid.finish(cols)
 
 
 def accumulated_error(methods, errors: dict, units: str, path: Path) -> None:
-    """Seed 001 Fig 5.4: absolute error per axis summed along the test sequence."""
-    fig, axes = plt.subplots(1, len(AXES), figsize=(12, 3))
-    for ax, a in zip(axes, AXES):
-        for m in methods:
-            ax.plot(np.cumsum(np.nan_to_num(errors[m.name][a], nan=0.0, posinf=0.0)), label=m.name)
-        ax.set_title(f"{a} ({'deg' if a == 'yaw' else units})")
-        ax.set_xlabel("test image")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("accumulated |error|")
-    axes[-1].legend(fontsize=7)
-    _save(fig, path)
+    _save_lines(accumulated_error_figure(methods, errors, units), path)
+
+
+def _curve_panel(ax, variants, key: str, styles: dict[str, Style]) -> None:
+    drawn = [m for m in variants if key in m.curves]
+    if not drawn:
+        ax.text(0.5, 0.5, f"no {key}", ha="center", va="center", transform=ax.transAxes, fontsize=8, color="#7f7f7f")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        return
+    values = []
+    for m in drawn:
+        df = m.curves[key]
+        values.append(df[df.columns[-1]].to_numpy(float))
+        ax.plot(df["step"] + 1, values[-1], label=m.name, **styles[m.name].line())
+    values = np.concatenate(values)
+    if (values[np.isfinite(values)] > 0).all():
+        ax.set_yscale("log")  # losses fall by decades; on a linear axis all but the first epochs look flat
+
+
+def training_curves_figure(methods) -> Figure | None:
+    """Each logged curve but the learning rate (row) over epochs, one column per family; variants only
+    (baselines do not train). None where no variant logged a curve."""
+    with_curves = [m for m in methods if _is_variant(m) and m.curves]
+    keys = sorted({k for m in with_curves for k in m.curves if not k.endswith("lr")},
+                  key=lambda k: (MAIN_CURVES.index(k) if k in MAIN_CURVES else len(MAIN_CURVES), k))
+    if not keys:
+        return None
+    styles, cols = method_styles(methods), families(with_curves)
+    grid = _grid(len(keys), len(cols), (3.6, 1.8), _most_entries(cols))
+    for c, (_, variants) in enumerate(cols):
+        for r, key in enumerate(keys):
+            _curve_panel(grid.axes[r, c], variants, key, styles)
+        grid.axes[-1, c].set_xlabel("epoch", fontsize=8)
+    for ax, key in zip(grid.axes[:, 0], keys):
+        ax.set_ylabel(key, fontsize=8)
+    return grid.finish(cols)
 
 
 def training_curves(methods, path: Path) -> bool:
-    with_curves = [m for m in methods if m.curves]
-    if not with_curves:
+    fig = training_curves_figure(methods)
+    if fig is None:
         return False
-    keys = sorted({k for m in with_curves for k in m.curves if not k.endswith("lr")})
-    fig, axes = plt.subplots(1, len(keys), figsize=(5 * len(keys), 3.2), squeeze=False)
-    for ax, key in zip(axes[0], keys):
-        for m in with_curves:
-            if key in m.curves:
-                df = m.curves[key]
-                ax.plot(df["step"] + 1, df[df.columns[-1]], label=m.name)
-        ax.set_title(key)
-        ax.set_xlabel("epoch")
-        ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    _save(fig, path)
+    _save_lines(fig, path)
     return True
 
 

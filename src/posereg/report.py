@@ -24,6 +24,7 @@ import pandas as pd
 import yaml
 
 from posereg import io
+from posereg.chance import CHANCE
 from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
@@ -165,7 +166,6 @@ def _safe_q(q: np.ndarray) -> np.ndarray:
     return q
 
 
-CHANCE = "mean"  # the chance baseline's method name (stages/mean.py)
 
 
 @dataclass(frozen=True)
