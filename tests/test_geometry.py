@@ -91,3 +91,15 @@ def test_quat_multiply_composes_rotations():
 def test_normalize_refuses_zero_quaternion():
     with pytest.raises(ValueError):
         g.normalize_quat([0.0, 0.0, 0.0, 0.0])
+
+
+def test_align_hemisphere_signs_towards_the_reference_and_keeps_rotations():
+    # rotations about x near 180 degrees: qw = cos(theta / 2) changes sign at theta = 180, so the stored
+    # convention (qw >= 0) flips qx between neighbours; aligned to their mean they are continuous.
+    theta = np.radians(np.linspace(160, 200, 9))
+    stored = g.normalize_quat(np.stack([np.cos(theta / 2), np.sin(theta / 2), 0 * theta, 0 * theta], axis=1))
+    assert np.ptp(stored[:, 1]) > 1.9  # +1 and -1 side by side
+    aligned = g.align_hemisphere(stored, np.array([0.0, 1.0, 0.0, 0.0]))
+    assert np.all(aligned[:, 1] > 0.98) and np.all(np.diff(aligned[:, 0]) < 0)  # continuous in theta
+    assert np.allclose(g.rotation_error_deg(aligned, stored), 0.0, atol=1e-6)  # the same rotations
+    assert np.array_equal(g.align_hemisphere(aligned, np.array([0.0, 1.0, 0.0, 0.0])), aligned)

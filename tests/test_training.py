@@ -186,3 +186,22 @@ def test_pixels_enter_centred_and_a_model_file_records_how(tmp_path):
     torch.save(checkpoint(model, "a", arch, options, cfg, {**extra, "pixels": None}), tmp_path / "old.pt")
     with pytest.raises(PoseregError, match=r"old.pt: trained on pixels scaled as"):
         load_checkpoint(tmp_path / "old.pt", "a")
+
+
+def test_quaternion_targets_are_signed_towards_the_training_mean():
+    """A capture turned ~180 degrees from the identity: targets leave the trainer continuous, inputs untouched."""
+    data = tiny_data()
+    theta = np.radians(np.linspace(150, 210, len(data.targets)))
+    q = np.stack([np.cos(theta / 2), np.zeros_like(theta), np.zeros_like(theta), np.sin(theta / 2)], axis=1)
+    data.targets[:, 3:] = torch.from_numpy(np.where(q[:, :1] < 0, -q, q)).float()  # stored as qw >= 0
+    before = data.targets.clone()
+    trainer = Trainer("posenet", {"norm": "batch"}, resolve_variant(PARAMS, "a")[2], data, seed=0, variant="a")
+    assert torch.equal(data.targets, before)
+    side = torch.sign(trainer.targets[0, 6])  # their mean is (0, 0, 0, +-1): all on one side of it
+    assert (trainer.targets[:, 6] * side > 0.95).all()
+    assert torch.allclose(trainer.targets[:, :3], before[:, :3])
+    # the heads start at that mean, inside the aligned hemisphere
+    from posereg.inference import predict_standardized
+
+    out = predict_standardized(trainer.model.eval(), data.images[:4], np.zeros(4, dtype=int))
+    assert (out[:, 6] * side.item() > 0.5).all()

@@ -22,6 +22,17 @@ def normalize_quat(q: np.ndarray) -> np.ndarray:
     return np.where(q[..., :1] < 0, -q, q)
 
 
+
+def align_hemisphere(quats: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Each quaternion of (n, 4) signed to lie within 90 degrees (in S^3) of ``reference``: q * sign(<q, ref>).
+
+    q and -q are one rotation; the stored convention (qw >= 0) cuts S^3 at qw = 0, so rotations near
+    180 degrees from the identity flip sign between neighbouring frames. Signed towards the data's own
+    mean instead, a set of rotations spread less than 180 degrees about it is continuous.
+    """
+    q = np.asarray(quats, dtype=np.float64)
+    return q * np.where(q @ np.asarray(reference, dtype=np.float64) < 0, -1.0, 1.0)[:, None]
+
 def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of quaternions (..., 4) in (w, x, y, z) order."""
     w, x, y, z = np.moveaxis(normalize_quat(q), -1, 0)

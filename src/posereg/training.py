@@ -27,6 +27,7 @@ import torch.distributed as dist
 
 from posereg import io
 from posereg.chance import chordal_mean_quaternion
+from posereg.geometry import align_hemisphere
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
@@ -283,11 +284,15 @@ class Trainer:
         train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
         self.train_samples, self.val_samples = samples[train_s], samples[val_s]
         train_rows = np.unique(self.train_samples)
-        # Every pose head starts at the training split's mean pose (the chance prediction).
-        train_targets = data.targets[train_rows]
-        mean_pose = torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(
-            chordal_mean_quaternion(train_targets[:, 3:].double().numpy())).float()])
-        start_at(self.model, mean_pose)
+        # Quaternion targets signed towards the training split's chordal mean (geometry.align_hemisphere):
+        # under the stored qw >= 0 a capture turned ~180 degrees from the identity (the ultrasound presets)
+        # has neighbouring frames at +q and -q, and a regressor averages them to nothing. Every pose head
+        # starts at the training split's mean pose (the chance prediction).
+        mean_q = chordal_mean_quaternion(data.targets[train_rows, 3:].double().numpy())
+        self.targets = torch.cat([data.targets[:, :3], torch.from_numpy(
+            align_hemisphere(data.targets[:, 3:].double().numpy(), mean_q)).to(data.targets.dtype)], dim=1)
+        train_targets = self.targets[train_rows]
+        start_at(self.model, torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(mean_q).float()]))
         self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection).to(self.device)
         loss_params = list(self.loss.parameters())
         self.optimizer = build_optimizer(
@@ -312,7 +317,7 @@ class Trainer:
         x = to_input(images).to(self.device)
         if self.window == 1:
             x = x[:, 0].contiguous(memory_format=self.memory_format)
-        y = self.data.targets[idx].to(self.device)
+        y = self.targets[idx].to(self.device)
         return idx, x, y, None if depth is None else depth.to(self.device)
 
     def losses(self, samples: np.ndarray, train: bool = True) -> tuple[torch.Tensor, dict]:
