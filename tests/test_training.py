@@ -205,3 +205,12 @@ def test_quaternion_targets_are_signed_towards_the_training_mean():
 
     out = predict_standardized(trainer.model.eval(), data.images[:4], np.zeros(4, dtype=int))
     assert (out[:, 6] * side.item() > 0.5).all()
+
+
+def test_a_depth_model_on_a_capture_without_depth_trains_on_the_pose_alone(caplog):
+    cfg = replace(resolve_variant(PARAMS, "a")[2], depth_weight=1.0, epochs=1)
+    with caplog.at_level("WARNING"):
+        trainer = Trainer("spaceynet_v1", {"base_width": 4}, cfg, tiny_data(), seed=0, variant="s")
+    assert "no depth maps; depth_weight 1 ignored" in caplog.text
+    trainer.fit()
+    assert trainer.summary()["depth_loss"] == "skipped: no depth maps" and trainer.summary()["steps"] > 0

@@ -268,11 +268,11 @@ class Trainer:
         self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
         self.window = int(getattr(self.model, "sequence_window", 1))
         self.wants_depth = bool(getattr(self.model, "predicts_depth", False)) and cfg.depth_weight > 0
-        if self.wants_depth and data.depth is None:
-            raise PoseregError(
-                f"models.{variant}: {arch} predicts depth but the capture has no depth maps; "
-                "expected a source with depth, or depth_weight: 0"
-            )
+        self.depth_skipped = self.wants_depth and data.depth is None
+        if self.depth_skipped:  # e.g. an ultrasound or tracked capture: pose loss only, said once and recorded
+            log.warning("train %s: %s predicts depth but the capture has no depth maps; depth_weight %g ignored, "
+                        "pose loss only", variant, arch, cfg.depth_weight)
+            self.wants_depth = False
         self.memory_format = torch.channels_last if self.window == 1 else torch.contiguous_format
         self.model = self.model.to(memory_format=self.memory_format)
         self.forward = self.model
@@ -442,6 +442,8 @@ class Trainer:
 
     def summary(self) -> dict:
         out = {"epochs_run": self.epoch, "steps": self.step}
+        if self.depth_skipped:
+            out["depth_loss"] = "skipped: no depth maps"
         if self.best[1] is not None:
             out.update(best_epoch=self.best[2], best_val_loss=self.best[0])
         return out
