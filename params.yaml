@@ -17,7 +17,7 @@ capture:
   # synthetic_ultrasound (seed 000): B-mode in an 850x649 machine screen, tracker poses in cm
   preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | phantom (CIRS-like)
   ultrasound:
-    frames: 150
+    frames: 300            # 210 training frames: at 150 (105) no variant learned rotation within the default epochs
     noise_mm: 1.0          # tracker position noise
   # synthetic_turntable (seed 002, small NORB): 9 elevations x 18 azimuths x lightings
   turntable:
