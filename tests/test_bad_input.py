@@ -52,6 +52,9 @@ CASES = {
     "unknown capture source": ("capture.py", ["--out", "data/raw2"], {"capture.source": "lidar"}, None,
                                r"capture.source: expected one of \['synthetic_room"),
     "too few frames": ("capture.py", ["--out", "data/raw2"], {"capture.frames": 1}, None, r"capture.frames: expected an integer >= 2"),
+    "a file where the output's folder should be": ("capture.py", ["--out", "out/raw"], {},
+                                                   lambda w: (w / "out").write_text("not a folder"),
+                                                   r"out/raw: cannot write this output \(.*\); expected a writable folder"),
     # crop_resize
     "crop box outside the image": ("crop_resize.py", ["--out", "data/f2"], {"crop.mode": "box", "crop.box": [100, 0, 100, 50]},
                                    None, r"crop.box: expected a box inside the 160x120 image"),
@@ -115,6 +118,9 @@ CASES = {
                           {"train.optimizer": "lbfgs"}, write_split, r"models.posenet.optimizer: expected one of"),
     "negative learning rate": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"],
                                {"train.lr": -0.001}, write_split, r"models.posenet.lr: expected a number in \(0.0, inf\)"),
+    "image size below the architecture's smallest": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2"],
+                                                     {"train.image_size": 16}, write_split,
+                                                     r"models.posenet.image_size: 16 px does not suit posenet; expected at least 31 px"),
     "NaN loss during training": ("train.py", ["--variant", "posenet", "--out", "m2", "--live", "l2", "--resume-dir", "r2"], {},
                                  lambda w: write_split(w, lambda t: t.__setitem__("tx", np.nan)), r"train@posenet: loss became nan"),
 }

@@ -3,6 +3,7 @@
 
 import hashlib
 import json
+import re
 import zlib
 from pathlib import Path
 
@@ -133,6 +134,13 @@ def test_plus_bad_files(tmp_path):
     (tmp_path / "junk.igs.mha").write_bytes(b"\x89PNG\x00\x01")
     with pytest.raises(PoseregError, match="junk.igs.mha.*not a MetaImage"):
         import_dataset(tmp_path / "junk.igs.mha", "plus")
+    (tmp_path / "z").mkdir()
+    packed, _ = _plus_case(tmp_path / "z", True)
+    size = re.search(rb"CompressedDataSize = (\d+)", packed.read_bytes()).group(1)
+    (tmp_path / "size.igs.mha").write_bytes(packed.read_bytes().replace(
+        b"CompressedDataSize = " + size, b"CompressedDataSize = " + str(int(size) + 7).encode()))
+    with pytest.raises(PoseregError, match=f"size.igs.mha: CompressedDataSize = {int(size) + 7} but the file holds {int(size)}"):
+        import_dataset(tmp_path / "size.igs.mha", "plus")
     key = b"Seq_Frame0000_ProbeToTrackerTransform = "
     bad = path.read_bytes().replace(key, key + b"nan ")
     (tmp_path / "nan.igs.mha").write_bytes(bad)
@@ -213,6 +221,20 @@ def test_cambridge_bad_rows(tmp_path, row, message):
     (tmp_path / "dataset_train.txt").write_text("a\nb\n\n" + row + "\n")
     with pytest.raises(PoseregError, match=message):
         import_dataset(tmp_path, "cambridge")
+
+
+@pytest.mark.parametrize("header", ["Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\n", ""])
+def test_cambridge_with_or_without_its_header_lines(tmp_path, header):
+    rows = []
+    for k in range(4):
+        _png(tmp_path / f"f{k}.png")
+        centre, q_wc = _pose(k)
+        q_cw = rotmat_to_quat(quat_to_rotmat(q_wc).T)
+        rows.append(f"f{k}.png " + " ".join(f"{x:.12f}" for x in [*centre, *q_cw]))
+    (tmp_path / "dataset_train.txt").write_text(header + "\n".join(rows) + "\n")
+    cap = import_dataset(tmp_path, "cambridge")
+    assert cap.names == [f"f{k}.png" for k in range(4)]  # no frame taken for a header line
+    np.testing.assert_allclose(cap.centres[0], _pose(0)[0], atol=1e-9)
 
 
 # --------------------------------------------------------------------------- 7scenes
@@ -475,6 +497,12 @@ def test_csv_import_and_units(tmp_path):
     np.testing.assert_allclose(cap.quats[0], [1, 0, 0, 0])
     _same_rotation(cap.quats[1], [0, 0, 0, 1])
     np.testing.assert_allclose(cap.centres[1], [4, 5, 6])
+
+
+def test_a_csv_with_a_header_and_no_rows_names_the_file(tmp_path):
+    (tmp_path / "poses.csv").write_text("image,tx,ty,tz,qw,qx,qy,qz\n")
+    with pytest.raises(PoseregError, match=r"poses.csv: no frames to import as csv"):
+        import_dataset(tmp_path / "poses.csv", "csv", units="m")
 
 
 @pytest.mark.parametrize("body, message", [

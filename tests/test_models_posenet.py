@@ -182,3 +182,20 @@ def test_contextualnet_overfits_eight_windows():
     windows = torch.rand(8, 2, 3, 64, 64)
     target = torch.randn(8, 2, 7)
     assert falls_tenfold(model, lambda m: (m(windows)["pose"] - target).square().mean(), lr=1e-3, max_steps=150)
+
+
+def test_the_smallest_input_is_the_one_the_params_check_states():
+    from posereg.models import input_size_problem
+    from posereg.models.posenet import MIN_INPUT
+
+    model = create_model("posenet", norm="batch").eval()
+    with torch.no_grad():
+        assert model(_images(size=MIN_INPUT))["pose"].shape == (2, 7)
+        with pytest.raises(RuntimeError, match="too small"):
+            model(_images(size=MIN_INPUT - 1))
+    assert input_size_problem("posenet", {}, MIN_INPUT) is None
+    assert f"at least {MIN_INPUT} px" in input_size_problem("contextualnet", {}, MIN_INPUT - 1)
+    assert "multiple of 16" in input_size_problem("spaceynet_v2", {}, 40)
+    assert "input_size (48x48 px" in input_size_problem("posecap", {}, 64)
+    assert input_size_problem("posecap_split", {"input_size": 64}, 64) is None
+    assert "at least 13 px" in input_size_problem("emposecap", {}, 12)

@@ -31,7 +31,7 @@ from posereg.geometry import align_hemisphere
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
-from posereg.models import create_model
+from posereg.models import create_model, input_size_problem
 from posereg.models.posenet import start_at
 from posereg.params import Section
 from posereg.stage import atomic_file
@@ -114,6 +114,10 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     if cfg.patience and not cfg.validation_fraction:
         raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
     options = {k: v for k, v in variant.data.items() if k not in TRAIN_KEYS and k != "arch"}
+    problem = input_size_problem(arch, options, cfg.image_size)
+    if problem:
+        raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "
+                           f"expected {problem}")
     return arch, options, cfg
 
 

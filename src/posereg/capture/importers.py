@@ -185,16 +185,17 @@ def import_dataset(
         raise PoseregError(f"{path}: not found")
     opts = _Options(options, fmt)
     src = _READERS[fmt](path, opts, every)
-    return _assemble(src, fmt, units, every, keep_split)
+    return _assemble(src, fmt, units, every, keep_split, path)
 
 
 # --------------------------------------------------------------------------------- assembly
 
 
-def _assemble(src: _Source, fmt: str, units: str | None, every: int, keep_split: bool) -> Capture:
+def _assemble(src: _Source, fmt: str, units: str | None, every: int, keep_split: bool, path: Path) -> Capture:
     frames = src.frames if src.subsampled else _every(src.frames, every)
     if not frames:
-        raise PoseregError(f"{fmt}: no frames to import (counts: {src.counts})")
+        raise PoseregError(f"{path}: no frames to import as {fmt}; expected at least one frame with a pose "
+                           f"(counts: {src.counts})")
     seen: dict[str, str] = {}
     for f in frames:
         if f.name in seen:
@@ -412,6 +413,24 @@ def _read_plus(path: Path, opts: _Options, every: int) -> _Source:
 # ------------------------------------------------------------------------------- cambridge
 
 
+def _cambridge_header_lines(lines: list[str]) -> int:
+    """How many of the file's first three lines are its header (``Visual Landmark Dataset V1``, the column
+    line, a blank): the dataset's own files have all three, files others wrote may have none."""
+    for n, line in enumerate(lines[:3]):
+        tokens = line.split()
+        if len(tokens) == 8 and all(_is_number(t) for t in tokens[1:]):
+            return n
+    return min(3, len(lines))
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
 def _read_cambridge(path: Path, opts: _Options, every: int) -> _Source:
     if path.is_file():
         lists, root = [(path, "test" if "test" in path.name else "train")], path.parent
@@ -425,7 +444,8 @@ def _read_cambridge(path: Path, opts: _Options, every: int) -> _Source:
         if not file.is_file():
             raise PoseregError(f"{file}: file not found")
         lines = file.read_text().splitlines()
-        for n, line in enumerate(lines[3:], start=4):  # three header lines
+        skip = _cambridge_header_lines(lines)
+        for n, line in enumerate(lines[skip:], start=skip + 1):
             tokens = line.split()
             if not tokens:
                 continue

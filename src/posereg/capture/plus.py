@@ -148,6 +148,10 @@ def _decode_pixels(path: Path, header: dict[str, str], payload: bytes) -> np.nda
     width, height, n = dims
     expected = width * height * n
     if header.get("CompressedData", "False").strip().lower() == "true":
+        declared = header.get("CompressedDataSize")
+        if declared is not None and declared.strip() != str(len(payload)):
+            raise PoseregError(f"{path}: CompressedDataSize = {declared.strip()} but the file holds {len(payload)} "
+                               "bytes of compressed data; expected them to agree (a truncated or edited file)")
         try:
             payload = zlib.decompress(payload)
         except zlib.error as exc:

@@ -22,12 +22,32 @@ import torch.nn as nn
 from posereg.errors import PoseregError
 
 _REGISTRY: dict[str, Callable[..., nn.Module]] = {}
+# (architecture options, square input side in px) -> why the architecture cannot take it, or None
+InputRule = Callable[[dict, int], "str | None"]
+_INPUT_RULES: dict[str, InputRule] = {}
 
 
-def register_model(fn: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
-    """Decorator: make ``fn`` buildable by its ``__name__`` through :func:`create_model`."""
-    _REGISTRY[fn.__name__] = fn
-    return fn
+def register_model(fn: Callable[..., nn.Module] | None = None, *, input_rule: InputRule | None = None):
+    """Decorator: make ``fn`` buildable by its ``__name__`` through :func:`create_model`.
+
+    ``input_rule`` says which input sizes the architecture can take (its strides and kernels), so that
+    a bad ``image_size`` is refused before training instead of deep inside a forward pass.
+    """
+
+    def add(f: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
+        _REGISTRY[f.__name__] = f
+        if input_rule is not None:
+            _INPUT_RULES[f.__name__] = input_rule
+        return f
+
+    return add(fn) if fn is not None else add
+
+
+def input_size_problem(name: str, options: dict, size: int) -> str | None:
+    """Why architecture ``name`` with ``options`` cannot take ``size`` x ``size`` images, or None."""
+    _import_families()
+    rule = _INPUT_RULES.get(name)
+    return rule(options, size) if rule else None
 
 
 def available_models() -> list[str]:

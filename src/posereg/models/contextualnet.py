@@ -25,7 +25,7 @@ import torch.nn as nn
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
-from posereg.models.posenet import PoseHead, PoseNetEncoder, validate_backbone
+from posereg.models.posenet import PoseHead, PoseNetEncoder, googlenet_input_problem, validate_backbone
 
 
 @dataclass
@@ -80,7 +80,7 @@ class ContextualNet(nn.Module):
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)
 
 
-@register_model
+@register_model(input_rule=googlenet_input_problem)
 def contextualnet(**cfg) -> ContextualNet:
     """ContextualNet; keys of :class:`ContextualNetConfig`."""
     return ContextualNet(ContextualNetConfig(**cfg))

@@ -245,7 +245,7 @@ class EMPoseCap(nn.Module):
             return {"pose": self.head(self.head_norm(capsule))}  # (B, 7)
 
 
-@register_model
+@register_model(input_rule=lambda options, size: None if size >= MIN_INPUT else f"at least {MIN_INPUT} px")
 def emposecap(**cfg) -> EMPoseCap:
     """EMPoseCap (seed 002 Appendix A, Table A.1); keys of :class:`EMPoseCapConfig`."""
     return EMPoseCap(EMPoseCapConfig(**cfg))

@@ -210,13 +210,21 @@ class PoseCapSplit(nn.Module):
         return {"pose": torch.cat([self.position(x), self.orientation(x)], dim=1)}  # (B, 3 + 4)
 
 
-@register_model
+def capsule_input_problem(options: dict, size: int) -> str | None:
+    built = options.get("input_size", CapsuleNetConfig.input_size)
+    built = tuple(built) if isinstance(built, (list, tuple)) else (built, built)
+    return None if built == (size, size) else (
+        f"the model's input_size ({built[0]}x{built[1]} px; the capsule grid is built for one size): "
+        "set both to the same value")
+
+
+@register_model(input_rule=capsule_input_problem)
 def posecap(**cfg) -> PoseCap:
     """PoseCap (seed 002 Table 3.1); keys of :class:`PoseCapConfig`."""
     return PoseCap(PoseCapConfig(**cfg))
 
 
-@register_model
+@register_model(input_rule=capsule_input_problem)
 def posecap_split(**cfg) -> PoseCapSplit:
     """Caps-Pos-Net beside Caps-Ori-Net (seed 002 Table 4.5); keys of :class:`PoseCapSplitConfig`."""
     return PoseCapSplit(PoseCapSplitConfig(**cfg))

@@ -296,7 +296,17 @@ class PoseNet(nn.Module):
         return out
 
 
-@register_model
+# The smallest square input GoogLeNet takes: conv1 and the max pools halve it five times before
+# inception 5a, whose input must still be 1x1 (31 -> 16 -> 8 -> 4 -> 2 -> 1); tests/test_models_posenet.py
+# builds the network at this size and one below.
+MIN_INPUT = 31
+
+
+def googlenet_input_problem(options: dict, size: int) -> str | None:
+    return None if size >= MIN_INPUT else f"at least {MIN_INPUT} px (GoogLeNet halves its input five times)"
+
+
+@register_model(input_rule=googlenet_input_problem)
 def posenet(**cfg) -> PoseNet:
     """PoseNet on GoogLeNet; keys of :class:`PoseNetConfig` (e.g. ``norm: batch`` for seed 000's variant)."""
     return PoseNet(PoseNetConfig(**cfg))

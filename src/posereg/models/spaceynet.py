@@ -235,13 +235,18 @@ def spaceynet_pose_loss(pred_pose: torch.Tensor, target_pose: torch.Tensor, beta
     return PoseLoss("l2", beta).to(pred_pose.device)(pred_pose, target_pose)[0]
 
 
-@register_model
+def spaceynet_input_problem(options: dict, size: int) -> str | None:
+    return None if size % DOWNSAMPLING == 0 else (
+        f"a multiple of {DOWNSAMPLING} px (four 2x2 poolings and their up-sampling)")
+
+
+@register_model(input_rule=spaceynet_input_problem)
 def spaceynet_v1(**cfg) -> SpaceYNet:
     """SpaceYNet v.1 (seed 001 Fig 4.6); keys of :class:`SpaceYNetConfig`."""
     return SpaceYNet(SpaceYNetConfig(**cfg))
 
 
-@register_model
+@register_model(input_rule=spaceynet_input_problem)
 def spaceynet_v2(**cfg) -> SpaceYNet:
     """SpaceYNet v.2 (seed 001 Fig 4.7), v.1 with two LSTM layers; keys of :class:`SpaceYNetV2Config`."""
     return SpaceYNet(SpaceYNetV2Config(**cfg))
