@@ -10,6 +10,7 @@ stages:
       - src/posereg/errors.py
       - src/posereg/geometry.py
       - src/posereg/io.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/stage.py
     params:
@@ -25,6 +26,7 @@ stages:
       - src/posereg/errors.py
       - src/posereg/images.py
       - src/posereg/io.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/stage.py
       - data/raw
@@ -42,6 +44,7 @@ stages:
       - src/posereg/errors.py
       - src/posereg/geometry.py
       - src/posereg/io.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/sfm.py
       - src/posereg/stage.py
@@ -74,6 +77,7 @@ stages:
       - src/posereg/data.py
       - src/posereg/errors.py
       - src/posereg/io.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/stage.py
       - data/standardized/poses.csv
@@ -99,6 +103,7 @@ stages:
       - src/posereg/io.py
       - src/posereg/losses.py
       - src/posereg/models
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/sfm.py
       - src/posereg/stage.py
@@ -137,6 +142,7 @@ stages:
       - src/posereg/metrics.py
       - src/posereg/stats.py
       - src/posereg/models
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/stage.py
@@ -167,6 +173,7 @@ stages:
       - src/posereg/io.py
       - src/posereg/metrics.py
       - src/posereg/stats.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -197,6 +204,7 @@ stages:
       - src/posereg/io.py
       - src/posereg/metrics.py
       - src/posereg/stats.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -228,6 +236,7 @@ stages:
       - src/posereg/io.py
       - src/posereg/metrics.py
       - src/posereg/stats.py
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/sfm.py
@@ -261,6 +270,7 @@ stages:
       - src/posereg/metrics.py
       - src/posereg/stats.py
       - src/posereg/models
+      - src/posereg/keys.py
       - src/posereg/params.py
       - src/posereg/poses.py
       - src/posereg/report.py

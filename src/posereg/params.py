@@ -8,6 +8,7 @@ from typing import Any, Iterable
 import yaml
 
 from posereg.errors import PoseregError
+from posereg.keys import check_keys
 
 _MISSING = object()
 
@@ -23,6 +24,7 @@ def load_params(path: str | Path = "params.yaml") -> dict:
         raise PoseregError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(params, dict):
         raise PoseregError(f"{path}: expected a mapping of sections at the top level")
+    check_keys(params, str(path))
     return params
 
 
