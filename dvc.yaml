@@ -86,12 +86,36 @@ stages:
     outs:
       - data/split
 
+  variants:                # every variant's resolved settings; each train depends on its own file only
+    cmd: python stages/variants.py --out data/variants
+    deps:
+      - stages/variants.py
+      - src/posereg/__init__.py
+      - src/posereg/chance.py
+      - src/posereg/data.py
+      - src/posereg/errors.py
+      - src/posereg/geometry.py
+      - src/posereg/io.py
+      - src/posereg/keys.py
+      - src/posereg/losses.py
+      - src/posereg/models
+      - src/posereg/params.py
+      - src/posereg/sfm.py
+      - src/posereg/stage.py
+      - src/posereg/training.py
+    params:
+      - loss
+      - train
+      - models
+    outs:
+      - data/variants
+
   train:
     matrix:                # every variant x every training seed: train@<variant>-<seed>
       variant: ${models}
       seed: ${seeds}
     cmd: >-
-      python stages/train.py --variant ${item.variant} --seed ${item.seed}
+      python stages/train.py --variant ${item.variant} --seed ${item.seed} --settings data/variants/${item.variant}.json
       --out models/${item.variant}/seed${item.seed} --live dvclive/${item.variant}/seed${item.seed}
     deps:
       - stages/train.py
@@ -112,10 +136,7 @@ stages:
       - data/frames
       - data/labels
       - data/standardized/stats.json
-    params:
-      - loss
-      - train
-      - models.${item.variant}
+      - data/variants/${item.variant}.json
     outs:
       - models/${item.variant}/seed${item.seed}
     plots:
@@ -282,6 +303,7 @@ stages:
       - data/raw/capture.json
       - data/labels/sfm.json
       - data/split/split.json
+      - data/variants
       - data/frames
       - results
       - dvclive

@@ -9,7 +9,8 @@ from posereg import io
 from posereg.data import PIXELS
 from posereg.params import Section, load_params, run_dir
 from posereg.stage import atomic_dir, run_stage
-from posereg.training import Trainer, checkpoint, init_distributed, prepare_data, resolve_variant
+from posereg.training import (Trainer, checkpoint, init_distributed, prepare_data, read_variant_settings,
+                              resolve_variant)
 
 
 def main() -> None:
@@ -17,6 +18,8 @@ def main() -> None:
     ap.add_argument("--variant", required=True)
     ap.add_argument("--seed", type=int, default=0, help="training seed (one of params.yaml's seeds)")
     ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--settings", default=None,
+                    help="data/variants/<variant>.json (the variants stage); default: resolved from --params")
     ap.add_argument("--split", default="data/split")
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--labels", default="data/labels")
@@ -27,8 +30,10 @@ def main() -> None:
     args = ap.parse_args()
     from dvclive import Live
 
-    params = load_params(args.params)
-    arch, options, cfg = resolve_variant(params, args.variant)
+    if args.settings:
+        arch, options, cfg = read_variant_settings(args.settings)
+    else:
+        arch, options, cfg = resolve_variant(load_params(args.params), args.variant)
     seed = Section({"seed": args.seed}, "--seed").integer("seed", min=0)
     train = io.read_table(Path(args.split) / "train.csv", ["image", "sequence", *io.POSE_COLUMNS])
     stats = io.read_json(args.stats)

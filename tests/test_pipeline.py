@@ -23,7 +23,7 @@ def tiny_params() -> dict:
     params["image"].update(resize="shorter", size=120)
     params["train"].update(epochs=1, batch_size=4, image_size=64)
     # one variant of each family keeps the run short; every default variant is its own stage the same way
-    keep = ["posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
+    keep = ["posenet", "posenet_bn", "posenet_bn_l1", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
     params["models"] = {k: {o: v for o, v in params["models"][k].items() if o != "epochs"} for k in keep}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in keep]
     params["report"]["visualize_steps"] = 4
@@ -123,7 +123,8 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
     expected = {f"{s}@{v}-0" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
-    assert expected <= ran and ran <= expected | {"report"}, sorted(ran)
+    assert expected <= ran and ran <= expected | {"variants", "report"}, sorted(ran)
+    assert "train@posenet_bn_l1-0" not in ran  # it sets its own loss: the top-level one is not its
     # the declared plots render, for the workspace and against the experiment
     run(["dvc", "plots", "show", "-o", "plots_show"], repo)
     assert "train/loss" in (repo / "plots_show/index.html").read_text()
@@ -194,7 +195,8 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "repro"], repo).stdout
     ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
-    assert ran == {f"{s}@{v}-{k}" for s in ("train", "evaluate") for v in params["models"] for k in (1, 2)} | {"report"}
+    assert ran == {f"{s}@{v}-{k}" for s in ("train", "evaluate") for v in params["models"] for k in (1, 2)} | {
+        "variants", "report"}
     summary = json.loads((repo / "reports/metrics.json").read_text())
     for variant in params["models"]:
         per_seed = [json.loads((repo / f"results/{variant}/seed{k}/metrics.json").read_text()) for k in (0, 1, 2)]

@@ -214,3 +214,16 @@ def test_a_depth_model_on_a_capture_without_depth_trains_on_the_pose_alone(caplo
     assert "no depth maps; depth_weight 1 ignored" in caplog.text
     trainer.fit()
     assert trainer.summary()["depth_loss"] == "skipped: no depth maps" and trainer.summary()["steps"] > 0
+
+
+def test_resolved_settings_round_trip_through_their_file(tmp_path):
+    from posereg import io
+    from posereg.training import read_variant_settings, variant_settings
+
+    resolved = resolve_variant(PARAMS, "b")
+    io.write_json(variant_settings(*resolved), tmp_path / "b.json")
+    assert read_variant_settings(tmp_path / "b.json") == resolved
+    assert resolved[2].loss == "l1" and resolved[2].epochs == 3  # the variant's own keys won
+    io.write_json({"arch": "posenet"}, tmp_path / "old.json")
+    with pytest.raises(PoseregError, match="old.json: not a variant settings file"):
+        read_variant_settings(tmp_path / "old.json")

@@ -374,12 +374,16 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
                 if not dep["path"].startswith(("stages/", "src/")):
                     rows.append([stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"])
         lines.append(markdown_table(["stage", "input", "md5"], rows))
-        lines += ["", "Params behind each method's numbers (the train stage's params in `dvc.lock`):", ""]
+        lines += ["", "Settings behind each method's numbers (a variant's resolved settings, "
+                  "`data/variants/<variant>.json`, which its train stages depend on; a baseline's params in "
+                  "`dvc.lock`):", ""]
+        stages = lock.get("stages") or {}
         for m in methods:
-            stages = lock.get("stages") or {}
-            entry = stages.get(f"train@{m.name}-{m.seeds[0]}") if m.seeds else stages.get(m.name)
-            if entry and entry.get("params"):
-                flat = yaml.safe_dump(entry["params"], sort_keys=True, default_flow_style=True, width=10**6).strip()
+            resolved = root / "data" / "variants" / f"{m.name}.json"
+            settings = io.read_json(resolved) if m.kind == "variant" and resolved.exists() else (
+                (stages.get(m.name) or {}).get("params"))
+            if settings:
+                flat = yaml.safe_dump(settings, sort_keys=True, default_flow_style=True, width=10**6).strip()
                 lines.append(f"- **{m.name}**: `{flat}`")
     else:
         lines.append("- dvc.lock: not yet written (run through `dvc repro` for the full lineage)")

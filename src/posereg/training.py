@@ -121,6 +121,21 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     return arch, options, cfg
 
 
+def variant_settings(arch: str, options: dict, cfg: TrainConfig) -> dict:
+    """A variant's resolved settings as stages/variants.py writes them (data/variants/<variant>.json)."""
+    return {"arch": arch, "options": options, "train": asdict(cfg)}
+
+
+def read_variant_settings(path: str | Path) -> tuple[str, dict, TrainConfig]:
+    """(arch, options, training config) from a file of :func:`variant_settings`."""
+    entry = io.read_json(path)
+    try:
+        return entry["arch"], dict(entry["options"]), TrainConfig(**entry["train"])
+    except (KeyError, TypeError) as exc:
+        raise PoseregError(f"{path}: not a variant settings file of this version ({exc}); "
+                           "expected the output of stages/variants.py") from None
+
+
 def pick_device(name: str, distributed: bool = False) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise PoseregError("train.device: 'cuda' asked for, but no CUDA device is available; use 'auto' or 'cpu'")
