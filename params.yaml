@@ -130,14 +130,14 @@ models:
     base_width: 8          # the seed's widths are base_width 32
     partition_dropout: 0.0 # the seed's 30% in every partition stops the unnormalised encoder learning (README)
     depth_weight: 1.0
-    epochs: 20             # about 3x cheaper a step than PoseNet
+    epochs: 40             # about 3x cheaper a step than PoseNet; at 20 the cosine ends before x is learned (0.67x chance)
   spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
     arch: spaceynet_v2
     base_width: 8
     lstm_hidden: [128, 50]
     partition_dropout: 0.0
     depth_weight: 1.0
-    epochs: 20
+    epochs: 60             # at 40 still 0.35x chance in position, at 60 0.23x
   # Seed 002
   posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
     arch: posecap
