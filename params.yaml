@@ -119,6 +119,7 @@ models:
     arch: posenet
     norm: batch
     dropout: 0.0
+    aux_dropout: 0.0       # "No Dropout" means none in the two auxiliary heads either (they keep 0.7 otherwise)
   # Seed 001
   contextualnet:           # PoseNet features -> LSTM 512 -> LSTM 50, windows of consecutive frames (§2.2.5.2)
     arch: contextualnet

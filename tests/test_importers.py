@@ -587,3 +587,23 @@ def test_write_capture_of_an_import(tmp_path):
     assert (tmp_path / "raw" / "frames" / "scan_0002.png").is_file()
     table = (tmp_path / "raw" / "capture.csv").read_text().splitlines()
     assert table[0].startswith("image,sequence,t,tx,ty,tz,qw,qx,qy,qz") and "timestamp" in table[0]
+
+
+def test_a_plus_name_keeps_its_dots_up_to_the_sequence_suffix(tmp_path):
+    path, _ = _plus_case(tmp_path, False)
+    dotted = path.rename(tmp_path / "SpinePhantom_fCal2.0.igs.mha")
+    cap = import_dataset(dotted, "plus")
+    assert cap.names[0].startswith("SpinePhantom_fCal2.0_") and set(cap.sequences) == {0}
+
+
+def test_nerf_with_windows_paths_and_distortion(tmp_path, caplog):
+    frames = _nerf_frames(tmp_path, "images", 2)
+    for fr in frames:
+        fr["file_path"] = fr["file_path"].replace("/", "\\") + ".png"  # .\images\r_0.png
+    meta = {"fl_x": 50, "fl_y": 50, "cx": 20, "cy": 20, "w": 40, "h": 40, "k1": -0.1, "p1": 0.0, "frames": frames}
+    (tmp_path / "transforms.json").write_text(json.dumps(meta))
+    with caplog.at_level("WARNING"):
+        cap = import_dataset(tmp_path, "nerf")
+    assert cap.names == ["images_r_0.png", "images_r_1.png"]
+    assert "lens distortion {'k1': -0.1} is not undone" in caplog.text
+    assert cap.info["distortion_ignored"] == ["transforms.json"]  # and in capture.json

@@ -199,3 +199,15 @@ def test_the_smallest_input_is_the_one_the_params_check_states():
     assert "input_size (48x48 px" in input_size_problem("posecap", {}, 64)
     assert input_size_problem("posecap_split", {"input_size": 64}, 64) is None
     assert "at least 13 px" in input_size_problem("emposecap", {}, 12)
+
+
+def test_the_no_dropout_variant_has_no_dropout_in_any_head():
+    from pathlib import Path
+
+    import yaml
+
+    params = yaml.safe_load((Path(__file__).resolve().parents[1] / "params.yaml").read_text())
+    options = {k: v for k, v in params["models"]["posenet_bn_nodropout"].items() if k != "arch"}
+    model = create_model("posenet", **options)
+    rates = [m.p for m in model.modules() if isinstance(m, nn.Dropout)]
+    assert rates and all(p == 0.0 for p in rates), rates

@@ -144,3 +144,19 @@ def test_bad_seeds_are_refused_with_the_param_named(seeds):
     with pytest.raises(PoseregError, match="seeds"):
         read_seeds(params)
     assert read_seeds({"seeds": [3, 0]}) == [3, 0]
+
+
+def test_lineage_lists_only_the_stages_of_this_runs_dag(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from posereg.report import lineage
+
+    root = Path(__file__).resolve().parents[1]
+    shutil.copy(root / "dvc.yaml", tmp_path / "dvc.yaml")
+    dep = {"path": "data/split/train.csv", "md5": "abc"}
+    lock = {"schema": "2.0", "stages": {"train@kept-0": {"deps": [dep]}, "train@removed-0": {"deps": [dep]},
+                                        "train@kept-7": {"deps": [dep]}}}
+    (tmp_path / "dvc.lock").write_text(__import__("yaml").safe_dump(lock))
+    text = lineage(tmp_path, {"models": {"kept": {}}, "seeds": [0]}, [])
+    assert "train@kept-0" in text and "train@removed-0" not in text and "train@kept-7" not in text

@@ -367,9 +367,12 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
     lock_path = root / "dvc.lock"
     if lock_path.exists():
         lock = yaml.safe_load(lock_path.read_text()) or {}
-        lines += ["", "Inputs and params of every stage, from `dvc.lock` (md5 of each dependency):", ""]
+        lines += ["", "Inputs of every stage of this run's DAG, from `dvc.lock` (md5 of each dependency):", ""]
         rows = []
+        current = dag_stages(root, params) if (root / "dvc.yaml").exists() else {}
         for stage, entry in sorted((lock.get("stages") or {}).items()):
+            if current and stage not in current:  # a variant or seed removed from params since: not this run
+                continue
             for dep in entry.get("deps", []):
                 if not dep["path"].startswith(("stages/", "src/")):
                     rows.append([stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"])
@@ -398,8 +401,8 @@ def _matrix_axis(value, params: dict) -> list:
     return list(params.get(ref.group(1), [])) if ref else list(value)
 
 
-def mermaid_dag(root: Path, params: dict) -> str:
-    """The stage graph of dvc.yaml as a Mermaid flowchart, matrix stages expanded (as `dvc dag --mermaid`)."""
+def dag_stages(root: Path, params: dict) -> dict[str, tuple[list[str], list[str]]]:
+    """Every stage of dvc.yaml under these params, matrix stages expanded: name -> (deps, outs)."""
     spec = yaml.safe_load((root / "dvc.yaml").read_text())
     stages = {}
     for name, st in spec["stages"].items():
@@ -413,6 +416,12 @@ def mermaid_dag(root: Path, params: dict) -> str:
             stages[f"{name}@" + "-".join(map(str, combo))] = (
                 [sub(d) for d in st.get("deps", [])],
                 [sub(_path(o)) for k in ("outs", "metrics", "plots") for o in st.get(k, [])])
+    return stages
+
+
+def mermaid_dag(root: Path, params: dict) -> str:
+    """The stage graph of dvc.yaml as a Mermaid flowchart, matrix stages expanded (as `dvc dag --mermaid`)."""
+    stages = dag_stages(root, params)
     ids = {name: f"s{i}" for i, name in enumerate(stages)}
     lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in stages]
     for b, (deps, _) in stages.items():

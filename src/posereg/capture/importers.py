@@ -367,6 +367,14 @@ def _image_size(path: Path) -> tuple[int, int]:
 # ------------------------------------------------------------------------------------ plus
 
 
+def _plus_stem(name: str) -> str:
+    """``…_fCal2.0.igs.mha`` -> ``…_fCal2.0``: only the sequence-file suffixes come off, not every dot."""
+    for suffix in (".igs.mha", ".igs.mhd", ".seq.mha", ".mha", ".mhd"):
+        if name.lower().endswith(suffix):
+            return name[: -len(suffix)]
+    return Path(name).stem
+
+
 def _read_plus(path: Path, opts: _Options, every: int) -> _Source:
     from posereg.capture.plus import read_plus_sequence
 
@@ -392,7 +400,7 @@ def _read_plus(path: Path, opts: _Options, every: int) -> _Source:
         image_ok = seq.image_ok()
         dropped += int((~valid & image_ok).sum())
         dropped_image += int((~image_ok).sum())
-        stem = file.name.split(".")[0]
+        stem = _plus_stem(file.name)
         times = seq.timestamps()
         for i, frame_id in enumerate(seq.frame_ids):
             if not (valid[i] and image_ok[i]):
@@ -713,7 +721,7 @@ def _read_nerf(path: Path, opts: _Options, every: int) -> _Source:
                  if (path / f"transforms_{s}.json").is_file()]
         if not files:
             files = [(path / "transforms.json", None)]
-    frames, K = [], None
+    frames, K, distorted = [], None, []
     for file, split in files:
         meta = io.read_json(file)
         if not isinstance(meta, dict) or not isinstance(meta.get("frames"), list):
@@ -722,7 +730,7 @@ def _read_nerf(path: Path, opts: _Options, every: int) -> _Source:
             where = f"{file}: frames[{i}]"
             if not isinstance(fr, dict) or "file_path" not in fr or "transform_matrix" not in fr:
                 raise PoseregError(f"{where}: expected 'file_path' and 'transform_matrix'")
-            name = str(fr["file_path"])
+            name = str(fr["file_path"]).replace("\\", "/")  # Windows tools write images\0001.jpg
             if not PurePosixPath(name).suffix:  # NeRF synthetic lists "./train/r_0" for r_0.png
                 name += ".png"
             image = _image(root, name, where)
@@ -741,11 +749,23 @@ def _read_nerf(path: Path, opts: _Options, every: int) -> _Source:
             ))
         if K is None and frames:
             K = _nerf_K(meta, file, frames[0].image)
+        distortion = {k: meta[k] for k in ("k1", "k2", "k3", "k4", "p1", "p2") if _nonzero(meta.get(k))}
+        if distortion:
+            log.warning("%s: lens distortion %s is not undone; only the pinhole K is kept (undistort the images "
+                        "first for exact poses)", file, distortion)
+            distorted.append(file.name)
     if K is None:
         raise PoseregError(f"{root}: no frames in {[f.name for f, _ in files]}")
     return _Source(frames, None, {"frames_listed": len(frames), "intrinsics": "file",
-                                  "splits": [s for _, s in files if s]}, K=K,
+                                  "splits": [s for _, s in files if s], "distortion_ignored": distorted}, K=K,
                    has_split=any(s is not None for _, s in files))
+
+
+def _nonzero(value) -> bool:
+    try:
+        return float(value) != 0.0
+    except (TypeError, ValueError):
+        return False
 
 
 def _nerf_K(meta: dict, file: Path, first_image: Path) -> np.ndarray:
