@@ -42,11 +42,14 @@ def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():
     assert np.all(np.isfinite(stats.mean))
 
 
-def test_every_axis_with_zero_spread_is_an_error():
+def test_a_rotation_only_capture_is_centred_and_flagged(caplog):
     table = robot_table()
     table[io.POSITION] = [1.0, 2.0, 0.4]
-    with pytest.raises(PoseregError, match="every position axis has zero spread"):
-        standardize_table(table, "m")
+    with caplog.at_level("WARNING"):
+        out, stats = standardize_table(table, "m")
+    assert "rotation-only capture" in caplog.text and stats.zero_spread == [True, True, True]
+    assert np.allclose(out[io.POSITION].to_numpy(), 0.0, atol=1e-12) and stats.std == [1.0, 1.0, 1.0]
+    np.testing.assert_allclose(stats.destandardize(np.zeros((1, 3))), [[1.0, 2.0, 0.4]])
 
 
 def test_random_split_is_seeded_and_complete():

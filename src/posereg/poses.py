@@ -6,6 +6,7 @@ so an axis whose spread is zero is flagged and only centred, never divided by it
 
 from __future__ import annotations
 
+import logging
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -14,6 +15,8 @@ import pandas as pd
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
+
+log = logging.getLogger("posereg.poses")
 
 AXES = ("x", "y", "z")
 
@@ -34,11 +37,9 @@ class PoseStats:
         std = positions.std(axis=0)
         scale = max(1.0, float(np.abs(positions).max()))
         zero = std <= rel_tol * scale
-        if zero.all():
-            raise PoseregError(
-                f"standardize: every position axis has zero spread over {len(positions)} poses "
-                f"(all at {mean.tolist()}); expected a capture whose camera moves"
-            )
+        if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
+            log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
+                        "rotation-only capture; positions are centred only", len(positions), mean.tolist())
         return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
 
     @classmethod
