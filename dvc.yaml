@@ -70,17 +70,20 @@ stages:
       - data/standardized
 
   split:
-    cmd: python stages/split.py --poses data/standardized/poses.csv --out data/split
+    cmd: python stages/split.py --poses data/standardized/poses.csv --stats data/standardized/stats.json --out data/split
     deps:
       - stages/split.py
       - src/posereg/__init__.py
       - src/posereg/data.py
       - src/posereg/errors.py
+      - src/posereg/geometry.py
       - src/posereg/io.py
       - src/posereg/keys.py
       - src/posereg/params.py
+      - src/posereg/poses.py
       - src/posereg/stage.py
       - data/standardized/poses.csv
+      - data/standardized/stats.json
     params:
       - split
     outs:

@@ -6,6 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.data import STRATEGIES, split_table
 from posereg.params import Section, load_params
+from posereg.poses import PoseStats, split_closeness
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -13,6 +14,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--poses", default="data/standardized/poses.csv")
+    ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--out", default="data/split")
     args = ap.parse_args()
     cfg = Section.of(load_params(args.params), "split")
@@ -24,6 +26,10 @@ def main() -> None:
         seed=cfg.integer("seed", min=0),
         block_size=cfg.integer("block_size", 10, min=1),
     )
+    stats = PoseStats.from_dict(io.read_json(args.stats))
+    summary["units"] = stats.units
+    summary.update(split_closeness(stats.destandardize(train[io.POSITION].to_numpy()), train[io.QUATERNION].to_numpy(),
+                                   stats.destandardize(test[io.POSITION].to_numpy()), test[io.QUATERNION].to_numpy()))
     with atomic_dir(args.out) as tmp:
         io.write_table(train, tmp / "train.csv")
         io.write_table(test, tmp / "test.csv")

@@ -63,6 +63,8 @@ def test_repro_writes_real_outputs(repo):
     assert sfm["total"] == 16
     assert sfm["registered"] >= 0.8 * 16
     assert sfm["label_error"]["position_rmse"] < 0.2
+    split = json.loads((repo / "data/split/split.json").read_text())
+    assert split["extent"] > 0 and 0 < split["nearest_train_position_median"] < split["extent"]
     params = yaml.safe_load((repo / "params.yaml").read_text())
     for variant in params["models"]:
         metrics = json.loads((repo / "results" / variant / "seed0" / "metrics.json").read_text())

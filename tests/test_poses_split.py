@@ -86,3 +86,18 @@ def test_split_table_excludes_unregistered_and_says_so():
     train, test, summary = split_table(table, 0.7, "random", 0, 10)
     assert len(train) + len(test) == 18
     assert summary["excluded_unregistered"] == ["002.png", "005.png"]
+
+
+def test_split_closeness_by_hand():
+    from posereg.poses import split_closeness
+
+    train_pos = np.array([[0.0, 0, 0], [10.0, 0, 0]])
+    test_pos = np.array([[1.0, 0, 0], [7.0, 0, 0], [10.0, 4, 0]])
+    ident = np.tile([1.0, 0, 0, 0], (2, 1))
+    turned = np.array([[np.cos(np.radians(5)), np.sin(np.radians(5)), 0, 0],   # 10 deg about x
+                       [np.cos(np.radians(10)), 0, np.sin(np.radians(10)), 0],  # 20 deg about y
+                       [-np.cos(np.radians(15)), 0, 0, -np.sin(np.radians(15))]])  # 30 deg, the other sign
+    out = split_closeness(train_pos, ident, test_pos, turned)
+    assert out["extent"] == pytest.approx(np.hypot(10, 4))
+    assert out["nearest_train_position_median"] == pytest.approx(3.0)  # 1, 3, 4
+    assert out["nearest_train_rotation_deg_median"] == pytest.approx(20.0)

@@ -64,3 +64,26 @@ def standardize_table(table: pd.DataFrame, units: str) -> tuple[pd.DataFrame, Po
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats
+
+
+def split_closeness(train_pos: np.ndarray, train_q: np.ndarray, test_pos: np.ndarray, test_q: np.ndarray,
+                    block: int = 256) -> dict:
+    """What a split allows: the scene's extent and how near each test frame is to the training frames.
+
+    ``extent``: the diagonal of the bounding box of every frame's position (data units). Per test
+    frame the distance to the nearest training position and, separately, the angle to the nearest
+    training rotation; their medians. A random split of a continuous sweep puts a training frame
+    next to almost every test frame, which a regressor (and retrieval) can exploit.
+    """
+    train_pos, test_pos = np.asarray(train_pos, dtype=np.float64), np.asarray(test_pos, dtype=np.float64)
+    train_q, test_q = normalize_quat(train_q), normalize_quat(test_q)
+    near_pos, near_deg = [], []
+    for start in range(0, len(test_pos), block):
+        p, q = test_pos[start:start + block], test_q[start:start + block]
+        near_pos.append(np.min(np.linalg.norm(p[:, None] - train_pos[None], axis=2), axis=1))
+        dot = np.clip(np.max(np.abs(q @ train_q.T), axis=1), 0.0, 1.0)
+        near_deg.append(np.degrees(2.0 * np.arccos(dot)))
+    everything = np.vstack([train_pos, test_pos])
+    return {"extent": float(np.linalg.norm(everything.max(axis=0) - everything.min(axis=0))),
+            "nearest_train_position_median": float(np.median(np.concatenate(near_pos))),
+            "nearest_train_rotation_deg_median": float(np.median(np.concatenate(near_deg)))}

@@ -506,10 +506,16 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
              f"(chance median rotation under {rule.min_rotation_deg:g} deg, position under "
              f"{rule.min_position:g} {units}) does not count.", "", audit, "", "## Dataset", ""]
     lines.append(markdown_table(
-        ["source", "frames", "image size", "units", "labels", "train", "test", "split"],
+        ["source", "frames", "image size", "units", "labels", "train", "test", "split", f"extent ({units})",
+         f"test to nearest train, median ({units})", "test to nearest train, median (deg)"],
         [[capture["source"], capture["frames"], f"{capture['width']}x{capture['height']}", units,
-          sfm["source"], split["train"], split["test"], split["strategy"]]],
+          sfm["source"], split["train"], split["test"], split["strategy"], split.get("extent"),
+          split.get("nearest_train_position_median"), split.get("nearest_train_rotation_deg_median")]],
     ))
+    lines += ["", "Extent: the diagonal of the box around every frame's position. Nearest train: per test frame the "
+              "distance to the closest training position and the angle to the closest training rotation; what a "
+              "split lets a method interpolate from (a random split of a continuous sweep puts a training frame "
+              "beside nearly every test frame; `split.strategy: blocks` keeps runs of frames apart)."]
     if split.get("excluded_unregistered"):
         lines += ["", f"Excluded from the split (not registered by SfM): {', '.join(split['excluded_unregistered'])}"]
     lines += ["", "## Labels", ""]
