@@ -18,6 +18,8 @@ def test_summary_by_hand():
     assert s["within_2deg"] == 75.0
     assert s["position_error_median"] == pytest.approx(0.45)
     assert s["rotation_error_deg_mean"] == pytest.approx(1.5)
+    assert s["rotation_error_deg_std"] == pytest.approx(np.std([1.0, 4.0, 1.0, 0.0], ddof=1))  # seed 000's ± sd
+    assert s["position_error_std"] == np.inf  # a failed image: no finite spread, as no finite mean
 
 
 def test_position_error_is_euclidean():

@@ -45,6 +45,9 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: 
     out: dict = {"count": int(len(pos_err)), "failed": int(failed[0]) if len(failed) == 1 else float(np.mean(failed))}
     for name, err in (("position_error", pos_err), ("rotation_error_deg", rot_err)):
         out[f"{name}_mean"] = float(np.mean(err))
+        with np.errstate(invalid="ignore"):  # a failure (inf) makes the spread inf, like the mean
+            spread = np.std(err, axis=0, ddof=1) if len(err) > 1 else np.zeros(err.shape[1])
+        out[f"{name}_std"] = float(np.mean(np.where(np.isnan(spread), np.inf, spread)))  # seed 000's "avg ± sd"
         for p in (50, 75, 90):
             key = f"{name}_median" if p == 50 else f"{name}_p{p}"
             with np.errstate(invalid="ignore"):  # inf - inf while interpolating between failures

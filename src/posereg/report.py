@@ -140,7 +140,7 @@ def threshold_table(methods: list[Method], units: str, within: list[str]) -> str
     return markdown_table(header, rows)
 
 
-EXTRA = ["position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
+EXTRA = ["position_error_std", "rotation_error_deg_std", "position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
          "euler_distance_deg_mean", "euler_distance_deg_median", "pose_mse",
          "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
 
