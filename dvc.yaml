@@ -172,6 +172,7 @@ stages:
       - src/posereg/stage.py
       - models/${item.variant}/seed${item.seed}/model.pt
       - data/split/test.csv
+      - data/split/split.json
       - data/frames
       - data/standardized/stats.json
       - data/raw/capture.json
@@ -204,6 +205,7 @@ stages:
       - src/posereg/stage.py
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
@@ -236,6 +238,7 @@ stages:
       - data/labels
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
@@ -268,6 +271,7 @@ stages:
       - data/frames/frames
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:

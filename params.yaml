@@ -186,6 +186,10 @@ evaluate:
     m: [[0.25, 2], [0.5, 5], [5, 10]]
     cm: [[1, null], [2, null], [null, 10], [1, 10]]
     mm: [[10, null], [20, null], [null, 10], [10, 10]]
+  relative:                # [fraction of the scene's extent (split.json), angle_deg] pairs, in any unit
+    - [0.05, null]
+    - [0.1, null]
+    - [0.05, 10]
 
 report:
   baselines: [mean, localize, retrieve]   # baseline stages whose results/<name>/ the report includes; mean is chance

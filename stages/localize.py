@@ -19,6 +19,7 @@ def main() -> None:
     ap.add_argument("--database", default="data/labels/database.db")
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
+    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/localize")
@@ -34,7 +35,8 @@ def main() -> None:
         seed=cfg.integer("seed", min=0),
     )
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units)
+    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units,
+                                 io.read_json(args.split_info).get("extent"))
     target = sphere_target(io.read_json(args.capture))
     if not Path(args.database).exists():
         # Tracker-labelled data (ultrasound) has no SfM features to build a map from: every

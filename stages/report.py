@@ -40,9 +40,10 @@ def main() -> None:
     seeds = read_seeds(params)
     capture = io.read_json("data/raw/capture.json")
     units = capture["units"]
-    thresholds = read_thresholds(Section.of(params, "evaluate"), units)
+    split = io.read_json("data/split/split.json")
+    thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
     methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"), seeds,
-                           thresholds, units)
+                           thresholds)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
         figures = []
@@ -69,7 +70,7 @@ def main() -> None:
             image_grid(features, figs / "features.png")
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
         text = build_report(Path("."), params, capture, io.read_json("data/labels/sfm.json"),
-                            io.read_json("data/split/split.json"), methods, figures)
+                            split, methods, figures)
         page = to_html(text, figs)
     with atomic_file(out / "report.md") as tmp:
         tmp.write_text(text)
@@ -78,7 +79,7 @@ def main() -> None:
     with atomic_file(out / "metrics.csv") as tmp:
         write_metrics_csv(methods, tmp)
     with atomic_file(out / "metrics.json") as tmp:
-        write_metrics_json(methods, headline_keys(thresholds, units), tmp)
+        write_metrics_json(methods, headline_keys(thresholds), tmp)
     print(f"report: {out / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
 
 

@@ -16,6 +16,7 @@ def main() -> None:
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
+    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/retrieve")
@@ -32,7 +33,8 @@ def main() -> None:
         seed=cfg.integer("seed", min=0),
     )
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units)
+    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units,
+                                 io.read_json(args.split_info).get("extent"))
     found = run_retrieve(Path(args.frames) / "frames", split, **options)
     table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)))
     with atomic_dir(args.out) as tmp:

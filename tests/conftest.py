@@ -94,7 +94,7 @@ def work(captured, tmp_path) -> Path:
 
 
 def write_split(work: Path, mutate=None) -> None:
-    from posereg.poses import standardize_table
+    from posereg.poses import split_closeness, standardize_table
 
     table = io.read_table(work / "data/labels/poses.csv")
     std, stats = standardize_table(table, "m")
@@ -106,5 +106,9 @@ def write_split(work: Path, mutate=None) -> None:
         mutate(train)
     io.write_table(train, work / "data/split/train.csv")
     io.write_table(test, work / "data/split/test.csv")
+    real = {name: (stats.destandardize(t[io.POSITION].to_numpy()), t[io.QUATERNION].to_numpy()) for name, t in
+            (("train", train), ("test", test))}
+    io.write_json({"strategy": "first rows", "train": len(train), "test": len(test),
+                   **split_closeness(*real["train"], *real["test"])}, work / "data/split/split.json")
 
 

@@ -34,7 +34,7 @@ from posereg.sfm import run_sfm
 FRAMES = 24
 TEST = list(range(1, FRAMES, 3))  # every third frame: 8 test, 16 training images
 BLANK = 10  # a test frame replaced by a flat grey image: no features, so no pose
-THRESHOLDS = [(0.05, 5.0)]
+THRESHOLDS = [(0.05, 5.0, "within_0.05m_5deg")]
 
 
 @dataclass

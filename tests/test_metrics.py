@@ -4,14 +4,19 @@ import numpy as np
 import pytest
 
 from posereg.errors import PoseregError
-from posereg.metrics import position_error, read_thresholds, summarize
+from posereg.metrics import position_error, read_thresholds, summarize, threshold_name
 from posereg.params import Section
+
+
+def named(pairs, unit="m"):
+    """(position, angle) pairs as read_thresholds gives them: with their metric names."""
+    return [(p, a, threshold_name(p, a, unit)) for p, a in pairs]
 
 
 def test_summary_by_hand():
     pos = np.array([0.1, 0.3, 0.6, np.inf])
     rot = np.array([1.0, 4.0, 1.0, 0.0])
-    s = summarize(pos, rot, [(0.25, 2.0), (0.5, 5.0), (None, 2.0)], "m")
+    s = summarize(pos, rot, named([(0.25, 2.0), (0.5, 5.0), (None, 2.0)]))
     assert s["count"] == 4 and s["failed"] == 1
     assert s["within_0.25m_2deg"] == 25.0
     assert s["within_0.5m_5deg"] == 50.0
@@ -28,7 +33,7 @@ def test_position_error_is_euclidean():
 
 def test_thresholds_follow_the_data_unit():
     cfg = Section({"thresholds": {"cm": [[1, None], [None, 10], [1, 10]]}}, "evaluate")
-    assert read_thresholds(cfg, "cm") == [(1.0, None), (None, 10.0), (1.0, 10.0)]
+    assert read_thresholds(cfg, "cm") == named([(1.0, None), (None, 10.0), (1.0, 10.0)], "cm")
     with pytest.raises(PoseregError, match="evaluate.thresholds.m"):
         read_thresholds(cfg, "m")
     with pytest.raises(PoseregError, match="positive numbers"):
@@ -86,7 +91,7 @@ def test_viewing_sphere_errors_by_hand():
     for prefix, pos in (("pred", on_sphere(10, 40)), ("ref", on_sphere(350, 30))):
         row.update({f"{prefix}_t{k}": v for k, v in zip("xyz", pos)})
         row.update({f"{prefix}_qw": 1.0, f"{prefix}_qx": 0.0, f"{prefix}_qy": 0.0, f"{prefix}_qz": 0.0})
-    s = score(pd.DataFrame([row]), [(0.5, 5.0)], "m", sphere_target=[0, 0, 0])
+    s = score(pd.DataFrame([row]), named([(0.5, 5.0)]), "m", sphere_target=[0, 0, 0])
     assert s["azimuth_error_deg_mean"] == pytest.approx(20)
     assert s["elevation_error_deg_median"] == pytest.approx(10)
 
@@ -97,7 +102,7 @@ def test_medians_and_within_figures_carry_bootstrap_intervals():
     rng = np.random.default_rng(0)
     pos = rng.exponential(1.0, 100)
     rot = np.where(np.arange(100) < 30, 1.0, 50.0)  # 30 % inside 10 degrees
-    out = summarize(pos, rot, [(None, 10.0)], "m")
+    out = summarize(pos, rot, named([(None, 10.0)]))
     assert out["position_error_median_ci_low"] < out["position_error_median"] < out["position_error_median_ci_high"]
     # the percentile bootstrap of a proportion of 0.3 over 100 images: about 30 +- 1.96 * sqrt(.3 * .7 / 100)
     assert out["within_10deg"] == 30.0
@@ -111,10 +116,10 @@ def test_several_seeds_average_each_seeds_statistic():
     rng = np.random.default_rng(1)
     pos, rot = rng.exponential(0.3, (50, 3)), rng.exponential(5.0, (50, 3))
     pos[0, 2] = np.inf  # seed 2 failed one image
-    thresholds = [(0.25, 2.0), (None, 10.0)]
-    per_seed = [summarize(pos[:, k], rot[:, k], thresholds, "m") | {"pose_mse": float(k), "units": "m"}
+    thresholds = named([(0.25, 2.0), (None, 10.0)])
+    per_seed = [summarize(pos[:, k], rot[:, k], thresholds) | {"pose_mse": float(k), "units": "m"}
                 for k in range(3)]
-    out = across_seeds(per_seed, pos, rot, thresholds, "m")
+    out = across_seeds(per_seed, pos, rot, thresholds)
     assert out["seeds"] == 3 and out["units"] == "m" and out["pose_mse"] == pytest.approx(1.0)
     assert out["failed"] == pytest.approx(1 / 3) and out["count"] == 50
     for key in ("position_error_median", "rotation_error_deg_p90", "within_0.25m_2deg", "within_10deg"):
@@ -131,8 +136,8 @@ def test_several_seeds_average_each_seeds_statistic():
     # the bootstrap resamples images jointly for the seeds, around the seed-averaged median
     assert out["rotation_error_deg_median_ci_low"] < out["rotation_error_deg_median"] < out["rotation_error_deg_median_ci_high"]
     # one column is one run: the same numbers as the 1-D call
-    one = summarize(pos[:, :1], rot[:, :1], thresholds, "m")
-    assert one == summarize(pos[:, 0], rot[:, 0], thresholds, "m") and isinstance(one["failed"], int)
+    one = summarize(pos[:, :1], rot[:, :1], thresholds)
+    assert one == summarize(pos[:, 0], rot[:, 0], thresholds) and isinstance(one["failed"], int)
 
 
 def test_t_intervals_over_seeds_cover_the_true_mean():
@@ -145,7 +150,19 @@ def test_t_intervals_over_seeds_cover_the_true_mean():
     for _ in range(trials):
         offsets = rng.normal(0.0, 0.05, 4)  # seed-to-seed variation of the whole run
         pos = 0.3 + offsets[None, :] + rng.normal(0.0, 0.001, (21, 4))
-        per_seed = [summarize(pos[:, k], np.ones(21), [], "m") for k in range(4)]
-        out = across_seeds(per_seed, pos, np.ones((21, 4)), [], "m")
+        per_seed = [summarize(pos[:, k], np.ones(21), []) for k in range(4)]
+        out = across_seeds(per_seed, pos, np.ones((21, 4)), [])
         covered += out["position_error_median_t_low"] <= 0.3 <= out["position_error_median_t_high"]
     assert 0.91 <= covered / trials <= 0.99, covered / trials
+
+
+def test_relative_thresholds_scale_with_the_scene():
+    cfg = Section({"thresholds": {"mm": [[10, None]]}, "relative": [[0.05, None], [0.1, 10]]}, "evaluate")
+    assert read_thresholds(cfg, "mm", extent=40.0) == [
+        (10.0, None, "within_10mm"), (2.0, None, "within_5pct_extent"), (4.0, 10.0, "within_10pct_extent_10deg")]
+    assert read_thresholds(cfg, "mm") == [(10.0, None, "within_10mm")]  # no extent known: absolute only
+    s = summarize(np.array([1.0, 3.0, 30.0]), np.array([1.0, 20.0, 1.0]), read_thresholds(cfg, "mm", 40.0))
+    assert s["within_10mm"] == pytest.approx(200 / 3) and s["within_5pct_extent"] == pytest.approx(100 / 3)
+    assert s["within_10pct_extent_10deg"] == pytest.approx(100 / 3)
+    with pytest.raises(PoseregError, match="evaluate.relative"):
+        read_thresholds(Section({"thresholds": {"m": [[1, None]]}, "relative": [[0, None]]}, "evaluate"), "m", 1.0)

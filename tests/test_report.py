@@ -74,7 +74,7 @@ def write_run(folder, pos_err: np.ndarray, rot_err: np.ndarray) -> dict:
                                      "pred_qx", "pred_qy", "pred_qz", "ref_qx", "ref_qy", "ref_qz")}
     table = pd.DataFrame({"image": [f"{i:03d}.png" for i in range(n)], **cols, "pred_qw": 1.0, "ref_qw": 1.0,
                           "position_error": pos_err, "rotation_error_deg": rot_err})
-    metrics = summarize(pos_err, rot_err, [(0.25, None)], "m")
+    metrics = summarize(pos_err, rot_err, [(0.25, None, "within_0.25m")])
     folder.mkdir(parents=True)
     io.write_results(folder, table, metrics)
     return metrics
@@ -94,7 +94,7 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
                                                           rng.uniform(1, 9, 30))["position_error_median"])
     write_run(tmp_path / "results" / "mean", rng.uniform(1, 2, 30), rng.uniform(20, 40, 30))
     methods = load_methods(tmp_path / "results", {"good": "posenet", "bad": "posecap"}, ["mean"], tmp_path / "dvclive",
-                           seeds, [(0.25, None)], "m")
+                           seeds, [(0.25, None, "within_0.25m")])
     good = methods[0]
     assert good.seeds == seeds and len(good.runs) == 3 and good.arch == "posenet" and methods[2].kind == "baseline"
     m = np.array(medians["good"])
@@ -119,7 +119,7 @@ def test_seeds_of_one_variant_must_share_the_test_images(tmp_path):
     write_run(tmp_path / "results/v/seed0", np.ones(5), np.ones(5))
     write_run(tmp_path / "results/v/seed1", np.ones(6), np.ones(6))
     with pytest.raises(PoseregError, match="seed1/predictions.csv: not the test images"):
-        load_methods(tmp_path / "results", {"v": "posenet"}, [], tmp_path / "dvclive", [0, 1], [], "m")
+        load_methods(tmp_path / "results", {"v": "posenet"}, [], tmp_path / "dvclive", [0, 1], [])
 
 
 def test_the_dag_expands_every_variant_and_seed():

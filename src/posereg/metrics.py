@@ -28,7 +28,7 @@ def threshold_name(position: float | None, angle: float | None, unit: str) -> st
     return "within_" + "_".join(parts)
 
 
-def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: str) -> dict:
+def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dict:
     """Means, medians, percentiles and % of images within each (position, angle) threshold pair.
 
     Errors are (n_images,) for one run, or (n_images, n_seeds) for a method trained with several
@@ -54,25 +54,24 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: 
                 value = np.percentile(err, p, axis=0)
             out[key] = float(np.mean(np.where(np.isnan(value), np.inf, value)))
         _interval(out, f"{name}_median", err, "median")
-    for position, angle in thresholds:
+    for position, angle, name in thresholds:
         ok = np.ones(pos_err.shape, dtype=bool)
         if position is not None:
             ok &= pos_err <= position
         if angle is not None:
             ok &= rot_err <= angle
-        name = threshold_name(position, angle, unit)
         out[name] = 100.0 * float(np.mean(ok))
         _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))  # % of images inside both bounds
     return out
 
 
-def headline_keys(thresholds: list, unit: str) -> list[str]:
+def headline_keys(thresholds: list) -> list[str]:
     """The numbers a method is compared by: mean and median errors, and each % within figure."""
     return ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median",
-            *[threshold_name(p, a, unit) for p, a in thresholds]]
+            *[name for *_, name in thresholds]]
 
 
-def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list, unit: str) -> dict:
+def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dict:
     """One method's metrics over its training seeds, from each seed's metrics and the per-image errors.
 
     ``pos_err``, ``rot_err``: (n_images, n_seeds), column j from the run whose metrics are ``per_seed[j]``.
@@ -89,9 +88,9 @@ def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray,
             out[key] = float(np.mean(values))
         elif all(v == value for v in values):
             out[key] = value
-    out.update(summarize(pos_err, rot_err, thresholds, unit))
+    out.update(summarize(pos_err, rot_err, thresholds))
     out["seeds"] = len(per_seed)
-    for key in headline_keys(thresholds, unit):
+    for key in headline_keys(thresholds):
         _, out[f"{key}_t_low"], out[f"{key}_t_high"] = stats.t_interval([m[key] for m in per_seed])
     return out
 
@@ -123,20 +122,40 @@ def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
     return df
 
 
-def read_thresholds(cfg, unit: str) -> list[tuple[float | None, float | None]]:
-    """The (position, angle) pairs listed under ``evaluate.thresholds.<unit>``; null = no bound."""
-    table = cfg.section("thresholds")
-    pairs = table.get(unit, None)
-    if not isinstance(pairs, list) or not pairs:
-        raise table.fail(unit, pairs, f"a list of [position_{unit}, angle_deg] pairs for data in {unit}")
+def _pairs(section, key: str, what: str) -> list[tuple[float | None, float | None]]:
+    pairs = section.get(key, None)
+    if not isinstance(pairs, list):
+        raise section.fail(key, pairs, f"a list of [{what}, angle_deg] pairs")
     out = []
     for pair in pairs:
         ok = isinstance(pair, list) and len(pair) == 2 and pair != [None, None] and all(
             v is None or (isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0) for v in pair
         )
         if not ok:
-            raise table.fail(unit, pair, "a pair [position or null, angle_deg or null] of positive numbers")
+            raise section.fail(key, pair, f"a pair [{what} or null, angle_deg or null] of positive numbers")
         out.append((None if pair[0] is None else float(pair[0]), None if pair[1] is None else float(pair[1])))
+    return out
+
+
+def read_thresholds(cfg, unit: str, extent: float | None = None) -> list[tuple[float | None, float | None, str]]:
+    """(position, angle, metric name) of each threshold; null = no bound.
+
+    First the absolute pairs under ``evaluate.thresholds.<unit>`` (``within_0.25m_2deg``), then, given the
+    scene's extent (split.json), each ``evaluate.relative`` pair [fraction of the extent, angle]
+    (``within_5pct_extent``): room-sized metres mean nothing on a 0.66 m object, nor millimetres on a
+    sweep that moves 2 mm.
+    """
+    table = cfg.section("thresholds")
+    absolute = _pairs(table, unit, f"position_{unit}")
+    if not absolute:
+        raise table.fail(unit, [], f"at least one [position_{unit}, angle_deg] pair for data in {unit}")
+    out = [(p, a, threshold_name(p, a, unit)) for p, a in absolute]
+    if extent is not None and extent > 0:
+        for fraction, angle in _pairs(cfg, "relative", "fraction_of_extent"):
+            name = f"within_{100 * fraction:g}pct_extent" if fraction is not None else threshold_name(None, angle, unit)
+            if fraction is not None and angle is not None:
+                name += f"_{angle:g}deg"
+            out.append((None if fraction is None else fraction * extent, angle, name))
     return out
 
 
@@ -218,7 +237,7 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
     ref_pos = predictions[["ref_tx", "ref_ty", "ref_tz"]].to_numpy(float)
     ref_q = predictions[["ref_qw", "ref_qx", "ref_qy", "ref_qz"]].to_numpy(float)
     out = summarize(predictions["position_error"].to_numpy(float), predictions["rotation_error_deg"].to_numpy(float),
-                    thresholds, unit)
+                    thresholds)
     ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
     out["units"] = unit
     if ok.any():

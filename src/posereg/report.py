@@ -29,7 +29,7 @@ from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, headline_keys, read_thresholds, threshold_name
+from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, read_thresholds
 from posereg.params import Section, run_dir
 
 PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
@@ -108,7 +108,7 @@ def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> 
 
 
 def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
-                 seeds: list[int], thresholds: list, units: str) -> list[Method]:
+                 seeds: list[int], thresholds: list) -> list[Method]:
     """Each variant (name -> arch) from results/<variant>/seed<s>/ for every seed, then each baseline."""
     methods = []
     for name, arch in variants.items():
@@ -119,7 +119,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         if len(seeds) > 1:
             pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1)
                         for c in ("position_error", "rotation_error_deg"))
-            metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds, units)
+            metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
                               folders[0]))
@@ -493,7 +493,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                  figures: list[tuple[str, str]]) -> str:
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
-    within = [threshold_name(p, a, units) for p, a in read_thresholds(Section.of(params, "evaluate"), units)]
+    within = [name for *_, name in read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))]
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
     claims, verdicts = claims_table(params, methods)
