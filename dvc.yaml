@@ -70,17 +70,20 @@ stages:
       - data/standardized
 
   split:
-    cmd: python stages/split.py --poses data/standardized/poses.csv --out data/split
+    cmd: python stages/split.py --poses data/standardized/poses.csv --stats data/standardized/stats.json --out data/split
     deps:
       - stages/split.py
       - src/posereg/__init__.py
       - src/posereg/data.py
       - src/posereg/errors.py
+      - src/posereg/geometry.py
       - src/posereg/io.py
       - src/posereg/keys.py
       - src/posereg/params.py
+      - src/posereg/poses.py
       - src/posereg/stage.py
       - data/standardized/poses.csv
+      - data/standardized/stats.json
     params:
       - split
     outs:
@@ -169,6 +172,7 @@ stages:
       - src/posereg/stage.py
       - models/${item.variant}/seed${item.seed}/model.pt
       - data/split/test.csv
+      - data/split/split.json
       - data/frames
       - data/standardized/stats.json
       - data/raw/capture.json
@@ -201,6 +205,7 @@ stages:
       - src/posereg/stage.py
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
@@ -233,6 +238,7 @@ stages:
       - data/labels
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
@@ -265,6 +271,7 @@ stages:
       - data/frames/frames
       - data/split/train.csv
       - data/split/test.csv
+      - data/split/split.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:

@@ -6,6 +6,7 @@ so an axis whose spread is zero is flagged and only centred, never divided by it
 
 from __future__ import annotations
 
+import logging
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -14,6 +15,8 @@ import pandas as pd
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat
+
+log = logging.getLogger("posereg.poses")
 
 AXES = ("x", "y", "z")
 
@@ -34,11 +37,9 @@ class PoseStats:
         std = positions.std(axis=0)
         scale = max(1.0, float(np.abs(positions).max()))
         zero = std <= rel_tol * scale
-        if zero.all():
-            raise PoseregError(
-                f"standardize: every position axis has zero spread over {len(positions)} poses "
-                f"(all at {mean.tolist()}); expected a capture whose camera moves"
-            )
+        if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
+            log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
+                        "rotation-only capture; positions are centred only", len(positions), mean.tolist())
         return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
 
     @classmethod
@@ -63,3 +64,26 @@ def standardize_table(table: pd.DataFrame, units: str) -> tuple[pd.DataFrame, Po
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats
+
+
+def split_closeness(train_pos: np.ndarray, train_q: np.ndarray, test_pos: np.ndarray, test_q: np.ndarray,
+                    block: int = 256) -> dict:
+    """What a split allows: the scene's extent and how near each test frame is to the training frames.
+
+    ``extent``: the diagonal of the bounding box of every frame's position (data units). Per test
+    frame the distance to the nearest training position and, separately, the angle to the nearest
+    training rotation; their medians. A random split of a continuous sweep puts a training frame
+    next to almost every test frame, which a regressor (and retrieval) can exploit.
+    """
+    train_pos, test_pos = np.asarray(train_pos, dtype=np.float64), np.asarray(test_pos, dtype=np.float64)
+    train_q, test_q = normalize_quat(train_q), normalize_quat(test_q)
+    near_pos, near_deg = [], []
+    for start in range(0, len(test_pos), block):
+        p, q = test_pos[start:start + block], test_q[start:start + block]
+        near_pos.append(np.min(np.linalg.norm(p[:, None] - train_pos[None], axis=2), axis=1))
+        dot = np.clip(np.max(np.abs(q @ train_q.T), axis=1), 0.0, 1.0)
+        near_deg.append(np.degrees(2.0 * np.arccos(dot)))
+    everything = np.vstack([train_pos, test_pos])
+    return {"extent": float(np.linalg.norm(everything.max(axis=0) - everything.min(axis=0))),
+            "nearest_train_position_median": float(np.median(np.concatenate(near_pos))),
+            "nearest_train_rotation_deg_median": float(np.median(np.concatenate(near_deg)))}

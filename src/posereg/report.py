@@ -29,7 +29,7 @@ from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, headline_keys, read_thresholds, threshold_name
+from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, read_thresholds
 from posereg.params import Section, run_dir
 
 PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
@@ -108,7 +108,7 @@ def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> 
 
 
 def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
-                 seeds: list[int], thresholds: list, units: str) -> list[Method]:
+                 seeds: list[int], thresholds: list) -> list[Method]:
     """Each variant (name -> arch) from results/<variant>/seed<s>/ for every seed, then each baseline."""
     methods = []
     for name, arch in variants.items():
@@ -119,7 +119,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         if len(seeds) > 1:
             pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1)
                         for c in ("position_error", "rotation_error_deg"))
-            metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds, units)
+            metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
                               folders[0]))
@@ -140,7 +140,7 @@ def threshold_table(methods: list[Method], units: str, within: list[str]) -> str
     return markdown_table(header, rows)
 
 
-EXTRA = ["position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
+EXTRA = ["position_error_std", "rotation_error_deg_std", "position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
          "euler_distance_deg_mean", "euler_distance_deg_median", "pose_mse",
          "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
 
@@ -367,9 +367,12 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
     lock_path = root / "dvc.lock"
     if lock_path.exists():
         lock = yaml.safe_load(lock_path.read_text()) or {}
-        lines += ["", "Inputs and params of every stage, from `dvc.lock` (md5 of each dependency):", ""]
+        lines += ["", "Inputs of every stage of this run's DAG, from `dvc.lock` (md5 of each dependency):", ""]
         rows = []
+        current = dag_stages(root, params) if (root / "dvc.yaml").exists() else {}
         for stage, entry in sorted((lock.get("stages") or {}).items()):
+            if current and stage not in current:  # a variant or seed removed from params since: not this run
+                continue
             for dep in entry.get("deps", []):
                 if not dep["path"].startswith(("stages/", "src/")):
                     rows.append([stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"])
@@ -398,8 +401,8 @@ def _matrix_axis(value, params: dict) -> list:
     return list(params.get(ref.group(1), [])) if ref else list(value)
 
 
-def mermaid_dag(root: Path, params: dict) -> str:
-    """The stage graph of dvc.yaml as a Mermaid flowchart, matrix stages expanded (as `dvc dag --mermaid`)."""
+def dag_stages(root: Path, params: dict) -> dict[str, tuple[list[str], list[str]]]:
+    """Every stage of dvc.yaml under these params, matrix stages expanded: name -> (deps, outs)."""
     spec = yaml.safe_load((root / "dvc.yaml").read_text())
     stages = {}
     for name, st in spec["stages"].items():
@@ -413,6 +416,12 @@ def mermaid_dag(root: Path, params: dict) -> str:
             stages[f"{name}@" + "-".join(map(str, combo))] = (
                 [sub(d) for d in st.get("deps", [])],
                 [sub(_path(o)) for k in ("outs", "metrics", "plots") for o in st.get(k, [])])
+    return stages
+
+
+def mermaid_dag(root: Path, params: dict) -> str:
+    """The stage graph of dvc.yaml as a Mermaid flowchart, matrix stages expanded (as `dvc dag --mermaid`)."""
+    stages = dag_stages(root, params)
     ids = {name: f"s{i}" for i, name in enumerate(stages)}
     lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in stages]
     for b, (deps, _) in stages.items():
@@ -484,7 +493,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                  figures: list[tuple[str, str]]) -> str:
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
-    within = [threshold_name(p, a, units) for p, a in read_thresholds(Section.of(params, "evaluate"), units)]
+    within = [name for *_, name in read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))]
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
     claims, verdicts = claims_table(params, methods)
@@ -497,10 +506,16 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
              f"(chance median rotation under {rule.min_rotation_deg:g} deg, position under "
              f"{rule.min_position:g} {units}) does not count.", "", audit, "", "## Dataset", ""]
     lines.append(markdown_table(
-        ["source", "frames", "image size", "units", "labels", "train", "test", "split"],
+        ["source", "frames", "image size", "units", "labels", "train", "test", "split", f"extent ({units})",
+         f"test to nearest train, median ({units})", "test to nearest train, median (deg)"],
         [[capture["source"], capture["frames"], f"{capture['width']}x{capture['height']}", units,
-          sfm["source"], split["train"], split["test"], split["strategy"]]],
+          sfm["source"], split["train"], split["test"], split["strategy"], split.get("extent"),
+          split.get("nearest_train_position_median"), split.get("nearest_train_rotation_deg_median")]],
     ))
+    lines += ["", "Extent: the diagonal of the box around every frame's position. Nearest train: per test frame the "
+              "distance to the closest training position and the angle to the closest training rotation; what a "
+              "split lets a method interpolate from (a random split of a continuous sweep puts a training frame "
+              "beside nearly every test frame; `split.strategy: blocks` keeps runs of frames apart)."]
     if split.get("excluded_unregistered"):
         lines += ["", f"Excluded from the split (not registered by SfM): {', '.join(split['excluded_unregistered'])}"]
     lines += ["", "## Labels", ""]
