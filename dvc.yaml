@@ -283,7 +283,9 @@ stages:
       - results/retrieve/metrics.json
 
   report:
-    cmd: python stages/report.py --out reports
+    cmd: >-
+      python stages/report.py --results results --live dvclive --models models --capture data/raw/capture.json
+      --sfm data/labels/sfm.json --split data/split/split.json --frames data/frames --out reports
     deps:
       - stages/report.py
       - src/posereg/__init__.py

@@ -15,12 +15,12 @@ from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.visualize import maximize_activation
 
 
-def feature_images(cfg: Section, variants: list[str], seed: int) -> list[tuple[str, object]]:
+def feature_images(cfg: Section, variants: list[str], seed: int, models_dir: Path) -> list[tuple[str, object]]:
     images = []
     for i, entry in enumerate(cfg.get("visualize", [])):
         item = Section(entry, f"report.visualize[{i}]")
         variant = item.choice("variant", variants)
-        model, ckpt = load_checkpoint(run_dir("models", variant, seed) / "model.pt", variant)
+        model, ckpt = load_checkpoint(run_dir(models_dir, variant, seed) / "model.pt", variant)
         for channel in item.get("channels", [0]):
             img = maximize_activation(model, item.get("layer"), int(channel), ckpt["image_size"], ckpt["in_channels"],
                                       steps=cfg.integer("visualize_steps", 64, min=1))
@@ -31,6 +31,13 @@ def feature_images(cfg: Section, variants: list[str], seed: int) -> list[tuple[s
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--results", default="results", help="results/<variant>/seed<s>/ and results/<baseline>/")
+    ap.add_argument("--live", default="dvclive", help="dvclive/<variant>/seed<s>/ (training curves)")
+    ap.add_argument("--models", default="models", help="models/<variant>/seed<s>/model.pt (feature visualisations)")
+    ap.add_argument("--capture", default="data/raw/capture.json")
+    ap.add_argument("--sfm", default="data/labels/sfm.json")
+    ap.add_argument("--split", default="data/split/split.json")
+    ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--out", default="reports")
     args = ap.parse_args()
     params = load_params(args.params)
@@ -38,11 +45,11 @@ def main() -> None:
     models = Section.of(params, "models")
     variants = {name: models.section(name).get("arch", name) for name in models.data}
     seeds = read_seeds(params)
-    capture = io.read_json("data/raw/capture.json")
+    capture = io.read_json(args.capture)
     units = capture["units"]
-    split = io.read_json("data/split/split.json")
+    split = io.read_json(args.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
-    methods = load_methods(Path("results"), variants, list(cfg.get("baselines", [])), Path("dvclive"), seeds,
+    methods = load_methods(Path(args.results), variants, list(cfg.get("baselines", [])), Path(args.live), seeds,
                            thresholds)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
@@ -61,15 +68,15 @@ def main() -> None:
         add("accumulated_error.png", "Accumulated absolute error per axis along the test sequence (seed 001 Fig 5.4)")
         if training_curves(methods, figs / "training_curves.png"):
             add("training_curves.png", "Training curves per variant (dvclive)")
-        depth_rows = depth_examples(methods, Path("data/frames"))
+        depth_rows = depth_examples(methods, Path(args.frames))
         if depth_rows:
             depth_pairs(depth_rows, figs / "depth.png")
             add("depth.png", "Depth predictions beside the ground truth (seed 001 Fig 5.5)")
-        features = feature_images(cfg, list(variants), seeds[0])
+        features = feature_images(cfg, list(variants), seeds[0], Path(args.models))
         if features:
             image_grid(features, figs / "features.png")
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
-        text = build_report(Path("."), params, capture, io.read_json("data/labels/sfm.json"),
+        text = build_report(Path("."), params, capture, io.read_json(args.sfm),
                             split, methods, figures)
         page = to_html(text, figs)
     with atomic_file(out / "report.md") as tmp:
