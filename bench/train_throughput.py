@@ -111,7 +111,8 @@ def accuracy(seeds: int, epochs: int) -> None:
     from scipy import stats as st
 
     room = render_room(frames=60, width=160, height=120, seed=0)
-    imgs = torch.from_numpy(np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])).permute(0, 3, 1, 2).contiguous()
+    small = np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])
+    imgs = torch.from_numpy(small).permute(0, 3, 1, 2).contiguous()
     stats = PoseStats.fit(room.centres, "m")
     targets = torch.from_numpy(np.hstack([stats.standardize(room.centres), room.quats]).astype(np.float32))
     train, test = np.arange(60) % 4 != 0, np.arange(60) % 4 == 0

@@ -76,7 +76,8 @@ def captured(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("captured")
     params = tiny_params()
     run_capture(Section(params["capture"], "capture"), 0, base / "data/raw")
-    crop_resize_folder(base / "data/raw", base / "data/frames", Section(params["crop"], "crop"), Section(params["image"], "image"))
+    crop_resize_folder(base / "data/raw", base / "data/frames", Section(params["crop"], "crop"),
+                       Section(params["image"], "image"))
     labels = base / "data/labels"
     labels.mkdir()
     table = io.read_table(base / "data/frames/frames.csv")

@@ -7,7 +7,7 @@ import pytest
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import look_at_rotation, project, rotmat_to_quat
-from posereg.images import CropResize, crop_resize_folder, plan_crop_resize
+from posereg.images import crop_resize_folder, plan_crop_resize
 from posereg.params import Section
 
 CAM = {"model": "PINHOLE", "width": 320, "height": 240, "fx": 200.0, "fy": 210.0, "cx": 161.0, "cy": 118.0}
@@ -79,7 +79,8 @@ def test_folder_with_depth_and_mixed_sizes(tmp_path):
 
 
 def test_auto_crop_takes_the_capture_region_or_nothing():
-    boxed = plan_crop_resize(850, 649, Section({"mode": "auto"}, "crop"), Section({"resize": "none"}, "image"), [150, 62, 555, 555])
+    boxed = plan_crop_resize(850, 649, Section({"mode": "auto"}, "crop"), Section({"resize": "none"}, "image"),
+                             [150, 62, 555, 555])
     assert (boxed.x, boxed.y, boxed.w, boxed.h) == (150, 62, 555, 555)
     whole = plan(320, 240, {"mode": "auto"}, {"resize": "none"})
     assert (whole.x, whole.y, whole.w, whole.h) == (0, 0, 320, 240)

@@ -111,7 +111,7 @@ def test_medians_and_within_figures_carry_bootstrap_intervals():
 
 
 def test_several_seeds_average_each_seeds_statistic():
-    from posereg.metrics import across_seeds, score
+    from posereg.metrics import across_seeds
 
     rng = np.random.default_rng(1)
     pos, rot = rng.exponential(0.3, (50, 3)), rng.exponential(5.0, (50, 3))

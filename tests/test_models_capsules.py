@@ -249,7 +249,8 @@ def test_posecap_at_table_3_1_sizes():
 
 def test_emposecap_at_table_a_1_sizes():
     model = create_model("emposecap")  # A = B = C = D = 32
-    weights = lambda m: sum(p.numel() for n, p in m.named_parameters() if not n.endswith("bias"))
+    def weights(m):
+        return sum(p.numel() for n, p in m.named_parameters() if not n.endswith("bias"))
     assert weights(model.primary) == 32 * 32 * (4 * 4 + 1)  # "Requiring 32x32x(4x4+1) parameters"
     assert model.convcaps1.transforms.numel() == 3 * 3 * 32 * 32 * 4 * 4  # "3x3x32x32x4x4"
     assert model.convcaps2.transforms.numel() == 3 * 3 * 32 * 32 * 4 * 4

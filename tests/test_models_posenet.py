@@ -101,7 +101,8 @@ def test_overfits_eight_images(norm, max_steps):
 def test_trunk_parameter_count_matches_googlenet():
     batch = create_model("posenet", norm="batch")
     lrn = create_model("posenet", norm="lrn")
-    trunk = lambda m: sum(p.numel() for p in m.encoder.trunk.parameters())
+    def trunk(m):
+        return sum(p.numel() for p in m.encoder.trunk.parameters())
     assert trunk(batch) == GOOGLENET_BN_TRUNK_PARAMS
     # LRN variant: conv biases instead of BatchNorm's scale and shift, one parameter per channel fewer.
     assert abs(trunk(lrn) - GOOGLENET_BN_TRUNK_PARAMS) / GOOGLENET_BN_TRUNK_PARAMS < 0.05

@@ -122,7 +122,7 @@ def test_repro_force_is_byte_identical(repo):
 def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     """Run last: it changes the workspace's params through an experiment."""
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
-    ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
+    ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
     expected = {f"{s}@{v}-0" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
     assert expected <= ran and ran <= expected | {"variants", "report"}, sorted(ran)
@@ -137,7 +137,7 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     assert {"workspace", exp} <= revs, revs
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
     assert "results/posenet_bn/seed0/metrics.json:position_error_median" in show.splitlines()[0]
-    assert len([l for l in show.splitlines()[1:] if l.strip()]) >= 2, show
+    assert len([line for line in show.splitlines()[1:] if line.strip()]) >= 2, show
 
 
 def method_metrics(repo: Path, name: str) -> dict:
@@ -148,7 +148,7 @@ def method_metrics(repo: Path, name: str) -> dict:
 
 def _table_after(text: str, marker: str) -> list[list[str]]:
     lines = text[text.index(marker):].split("\n")
-    start = next(i for i, l in enumerate(lines) if l.startswith("|"))
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
     rows = []
     for line in lines[start:]:
         if not line.startswith("|"):
@@ -196,7 +196,7 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     params["seeds"] = [0, 1, 2]
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "repro"], repo).stdout
-    ran = {l.split("'")[1] for l in out.splitlines() if l.startswith("Running stage")}
+    ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     assert ran == {f"{s}@{v}-{k}" for s in ("train", "evaluate") for v in params["models"] for k in (1, 2)} | {
         "variants", "report"}
     summary = json.loads((repo / "reports/metrics.json").read_text())

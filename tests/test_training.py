@@ -165,7 +165,8 @@ def test_random_crops_train_and_centre_crops_test():
     full = to_input(data.images[rows[:, 0]])
     assert torch.equal(x_test, full[..., 4:28, 4:28])
     # each training image is some 24 x 24 window of its 32 x 32 original, not all the centre one
-    found = [[(t, l) for t in range(9) for l in range(9) if torch.equal(x[i], full[i, :, t : t + 24, l : l + 24])]
+    found = [[(t, left) for t in range(9) for left in range(9)
+              if torch.equal(x[i], full[i, :, t : t + 24, left : left + 24])]
              for i in range(len(rows))]
     assert all(found) and any(f != [(4, 4)] for f in found)
 

@@ -152,7 +152,7 @@ def random_crops(images: torch.Tensor, size: int, generator: torch.Generator,
     b, (h, w) = images.shape[0], images.shape[-2:]
     tops = torch.randint(0, h - size + 1, (b,), generator=generator).tolist()
     lefts = torch.randint(0, w - size + 1, (b,), generator=generator).tolist()
-    crop = lambda x: torch.stack([x[i, ..., t : t + size, l : l + size] for i, (t, l) in enumerate(zip(tops, lefts))])  # noqa: E731
+    crop = lambda x: torch.stack([x[i, ..., t : t + size, left : left + size] for i, (t, left) in enumerate(zip(tops, lefts))])  # noqa: E731
     return crop(images), None if depth is None else crop(depth)
 
 

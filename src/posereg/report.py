@@ -140,7 +140,8 @@ def threshold_table(methods: list[Method], units: str, within: list[str]) -> str
     return markdown_table(header, rows)
 
 
-EXTRA = ["position_error_std", "rotation_error_deg_std", "position_error_p75", "position_error_p90", "rotation_error_deg_p75", "rotation_error_deg_p90",
+EXTRA = ["position_error_std", "rotation_error_deg_std", "position_error_p75", "position_error_p90",
+         "rotation_error_deg_p75", "rotation_error_deg_p90",
          "euler_distance_deg_mean", "euler_distance_deg_median", "pose_mse",
          "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
 
@@ -532,7 +533,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                      ["max rotation error (deg)", err["rotation_max_deg"]]]
         lines.append(markdown_table(["SfM label quality", "value"], rows))
     else:
-        lines.append(f"Labels come from the {sfm['source']} ({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
+        lines.append(f"Labels come from the {sfm['source']} ({sfm['registered']} of {sfm['total']} frames with a pose), "
+                     "not from SfM.")
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
               "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",

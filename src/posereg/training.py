@@ -390,7 +390,8 @@ class Trainer:
             for k, v in parts.items():
                 parts_sum.setdefault(k, []).append(v)
             self.step += 1
-        row = {"train/loss": float(np.mean(totals)), "train/lr": learning_rate(self.cfg, self.step - 1, self.epoch, self.total_steps)}
+        row = {"train/loss": float(np.mean(totals)),
+               "train/lr": learning_rate(self.cfg, self.step - 1, self.epoch, self.total_steps)}
         row.update({f"train/{k}": float(np.mean(v)) for k, v in parts_sum.items()})
         if len(self.val_samples):
             row["val/loss"] = self.validate()
@@ -491,10 +492,12 @@ def prepare_data(table, frames_dir: Path, labels_dir: Path, stats: dict, cfg: Tr
 
         sfm_info = io.read_json(labels_dir / "sfm.json")
         if sfm_info.get("source") != "sfm":
-            raise PoseregError(f"loss: 'reprojection' needs SfM labels, but {labels_dir / 'sfm.json'} says {sfm_info.get('source')!r}")
+            raise PoseregError(f"loss: 'reprojection' needs SfM labels, but {labels_dir / 'sfm.json'} says "
+                               f"{sfm_info.get('source')!r}")
         points, mask = observed_points(labels_dir / "model", names, sfm_info.get("sim3"))
         data.reprojection = ReprojectionTargets(
-            torch.from_numpy(points), torch.from_numpy(mask), torch.from_numpy(io.camera_matrix(io.read_camera(frames_dir / "camera.json"))),
+            torch.from_numpy(points), torch.from_numpy(mask),
+            torch.from_numpy(io.camera_matrix(io.read_camera(frames_dir / "camera.json"))),
             data.targets, torch.tensor(stats["mean"]), torch.tensor(stats["std"]),
         )
     return data

@@ -153,7 +153,7 @@ def room_scene(seed: int) -> RoomScene:
         # Clear of the camera loops, and 10 cm from every other box.
         if np.all(lo[:2] < free_hi) and np.all(hi[:2] > free_lo):
             continue
-        if any(np.all(lo[:2] < h[:2] + 0.1) and np.all(hi[:2] > l[:2] - 0.1) for l, h in zip(los, his)):
+        if any(np.all(lo[:2] < h[:2] + 0.1) and np.all(hi[:2] > low[:2] - 0.1) for low, h in zip(los, his)):
             continue
         los.append(lo)
         his.append(hi)

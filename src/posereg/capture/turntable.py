@@ -37,7 +37,7 @@ from tqdm import tqdm
 from posereg.capture import Capture, check_int
 from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
-from posereg.geometry import axis_angle_quat, azimuth_elevation, look_at_rotation, quat_to_rotmat, rotmat_to_quat
+from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat
 
 log = logging.getLogger(__name__)
 

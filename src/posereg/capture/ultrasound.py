@@ -334,7 +334,7 @@ class _Texture:
 
     def __init__(self, rng: np.random.Generator, lo, hi, step, sigma=(1.0, 1.0)):
         self.lo, self.step = np.asarray(lo, np.float32), np.asarray(step, np.float32)
-        shape = tuple(int(math.ceil((h - l) / s)) + 1 for l, h, s in zip(lo, hi, step))  # (u, v)
+        shape = tuple(int(math.ceil((h - low) / s)) + 1 for low, h, s in zip(lo, hi, step))  # (u, v)
         grid = ndimage.gaussian_filter(rng.standard_normal(shape[::-1]), sigma[::-1], mode="wrap")
         self.grid = (grid / grid.std()).astype(np.float32)  # rows v, columns u
 

@@ -163,12 +163,12 @@ class ConvCaps(nn.Module):
         One batched product over the N children, (B·L·4, 4) rows by (4, T_out·4), rather than an
         einsum that broadcasts W over B·L (whose backward summed the broadcast: 4x slower per step).
         """
-        b, l, n = m.shape[:3]
+        b, locs, n = m.shape[:3]
         c = self.out_types
-        rows = m.permute(2, 0, 1, 3, 4).reshape(n, b * l * 4, 4)  # (N, B·L·x, y)
+        rows = m.permute(2, 0, 1, 3, 4).reshape(n, b * locs * 4, 4)  # (N, B·L·x, y)
         w = self.transforms.permute(0, 2, 1, 3).reshape(n, 4, c * 4)  # (N, y, C·z)
-        v = torch.bmm(rows, w).view(n, b, l, 4, c, 4)  # (N, B, L, x, C, z)
-        return v.permute(1, 2, 4, 0, 3, 5).reshape(b, l, c, n, POSE)
+        v = torch.bmm(rows, w).view(n, b, locs, 4, c, 4)  # (N, B, L, x, C, z)
+        return v.permute(1, 2, 4, 0, 3, 5).reshape(b, locs, c, n, POSE)
 
     def forward(self, pose: torch.Tensor, act: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         b, _, h, w = act.shape
