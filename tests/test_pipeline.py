@@ -109,12 +109,15 @@ def test_localize_beats_every_regressor(repo):
 
 
 def test_repro_force_is_byte_identical(repo):
-    """Run last: it re-runs everything and compares with the first run's bytes."""
+    """Run late: SfM, two variants and both feature baselines re-run from scratch give the first run's bytes."""
     folders = [repo / "results" / v / "seed0" for v in ("posenet_bn", "spaceynet_v1")]
     folders += [repo / "results" / v for v in ("localize", "retrieve")]
     files = [f / name for f in folders for name in ("metrics.json", "predictions.csv")]
+    files += [repo / "data/labels/poses.csv", repo / "models/posenet_bn/seed0/model.pt"]
     before = {p: p.read_bytes() for p in files}
-    run(["dvc", "repro", "--force"], repo)
+    stages = ["sfm", *[f"{s}@{v}-0" for v in ("posenet_bn", "spaceynet_v1") for s in ("train", "evaluate")],
+              "localize", "retrieve"]
+    run(["dvc", "repro", "--force", "--single-item", *stages], repo)
     for p in files:
         assert p.read_bytes() == before[p], f"{p.relative_to(repo)} changed between two dvc repro --force"
 

@@ -117,8 +117,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         tables = _paired_runs(name, folders, [t for _, t in runs])
         metrics = runs[0][0]
         if len(seeds) > 1:
-            pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1)
-                        for c in ("position_error", "rotation_error_deg"))
+            pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1) for c in ERRORS)
             metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
@@ -165,8 +164,6 @@ def _safe_q(q: np.ndarray) -> np.ndarray:
     q = q.copy()
     q[bad] = [1.0, 0.0, 0.0, 0.0]
     return q
-
-
 
 
 @dataclass(frozen=True)
