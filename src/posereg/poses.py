@@ -14,7 +14,7 @@ import pandas as pd
 
 from posereg import io
 from posereg.errors import PoseregError
-from posereg.geometry import normalize_quat
+from posereg.geometry import normalize_quat, rotation_error_deg
 
 log = logging.getLogger("posereg.poses")
 
@@ -76,13 +76,12 @@ def split_closeness(train_pos: np.ndarray, train_q: np.ndarray, test_pos: np.nda
     next to almost every test frame, which a regressor (and retrieval) can exploit.
     """
     train_pos, test_pos = np.asarray(train_pos, dtype=np.float64), np.asarray(test_pos, dtype=np.float64)
-    train_q, test_q = normalize_quat(train_q), normalize_quat(test_q)
+    train_q, test_q = np.asarray(train_q, dtype=np.float64), np.asarray(test_q, dtype=np.float64)
     near_pos, near_deg = [], []
     for start in range(0, len(test_pos), block):
         p, q = test_pos[start:start + block], test_q[start:start + block]
         near_pos.append(np.min(np.linalg.norm(p[:, None] - train_pos[None], axis=2), axis=1))
-        dot = np.clip(np.max(np.abs(q @ train_q.T), axis=1), 0.0, 1.0)
-        near_deg.append(np.degrees(2.0 * np.arccos(dot)))
+        near_deg.append(np.min(rotation_error_deg(q[:, None], train_q[None]), axis=1))
     everything = np.vstack([train_pos, test_pos])
     return {"extent": float(np.linalg.norm(everything.max(axis=0) - everything.min(axis=0))),
             "nearest_train_position_median": float(np.median(np.concatenate(near_pos))),
