@@ -191,7 +191,7 @@ stages:
     deps:
       - stages/mean.py
       - src/posereg/__init__.py
-      - src/posereg/baselines.py
+      - src/posereg/baselines/__init__.py
       - src/posereg/chance.py
       - src/posereg/errors.py
       - src/posereg/geometry.py
@@ -217,13 +217,14 @@ stages:
 
   localize:
     cmd: >-
-      python stages/localize.py --camera data/frames/camera.json --database data/labels/database.db
+      python stages/localize.py --frames data/frames --labels data/labels
       --train data/split/train.csv --test data/split/test.csv --stats data/standardized/stats.json
       --capture data/raw/capture.json --out results/localize
     deps:
       - stages/localize.py
       - src/posereg/__init__.py
-      - src/posereg/baselines.py
+      - src/posereg/baselines/__init__.py
+      - src/posereg/baselines/localization.py
       - src/posereg/chance.py
       - src/posereg/errors.py
       - src/posereg/geometry.py
@@ -235,6 +236,7 @@ stages:
       - src/posereg/poses.py
       - src/posereg/sfm.py
       - src/posereg/stage.py
+      - data/frames
       - data/labels
       - data/split/train.csv
       - data/split/test.csv
@@ -243,6 +245,7 @@ stages:
       - data/raw/capture.json
     params:
       - localize
+      - sfm
       - evaluate
     outs:
       - results/localize/predictions.csv
@@ -256,7 +259,8 @@ stages:
     deps:
       - stages/retrieve.py
       - src/posereg/__init__.py
-      - src/posereg/baselines.py
+      - src/posereg/baselines/__init__.py
+      - src/posereg/baselines/retrieval.py
       - src/posereg/chance.py
       - src/posereg/errors.py
       - src/posereg/geometry.py

@@ -45,7 +45,7 @@ image:
   size: 120
 
 sfm:
-  labels: auto             # auto (SfM unless the source brings tracker/known poses) | sfm (always SfM; known poses become the reference)
+  labels: auto             # auto (SfM unless the capture brings its own poses: tracker, calibration, NeRF) | sfm (always SfM; known poses become the reference)
   matching: sequential     # sequential | exhaustive
   overlap: 10              # sequential matching: neighbours matched per frame
   max_num_features: 4096

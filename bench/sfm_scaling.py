@@ -26,7 +26,8 @@ def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
     K = room.K
     camera = {"model": "PINHOLE", "width": 320, "height": 240, "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2]}
     t = time.perf_counter()
-    result = run_sfm(folder / "images", names, camera, folder / "work", max_num_features=features)
+    result = run_sfm(folder / "images", names, camera, folder / "work", matching="sequential", overlap=10,
+                     max_num_features=features, seed=0)
     return time.perf_counter() - t, result.num_registered
 
 

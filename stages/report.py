@@ -9,8 +9,8 @@ from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_g
 from posereg.inference import load_checkpoint
 from posereg.metrics import headline_keys, read_thresholds
 from posereg.params import Section, load_params, read_seeds, run_dir
-from posereg.report import (build_report, depth_examples, load_methods, method_axis_errors, to_html, write_metrics_csv,
-                            write_metrics_json)
+from posereg.report import (build_report, depth_examples, load_methods, method_axis_errors, not_applicable, to_html,
+                            write_metrics_csv, write_metrics_json)
 from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.visualize import maximize_activation
 
@@ -49,8 +49,8 @@ def main() -> None:
     units = capture["units"]
     split = io.read_json(args.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
-    methods = load_methods(Path(args.results), variants, list(cfg.get("baselines", [])), Path(args.live), seeds,
-                           thresholds)
+    baselines = list(cfg.get("baselines", []))
+    methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
         figures = []
@@ -77,7 +77,7 @@ def main() -> None:
             image_grid(features, figs / "features.png")
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")
         text = build_report(Path("."), params, capture, io.read_json(args.sfm),
-                            split, methods, figures)
+                            split, methods, figures, not_applicable(Path(args.results), baselines))
         page = to_html(text, figs)
     with atomic_file(out / "report.md") as tmp:
         tmp.write_text(text)

@@ -4,7 +4,8 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.baselines import DESCRIPTORS, WEIGHTINGS, read_split, run_retrieve, score
+from posereg.baselines import read_split, score
+from posereg.baselines.retrieval import read_settings, run_retrieve
 from posereg.metrics import read_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
@@ -23,15 +24,7 @@ def main() -> None:
     args = ap.parse_args()
     params = load_params(args.params)
     cfg = Section.of(params, "retrieve")
-    options = dict(
-        descriptor=cfg.choice("descriptor", DESCRIPTORS),
-        k=cfg.integer("k", min=1),
-        weighting=cfg.choice("weighting", WEIGHTINGS),
-        vocabulary_size=cfg.integer("vocabulary_size", min=1),
-        dense_step=cfg.integer("dense_step", min=1),
-        max_features=cfg.integer("max_features", min=1),
-        seed=cfg.integer("seed", min=0),
-    )
+    options = read_settings(cfg)
     split = read_split(args.train, args.test, args.stats)
     thresholds = read_thresholds(Section.of(params, "evaluate"), split.units,
                                  io.read_json(args.split_info).get("extent"))

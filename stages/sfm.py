@@ -1,4 +1,4 @@
-"""sfm: label frames with pycolmap SfM poses (or pass tracker poses through) into data/labels."""
+"""sfm: label frames with pycolmap SfM poses (or pass the capture's own poses through) into data/labels."""
 
 import argparse
 from pathlib import Path
@@ -8,17 +8,14 @@ import numpy as np
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section, load_params
-from posereg.sfm import MATCHING, align_to_reference, run_sfm
+from posereg.sfm import align_to_reference, read_feature_settings, run_sfm
 from posereg.stage import atomic_dir, run_stage
 
 
 def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) -> dict:
     names = table["image"].tolist()
-    result = run_sfm(
-        frames / "frames", names, io.read_camera(frames / "camera.json"), out,
-        matching=cfg.choice("matching", MATCHING), overlap=cfg.integer("overlap", 10, min=1),
-        max_num_features=cfg.integer("max_num_features", 8192, min=64), seed=cfg.integer("seed", 0, min=0),
-    )
+    result = run_sfm(frames / "frames", names, io.read_camera(frames / "camera.json"), out,
+                     **read_feature_settings(cfg))
     min_fraction = cfg.number("min_registered_fraction", min=0.0, max=1.0)
     if result.num_registered < min_fraction * result.num_images:
         raise PoseregError(
@@ -49,12 +46,14 @@ def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) 
     return info
 
 
-def pass_through_tracker(capture: dict, table, path: Path) -> dict:
+def pass_through_known(capture: dict, table, path: Path) -> dict:
+    """The capture's own poses (a tracker, a calibration, a NeRF file, a renderer) as the labels."""
     finite = np.isfinite(table[io.POSE_COLUMNS].to_numpy(dtype=float)).all(axis=1)
     io.check_poses(table, path, finite)
-    table["source"] = "tracker"
+    table["source"] = "known"
     table["registered"] = finite
-    return {"source": "tracker", "units": capture["units"], "total": len(table), "registered": int(finite.sum()),
+    return {"source": "known", "origin": capture.get("pose_origin"), "units": capture["units"], "total": len(table),
+            "registered": int(finite.sum()),
             "unregistered": table.loc[~finite, "image"].tolist()}
 
 
@@ -70,14 +69,14 @@ def main() -> None:
     capture = io.read_json(args.capture)
     table = io.read_table(frames / "frames.csv", ["image", "sequence", "t", *io.POSE_COLUMNS])
     with atomic_dir(args.out) as tmp:
-        use_sfm = cfg.choice("labels", ("auto", "sfm"), "auto") == "sfm"
-        if capture.get("labels") == "tracker" and not use_sfm:
-            info = pass_through_tracker(capture, table, frames / "frames.csv")
+        use_sfm = cfg.choice("labels", ("auto", "sfm")) == "sfm"
+        if capture.get("labels") == "known" and not use_sfm:
+            info = pass_through_known(capture, table, frames / "frames.csv")
         else:
             info = label_with_sfm(cfg, frames, capture, table, tmp)
         io.write_table(table, tmp / "poses.csv")
         io.write_json(info, tmp / "sfm.json")
-    print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info['source']})")
+    print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info.get('origin') or info['source']})")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.data import STRATEGIES, split_table
 from posereg.params import Section, load_params
-from posereg.poses import PoseStats, split_closeness
+from posereg.poses import AXES, PoseStats, split_closeness
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -24,10 +24,11 @@ def main() -> None:
         train_fraction=cfg.number("train_fraction", min=0.0, max=1.0, exclusive=True),
         strategy=cfg.choice("strategy", STRATEGIES),
         seed=cfg.integer("seed", min=0),
-        block_size=cfg.integer("block_size", 10, min=1),
+        block_size=cfg.integer("block_size", min=1),
     )
     stats = PoseStats.from_dict(io.read_json(args.stats))
     summary["units"] = stats.units
+    summary["constant_position_axes"] = [a for a, zero in zip(AXES, stats.zero_spread) if zero]
     summary.update(split_closeness(stats.destandardize(train[io.POSITION].to_numpy()), train[io.QUATERNION].to_numpy(),
                                    stats.destandardize(test[io.POSITION].to_numpy()), test[io.QUATERNION].to_numpy()))
     with atomic_dir(args.out) as tmp:

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -25,6 +28,14 @@ def one_torch_thread():
     yield
     torch.set_num_threads(threads)
 BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
+
+
+def sfm_settings(**overrides) -> dict:
+    """The shipped params.yaml's extraction and matching settings (``sfm``), with ``overrides``."""
+    from posereg.params import Section
+    from posereg.sfm import read_feature_settings
+
+    return {**read_feature_settings(Section.of(BASE, "sfm")), **overrides}
 
 
 def falls_tenfold(model: torch.nn.Module, loss_fn, lr: float, max_steps: int, floor: float | None = None) -> bool:
@@ -81,9 +92,10 @@ def captured(tmp_path_factory) -> Path:
     labels = base / "data/labels"
     labels.mkdir()
     table = io.read_table(base / "data/frames/frames.csv")
-    table["source"], table["registered"] = "tracker", True
+    table["source"], table["registered"] = "known", True
     io.write_table(table, labels / "poses.csv")
-    io.write_json({"source": "tracker", "units": "m", "total": 6, "registered": 6, "unregistered": []}, labels / "sfm.json")
+    io.write_json({"source": "known", "origin": "the test",
+                   "units": "m", "total": 6, "registered": 6, "unregistered": []}, labels / "sfm.json")
     return base
 
 
@@ -113,3 +125,30 @@ def write_split(work: Path, mutate=None) -> None:
                    **split_closeness(*real["train"], *real["test"])}, work / "data/split/split.json")
 
 
+
+
+def run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """``cmd`` in ``cwd`` with this interpreter's bin first on PATH (dvc, python); fails the test on a non-zero exit."""
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+def dvc_checkout(dest: Path, params: dict) -> Path:
+    """A copy of this checkout's files (tracked and untracked, not ignored) at ``dest`` as a fresh git
+    repo with ``params`` as its params.yaml, committed; a local run's outputs stay behind."""
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    ).stdout.split("\0")
+    outputs = ("data/", "models/", "results/", "reports/", "dvclive/")
+    for rel in filter(None, files):
+        if (ROOT / rel).is_file() and (not rel.startswith(outputs) or rel.endswith(".gitignore") or rel.endswith(".gitkeep")):
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, dest / rel)
+    (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    run(["git", "init", "-q"], dest)
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "add", "-A"], dest)
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "tiny"], dest)
+    return dest

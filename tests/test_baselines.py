@@ -10,31 +10,38 @@ import pandas as pd
 import pycolmap
 import pytest
 
+from conftest import BASE, sfm_settings
+
 from posereg import io
-from posereg.baselines import (
-    SceneMap,
-    SplitPoses,
+from posereg.baselines import SplitPoses, read_split, score
+from posereg.baselines.localization import SceneMap, build_map, localize
+from posereg.baselines.localization import read_settings as localize_settings
+from posereg.baselines.retrieval import (
     average_poses,
     average_quaternions,
-    build_map,
     global_descriptors,
-    localize,
     read_gray,
-    read_split,
     retrieve,
     run_retrieve,
-    score,
 )
+from posereg.baselines.retrieval import read_settings as retrieve_settings
 from posereg.capture.room import render_room
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, normalize_quat, quat_multiply, rotation_error_deg
 from posereg.poses import PoseStats
+from posereg.params import Section
 from posereg.sfm import run_sfm
 
 FRAMES = 24
 TEST = list(range(1, FRAMES, 3))  # every third frame: 8 test, 16 training images
 BLANK = 10  # a test frame replaced by a flat grey image: no features, so no pose
 THRESHOLDS = [(0.05, 5.0, "within_0.05m_5deg")]
+# the shipped params.yaml's settings: a test changes only what it is about
+LOCALIZE = localize_settings(Section.of(BASE, "localize"))
+MAP = {k: LOCALIZE[k] for k in ("min_tri_angle_deg", "max_reprojection_error_px", "seed")}
+QUERY = {k: LOCALIZE[k] for k in ("ratio", "max_error_px", "min_inliers", "seed")}
+RETRIEVE = retrieve_settings(Section.of(BASE, "retrieve"))
+DESCRIBE = {k: RETRIEVE[k] for k in ("vocabulary_size", "dense_step", "max_features", "seed")}
 
 
 @dataclass
@@ -60,25 +67,26 @@ def room(tmp_path_factory) -> Room:
     camera = dict(model="PINHOLE", width=160, height=120, fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     # Only for its database.db (features and verified matches of every frame, as the sfm stage
     # leaves them); the labels are the ground truth, not the SfM poses.
-    run_sfm(root / "frames", names, camera, root / "sfm", seed=0)
+    run_sfm(root / "frames", names, camera, root / "sfm", **sfm_settings())
     train = [i for i in range(FRAMES) if i not in TEST]
     split = SplitPoses(
         [names[i] for i in train], capture.centres[train], capture.quats[train],
         [names[i] for i in TEST], capture.centres[TEST], capture.quats[TEST], "m",
     )
     database = root / "sfm" / "database.db"
-    scene = build_map(database, split.train_names, split.train_centres, split.train_quats, camera, root / "map")
+    scene = build_map(database, split.train_names, split.train_centres, split.train_quats, camera, root / "map", **MAP)
     return Room(root / "frames", camera, database, split, names[BLANK], scene, root / "map" / "map.db")
 
 
 @pytest.fixture(scope="module")
 def localized(room):
-    return localize(room.scene, room.database, room.split.test_names, room.camera)
+    return localize(room.scene, room.database, room.split.test_names, room.camera, **QUERY)
 
 
 @pytest.fixture(scope="module")
 def retrieved(room):
-    return run_retrieve(room.image_dir, room.split, descriptor="dense_vlad", k=1, vocabulary_size=32, dense_step=8)
+    return run_retrieve(room.image_dir, room.split, **{**RETRIEVE, "descriptor": "dense_vlad", "k": 1,
+                                                          "vocabulary_size": 32, "dense_step": 8})
 
 
 def _median_position_error(split: SplitPoses, centres, quats) -> float:
@@ -113,7 +121,7 @@ def test_localize_recovers_test_poses_to_centimetres(room, localized):
 
 
 def test_localize_repeats_exactly(room, localized):
-    again = localize(room.scene, room.database, room.split.test_names, room.camera)
+    again = localize(room.scene, room.database, room.split.test_names, room.camera, **QUERY)
     np.testing.assert_array_equal(again.centres, localized.centres)
     np.testing.assert_array_equal(again.num_inliers, localized.num_inliers)
 
@@ -150,7 +158,7 @@ def test_a_featureless_image_is_a_failure_with_infinite_error(room, localized, r
 def test_retrieve_averages_the_top_k_poses(room):
     images = read_gray(room.image_dir, room.split.train_names + room.split.test_names)
     n = len(room.split.train_names)
-    train_desc, test_desc = global_descriptors(images[:n], images[n:], "thumbnail")
+    train_desc, test_desc = global_descriptors(images[:n], images[n:], "thumbnail", **DESCRIBE)
     split = room.split
     found = retrieve(train_desc, test_desc, split.train_centres, split.train_quats, k=3, weighting="similarity")
     i = 0
@@ -200,11 +208,11 @@ def test_read_split_destandardizes_positions(tmp_path):
 
 def test_mistakes_are_one_line_errors(room, tmp_path):
     with pytest.raises(PoseregError, match="retrieve.k"):
-        retrieve(np.eye(3), np.eye(3), np.zeros((3, 3)), np.tile([1.0, 0, 0, 0], (3, 1)), k=4)
+        retrieve(np.eye(3), np.eye(3), np.zeros((3, 3)), np.tile([1.0, 0, 0, 0], (3, 1)), k=4, weighting="uniform")
     with pytest.raises(PoseregError, match="retrieve.vocabulary_size"):
-        global_descriptors([np.full((32, 32), 7, np.uint8)] * 2, [], "dense_vlad", vocabulary_size=8)
+        global_descriptors([np.full((32, 32), 7, np.uint8)] * 2, [], "dense_vlad", **{**DESCRIBE, "vocabulary_size": 8})
     with pytest.raises(PoseregError, match="not in the database"):
-        localize(room.scene, room.database, ["missing.png"], room.camera)
+        localize(room.scene, room.database, ["missing.png"], room.camera, **QUERY)
     with pytest.raises(PoseregError, match="not found"):
         build_map(tmp_path / "none.db", room.split.train_names, room.split.train_centres, room.split.train_quats,
-                  room.camera, tmp_path / "map")
+                  room.camera, tmp_path / "map", **MAP)

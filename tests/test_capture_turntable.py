@@ -36,7 +36,7 @@ def test_layout_and_columns(small):
     n = 2 * 3 * 4
     assert len(small.images) == len(small.depths_mm) == n
     assert small.images[0].shape == (32, 40) and small.depths_mm[0].dtype == np.float32
-    assert small.info["units"] == "m" and small.info["labels"] == "tracker"
+    assert small.info["units"] == "m" and small.info["labels"] == "known"
     assert small.info["viewing_sphere"] is True and small.info["source"] == "synthetic_turntable"
     np.testing.assert_array_equal(small.extra_columns["lighting"], np.repeat([0, 1], 12))
     np.testing.assert_array_equal(small.extra_columns["elevation"], np.tile(np.repeat([30, 50, 70], 4), 2))

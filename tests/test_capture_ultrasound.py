@@ -51,7 +51,7 @@ def test_capture_layout(captures):
         assert np.all(cap.quats[:, 0] >= 0)
         assert cap.K is None and cap.depths_mm is None
         assert cap.info == {"source": "synthetic_ultrasound", "preset": preset, "units": "cm",
-                            "labels": "tracker", "crop_box": [150, 62, 555, 555]}
+                            "labels": "known", "pose_origin": "the simulated optical tracker", "crop_box": [150, 62, 555, 555]}
 
 
 def test_same_seed_same_bytes_other_seed_differs(captures):
@@ -144,6 +144,9 @@ def test_preset_motion():
     # forearm_1axis: x sweeps the arm; y, z and the orientation move only by hand jitter.
     pos, rot = ranges["forearm_1axis"]
     assert pos[0] > 9.0 and pos[1] < 0.3 and pos[2] < 0.3 and np.all(rot < 4.0)
+    # forearm_fan: the centre stands still while the probe fans, rocks and turns.
+    pos, rot = ranges["forearm_fan"]
+    assert np.all(pos < 1e-9) and rot[0] > 35.0 and rot[1] > 40.0 and rot[2] > 10.0
     # phantom: rasters x and z on a flat surface, upright, little rotation.
     pos, rot = ranges["phantom"]
     assert pos[0] > 9.0 and pos[2] > 5.0 and pos[1] < 0.15
@@ -185,7 +188,7 @@ def test_rendered_poses_are_tracker_readings_of_the_path(captures):
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [
-    ({"preset": "x"}, "capture.preset: 'x' is not one of ['forearm', 'forearm_1axis', 'phantom']"),
+    ({"preset": "x"}, "capture.preset: 'x' is not one of ['forearm', 'forearm_1axis', 'forearm_fan', 'phantom']"),
     ({"frames": 1}, "capture.frames"),
     ({"frames": 2.5}, "capture.frames"),
     ({"seed": -1}, "capture.seed"),

@@ -1,8 +1,11 @@
 """Importers: each format on a hand-made case with a known answer, the real files in
 ../shared/data where present, and bad input."""
 
+import ast
 import hashlib
+import inspect
 import json
+import textwrap
 import re
 import zlib
 from pathlib import Path
@@ -12,7 +15,7 @@ import numpy as np
 import pytest
 
 from posereg.capture import write_capture
-from posereg.capture.importers import FORMATS, associate, import_dataset
+from posereg.capture.importers import FORMATS, IMPORTERS, OPTIONS, associate, import_dataset
 from posereg.errors import PoseregError
 from posereg.geometry import (axis_angle_quat, look_at_rotation, project, quat_to_rotmat, rotation_error_deg,
                               rotmat_to_quat, world_to_camera_from_pose)
@@ -97,7 +100,7 @@ def test_plus_known_poses_and_invalid_frame(tmp_path, compressed):
     path, images = _plus_case(tmp_path, compressed)
     cap = import_dataset(path, "plus")
     assert cap.info["dropped_invalid"] == 1 and cap.info["frames_listed"] == 3
-    assert cap.info["units"] == "mm" and cap.info["labels"] == "tracker" and cap.K is None
+    assert cap.info["units"] == "mm" and cap.info["labels"] == "known" and cap.K is None
     assert cap.names == ["scan_0000.png", "scan_0002.png"]
     for j, i in enumerate([0, 2]):
         np.testing.assert_allclose(cap.centres[j], PROBE_IN_REF[i][:3, 3], atol=1e-6)
@@ -425,7 +428,7 @@ def test_colmap_model(tmp_path, binary):
             (model / name).unlink()
         rec.write_binary(str(model))
     cap = import_dataset(model, "colmap")
-    assert cap.names == ["f0.png", "f1.png"] and cap.info["labels"] == "tracker"
+    assert cap.names == ["f0.png", "f1.png"] and cap.info["labels"] == "known"
     for k in range(2):
         centre, q = _pose(k)
         np.testing.assert_allclose(cap.centres[k], centre, atol=1e-9)
@@ -577,6 +580,53 @@ def test_bad_arguments(tmp_path):
     with pytest.raises(PoseregError, match="rgb.txt: file not found"):
         import_dataset(tmp_path, "tum")
     assert len(FORMATS) == 10
+
+
+def _options_read(reader) -> set[str]:
+    """The option keys ``reader`` reads: ``opts.get``/``opts.number`` of a literal key, ``opts.intrinsics()`` or
+    ``_intrinsics(src, opts, ...)`` (fx fy cx cy); any other use of ``opts`` fails, as the test could not see it."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(reader)))
+    keys: set[str] = set()
+    handled: set[int] = set()
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        func = node.func
+        if isinstance(func, ast.Attribute) and isinstance(func.value, ast.Name) and func.value.id == "opts":
+            handled.add(id(func.value))
+            if func.attr == "intrinsics":
+                keys |= {"fx", "fy", "cx", "cy"}
+            else:
+                assert func.attr in ("get", "number"), f"{reader.__name__}: opts.{func.attr}()"
+                assert isinstance(node.args[0], ast.Constant), f"{reader.__name__}: opts.{func.attr} of a non-literal"
+                keys.add(node.args[0].value)
+        for arg in node.args:
+            if isinstance(arg, ast.Name) and arg.id == "opts":
+                assert isinstance(func, ast.Name) and func.id == "_intrinsics", \
+                    f"{reader.__name__}: opts passed to {ast.unparse(func)}, which this test does not read"
+                handled.add(id(arg))
+                keys |= {"fx", "fy", "cx", "cy"}
+    args = tree.body[0].args.args
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id == "opts" and id(node) not in handled:
+            raise AssertionError(f"{reader.__name__}: opts used as {ast.unparse(node)} at line {node.lineno}")
+    assert [a.arg for a in args] == ["path", "opts", "every"], reader.__name__
+    return keys
+
+
+def test_each_format_is_registered_once_with_the_options_its_reader_reads(tmp_path):
+    assert FORMATS == ("plus", "cambridge", "7scenes", "tum", "middlebury", "colmap", "nerf", "csv", "images",
+                       "video")
+    assert tuple(IMPORTERS) == FORMATS and tuple(OPTIONS) == FORMATS
+    for name in FORMATS:
+        importer = IMPORTERS[name]
+        assert importer.name == name and callable(importer.reader) and OPTIONS[name] == importer.options
+        assert len(set(importer.options)) == len(importer.options), name
+        assert set(importer.options) == _options_read(importer.reader), name  # declared == read
+        allowed = ", ".join(importer.options) or "none"
+        with pytest.raises(PoseregError, match=re.escape(f"unknown key(s) ['typo'] for format {name!r}; "
+                                                         f"allowed: {allowed}")):
+            import_dataset(tmp_path, name, units="m", options={"typo": 1})
 
 
 def test_write_capture_of_an_import(tmp_path):

@@ -4,17 +4,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
+from conftest import ROOT, dvc_checkout, run
 
 
 def tiny_params() -> dict:
@@ -30,30 +25,9 @@ def tiny_params() -> dict:
     return params
 
 
-def run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ['PATH']}")
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
-    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc
-
-
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
-    """A copy of this checkout's files (tracked and untracked, not ignored) as a fresh git repo."""
-    dest = tmp_path_factory.mktemp("pipeline") / "repo"
-    files = subprocess.run(
-        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
-        cwd=ROOT, capture_output=True, text=True, check=True,
-    ).stdout.split("\0")
-    outputs = ("data/", "models/", "results/", "reports/", "dvclive/")  # a local run's outputs stay behind
-    for rel in filter(None, files):
-        if (ROOT / rel).is_file() and (not rel.startswith(outputs) or rel.endswith(".gitignore") or rel.endswith(".gitkeep")):
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / rel, dest / rel)
-    (dest / "params.yaml").write_text(yaml.safe_dump(tiny_params(), sort_keys=False))
-    run(["git", "init", "-q"], dest)
-    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "add", "-A"], dest)
-    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "tiny"], dest)
+    dest = dvc_checkout(tmp_path_factory.mktemp("pipeline") / "repo", tiny_params())
     run(["dvc", "repro"], dest)
     return dest
 

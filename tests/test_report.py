@@ -112,6 +112,26 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
     assert counts == {"supported": 1} and "paired t over seeds" in text
 
 
+def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
+    from posereg import io
+    from posereg.report import load_methods, not_applicable
+
+    rng = np.random.default_rng(0)
+    write_run(tmp_path / "results/v/seed0", rng.uniform(0, 1, 8), rng.uniform(0, 9, 8))
+    write_run(tmp_path / "results/mean", rng.uniform(1, 2, 8), rng.uniform(20, 40, 8))
+    metrics = write_run(tmp_path / "results/localize", np.full(8, np.inf), np.full(8, np.inf))
+    io.write_json({**metrics, "applicable": False, "note": "no pinhole camera"}, tmp_path / "results/localize/metrics.json")
+    baselines = ["mean", "localize"]
+    methods = load_methods(tmp_path / "results", {"v": "posenet"}, baselines, tmp_path / "dvclive", [0], [])
+    assert [m.name for m in methods] == ["v", "mean"]
+    skipped = not_applicable(tmp_path / "results", baselines)
+    assert skipped == {"localize": "no pinhole camera"}
+    lines = summary_section(methods, "m", ChanceRule(), [], {}, skipped)
+    rows = lines[0].splitlines()[2:]  # the headline table: its localize column
+    assert len(rows) == 2 and all(row.endswith("| not applicable |") for row in rows)
+    assert "- `localize` is not applicable here: no pinhole camera." in lines
+
+
 def test_seeds_of_one_variant_must_share_the_test_images(tmp_path):
     from posereg.errors import PoseregError
     from posereg.report import load_methods

@@ -8,6 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
+from conftest import sfm_settings
+
 from posereg.errors import PoseregError
 from posereg.geometry import (
     axis_angle_quat,
@@ -70,7 +72,7 @@ TEMPLE_SUBSET = [f"templeR{i:04d}.png" for i in range(13, 27)]
 def temple_sfm(temple, tmp_path_factory):
     camera = temple[TEMPLE_SUBSET[0]][0]
     assert all(temple[n][0] == camera for n in TEMPLE_SUBSET)
-    return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), seed=0)
+    return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), **sfm_settings())
 
 
 def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
@@ -111,8 +113,8 @@ def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
 def test_sfm_repeats_exactly_with_one_thread(temple, tmp_path):
     names = TEMPLE_SUBSET[:6]
     camera = temple[names[0]][0]
-    first = run_sfm(TEMPLE, names, camera, tmp_path, matching="exhaustive", seed=3)
-    second = run_sfm(TEMPLE, names, camera, tmp_path, matching="exhaustive", seed=3)
+    first = run_sfm(TEMPLE, names, camera, tmp_path, **sfm_settings(matching="exhaustive", seed=3))
+    second = run_sfm(TEMPLE, names, camera, tmp_path, **sfm_settings(matching="exhaustive", seed=3))
     assert first.num_registered >= 5
     np.testing.assert_array_equal(first.registered, second.registered)
     np.testing.assert_array_equal(first.centres, second.centres)
@@ -153,7 +155,7 @@ def test_silent_pycolmap_failures_raise(tmp_path, kind, message):
     }[kind]
     names = _write(tmp_path / "images", [images(i) for i in range(6)])
     with pytest.raises(PoseregError, match=message) as caught:
-        run_sfm(tmp_path / "images", names, CAMERA, tmp_path / "work")
+        run_sfm(tmp_path / "images", names, CAMERA, tmp_path / "work", **sfm_settings())
     assert "\n" not in str(caught.value)
 
 
@@ -161,18 +163,18 @@ def test_bad_inputs_raise(tmp_path):
     names = _write(tmp_path / "images", [_texture(), _texture(1)])
     image_dir, work = tmp_path / "images", tmp_path / "work"
     with pytest.raises(PoseregError, match="at least 2 images, got 1"):
-        run_sfm(image_dir, names[:1], CAMERA, work)
+        run_sfm(image_dir, names[:1], CAMERA, work, **sfm_settings())
     with pytest.raises(PoseregError, match="1 of 3 images not found"):
-        run_sfm(image_dir, names + ["absent.png"], CAMERA, work)
+        run_sfm(image_dir, names + ["absent.png"], CAMERA, work, **sfm_settings())
     with pytest.raises(PoseregError, match="camera model 'SIMPLE_RADIAL'"):
-        run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work)
+        run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work, **sfm_settings())
     with pytest.raises(PoseregError, match="matching 'vocab'"):
-        run_sfm(image_dir, names, CAMERA, work, matching="vocab")
+        run_sfm(image_dir, names, CAMERA, work, **sfm_settings(matching="vocab"))
     with pytest.raises(PoseregError, match="images are 160x120 but camera.json says 200x120"):
-        run_sfm(image_dir, names, dict(CAMERA, width=200), work)
+        run_sfm(image_dir, names, dict(CAMERA, width=200), work, **sfm_settings())
     cv2.imwrite(str(image_dir / "big.png"), cv2.resize(_texture(2), (200, 150)))
     with pytest.raises(PoseregError, match="could not read 1 of 3 images, e.g. big.png"):
-        run_sfm(image_dir, names + ["big.png"], CAMERA, work)
+        run_sfm(image_dir, names + ["big.png"], CAMERA, work, **sfm_settings())
 
 
 def _fake_result(centres: np.ndarray, quats: np.ndarray, registered: np.ndarray) -> SfmResult:
@@ -252,3 +254,32 @@ def test_align_to_reference_needs_three_common_centres():
             dict(zip(names, 2 * line)),
             dict(zip(names, ref_quats)),
         )
+
+
+def test_localize_on_calibrated_views_without_sfm(temple, tmp_path):
+    """Poses from the calibration, no SfM database: localize extracts and matches its own features,
+    triangulates a map at the training poses and places the held-out views in the calibration's frame."""
+    from conftest import BASE
+
+    from posereg.baselines import SplitPoses
+    from posereg.baselines.localization import read_settings, run_localize
+    from posereg.params import Section
+
+    names = [f"templeR{i:04d}.png" for i in range(13, 33)]  # one side of the ring
+    camera = temple[names[0]][0]
+    names = [n for n in names if temple[n][0] == camera]  # the views that share its camera
+    test = names[2::4]
+    train = [n for n in names if n not in test]
+
+    def poses(subset):
+        return np.array([temple[n][1] for n in subset]), np.array([temple[n][2] for n in subset])
+
+    split = SplitPoses(train, *poses(train), test, *poses(test), "m")
+    found, scene = run_localize(None, camera, split, image_dir=TEMPLE, features=sfm_settings(),
+                                **read_settings(Section.of(BASE, "localize")))
+    assert scene.names == train and scene.num_points > 300
+    assert not found.failed.any()
+    errors = np.linalg.norm(found.centres - split.test_centres, axis=1)
+    angles = [rotation_error_deg(a, b) for a, b in zip(found.quats, split.test_quats)]
+    # the calibration's own frame and units (a 0.7 m ring): millimetres and tenths of a degree
+    assert np.median(errors) < 0.01 and np.max(angles) < 1.0

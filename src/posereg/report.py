@@ -123,11 +123,27 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
                               folders[0]))
     for name in baselines:
+        if name in not_applicable(results_dir, [name]):
+            continue
         metrics, table = _read_run(results_dir / name)
         methods.append(Method(name, metrics, table, "baseline", folder=results_dir / name))
     if not methods:
         raise PoseregError("report: no methods to report; expected models in params.yaml")
     return methods
+
+
+def not_applicable(results_dir: Path, baselines: list[str]) -> dict[str, str]:
+    """The baselines that do not apply to this data (``applicable: false`` in their metrics.json), and why.
+
+    They are left out of every table, figure and claim and named once in the Summary: an image a
+    method cannot even attempt is not a failure of it.
+    """
+    found = {}
+    for name in baselines:
+        metrics = io.read_json(Path(results_dir) / name / "metrics.json")
+        if metrics.get("applicable") is False:
+            found[name] = metrics.get("note", "does not apply to this data")
+    return found
 
 
 def threshold_table(methods: list[Method], units: str, within: list[str]) -> str:
@@ -190,7 +206,8 @@ class ChanceRule:
         out = []
         for key, floor in (("position_error_median", self.min_position), ("rotation_error_deg_median", self.min_rotation_deg)):
             ref = chance.metrics.get(key)
-            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 0
+            # a part that does not move at all (chance exact up to rounding) has nothing to learn either
+            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 1e-9
             out.append(m.metrics[key] / ref if counts else None)
         return out[0], out[1]
 
@@ -248,8 +265,9 @@ def seeds_table(methods: list[Method], keys: list[str]) -> str:
 
 
 def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str],
-                    verdicts: dict[str, int]) -> list[str]:
+                    verdicts: dict[str, int], skipped: dict[str, str] | None = None) -> list[str]:
     """The report's first screen: the best variant per headline metric, the baselines for scale, what did not learn."""
+    skipped = skipped or {}
     variants = [m for m in methods if m.kind == "variant"]
     lines = []
     rows = []
@@ -258,9 +276,11 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
         finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
         best = min(finite, key=lambda m: m.metrics[key], default=None)
         rows.append([label, f"{best.name}: {_with_interval(best.metrics, key)}" if best else None,
-                     *[next((_with_interval(b.metrics, key) for b in methods if b.name == name), None)
+                     *["not applicable" if name in skipped else
+                       next((_with_interval(b.metrics, key) for b in methods if b.name == name), None)
                        for name in (CHANCE, "retrieve", "localize")]])
     lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
+    lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
     if max(len(m.seeds) for m in methods) > 1:
         lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
                   "in brackets the 95 % bootstrap interval over those images (seeds averaged in each resample), "
@@ -488,14 +508,16 @@ def _html_table(lines: list[str]) -> str:
 
 
 def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict, methods: list[Method],
-                 figures: list[tuple[str, str]]) -> str:
+                 figures: list[tuple[str, str]], skipped: dict[str, str] | None = None) -> str:
+    """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`)."""
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
     within = [name for *_, name in read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))]
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
     claims, verdicts = claims_table(params, methods)
-    lines = ["# posereg report", "", "## Summary", "", *summary_section(methods, units, rule, flagged, verdicts), "",
+    summary = summary_section(methods, units, rule, flagged, verdicts, skipped)
+    lines = ["# posereg report", "", "## Summary", "", *summary, "",
              "## Learning audit", "",
              "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
              f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
@@ -514,6 +536,12 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
               "distance to the closest training position and the angle to the closest training rotation; what a "
               "split lets a method interpolate from (a random split of a continuous sweep puts a training frame "
               "beside nearly every test frame; `split.strategy: blocks` keeps runs of frames apart)."]
+    constant = split.get("constant_position_axes") or []
+    if constant:
+        what = "the position does not vary (a rotation-only sweep)" if len(constant) == 3 else \
+            f"the position does not vary along {', '.join(constant)}"
+        lines += ["", f"In this capture {what}: positions are centred, not scaled, and a position error "
+                  "is not judged against chance where chance cannot be beaten (Learning audit)."]
     if split.get("excluded_unregistered"):
         lines += ["", f"Excluded from the split (not registered by SfM): {', '.join(split['excluded_unregistered'])}"]
     lines += ["", "## Labels", ""]
@@ -530,8 +558,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                      ["max rotation error (deg)", err["rotation_max_deg"]]]
         lines.append(markdown_table(["SfM label quality", "value"], rows))
     else:
-        lines.append(f"Labels come from the {sfm['source']} ({sfm['registered']} of {sfm['total']} frames with a pose), "
-                     "not from SfM.")
+        lines.append(f"Labels are the capture's own poses, from {sfm.get('origin') or 'the data set'} "
+                     f"({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
               "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",

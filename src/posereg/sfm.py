@@ -34,6 +34,12 @@ from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, worl
 logger = logging.getLogger(__name__)
 
 MATCHING = ("sequential", "exhaustive")
+# pycolmap settings that are not params: COLMAP's own defaults, pinned so that a pycolmap release
+# that changes them does not change the labels
+MAX_IMAGE_SIZE = 3200
+MIN_NUM_INLIERS = 15  # of a two-view geometry, for a verified pair
+INIT_MIN_NUM_INLIERS = 100  # of the mapper's initial pair
+ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper
 
 
 @dataclass
@@ -160,40 +166,28 @@ def _count_summary(counts: np.ndarray) -> str:
     return f"min {counts.min()}, median {int(np.median(counts))}, max {counts.max()}"
 
 
-def run_sfm(
-    image_dir: Path,
-    image_names: list[str],
-    camera: Mapping,
-    work_dir: Path,
-    *,
-    matching: str = "sequential",
-    overlap: int = 10,
-    quadratic_overlap: bool = True,
-    max_num_features: int = 8192,
-    max_image_size: int = 3200,
-    min_num_inliers: int = 15,
-    init_min_num_inliers: int = 100,
-    abs_pose_min_num_inliers: int = 30,
-    seed: int = 0,
-    num_threads: int = 1,
-    mapper_options: Mapping | None = None,
-    quiet: bool = True,
-) -> SfmResult:
-    """Label ``image_names`` (files under ``image_dir``) with SfM poses; see :class:`SfmResult`.
+def read_feature_settings(cfg) -> dict:
+    """The ``sfm`` params that extraction and matching take (:func:`extract_and_match`), validated.
 
-    ``camera`` is our camera.json dict (PINHOLE; every image shares it, intrinsics fixed).
-    ``work_dir`` receives ``database.db`` and ``model/`` (the largest model, COLMAP binary);
-    both are rebuilt from scratch on every call. ``matching`` is ``"sequential"`` (each image
-    against the next ``overlap`` ones, ordered by name as COLMAP does; no loop detection,
-    which needs a vocabulary tree) or ``"exhaustive"``. ``mapper_options`` are extra
-    :class:`pycolmap.IncrementalPipelineOptions` fields, e.g. ``{"mapper": {"init_min_tri_angle": 8}}``.
-    Runs on the CPU with ``num_threads`` threads and pycolmap's PRNG seeded with ``seed``;
-    with one thread the result repeats exactly.
+    ``cfg`` is the ``sfm`` :class:`~posereg.params.Section`; the sfm stage and the localize
+    baseline (on data labelled without SfM) both read them here.
     """
-    image_dir, work_dir = Path(image_dir), Path(work_dir)
-    names = list(image_names)
-    if matching not in MATCHING:
-        raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
+    return dict(
+        matching=cfg.choice("matching", MATCHING), overlap=cfg.integer("overlap", min=1),
+        max_num_features=cfg.integer("max_num_features", min=64), seed=cfg.integer("seed", min=0),
+    )
+
+
+@dataclass
+class Features:
+    """What :func:`extract_and_match` left in ``database``: SIFT keypoints per image, verified pairs."""
+
+    database: Path
+    num_features: np.ndarray  # (N,) keypoints per image, in the order of the names given
+    num_verified_pairs: int
+
+
+def _check_images(image_dir: Path, names: list[str]) -> None:
     if len(names) < 2:
         raise PoseregError(f"sfm: needs at least 2 images, got {len(names)}")
     if len(set(names)) != len(names):
@@ -201,30 +195,54 @@ def run_sfm(
     missing = [n for n in names if not (image_dir / n).is_file()]
     if missing:
         raise PoseregError(f"sfm: {len(missing)} of {len(names)} images not found in {image_dir}, e.g. {missing[0]}")
+
+
+def extract_and_match(
+    image_dir: Path,
+    image_names: list[str],
+    camera: Mapping,
+    database: Path,
+    *,
+    matching: str,
+    overlap: int,
+    max_num_features: int,
+    seed: int,
+    num_threads: int = 1,
+    quiet: bool = True,
+) -> Features:
+    """SIFT features of ``image_names`` and their verified matches into a new ``database``.
+
+    One shared PINHOLE camera of ``camera`` (our camera.json dict); ``matching`` is
+    ``"sequential"`` (each image against the next ``overlap`` ones, ordered by name as COLMAP
+    does, with quadratic overlap; no loop detection, which needs a vocabulary tree) or
+    ``"exhaustive"``; at most ``max_num_features`` keypoints per image. Pairs need
+    ``MIN_NUM_INLIERS`` inliers of a two-view geometry. Raises when pycolmap could not read an
+    image, when fewer than two images have features, or when no pair is verified.
+    """
+    image_dir, database = Path(image_dir), Path(database)
+    names = list(image_names)
+    if matching not in MATCHING:
+        raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
+    _check_images(image_dir, names)
     width, height, params = _pinhole_params(camera)
     if matching == "sequential" and names != sorted(names):
         logger.warning("sfm: sequential matching orders images by name, not by the order given")
-
-    work_dir.mkdir(parents=True, exist_ok=True)
-    database = work_dir / "database.db"
-    model_dir = work_dir / "model"
+    database.parent.mkdir(parents=True, exist_ok=True)
     database.unlink(missing_ok=True)
-    shutil.rmtree(model_dir, ignore_errors=True)
 
     pycolmap.set_random_seed(seed)
     device = pycolmap.Device.cpu
     reader = pycolmap.ImageReaderOptions(camera_model="PINHOLE", camera_params=params)
     extraction = pycolmap.FeatureExtractionOptions(
-        num_threads=num_threads, use_gpu=False, max_image_size=max_image_size
+        num_threads=num_threads, use_gpu=False, max_image_size=MAX_IMAGE_SIZE
     )
     extraction.sift.max_num_features = max_num_features
     matching_options = pycolmap.FeatureMatchingOptions(num_threads=num_threads, use_gpu=False)
-    verification = pycolmap.TwoViewGeometryOptions(min_num_inliers=min_num_inliers)
+    verification = pycolmap.TwoViewGeometryOptions(min_num_inliers=MIN_NUM_INLIERS)
     verification.ransac.random_seed = seed
     verification.ransac.num_threads = num_threads
 
-    level = pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel
-    with glog_level(level):
+    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
         pycolmap.extract_features(
             database,
             image_dir,
@@ -251,41 +269,54 @@ def run_sfm(
                 f"sfm: SIFT found features in {with_features} of {len(names)} images "
                 f"(features per image: {_count_summary(counts)}); expected at least 2"
             )
-
         if matching == "sequential":
             pairing = pycolmap.SequentialPairingOptions(
-                overlap=overlap, quadratic_overlap=quadratic_overlap, loop_detection=False,
-                num_threads=num_threads,
+                overlap=overlap, quadratic_overlap=True, loop_detection=False, num_threads=num_threads,
             )
             pycolmap.match_sequential(database, matching_options, pairing, verification, device=device)
         else:
             pycolmap.match_exhaustive(
                 database, matching_options, pycolmap.ExhaustivePairingOptions(), verification, device=device
             )
-        verified = _database_counts(database, names).verified_pairs
-        if verified == 0:
-            raise PoseregError(
-                f"sfm: no image pair of {len(names)} images passed geometric verification "
-                f"({matching} matching, at least {min_num_inliers} inliers; features per image: "
-                f"{_count_summary(counts)}); expected at least one"
-            )
+    verified = _database_counts(database, names).verified_pairs
+    if verified == 0:
+        raise PoseregError(
+            f"sfm: no image pair of {len(names)} images passed geometric verification "
+            f"({matching} matching, at least {MIN_NUM_INLIERS} inliers; features per image: "
+            f"{_count_summary(counts)}); expected at least one"
+        )
+    return Features(database, counts, verified)
 
-        options = fixed_intrinsics_options(seed, num_threads)
-        options.mapper.init_min_num_inliers = init_min_num_inliers
-        options.mapper.abs_pose_min_num_inliers = abs_pose_min_num_inliers
-        if mapper_options:
-            options.mergedict(dict(mapper_options))
-        with tempfile.TemporaryDirectory(dir=work_dir) as scratch:
-            models = pycolmap.incremental_mapping(database, image_dir, scratch, options)
+
+def reconstruct(
+    features: Features, image_dir: Path, names: list[str], *, seed: int, num_threads: int = 1,
+    mapper_options: Mapping | None = None, quiet: bool = True,
+) -> tuple[pycolmap.Reconstruction, int]:
+    """The largest model pycolmap's incremental mapper builds from ``features``, and how many it built.
+
+    Intrinsics held fixed; ``mapper_options`` are extra :class:`pycolmap.IncrementalPipelineOptions`
+    fields, e.g. ``{"mapper": {"init_min_tri_angle": 8}}``.
+    """
+    options = fixed_intrinsics_options(seed, num_threads)
+    options.mapper.init_min_num_inliers = INIT_MIN_NUM_INLIERS
+    options.mapper.abs_pose_min_num_inliers = ABS_POSE_MIN_NUM_INLIERS
+    if mapper_options:
+        options.mergedict(dict(mapper_options))
+    pycolmap.set_random_seed(seed)
+    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel), \
+            tempfile.TemporaryDirectory(dir=features.database.parent) as scratch:
+        models = pycolmap.incremental_mapping(features.database, image_dir, scratch, options)
     if not models:
         raise PoseregError(
             f"sfm: pycolmap reconstructed no model from {len(names)} images (features per image: "
-            f"{_count_summary(counts)}; {verified} verified pairs); expected at least one"
+            f"{_count_summary(features.num_features)}; {features.num_verified_pairs} verified pairs); "
+            "expected at least one"
         )
-    rec = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
-    model_dir.mkdir(parents=True)
-    rec.write(model_dir)
+    return max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D())), len(models)
 
+
+def poses_in(rec: pycolmap.Reconstruction, names: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(registered (N,), centres (N, 3), quats (N, 4)) of ``names`` in ``rec``, NaN where not registered."""
     registered = np.zeros(len(names), dtype=bool)
     centres = np.full((len(names), 3), np.nan)
     quats = np.full((len(names), 4), np.nan)
@@ -294,10 +325,45 @@ def run_sfm(
         if image is None or not image.has_pose:
             continue
         cam_from_world = image.cam_from_world()
-        centres[i], quats[i] = pose_from_world_to_camera(
-            cam_from_world.rotation.matrix(), cam_from_world.translation
-        )
+        centres[i], quats[i] = pose_from_world_to_camera(cam_from_world.rotation.matrix(), cam_from_world.translation)
         registered[i] = True
+    return registered, centres, quats
+
+
+def run_sfm(
+    image_dir: Path,
+    image_names: list[str],
+    camera: Mapping,
+    work_dir: Path,
+    *,
+    matching: str,
+    overlap: int,
+    max_num_features: int,
+    seed: int,
+    num_threads: int = 1,
+    mapper_options: Mapping | None = None,
+    quiet: bool = True,
+) -> SfmResult:
+    """Label ``image_names`` (files under ``image_dir``) with SfM poses; see :class:`SfmResult`.
+
+    :func:`extract_and_match` into ``work_dir/database.db``, :func:`reconstruct`, and the
+    largest model written to ``work_dir/model/`` (COLMAP binary); both are rebuilt from
+    scratch on every call. Runs on the CPU with ``num_threads`` threads and pycolmap's PRNG
+    seeded with ``seed``; with one thread the result repeats exactly.
+    """
+    image_dir, work_dir = Path(image_dir), Path(work_dir)
+    names = list(image_names)
+    model_dir = work_dir / "model"
+    shutil.rmtree(model_dir, ignore_errors=True)
+    features = extract_and_match(
+        image_dir, names, camera, work_dir / "database.db", matching=matching, overlap=overlap,
+        max_num_features=max_num_features, seed=seed, num_threads=num_threads, quiet=quiet,
+    )
+    rec, num_models = reconstruct(features, image_dir, names, seed=seed, num_threads=num_threads,
+                                  mapper_options=mapper_options, quiet=quiet)
+    model_dir.mkdir(parents=True)
+    rec.write(model_dir)
+    registered, centres, quats = poses_in(rec, names)
     result = SfmResult(
         names=names,
         registered=registered,
@@ -305,16 +371,16 @@ def run_sfm(
         quats=quats,
         num_points3d=int(rec.num_points3D()),
         mean_reprojection_error=float(rec.compute_mean_reprojection_error()),
-        num_models=len(models),
-        num_features=counts,
-        num_verified_pairs=verified,
+        num_models=num_models,
+        num_features=features.num_features,
+        num_verified_pairs=features.num_verified_pairs,
         model_dir=model_dir,
         reconstruction=rec,
     )
     logger.info(
         "sfm: registered %d of %d images in the largest of %d models; %d points, "
         "mean reprojection error %.3f px",
-        result.num_registered, len(names), len(models), result.num_points3d,
+        result.num_registered, len(names), num_models, result.num_points3d,
         result.mean_reprojection_error,
     )
     return result

@@ -36,7 +36,8 @@ class Capture:
     images: list[np.ndarray]  # (H, W, 3) RGB or (H, W) grayscale, uint8
     centres: np.ndarray  # (N, 3) in ``info["units"]``; NaN rows for frames without a pose
     quats: np.ndarray  # (N, 4) w x y z camera-to-world
-    info: dict  # at least "source", "units" (m | cm | mm) and "labels" (sfm | tracker)
+    # at least "source", "units" (m | cm | mm) and "labels": sfm, or known (poses the capture brings, from "pose_origin")
+    info: dict
     K: np.ndarray | None = None  # (3, 3) pinhole intrinsics, None where unknown (ultrasound)
     depths_mm: list[np.ndarray] | None = None
     sequences: np.ndarray | None = None  # (N,) sequence id per frame, default all 0

@@ -83,24 +83,11 @@ from posereg.geometry import normalize_quat, pose_from_world_to_camera, quat_to_
 
 log = logging.getLogger(__name__)
 
-FORMATS = ("plus", "cambridge", "7scenes", "tum", "middlebury", "colmap", "nerf", "csv", "images", "video")
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 DEFAULT_FOV_DEG = 60.0
 
 _INTRINSICS = ("fx", "fy", "cx", "cy")
-OPTIONS = {  # the options each format reads; anything else is refused, so typos do not pass silently
-    "plus": ("probe_transform", "reference_transform"),
-    "cambridge": _INTRINSICS,
-    "7scenes": _INTRINSICS + ("depth",),
-    "tum": _INTRINSICS + ("max_difference",),
-    "middlebury": ("turn",),
-    "colmap": ("images",),
-    "nerf": (),
-    "csv": _INTRINSICS + ("images",),
-    "images": _INTRINSICS,
-    "video": _INTRINSICS,
-}
 
 
 @dataclass
@@ -137,9 +124,9 @@ class _Options:
     def __init__(self, options: dict | None, fmt: str):
         self.data = dict(options or {})
         self.fmt = fmt
-        unknown = sorted(set(self.data) - set(OPTIONS[fmt]))
+        unknown = sorted(set(self.data) - set(IMPORTERS[fmt].options))
         if unknown:
-            allowed = ", ".join(OPTIONS[fmt]) or "none"
+            allowed = ", ".join(IMPORTERS[fmt].options) or "none"
             raise PoseregError(f"options: unknown key(s) {unknown} for format {fmt!r}; allowed: {allowed}")
 
     def get(self, key: str, default: Any = None) -> Any:
@@ -160,6 +147,36 @@ class _Options:
             raise PoseregError(f"options: intrinsics need all of fx, fy, cx, cy; missing {missing}")
         fx, fy, cx, cy = (self.number(k, 0.0) for k in _INTRINSICS)
         return _K(fx, fy, cx, cy)
+
+
+_Reader = Callable[[Path, _Options, int], _Source]
+
+
+@dataclass(frozen=True)
+class Importer:
+    """One import format: its name, the options its reader reads (anything else is refused, so typos do
+    not pass silently), the reader, ``reader(path, options, every) -> _Source``, and where the data
+    set's poses come from (capture.json's ``pose_origin``, in the report's Labels section)."""
+
+    name: str
+    options: tuple[str, ...]
+    reader: _Reader
+    poses: str | None
+
+
+IMPORTERS: dict[str, Importer] = {}  # the one registry, filled by @_register on each reader, in FORMATS order
+
+
+def _register(name: str, options: tuple[str, ...] = (), *, poses: str | None) -> Callable[[_Reader], _Reader]:
+    """Register the decorated reader as format ``name``, reading ``options``, its poses from ``poses``."""
+
+    def add(reader: _Reader) -> _Reader:
+        if name in IMPORTERS:
+            raise ValueError(f"import format {name!r} registered twice")
+        IMPORTERS[name] = Importer(name, tuple(options), reader, poses)
+        return reader
+
+    return add
 
 
 def import_dataset(
@@ -184,7 +201,7 @@ def import_dataset(
     if not path.exists():
         raise PoseregError(f"{path}: not found")
     opts = _Options(options, fmt)
-    src = _READERS[fmt](path, opts, every)
+    src = IMPORTERS[fmt].reader(path, opts, every)
     return _assemble(src, fmt, units, every, keep_split, path)
 
 
@@ -245,7 +262,9 @@ def _assemble(src: _Source, fmt: str, units: str | None, every: int, keep_split:
         log.warning("%s: keep_split, but this data set brings no split of its own", fmt)
     has_pose = any(f.centre is not None for f in frames)
     info = {"source": src.source, "format": fmt, "units": out_units,
-            "labels": "tracker" if has_pose else "sfm", "imported": len(frames), **src.counts}
+            "labels": "known" if has_pose else "sfm", "imported": len(frames), **src.counts}
+    if has_pose:
+        info["pose_origin"] = IMPORTERS[fmt].poses
     if sequence_names != [""]:
         info["sequence_names"] = sequence_names
     if split is not None:
@@ -375,6 +394,7 @@ def _plus_stem(name: str) -> str:
     return Path(name).stem
 
 
+@_register("plus", ("probe_transform", "reference_transform"), poses="the tracker of the PLUS sequence")
 def _read_plus(path: Path, opts: _Options, every: int) -> _Source:
     from posereg.capture.plus import read_plus_sequence
 
@@ -439,6 +459,7 @@ def _is_number(token: str) -> bool:
     return True
 
 
+@_register("cambridge", _INTRINSICS, poses="the data set's own SfM reconstruction")
 def _read_cambridge(path: Path, opts: _Options, every: int) -> _Source:
     if path.is_file():
         lists, root = [(path, "test" if "test" in path.name else "train")], path.parent
@@ -476,6 +497,7 @@ def _read_cambridge(path: Path, opts: _Options, every: int) -> _Source:
 # --------------------------------------------------------------------------------- 7scenes
 
 
+@_register("7scenes", _INTRINSICS + ("depth",), poses="KinectFusion tracking of the RGB-D sequence")
 def _read_7scenes(path: Path, opts: _Options, every: int) -> _Source:
     seqs = sorted(p for p in path.iterdir() if p.is_dir() and p.name.startswith("seq-")) if path.is_dir() else []
     if not seqs:
@@ -538,6 +560,7 @@ def associate(first: np.ndarray, second: np.ndarray, max_difference: float) -> l
     return sorted(pairs)
 
 
+@_register("tum", _INTRINSICS + ("max_difference",), poses="the motion-capture ground truth")
 def _read_tum(path: Path, opts: _Options, every: int) -> _Source:
     max_difference = opts.number("max_difference", 0.02)
     rgb_file, gt_file = path / "rgb.txt", path / "groundtruth.txt"
@@ -598,6 +621,7 @@ def _turn_middlebury(K: np.ndarray, R: np.ndarray, t: np.ndarray, turn: str, wid
     return K2, Q @ R, Q @ t
 
 
+@_register("middlebury", ("turn",), poses="the calibration of the multi-view set")
 def _read_middlebury(path: Path, opts: _Options, every: int) -> _Source:
     """Middlebury multi-view ``*_par.txt``.
 
@@ -665,6 +689,7 @@ def _read_middlebury(path: Path, opts: _Options, every: int) -> _Source:
 # ---------------------------------------------------------------------------------- colmap
 
 
+@_register("colmap", ("images",), poses="the COLMAP model")
 def _read_colmap(path: Path, opts: _Options, every: int) -> _Source:
     import pycolmap
 
@@ -712,6 +737,7 @@ def _read_colmap(path: Path, opts: _Options, every: int) -> _Source:
 _GL_TO_CV = np.diag([1.0, -1.0, -1.0])  # camera axes: OpenGL (x right, y up, z back) -> OpenCV
 
 
+@_register("nerf", poses="the NeRF transforms file")
 def _read_nerf(path: Path, opts: _Options, every: int) -> _Source:
     if path.is_file():
         files, root = [(path, None)], path.parent
@@ -794,6 +820,7 @@ def _nerf_K(meta: dict, file: Path, first_image: Path) -> np.ndarray:
 # ------------------------------------------------------------------------------------- csv
 
 
+@_register("csv", _INTRINSICS + ("images",), poses="the csv file")
 def _read_csv(path: Path, opts: _Options, every: int) -> _Source:
     table = io.read_table(path, required=["image", *io.POSE_COLUMNS])
     io.check_poses(table, path)
@@ -823,6 +850,7 @@ def _read_csv(path: Path, opts: _Options, every: int) -> _Source:
 # ------------------------------------------------------------------------- images and video
 
 
+@_register("images", _INTRINSICS, poses=None)
 def _read_images(path: Path, opts: _Options, every: int) -> _Source:
     if not path.is_dir():
         raise PoseregError(f"{path}: not a folder of images")
@@ -835,6 +863,7 @@ def _read_images(path: Path, opts: _Options, every: int) -> _Source:
     return src
 
 
+@_register("video", _INTRINSICS, poses=None)
 def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     if not path.is_file():
         raise PoseregError(f"{path}: not a video file")
@@ -862,8 +891,5 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     return src
 
 
-_READERS: dict[str, Callable[[Path, _Options, int], _Source]] = {
-    "plus": _read_plus, "cambridge": _read_cambridge, "7scenes": _read_7scenes, "tum": _read_tum,
-    "middlebury": _read_middlebury, "colmap": _read_colmap, "nerf": _read_nerf, "csv": _read_csv,
-    "images": _read_images, "video": _read_video,
-}
+FORMATS = tuple(IMPORTERS)  # plus, cambridge, 7scenes, tum, middlebury, colmap, nerf, csv, images, video
+OPTIONS = {name: imp.options for name, imp in IMPORTERS.items()}  # derived: change the @_register lines

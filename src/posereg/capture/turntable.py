@@ -113,7 +113,8 @@ def render_turntable(
         images.append(_to_uint8(colour, rgb))
         depths.append(depth)
     log.debug("rendered %d turntable views of %dx%d (seed %d)", len(grid), width, height, seed)
-    info = {"source": "synthetic_turntable", "units": "m", "labels": "tracker", "viewing_sphere": True,
+    info = {"source": "synthetic_turntable", "units": "m", "labels": "known",
+            "pose_origin": "the renderer (exact)", "viewing_sphere": True,
             "distance": float(distance), "target": [0.0, 0.0, 0.0]}
     return Capture(images=images, centres=centres, quats=rotmat_to_quat(rotations), info=info, K=K,
                    depths_mm=depths,

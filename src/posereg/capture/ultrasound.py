@@ -41,7 +41,9 @@ and a little electronic noise, log-compressed to the preset's dynamic range and 
 Presets (:data:`PRESETS`): ``forearm`` is hand-held 6-DoF scanning on the skin, cross-section
 and longitudinal sweeps, rotations, fanning and rocking, little motion along y (seed 000
 §2.1); ``forearm_1axis`` slides a cross-section probe along the arm's x axis at constant
-orientation with hand jitter (§4.2); ``phantom`` rasters a flat phantom with wires and cysts,
+orientation with hand jitter (§4.2); ``forearm_fan`` holds the probe face at one point of the
+skin and only turns it (fanning, rocking, a turn about its axis: a rotation-only tracked sweep,
+as for a 3-D fan acquisition; not in the seeds); ``phantom`` rasters a flat phantom with wires and cysts,
 probe kept upright, little rotation (§4.1). Each path is a fixed list of keyframes for a
 seed, sampled at ``frames`` evenly spaced times, so any frame count covers the same motion.
 """
@@ -63,7 +65,7 @@ from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotm
 
 log = logging.getLogger(__name__)
 
-PRESETS = ("forearm", "forearm_1axis", "phantom")
+PRESETS = ("forearm", "forearm_1axis", "forearm_fan", "phantom")
 
 SCREEN_SIZE = (850, 649)  # width, height of the machine screen (seed 000 §2.1.1)
 CROP_BOX = (150, 62, 555, 555)  # x, y, width, height of the image region in the screen
@@ -78,6 +80,8 @@ PRESET_SETTINGS = {
                 "gain_db": 18.0, "range_db": 50.0, "alpha0": 0.15, "exam": "MSK  L FOREARM"},
     "forearm_1axis": {"tissue": "forearm", "motion": "one_axis", "focus_cm": 1.5, "freq_mhz": 10.0,
                       "gain_db": 18.0, "range_db": 50.0, "alpha0": 0.15, "exam": "MSK  L FOREARM"},
+    "forearm_fan": {"tissue": "forearm", "motion": "fan", "focus_cm": 1.5, "freq_mhz": 10.0,
+                    "gain_db": 18.0, "range_db": 50.0, "alpha0": 0.15, "exam": "MSK  L FOREARM"},
     "phantom": {"tissue": "phantom", "motion": "raster", "focus_cm": 2.0, "freq_mhz": 8.0,
                 "gain_db": 26.0, "range_db": 55.0, "alpha0": 0.30, "exam": "QA  CIRS 054GS"},
 }
@@ -128,8 +132,8 @@ def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float = 1.0
         images.append(screen.frame(bmode(tissue, centre, R, settings, key), i, frames))
     centres, quats = tracker_readings(centres_true, quats_true, noise_mm, seed)
     log.debug("rendered %d ultrasound frames (%s, seed %d)", frames, preset, seed)
-    info = {"source": "synthetic_ultrasound", "preset": preset, "units": "cm", "labels": "tracker",
-            "crop_box": list(CROP_BOX)}
+    info = {"source": "synthetic_ultrasound", "preset": preset, "units": "cm", "labels": "known",
+            "pose_origin": "the simulated optical tracker", "crop_box": list(CROP_BOX)}
     return Capture(images=images, centres=centres, quats=quats, info=info, K=None)
 
 
@@ -148,7 +152,7 @@ def probe_states(preset: str, frames: int, seed: int) -> np.ndarray:
     """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm)."""
     _check_preset(preset)
     check_int("frames", frames, 2)
-    motion = {"freehand": _freehand, "one_axis": _one_axis, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
+    motion = {"freehand": _freehand, "one_axis": _one_axis, "fan": _fan, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
     return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames))
 
 
@@ -240,6 +244,19 @@ def _one_axis(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
     states = _ease(keys, np.array([0.0, 0.5, 1.0]), t)
     states += _tremor(rng, t, np.array([0.03, 0.03, 0.5, 0.5, 0.5, 0.1]))
     return states
+
+
+def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
+    """A rotation-only sweep: the probe face held at one point (x, z, press fixed), fanned one way
+    and the other, rocked, turned about its axis and back; angular jitter only, so the centre
+    does not move (the probe centre depends on x, z and press alone)."""
+    x0, z0 = rng.uniform(8.0, 10.0), rng.uniform(-0.3, 0.3)
+    fan, rock, yaw = rng.uniform(20, 28), rng.uniform(6, 10), rng.uniform(25, 40)
+    keys = np.array([[0, 0, 0], [0, fan, 0], [0, -fan, 0], [yaw, -0.4 * fan, rock], [-yaw, 0.4 * fan, -rock],
+                     [0, 0, 0]], dtype=np.float64)
+    angles = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t) + _tremor(rng, t, np.array([0.5, 0.5, 0.5]))
+    fixed = np.broadcast_to([x0, z0, 1.0], (len(t), 3))
+    return np.column_stack([fixed[:, :2], angles, fixed[:, 2]])
 
 
 def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:

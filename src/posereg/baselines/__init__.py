@@ -1,0 +1,73 @@
+"""The classical baselines the pose regressors are compared with, and what they share.
+
+- :mod:`posereg.baselines.localization`: **localize**, structure-based localisation in a map
+  triangulated at the training poses (what hloc does).
+- :mod:`posereg.baselines.retrieval`: **retrieve**, the pose of the most similar training
+  images (Sattler et al., CVPR 2019).
+- The chance baseline **mean** (the training split's mean pose) is :func:`posereg.chance.mean_pose`.
+
+Here: the split every baseline reads (:func:`read_split`) and the scoring of its predictions
+(:func:`score`). An image that a method cannot place gets a NaN pose: it stays in the
+predictions and counts as a failure in :func:`posereg.metrics.summarize`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from posereg import io
+from posereg.errors import PoseregError
+from posereg.metrics import predictions_table, score as metrics_score
+from posereg.poses import PoseStats
+
+
+@dataclass
+class SplitPoses:
+    """Training and test images with their label poses in real units (de-standardised)."""
+
+    train_names: list[str]
+    train_centres: np.ndarray  # (N_train, 3)
+    train_quats: np.ndarray  # (N_train, 4) w x y z
+    test_names: list[str]
+    test_centres: np.ndarray  # (N_test, 3)
+    test_quats: np.ndarray  # (N_test, 4)
+    units: str
+
+
+def read_split(train_csv: str | Path, test_csv: str | Path, stats_json: str | Path) -> SplitPoses:
+    """The split stage's tables, positions de-standardised with the standardize stage's stats.
+
+    Quaternions are passed on as the tables hold them (unit, ``qw >= 0``, by the standardize
+    stage), so a training pose can come back bit for bit.
+    """
+    stats = PoseStats.from_dict(io.read_json(stats_json))
+    tables = []
+    for path in (train_csv, test_csv):
+        table = io.read_table(path, ["image", *io.POSE_COLUMNS])
+        io.check_poses(table, path)
+        if table.empty:
+            raise PoseregError(f"{path}: no images; expected at least one row")
+        tables.append(table)
+    train, test = tables
+    return SplitPoses(
+        train["image"].tolist(), stats.destandardize(train[io.POSITION].to_numpy()),
+        train[io.QUATERNION].to_numpy(dtype=np.float64),
+        test["image"].tolist(), stats.destandardize(test[io.POSITION].to_numpy()),
+        test[io.QUATERNION].to_numpy(dtype=np.float64),
+        stats.units,
+    )
+
+
+def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, thresholds: list,
+          sphere_target=None) -> tuple[pd.DataFrame, dict]:
+    """predictions.csv's table and metrics.json's dict of predicted test poses.
+
+    A failed image (non-finite predicted pose) keeps its row, with infinite errors, and counts
+    as a failure in the metrics.
+    """
+    table = predictions_table(split.test_names, centres, quats, split.test_centres, split.test_quats)
+    return table, metrics_score(table, thresholds, split.units, sphere_target)

@@ -1,0 +1,333 @@
+"""The localize baseline: structure-based localisation in a map triangulated at the training poses.
+
+**localize** is what hloc does (Sarlin et al., CVPR 2019), here with SIFT: a 3-D map
+triangulated from the training images at their label poses, then, for each test image, 2D–3D
+matches against the map and an absolute pose by LO-RANSAC and refinement (:func:`build_map`,
+:func:`localize`, both run by :func:`run_localize`).
+
+- The map is triangulated with the label poses held fixed (``pycolmap.triangulate_points``),
+  not reconstructed incrementally and then Sim(3)-aligned: it is in the labels' frame and
+  units by construction, adds no alignment error of its own, and no training image can be
+  left out of it by a failed registration.
+- Its database is a copy of the training images' rows only (features, matches, verified
+  two-view geometries among training images) of a feature database: the sfm stage's
+  ``database.db`` where SfM labelled the frames, else one extracted and matched here with the
+  ``sfm`` params (:func:`posereg.sfm.extract_and_match`): poses from a calibration, a tracker
+  or a NeRF file get the same baseline. No test-image observation can reach the map.
+- It needs perspective images of one pinhole camera (a ``camera.json``): on ultrasound B-mode
+  frames, which have none, the baseline does not apply and says so (:data:`NOT_APPLICABLE`).
+- Each map point carries the mean of its observations' SIFT descriptors (direct 2D–3D
+  matching, Sattler et al., ICCV 2011); a test image's descriptors, read from the same
+  ``database.db``, are matched to them by exact nearest neighbours (OpenCV's BFMatcher) with
+  Lowe's ratio test.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pycolmap
+
+from posereg.baselines import SplitPoses
+from posereg.errors import PoseregError
+from posereg.geometry import pose_from_world_to_camera, world_to_camera_from_pose
+from posereg.sfm import extract_and_match, fixed_intrinsics_options, glog_level, pinhole_camera
+
+logger = logging.getLogger(__name__)
+
+NOT_APPLICABLE = "no pinhole camera (camera.json): the frames are not perspective images, e.g. ultrasound B-mode"
+
+
+def read_settings(cfg) -> dict:
+    """The ``localize`` params (a :class:`~posereg.params.Section`), validated: :func:`run_localize`'s options."""
+    return dict(
+        min_tri_angle_deg=cfg.number("min_tri_angle_deg", min=0.0),
+        max_reprojection_error_px=cfg.number("max_reprojection_error_px", min=0.0, exclusive=True),
+        ratio=cfg.number("ratio", min=0.0, max=1.0, exclusive=True),
+        max_error_px=cfg.number("max_error_px", min=0.0, exclusive=True),
+        min_inliers=cfg.integer("min_inliers", min=4),
+        seed=cfg.integer("seed", min=0),
+    )
+
+
+@dataclass
+class SceneMap:
+    """The triangulated map: its points in the labels' frame, one SIFT descriptor each.
+
+    A point's descriptor is the mean of its observations' descriptors; ``point_ids`` are the
+    points' ids in ``reconstruction``, whose images are the training images ``names``.
+    """
+
+    reconstruction: pycolmap.Reconstruction = field(repr=False)
+    names: list[str]
+    xyz: np.ndarray  # (P, 3)
+    point_ids: np.ndarray  # (P,)
+    descriptors: np.ndarray  # (P, 128) float32
+    num_observations: int
+    num_pairs: int  # verified training pairs it was triangulated from
+
+    @property
+    def num_points(self) -> int:
+        return len(self.xyz)
+
+
+@dataclass
+class Localization:
+    """Per query image, in ``names`` order: pose (NaN where it failed), matches and inliers."""
+
+    names: list[str]
+    centres: np.ndarray  # (N, 3)
+    quats: np.ndarray  # (N, 4) w x y z, camera-to-world
+    num_matches: np.ndarray  # (N,) 2D–3D matches that passed the ratio test
+    num_inliers: np.ndarray  # (N,) RANSAC inliers (0 where no pose was found)
+
+    @property
+    def failed(self) -> np.ndarray:
+        return ~np.isfinite(self.centres).all(axis=1)
+
+
+def _image_ids(db: pycolmap.Database, names: Sequence[str], database: Path) -> dict[str, int]:
+    ids = {image.name: image.image_id for image in db.read_all_images()}
+    missing = [n for n in names if n not in ids]
+    if missing:
+        raise PoseregError(
+            f"{database}: {len(missing)} of {len(names)} images are not in the database, e.g. "
+            f"{missing[0]}; expected the database.db the sfm stage wrote for these frames"
+        )
+    return {n: ids[n] for n in names}
+
+
+def build_map(
+    database: Path,
+    names: Sequence[str],
+    centres: np.ndarray,
+    quats: np.ndarray,
+    camera: Mapping,
+    work_dir: Path,
+    *,
+    min_tri_angle_deg: float,
+    max_reprojection_error_px: float,
+    seed: int,
+    quiet: bool = True,
+) -> SceneMap:
+    """Triangulate a map from the images ``names`` at their poses ``centres``, ``quats``.
+
+    ``database`` holds the features and verified matches of (at least) these images; only the rows of ``names`` and the pairs
+    among them are copied into ``work_dir/map.db``, and ``pycolmap.triangulate_points``
+    triangulates them with the poses and the intrinsics of ``camera`` (our camera.json dict)
+    held fixed, into ``work_dir/model``; no image is read (the map needs no colours). Points
+    need a triangulation angle of at least ``min_tri_angle_deg`` and reprojection errors of at
+    most ``max_reprojection_error_px``. One thread, pycolmap seeded with ``seed``.
+    """
+    database, work_dir = Path(database), Path(work_dir)
+    names = list(names)
+    if len(names) < 2:
+        raise PoseregError(f"localize: needs at least 2 training images for a map, got {len(names)}")
+    if not database.is_file():
+        raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
+    cam = pinhole_camera(camera, camera_id=1)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    map_db = work_dir / "map.db"
+    map_db.unlink(missing_ok=True)
+    pose = {n: (c, q) for n, c, q in zip(names, np.asarray(centres), np.asarray(quats))}
+
+    with pycolmap.Database.open(database) as src:
+        old_ids = _image_ids(src, names, database)
+        sizes = {(c.width, c.height) for c in src.read_all_cameras()}
+        if sizes != {(cam.width, cam.height)}:
+            shown = ", ".join(f"{w}x{h}" for w, h in sorted(sizes))
+            raise PoseregError(f"{database}: its images are {shown} but camera.json says {cam.width}x{cam.height}")
+        # New ids keep the order of the old ones, so every pair keeps its (id1 < id2) order and
+        # its matches and two-view geometry copy over unswapped.
+        order = sorted(names, key=old_ids.get)
+        new_id = {old_ids[n]: k + 1 for k, n in enumerate(order)}
+
+        rec = pycolmap.Reconstruction()
+        rec.add_camera_with_trivial_rig(cam)
+        for name in order:
+            R_cw, t_cw = world_to_camera_from_pose(*pose[name])
+            image = pycolmap.Image(name=name, camera_id=cam.camera_id, image_id=new_id[old_ids[name]])
+            rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), t_cw))
+
+        pair_ids, geometries = src.read_two_view_geometries()
+        pairs = 0
+        with pycolmap.Database.open(map_db) as dst, pycolmap.DatabaseTransaction(dst):
+            for rig in rec.rigs.values():
+                dst.write_rig(rig, use_rig_id=True)
+            dst.write_camera(cam, use_camera_id=True)
+            for frame in rec.frames.values():
+                dst.write_frame(frame, use_frame_id=True)
+            for name in order:
+                old, new = old_ids[name], new_id[old_ids[name]]
+                dst.write_image(rec.image(new), use_image_id=True)
+                dst.write_keypoints(new, src.read_keypoints(old))
+                dst.write_descriptors(new, src.read_descriptors(old))
+            for pair_id, geometry in zip(pair_ids, geometries):
+                a, b = pycolmap.pair_id_to_image_pair(pair_id)
+                if a in new_id and b in new_id and len(geometry.inlier_matches):
+                    dst.write_matches(new_id[a], new_id[b], src.read_matches(a, b))
+                    dst.write_two_view_geometry(new_id[a], new_id[b], geometry)
+                    pairs += 1
+    if pairs == 0:
+        raise PoseregError(
+            f"localize: no pair of the {len(names)} training images has verified matches in "
+            f"{database}; expected training images that overlap"
+        )
+
+    options = fixed_intrinsics_options(seed, num_threads=1)
+    options.mapper.filter_min_tri_angle = min_tri_angle_deg
+    options.mapper.filter_max_reproj_error = max_reprojection_error_px
+    options.triangulation.min_angle = min_tri_angle_deg
+    options.triangulation.complete_max_reproj_error = max_reprojection_error_px
+    options.triangulation.merge_max_reproj_error = max_reprojection_error_px
+    pycolmap.set_random_seed(seed)
+    model_dir = work_dir / "model"
+    model_dir.mkdir(exist_ok=True)
+    # ERROR: the triangulator warns for every image it has no file of, and it needs none
+    with glog_level(pycolmap.logging.ERROR if quiet else pycolmap.logging.minloglevel):
+        rec = pycolmap.triangulate_points(rec, map_db, work_dir, model_dir, clear_points=True, options=options)
+    if rec.num_points3D() == 0:
+        raise PoseregError(
+            f"localize: triangulated no 3-D point from {len(names)} training images ({pairs} verified "
+            "pairs); expected training images that overlap with some baseline between them"
+        )
+    scene = _with_descriptors(rec, map_db, names, pairs)
+    logger.info(
+        "localize: map of %d points (%d observations) from %d training images, %d verified pairs",
+        scene.num_points, scene.num_observations, len(names), pairs,
+    )
+    return scene
+
+
+def _with_descriptors(rec: pycolmap.Reconstruction, map_db: Path, names: list[str], pairs: int) -> SceneMap:
+    with pycolmap.Database.open(map_db) as db:
+        per_image = {i: db.read_descriptors(i).data for i in rec.images}
+    point_ids = np.array(sorted(rec.points3D), dtype=np.int64)
+    xyz = np.zeros((len(point_ids), 3))
+    descriptors = np.zeros((len(point_ids), 128), dtype=np.float32)
+    observations = 0
+    for k, pid in enumerate(point_ids):
+        point = rec.points3D[pid]
+        xyz[k] = point.xyz
+        track = np.array([per_image[el.image_id][el.point2D_idx] for el in point.track.elements], np.float32)
+        descriptors[k] = track.mean(axis=0)
+        observations += len(track)
+    return SceneMap(rec, names, xyz, point_ids, descriptors, observations, pairs)
+
+
+def match_to_map(query: np.ndarray, scene: SceneMap, ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """(query rows, map points) of the query descriptors that pass Lowe's ratio test.
+
+    Exact nearest neighbours by L2 distance (OpenCV's brute-force matcher), so it repeats.
+    """
+    query = np.ascontiguousarray(query, dtype=np.float32)
+    if len(query) == 0 or scene.num_points < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    pairs = cv2.BFMatcher(cv2.NORM_L2).knnMatch(query, scene.descriptors, k=2)
+    kept = np.array([(m.queryIdx, m.trainIdx) for m, n in pairs if m.distance < ratio * n.distance], np.int64)
+    kept = kept.reshape(-1, 2)
+    return kept[:, 0], kept[:, 1]
+
+
+def localize(
+    scene: SceneMap,
+    database: Path,
+    names: Sequence[str],
+    camera: Mapping,
+    *,
+    ratio: float,
+    max_error_px: float,
+    min_inliers: int,
+    seed: int,
+) -> Localization:
+    """Poses of the images ``names`` in ``scene``'s frame, from their features in ``database``.
+
+    Each image's SIFT descriptors are matched to the map (:func:`match_to_map`) and its pose
+    comes from ``pycolmap.estimate_and_refine_absolute_pose`` with the intrinsics of
+    ``camera`` held fixed (LO-RANSAC at ``max_error_px``, seeded, one thread, then
+    refinement). An image with no features, fewer matches than ``min_inliers``, or fewer
+    inliers gets a NaN pose.
+    """
+    database = Path(database)
+    names = list(names)
+    in_map = sorted(set(names) & set(scene.names))
+    if in_map:
+        raise PoseregError(f"localize: {len(in_map)} test images are also training images, e.g. {in_map[0]}")
+    cam = pinhole_camera(camera, camera_id=1)
+    estimation = pycolmap.AbsolutePoseEstimationOptions()
+    estimation.ransac.max_error = max_error_px
+    estimation.ransac.random_seed = seed
+    estimation.ransac.num_threads = 1
+    refinement = pycolmap.AbsolutePoseRefinementOptions()
+    refinement.refine_focal_length = False
+    refinement.refine_extra_params = False
+
+    n = len(names)
+    centres, quats = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
+    num_matches, num_inliers = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
+    with pycolmap.Database.open(database) as db:
+        ids = _image_ids(db, names, database)
+        for i, name in enumerate(names):
+            keypoints = db.read_keypoints(ids[name])
+            rows, points = match_to_map(db.read_descriptors(ids[name]).data, scene, ratio)
+            num_matches[i] = len(rows)
+            found = None
+            if len(rows) >= max(4, min_inliers):
+                found = pycolmap.estimate_and_refine_absolute_pose(
+                    np.ascontiguousarray(keypoints[rows, :2], dtype=np.float64),
+                    np.ascontiguousarray(scene.xyz[points], dtype=np.float64),
+                    cam, estimation, refinement,
+                )
+            num_inliers[i] = 0 if found is None else int(found["num_inliers"])
+            if num_inliers[i] < min_inliers:
+                logger.warning(
+                    "localize: %s: %d features, %d matches, %d inliers (< %d); counted as a failure",
+                    name, len(keypoints), num_matches[i], num_inliers[i], min_inliers,
+                )
+                continue
+            cam_from_world = found["cam_from_world"]
+            centres[i], quats[i] = pose_from_world_to_camera(
+                cam_from_world.rotation.matrix(), cam_from_world.translation
+            )
+    return Localization(names, centres, quats, num_matches, num_inliers)
+
+
+def run_localize(
+    database: Path | None, camera: Mapping, split: SplitPoses, *,
+    image_dir: Path | None = None, features: Mapping | None = None,
+    min_tri_angle_deg: float, max_reprojection_error_px: float,
+    ratio: float, max_error_px: float, min_inliers: int, seed: int,
+) -> tuple[Localization, SceneMap]:
+    """The localize baseline: a map of ``split``'s training images, its test images localised in it.
+
+    ``database`` is the sfm stage's feature database; opening an SQLite database can write to
+    it, so only a copy is opened and the stage's output stays as DVC hashed it. Without one
+    (labels not from SfM), the split's images under ``image_dir`` are extracted and matched
+    into a new one with ``features`` (:func:`posereg.sfm.read_feature_settings`).
+    """
+    with tempfile.TemporaryDirectory(prefix="posereg-localize-") as work:
+        if database is None:
+            if image_dir is None or features is None:
+                raise ValueError("run_localize: without a database, image_dir and features are needed")
+            names = sorted(split.train_names + split.test_names)
+            database = extract_and_match(Path(image_dir), names, camera, Path(work) / "sfm.db", **features).database
+        elif not Path(database).is_file():
+            raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
+        else:
+            database = Path(shutil.copy2(database, Path(work) / "sfm.db"))
+        scene = build_map(
+            database, split.train_names, split.train_centres, split.train_quats, camera, Path(work),
+            min_tri_angle_deg=min_tri_angle_deg, max_reprojection_error_px=max_reprojection_error_px, seed=seed,
+        )
+        found = localize(
+            scene, database, split.test_names, camera,
+            ratio=ratio, max_error_px=max_error_px, min_inliers=min_inliers, seed=seed,
+        )
+    return found, scene

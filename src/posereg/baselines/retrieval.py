@@ -1,0 +1,217 @@
+"""**retrieve** is the point of Sattler et al. (CVPR 2019, "Understanding the limitations of
+CNN-based absolute camera pose regression"): a pose regressor behaves like image retrieval, so
+the pose of the most similar training image, or an average over the top k, is what it has to
+beat (:func:`retrieve`, run by :func:`run_retrieve`). The global descriptor needs no
+pretrained weights: VLAD (Jégou et al., CVPR 2010; intra-normalised, Arandjelović & Zisserman,
+CVPR 2013) over RootSIFT on a dense grid (DenseVLAD, Torii et al., CVPR 2015, the retrieval
+baseline of Sattler et al.) or at DoG keypoints, with a codebook learned on the training images
+by seeded k-means++; or a downsampled, zero-mean, unit-norm thumbnail (the "tiny image").
+Its descriptors come from the images themselves, so it also runs on data SfM does not label.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from posereg import io
+from posereg.baselines import SplitPoses
+from posereg.chance import chordal_mean_quaternion
+from posereg.errors import PoseregError
+
+logger = logging.getLogger(__name__)
+
+DESCRIPTORS = ("dense_vlad", "vlad", "thumbnail")
+WEIGHTINGS = ("uniform", "similarity")
+DENSE_BINS_PX = (4.0, 6.0, 8.0)  # spatial bin widths of dense SIFT (Torii et al. 2015 add 10)
+
+
+def read_settings(cfg) -> dict:
+    """The ``retrieve`` params (a :class:`~posereg.params.Section`), validated: :func:`run_retrieve`'s options."""
+    return dict(
+        descriptor=cfg.choice("descriptor", DESCRIPTORS),
+        k=cfg.integer("k", min=1),
+        weighting=cfg.choice("weighting", WEIGHTINGS),
+        vocabulary_size=cfg.integer("vocabulary_size", min=1),
+        dense_step=cfg.integer("dense_step", min=1),
+        max_features=cfg.integer("max_features", min=1),
+        seed=cfg.integer("seed", min=0),
+    )
+
+
+@dataclass
+class Retrieval:
+    """Per query: pose from its neighbours (NaN where it has no descriptor), which, how similar."""
+
+    centres: np.ndarray  # (N, 3)
+    quats: np.ndarray  # (N, 4)
+    neighbours: np.ndarray  # (N, k) rows of the training images, most similar first
+    similarities: np.ndarray  # (N, k) cosine similarity
+
+    @property
+    def failed(self) -> np.ndarray:
+        return ~np.isfinite(self.centres).all(axis=1)
+
+
+def read_gray(image_dir: Path, names: Sequence[str]) -> list[np.ndarray]:
+    return [io.read_image(io.resolve_inside(image_dir, n), cv2.IMREAD_GRAYSCALE) for n in names]
+
+
+def root_sift(image: np.ndarray, *, dense_step: int | None, max_features: int) -> np.ndarray:
+    """RootSIFT descriptors (n, 128) float32 of a grayscale image; (0, 128) where it has none.
+
+    With ``dense_step`` they sit on a grid of that many pixels, upright, with spatial bins of
+    DenseVLAD's widths (:data:`DENSE_BINS_PX`); without, at up to ``max_features`` DoG keypoints.
+    """
+    sift = cv2.SIFT_create(nfeatures=max_features)
+    if dense_step is None:
+        _, desc = sift.detectAndCompute(image, None)
+    elif float(image.std()) < 1e-3:
+        desc = None  # a flat image: SIFT would return zero vectors, evidence of nothing
+    else:
+        h, w = image.shape[:2]
+        # OpenCV's SIFT bins are 1.5 * KeyPoint.size wide (SIFT_DESCR_SCL_FCTR * size / 2).
+        keypoints = [
+            cv2.KeyPoint(float(x), float(y), bins / 1.5, 0.0)
+            for bins in DENSE_BINS_PX
+            for y in range(dense_step // 2, h, dense_step)
+            for x in range(dense_step // 2, w, dense_step)
+        ]
+        _, desc = sift.compute(image, keypoints)
+    if desc is None or len(desc) == 0:
+        return np.zeros((0, 128), dtype=np.float32)
+    desc = desc.astype(np.float64)
+    desc /= np.maximum(desc.sum(axis=1, keepdims=True), 1e-12)  # L1, then sqrt: the Hellinger kernel
+    return np.sqrt(desc).astype(np.float32)
+
+
+def learn_vocabulary(descriptors: list[np.ndarray], size: int, seed: int, max_samples: int = 20_000) -> np.ndarray:
+    """(size, 128) k-means++ centres of the descriptors, on a seeded sample of at most ``max_samples``."""
+    pool = np.concatenate([np.zeros((0, 128), np.float32), *descriptors], axis=0)
+    if len(pool) < size:
+        raise PoseregError(
+            f"retrieve.vocabulary_size: {size} words but the training images give {len(pool)} "
+            "SIFT descriptors; expected textured images or a smaller vocabulary"
+        )
+    rng = np.random.default_rng(seed)
+    if len(pool) > max_samples:
+        pool = pool[np.sort(rng.choice(len(pool), max_samples, replace=False))]
+    cv2.setRNGSeed(seed)  # OpenCV's k-means++ draws from its own global generator
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-4)
+    _, _, centres = cv2.kmeans(np.ascontiguousarray(pool, np.float32), size, None, criteria, 1, cv2.KMEANS_PP_CENTERS)
+    return centres
+
+
+def vlad(descriptors: np.ndarray, vocabulary: np.ndarray) -> np.ndarray:
+    """Intra-normalised, L2-normalised VLAD (K * 128,) of one image's descriptors; zeros when none."""
+    k, dim = vocabulary.shape
+    out = np.zeros((k, dim))
+    if len(descriptors):
+        nearest = np.argmin(np.sum(vocabulary**2, axis=1) - 2.0 * descriptors @ vocabulary.T, axis=1)  # (n,)
+        d, v = descriptors.astype(np.float64), vocabulary.astype(np.float64)
+        one_hot = np.zeros((len(d), k))
+        one_hot[np.arange(len(d)), nearest] = 1.0
+        out = one_hot.T @ d - one_hot.sum(axis=0)[:, None] * v  # (K, 128) residuals summed per word
+        norms = np.linalg.norm(out, axis=1, keepdims=True)
+        out = np.divide(out, norms, out=np.zeros_like(out), where=norms > 0)
+    out = out.ravel()
+    norm = np.linalg.norm(out)
+    return out / norm if norm > 0 else out
+
+
+def thumbnail(image: np.ndarray, width: int = 32) -> np.ndarray:
+    """A zero-mean, unit-norm thumbnail ``width`` pixels wide (aspect kept); zeros for a flat image."""
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
+    small = small.astype(np.float64).ravel()
+    small -= small.mean()
+    norm = np.linalg.norm(small)
+    return small / norm if norm > 1e-3 else np.zeros_like(small)
+
+
+def global_descriptors(
+    train: list[np.ndarray], query: list[np.ndarray], descriptor: str, *,
+    vocabulary_size: int, dense_step: int, max_features: int, seed: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unit-norm global descriptors (N_train, D), (N_query, D) of grayscale images; zero rows where featureless.
+
+    The VLAD codebook is learned on the training images only.
+    """
+    if descriptor not in DESCRIPTORS:
+        raise PoseregError(f"retrieve.descriptor: {descriptor!r} is not one of {', '.join(DESCRIPTORS)}")
+    if descriptor == "thumbnail":
+        return np.array([thumbnail(i) for i in train]), np.array([thumbnail(i) for i in query])
+    step = dense_step if descriptor == "dense_vlad" else None
+    local_train = [root_sift(i, dense_step=step, max_features=max_features) for i in train]
+    vocabulary = learn_vocabulary(local_train, vocabulary_size, seed)
+    train_desc = np.array([vlad(d, vocabulary) for d in local_train])
+    query_desc = np.array([vlad(root_sift(i, dense_step=step, max_features=max_features), vocabulary) for i in query])
+    return train_desc, query_desc
+
+
+def average_quaternions(quats: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The weighted mean (w x y z, ``qw >= 0``) of unit quaternions (n, 4), blind to their sign:
+    :func:`posereg.chance.chordal_mean_quaternion`, the one implementation the chance baseline and
+    the trainer use too."""
+    return chordal_mean_quaternion(quats, weights)
+
+
+def average_poses(
+    centres: np.ndarray, quats: np.ndarray, weights: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted mean position and :func:`average_quaternions`; a single pose comes back unchanged."""
+    centres, quats = np.asarray(centres, dtype=np.float64), np.asarray(quats, dtype=np.float64)
+    if len(centres) == 1:
+        return centres[0].copy(), quats[0].copy()
+    w = np.ones(len(centres)) if weights is None else np.asarray(weights, dtype=np.float64)
+    if not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+        raise ValueError(f"pose weights must be non-negative and not all zero, got {w.tolist()}")
+    return (w[:, None] * centres).sum(axis=0) / w.sum(), average_quaternions(quats, w)
+
+
+def retrieve(
+    train_desc: np.ndarray, query_desc: np.ndarray, train_centres: np.ndarray, train_quats: np.ndarray,
+    *, k: int, weighting: str,
+) -> Retrieval:
+    """For each query, the poses of its ``k`` most similar training images (cosine), averaged.
+
+    ``weighting="similarity"`` weights the k poses by their similarity (clipped at 0; uniform
+    if all are 0). Ties go to the earlier training row. A query whose descriptor is all zero
+    (no features) fails.
+    """
+    if weighting not in WEIGHTINGS:
+        raise PoseregError(f"retrieve.weighting: {weighting!r} is not one of {', '.join(WEIGHTINGS)}")
+    if not 1 <= k <= len(train_desc):
+        raise PoseregError(f"retrieve.k: expected 1 to the {len(train_desc)} training images, got {k}")
+    query_desc = np.asarray(query_desc, dtype=np.float64)
+    sim = query_desc @ np.asarray(train_desc, dtype=np.float64).T  # (N_query, N_train)
+    neighbours = np.argsort(-sim, axis=1, kind="stable")[:, :k]
+    similarities = np.take_along_axis(sim, neighbours, axis=1)
+    n = len(sim)
+    centres, quats = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
+    for i in np.flatnonzero(np.any(query_desc != 0, axis=1)):
+        w = np.clip(similarities[i], 0.0, None) if weighting == "similarity" else np.ones(k)
+        w = w if w.sum() > 0 else np.ones(k)
+        centres[i], quats[i] = average_poses(train_centres[neighbours[i]], train_quats[neighbours[i]], w)
+    return Retrieval(centres, quats, neighbours, similarities)
+
+
+def run_retrieve(
+    image_dir: Path, split: SplitPoses, *, descriptor: str, k: int, weighting: str,
+    vocabulary_size: int, dense_step: int, max_features: int, seed: int,
+) -> Retrieval:
+    """The retrieve baseline: each test image of ``split`` gets the pose of its nearest training images."""
+    train_desc, test_desc = global_descriptors(
+        read_gray(image_dir, split.train_names), read_gray(image_dir, split.test_names), descriptor,
+        vocabulary_size=vocabulary_size, dense_step=dense_step, max_features=max_features, seed=seed,
+    )
+    found = retrieve(train_desc, test_desc, split.train_centres, split.train_quats, k=k, weighting=weighting)
+    if found.failed.any():
+        logger.warning("retrieve: %d test images have no %s descriptor; counted as failures",
+                       int(found.failed.sum()), descriptor)
+    return found
