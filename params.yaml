@@ -15,7 +15,7 @@ capture:
   height: 120
   fov_deg: 70.0
   # synthetic_ultrasound (seed 000): B-mode in an 850x649 machine screen, tracker poses in cm
-  preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | phantom (CIRS-like)
+  preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | forearm_fan (rotation only) | phantom (CIRS-like)
   ultrasound:
     frames: 300            # 210 training frames: at 150 (105) no variant learned rotation within the default epochs
     noise_mm: 1.0          # tracker position noise

@@ -218,3 +218,15 @@ def test_the_same_data_give_the_same_bytes(written, tmp_path):
     second = write_all(run(), tmp_path)
     for name in first:
         assert first[name].read_bytes() == second[name].read_bytes(), name
+
+
+def test_a_method_that_failed_on_every_image_draws_without_warnings(tmp_path):
+    # every pose NaN, every error infinite (a localize whose map matched nothing): the figures skip
+    # what cannot be drawn instead of handing matplotlib infinities (overflow warnings, slow autoscale)
+    import warnings
+
+    methods = run(VARIANTS[:2], ["mean"]) + [method("localize", "baseline", noise=0.4, seed=92, failed_every=1)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paths = write_all(methods, tmp_path)
+    assert all(cv2.imread(str(p)) is not None for p in paths.values())
