@@ -17,13 +17,13 @@ from posereg.visualize import maximize_activation
 
 def feature_images(cfg: Section, variants: list[str], seed: int, models_dir: Path) -> list[tuple[str, object]]:
     images = []
-    for i, entry in enumerate(cfg.get("visualize", [])):
+    for i, entry in enumerate(cfg.get("visualize")):
         item = Section(entry, f"report.visualize[{i}]")
         variant = item.choice("variant", variants)
         model, ckpt = load_checkpoint(run_dir(models_dir, variant, seed) / "model.pt", variant)
         for channel in item.get("channels", [0]):
             img = maximize_activation(model, item.get("layer"), int(channel), ckpt["image_size"], ckpt["in_channels"],
-                                      steps=cfg.integer("visualize_steps", 64, min=1))
+                                      steps=cfg.integer("visualize_steps", min=1))
             images.append((f"{variant} {item.get('layer')}[{channel}]", img))
     return images
 
@@ -49,7 +49,7 @@ def main() -> None:
     units = capture["units"]
     split = io.read_json(args.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
-    baselines = list(cfg.get("baselines", []))
+    baselines = list(cfg.get("baselines"))
     methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:

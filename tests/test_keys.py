@@ -31,6 +31,31 @@ def test_the_key_lists_are_the_shipped_params_keys():
     assert _tree(SHIPPED) == {name: set(known) for name, known in keys.SECTIONS.items()}
 
 
+def _defaults_in_code() -> list[str]:
+    """Calls that read a params.yaml key with a fallback value of their own: ``cfg.integer("key", 10)``,
+    ``cfg.choice("key", CHOICES, "x")``, ``cfg.get("key", [])``. Every default lives in params.yaml."""
+    import ast
+
+    known = set().union(*keys.SECTIONS.values()) | set(keys.TRAIN)
+    where_default = {"integer": 1, "number": 1, "boolean": 1, "get": 1, "choice": 2}  # its positional index
+    found = []
+    for path in sorted([*(ROOT / "src/posereg").rglob("*.py"), *(ROOT / "stages").glob("*.py")]):
+        if path.name == "importers.py":  # capture.options: each format's own options, user-keyed
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in where_default and node.args and isinstance(node.args[0], ast.Constant)
+                    and node.args[0].value in known):
+                continue
+            if len(node.args) > where_default[node.func.attr] or any(k.arg == "default" for k in node.keywords):
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno} {ast.unparse(node)}")
+    return found
+
+
+def test_no_default_of_a_params_key_is_written_in_the_code():
+    assert _defaults_in_code() == []
+
+
 def test_the_training_keys_are_the_trainers():
     from posereg.training import TRAIN_KEYS
 

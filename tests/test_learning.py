@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from conftest import PLAIN_TRAIN
 
 from posereg.capture.room import render_room
 from posereg.chance import mean_pose
@@ -20,7 +21,7 @@ from posereg.inference import predict_standardized
 from posereg.training import TrainData, Trainer, resolve_variant
 
 FRAMES, WIDTH, HEIGHT = 60, 96, 72
-TRAIN = {"optimizer": "adam", "lr": 1e-3, "lr_schedule": "cosine", "warmup_steps": 10, "epochs": 12,
+TRAIN = {**PLAIN_TRAIN, "optimizer": "adam", "lr": 1e-3, "lr_schedule": "cosine", "warmup_steps": 10, "epochs": 12,
          "batch_size": 8, "image_size": 48, "precision": "auto", "threads": 1}
 
 # Per family: the variant's settings (the defaults' fixes included: LRN's lower lr, SpaceYNet's partition dropout).

@@ -97,7 +97,12 @@ def test_repro_force_is_byte_identical(repo):
 
 
 def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
-    """Run last: it changes the workspace's params through an experiment."""
+    """Run last: it changes the workspace's params through an experiment. Two variants (one that
+    takes the top-level loss, one that sets its own) keep it short; the others' stages stay as they are."""
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["models"] = {k: params["models"][k] for k in ("posenet_bn", "posenet_bn_l1")}
+    params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from conftest import PLAIN_TRAIN
 
 from posereg.data import to_input
 from posereg.errors import PoseregError
@@ -13,7 +14,7 @@ from posereg.training import TrainData, Trainer, learning_rate, resolve_variant
 PARAMS = {
     "seeds": [0],
     "loss": "l2",
-    "train": {"optimizer": "adam", "lr": 1e-3, "epochs": 2, "batch_size": 4, "image_size": 32,
+    "train": {**PLAIN_TRAIN, "optimizer": "adam", "lr": 1e-3, "epochs": 2, "batch_size": 4, "image_size": 32,
               "precision": "fp32", "threads": 1, "resume_every_s": 0},
     "models": {"a": {"arch": "posenet", "norm": "batch"}, "b": {"arch": "posenet", "loss": "l1", "epochs": 3}},
 }

@@ -100,9 +100,9 @@ class Section:
 
 def read_seeds(params: dict) -> list[int]:
     """The top-level ``seeds``: the training seeds every variant is trained with (a DVC matrix axis)."""
-    seeds = params.get("seeds", _MISSING)
-    if seeds is _MISSING:
+    if "seeds" not in params:
         raise PoseregError("params.yaml: missing 'seeds' (the training seeds, e.g. seeds: [0])")
+    seeds = params["seeds"]
     ok = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
                                                    for s in seeds)
     if not ok or len(set(seeds)) != len(seeds):

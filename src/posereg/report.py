@@ -310,7 +310,7 @@ def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, in
     Returns the markdown (table, then any claims skipped because a method is not in this run) and the
     verdict counts.
     """
-    entries = Section.of(params, "report").get("claims", [])
+    entries = Section.of(params, "report").get("claims")
     if not isinstance(entries, list):
         raise PoseregError(f"report.claims: expected a list of claims, got {entries!r}")
     present = {m.name for m in methods}

@@ -59,7 +59,7 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
             height=cfg.integer("height", min=16),
             trajectory=trajectory,
             seed=seed,
-            fov_deg=cfg.number("fov_deg", 70.0, min=10.0, max=150.0),
+            fov_deg=cfg.number("fov_deg", min=10.0, max=150.0),
         )
         cap = Capture(room.images, room.centres, room.quats,
                       {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
@@ -69,16 +69,16 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
 
         us = cfg.section("ultrasound")
         cap = render_ultrasound(cfg.choice("preset", PRESETS), us.integer("frames", min=2), seed,
-                                us.number("noise_mm", 1.0, min=0.0))
+                                us.number("noise_mm", min=0.0))
     elif source == "synthetic_turntable":
         from posereg.capture.turntable import render_turntable
 
         tt = cfg.section("turntable")
-        frames = tt.get("frames", None)
+        frames = tt.get("frames")
         cap = render_turntable(
             None if frames is None else tt.integer("frames", min=2), tt.integer("width", min=16), tt.integer("height", min=16),
-            seed, lightings=tt.integer("lightings", 1, min=1), distance=tt.number("distance", 0.6, min=0.0, exclusive=True),
-            rgb=tt.boolean("rgb", False),
+            seed, lightings=tt.integer("lightings", min=1), distance=tt.number("distance", min=0.0, exclusive=True),
+            rgb=tt.boolean("rgb"),
         )
     else:  # folder or video: a data set the user already has
         from posereg.capture.importers import FORMATS, import_dataset
@@ -87,12 +87,12 @@ def run_capture(cfg: Section, seed: int, out: Path) -> dict:
         if not isinstance(path, str) or not Path(path).exists():
             raise cfg.fail("path", path, "an existing file or folder to import")
         fmt = "video" if source == "video" else cfg.choice("format", [f for f in FORMATS if f != "video"])
-        options = cfg.get("options", None) or {}
+        options = cfg.get("options") or {}
         if not isinstance(options, dict):
             raise cfg.fail("options", options, "a mapping of format options")
         cap = import_dataset(
-            Path(path), fmt, units=cfg.get("units", None), every=cfg.integer("every", 1, min=1),
-            keep_split=cfg.boolean("keep_split", False), options=options,
+            Path(path), fmt, units=cfg.get("units"), every=cfg.integer("every", min=1),
+            keep_split=cfg.boolean("keep_split"), options=options,
         )
     return write_capture(out, cap, seed)
 
