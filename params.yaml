@@ -27,10 +27,9 @@ capture:
     lightings: 1
     distance: 0.6          # m
     rgb: false
-  # folder / video sources: path, format (plus | cambridge | 7scenes | tum | middlebury | colmap |
-  # nerf | csv | images), units, every (keep every k-th frame), keep_split, options (per format)
+  # folder / video sources: path, format, units, every (keep every k-th frame), keep_split, options (per format)
   path: null
-  format: images
+  format: images           # plus | cambridge | 7scenes | tum | middlebury | colmap | nerf | csv | images
   units: null
   every: 1
   keep_split: false

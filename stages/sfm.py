@@ -8,7 +8,7 @@ import numpy as np
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section, load_params
-from posereg.sfm import align_to_reference, read_feature_settings, run_sfm
+from posereg.sfm import LABELS, align_to_reference, read_feature_settings, run_sfm
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -69,7 +69,7 @@ def main() -> None:
     capture = io.read_json(args.capture)
     table = io.read_table(frames / "frames.csv", ["image", "sequence", "t", *io.POSE_COLUMNS])
     with atomic_dir(args.out) as tmp:
-        use_sfm = cfg.choice("labels", ("auto", "sfm")) == "sfm"
+        use_sfm = cfg.choice("labels", LABELS) == "sfm"
         if capture.get("labels") == "known" and not use_sfm:
             info = pass_through_known(capture, table, frames / "frames.csv")
         else:

@@ -56,6 +56,68 @@ def test_no_default_of_a_params_key_is_written_in_the_code():
     assert _defaults_in_code() == []
 
 
+def _choices() -> dict[str, tuple]:
+    """Each params key with a fixed set of values: its choices in the code."""
+    from posereg.baselines.retrieval import DESCRIPTORS, WEIGHTINGS
+    from posereg.capture import SOURCES
+    from posereg.capture.importers import FORMATS
+    from posereg.capture.room import TRAJECTORIES
+    from posereg.capture.ultrasound import PRESETS
+    from posereg.data import STRATEGIES
+    from posereg.images import CROP_MODES, RESIZE_MODES
+    from posereg.losses import LOSSES
+    from posereg.sfm import LABELS, MATCHING
+    from posereg.training import DEVICES, OPTIMIZERS, PRECISIONS, SCHEDULES
+
+    return {"loss": LOSSES, "capture.source": SOURCES, "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
+            "capture.format": tuple(f for f in FORMATS if f != "video"), "crop.mode": CROP_MODES,
+            "image.resize": RESIZE_MODES, "sfm.labels": LABELS, "sfm.matching": MATCHING, "split.strategy": STRATEGIES,
+            "train.optimizer": OPTIMIZERS, "train.lr_schedule": SCHEDULES, "train.device": DEVICES,
+            "train.precision": PRECISIONS, "retrieve.descriptor": DESCRIPTORS, "retrieve.weighting": WEIGHTINGS}
+
+
+def _strip_parentheses(text: str) -> str:
+    while re.search(r"\([^()]*\)", text):
+        text = re.sub(r"\([^()]*\)", "", text)
+    return text
+
+
+def _commented_choices() -> dict[str, list[str]]:
+    """``key: value  # a | b (what b is) | c`` in params.yaml: {dotted key: [a, b, c]}."""
+    out, parents = {}, []
+    for line in (ROOT / "params.yaml").read_text().splitlines():
+        found = re.match(r"^( *)([a-z_0-9]+):[^#]*#(.*\|.*)$", line)
+        key = re.match(r"^( *)([a-z_0-9]+):", line)
+        if key:
+            depth = len(key.group(1)) // 2
+            parents = parents[:depth] + [key.group(2)]
+        if found:
+            pieces = _strip_parentheses(found.group(3)).split("|")
+            pieces[0] = pieces[0].rsplit(":", 1)[-1]
+            out[".".join(parents)] = [p.strip() for p in pieces]
+    return out
+
+
+def test_the_choices_in_params_comments_and_the_readme_are_the_codes():
+    choices = _choices()
+    assert {k: tuple(v) for k, v in _commented_choices().items()} == choices
+    readme = (ROOT / "README.md").read_text()
+    listed = {}
+    for dotted, values in choices.items():
+        key = dotted.rsplit(".", 1)[-1]
+        for start in (m.end() for m in re.finditer(rf"`{key}`\s*\(", readme)):
+            depth, end = 1, start
+            while depth:
+                depth += {"(": 1, ")": -1}.get(readme[end], 0)
+                end += 1
+            inner = _strip_parentheses(readme[start:end - 1])
+            if "|" in inner:  # "`key` (what: `a` | `b`: what b is | `c`)": the values after the start, a colon or a bar
+                listed[dotted] = tuple(re.findall(r"(?:^|\||:)\s*`([a-z0-9_]+)`", inner))
+                break
+    assert len(listed) == len(choices), sorted(set(choices) - set(listed))  # the README's Params section lists most of them
+    assert listed == {k: choices[k] for k in listed}
+
+
 def test_the_training_keys_are_the_trainers():
     from posereg.training import TRAIN_KEYS
 

@@ -34,6 +34,7 @@ from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, worl
 logger = logging.getLogger(__name__)
 
 MATCHING = ("sequential", "exhaustive")
+LABELS = ("auto", "sfm")  # sfm.labels: SfM unless the capture brings its own poses, or always SfM
 # pycolmap settings that are not params: COLMAP's own defaults, pinned so that a pycolmap release
 # that changes them does not change the labels
 MAX_IMAGE_SIZE = 3200
