@@ -22,13 +22,13 @@ from matplotlib.colors import to_hex  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from posereg import io  # noqa: E402
 from posereg.metrics import AXES, yaw_deg  # noqa: E402
 from posereg.chance import CHANCE  # noqa: E402
 
 DPI = 90
 MAX_WIDTH_IN = 14.0  # 1260 px at DPI: fits the report's 1400 px page without scaling
 MIN_WIDTH_IN = 6.0
-ERRORS = ("position_error", "rotation_error_deg")
 MAIN_CURVES = ("train/loss", "val/loss")  # first rows of the training curves; the loss's parts follow
 
 # The seeds' families of variants, keyed by a variant's ``arch`` (params.yaml models.<name>.arch).
@@ -232,7 +232,7 @@ def error_cdfs_figure(methods, units: str) -> Figure:
     styles, cols = method_styles(methods), panels(methods)
     grid = _grid(2, len(cols), (3.6, 2.4), _most_entries(cols), sharex="row", sharey="all")
     for c, (_, shown) in enumerate(cols):
-        for r, col in enumerate(ERRORS):
+        for r, col in enumerate(io.ERRORS):
             ax = grid.axes[r, c]
             for m in shown:
                 err, frac = _finite_cdf(m.predictions[col].to_numpy(float))
@@ -252,8 +252,8 @@ def error_cdfs(methods, units: str, path: Path) -> None:
 
 def _axis_values(pred_or_ref: str, m) -> dict[str, np.ndarray]:
     p = m.predictions
-    pos = p[[f"{pred_or_ref}_t{a}" for a in "xyz"]].to_numpy(float)
-    q = p[[f"{pred_or_ref}_q{a}" for a in "wxyz"]].to_numpy(float)
+    pos = p[[f"{pred_or_ref}_{c}" for c in io.POSITION]].to_numpy(float)
+    q = p[[f"{pred_or_ref}_{c}" for c in io.QUATERNION]].to_numpy(float)
     ok = np.isfinite(q).all(axis=1)
     yaw = np.full(len(p), np.nan)
     yaw[ok] = yaw_deg(q[ok])
@@ -311,13 +311,13 @@ def top_view_figure(methods, units: str) -> Figure:
     """
     styles, cols = method_styles(methods), panels(methods, all_baselines=False)
     grid = _grid(1, len(cols), (3.4, 3.4), _most_entries(cols, 1), sharex="all", sharey="all")
-    ref = methods[0].predictions[["ref_tx", "ref_ty"]].to_numpy(float)
-    xlim, ylim = _view_limits(ref, [m.predictions[["pred_tx", "pred_ty"]].to_numpy(float) for m in methods])
+    ref = methods[0].predictions[io.REF_POSITION[:2]].to_numpy(float)
+    xlim, ylim = _view_limits(ref, [m.predictions[io.PRED_POSITION[:2]].to_numpy(float) for m in methods])
     for ax, (_, shown) in zip(grid.axes[0], cols):
         ax.plot(ref[:, 0], ref[:, 1], label="reference", **{**REFERENCE, "linewidth": 1.4})
         for m in shown:
             s, p = styles[m.name], m.predictions
-            ax.plot(p["pred_tx"], p["pred_ty"], linestyle="none", marker=s.marker, color=s.color,
+            ax.plot(p[io.PRED_POSITION[0]], p[io.PRED_POSITION[1]], linestyle="none", marker=s.marker, color=s.color,
                     ms=9 if m.name == CHANCE else 4, alpha=0.85 if _is_variant(m) else 1.0, label=m.name)
         ax.set_xlabel(f"x ({units})", fontsize=8)
         ax.set_aspect("equal", adjustable="box")

@@ -16,6 +16,11 @@ from posereg.errors import PoseregError
 POSITION = ["tx", "ty", "tz"]
 QUATERNION = ["qw", "qx", "qy", "qz"]
 POSE_COLUMNS = POSITION + QUATERNION
+# predictions.csv (every method's): per test image the predicted and the reference pose, both errors
+PRED_POSITION, PRED_QUATERNION = [f"pred_{c}" for c in POSITION], [f"pred_{c}" for c in QUATERNION]
+REF_POSITION, REF_QUATERNION = [f"ref_{c}" for c in POSITION], [f"ref_{c}" for c in QUATERNION]
+ERRORS = ["position_error", "rotation_error_deg"]
+PREDICTION_COLUMNS = ["image", *PRED_POSITION, *PRED_QUATERNION, *REF_POSITION, *REF_QUATERNION, *ERRORS]
 FLOAT_FORMAT = "%.10g"
 
 

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from posereg import stats
+from posereg import io, stats
 from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, rotation_error_deg
-from posereg.io import POSE_COLUMNS
 
 BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
@@ -115,11 +114,10 @@ def predictions_table(names, pred_pos, pred_q, ref_pos, ref_q) -> pd.DataFrame:
     """predictions.csv: per test image, predicted and reference pose and both errors (inf for a failure)."""
     pos_err, rot_err = pose_errors(pred_pos, pred_q, ref_pos, ref_q)
     df = pd.DataFrame({"image": list(names)})
-    df[[f"pred_{c}" for c in POSE_COLUMNS]] = np.hstack([pred_pos, pred_q])
-    df[[f"ref_{c}" for c in POSE_COLUMNS]] = np.hstack([ref_pos, ref_q])
-    df["position_error"] = pos_err
-    df["rotation_error_deg"] = rot_err
-    return df
+    df[io.PRED_POSITION + io.PRED_QUATERNION] = np.hstack([pred_pos, pred_q])
+    df[io.REF_POSITION + io.REF_QUATERNION] = np.hstack([ref_pos, ref_q])
+    df[io.ERRORS] = np.column_stack([pos_err, rot_err])
+    return df[io.PREDICTION_COLUMNS]
 
 
 def _pairs(section, key: str, what: str) -> list[tuple[float | None, float | None]]:
@@ -232,12 +230,9 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
     For viewing-sphere data (``sphere_target``: the point the cameras orbit, e.g. a turntable's
     centre) also the azimuth and elevation errors of seed 002's small-NORB task, in degrees.
     """
-    pred_pos = predictions[["pred_tx", "pred_ty", "pred_tz"]].to_numpy(float)
-    pred_q = predictions[["pred_qw", "pred_qx", "pred_qy", "pred_qz"]].to_numpy(float)
-    ref_pos = predictions[["ref_tx", "ref_ty", "ref_tz"]].to_numpy(float)
-    ref_q = predictions[["ref_qw", "ref_qx", "ref_qy", "ref_qz"]].to_numpy(float)
-    out = summarize(predictions["position_error"].to_numpy(float), predictions["rotation_error_deg"].to_numpy(float),
-                    thresholds)
+    pred_pos, pred_q = (predictions[c].to_numpy(float) for c in (io.PRED_POSITION, io.PRED_QUATERNION))
+    ref_pos, ref_q = (predictions[c].to_numpy(float) for c in (io.REF_POSITION, io.REF_QUATERNION))
+    out = summarize(*(predictions[c].to_numpy(float) for c in io.ERRORS), thresholds)
     ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
     out["units"] = unit
     if ok.any():

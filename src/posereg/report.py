@@ -32,11 +32,6 @@ from posereg.errors import PoseregError
 from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, read_thresholds
 from posereg.params import Section, run_dir
 
-PRED_POS = ["pred_tx", "pred_ty", "pred_tz"]
-PRED_Q = ["pred_qw", "pred_qx", "pred_qy", "pred_qz"]
-REF_POS = ["ref_tx", "ref_ty", "ref_tz"]
-REF_Q = ["ref_qw", "ref_qx", "ref_qy", "ref_qz"]
-ERRORS = ["position_error", "rotation_error_deg"]
 
 
 def fmt(value) -> str:
@@ -86,7 +81,7 @@ class Method:
 
 def _read_run(folder: Path) -> tuple[dict, pd.DataFrame]:
     metrics = io.read_json(folder / "metrics.json")
-    return metrics, io.read_table(folder / "predictions.csv", ["image", *PRED_POS, *PRED_Q, *REF_POS, *REF_Q, *ERRORS])
+    return metrics, io.read_table(folder / "predictions.csv", io.PREDICTION_COLUMNS)
 
 
 def _read_live(folder: Path) -> tuple[dict[str, pd.DataFrame], dict]:
@@ -117,7 +112,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         tables = _paired_runs(name, folders, [t for _, t in runs])
         metrics = runs[0][0]
         if len(seeds) > 1:
-            pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1) for c in ERRORS)
+            pos, rot = (np.stack([t[c].to_numpy(float) for t in tables], axis=1) for c in io.ERRORS)
             metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
@@ -169,8 +164,8 @@ def extra_table(methods: list[Method]) -> str:
 
 def method_axis_errors(m: Method) -> dict[str, np.ndarray]:
     p = m.predictions
-    return axis_errors(p[PRED_POS].to_numpy(float), _safe_q(p[PRED_Q].to_numpy(float)),
-                       p[REF_POS].to_numpy(float), p[REF_Q].to_numpy(float))
+    return axis_errors(p[io.PRED_POSITION].to_numpy(float), _safe_q(p[io.PRED_QUATERNION].to_numpy(float)),
+                       p[io.REF_POSITION].to_numpy(float), p[io.REF_QUATERNION].to_numpy(float))
 
 
 def _safe_q(q: np.ndarray) -> np.ndarray:
@@ -360,7 +355,7 @@ def published_section(methods: list[Method], capture: dict, within: list[str]) -
 def head_to_head_tables(methods: list[Method]) -> str:
     errors = {m.name: method_axis_errors(m) for m in methods}
     for m in methods:  # failures lose on every axis
-        fail = ~np.isfinite(m.predictions[PRED_POS].to_numpy(float)).all(axis=1)
+        fail = ~np.isfinite(m.predictions[io.PRED_POSITION].to_numpy(float)).all(axis=1)
         for a in AXES:
             errors[m.name][a] = np.where(fail, np.inf, errors[m.name][a])
     names = [m.name for m in methods]
