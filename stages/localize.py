@@ -41,8 +41,10 @@ def main() -> None:
         metrics.update(applicable=False, note=NOT_APPLICABLE)
         message = f"localize: not applicable ({NOT_APPLICABLE})"
     else:
-        found, scene = run_localize(database if database.exists() else None, io.read_camera(frames / "camera.json"),
-                                    split, image_dir=frames / "frames", features=features, **options)
+        camera = io.read_camera(frames / "camera.json")
+        intrinsics = io.frame_cameras(io.read_table(frames / "frames.csv"), camera)
+        found, scene = run_localize(database if database.exists() else None, camera, split, image_dir=frames / "frames",
+                                    features=features, intrinsics=intrinsics, **options)
         table, metrics = score(split, found.centres, found.quats, thresholds, target)
         metrics.update(applicable=True, map_points=scene.num_points, map_images=len(scene.names),
                        map_features="sfm stage" if database.exists() else "extracted here (labels not from SfM)",

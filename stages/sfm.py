@@ -14,7 +14,8 @@ from posereg.stage import atomic_dir, run_stage
 
 def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) -> dict:
     names = table["image"].tolist()
-    result = run_sfm(frames / "frames", names, io.read_camera(frames / "camera.json"), out,
+    camera = io.read_camera(frames / "camera.json")
+    result = run_sfm(frames / "frames", names, camera, out, intrinsics=io.frame_cameras(table, camera),
                      **read_feature_settings(cfg))
     min_fraction = cfg.number("min_registered_fraction", min=0.0, max=1.0)
     if result.num_registered < min_fraction * result.num_images:

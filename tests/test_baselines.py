@@ -80,7 +80,7 @@ def room(tmp_path_factory) -> Room:
 
 @pytest.fixture(scope="module")
 def localized(room):
-    return localize(room.scene, room.database, room.split.test_names, room.camera, **QUERY)
+    return localize(room.scene, room.database, room.split.test_names, **QUERY)
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_localize_recovers_test_poses_to_centimetres(room, localized):
 
 
 def test_localize_repeats_exactly(room, localized):
-    again = localize(room.scene, room.database, room.split.test_names, room.camera, **QUERY)
+    again = localize(room.scene, room.database, room.split.test_names, **QUERY)
     np.testing.assert_array_equal(again.centres, localized.centres)
     np.testing.assert_array_equal(again.num_inliers, localized.num_inliers)
 
@@ -212,7 +212,7 @@ def test_mistakes_are_one_line_errors(room, tmp_path):
     with pytest.raises(PoseregError, match="retrieve.vocabulary_size"):
         global_descriptors([np.full((32, 32), 7, np.uint8)] * 2, [], "dense_vlad", **{**DESCRIBE, "vocabulary_size": 8})
     with pytest.raises(PoseregError, match="not in the database"):
-        localize(room.scene, room.database, ["missing.png"], room.camera, **QUERY)
+        localize(room.scene, room.database, ["missing.png"], **QUERY)
     with pytest.raises(PoseregError, match="not found"):
         build_map(tmp_path / "none.db", room.split.train_names, room.split.train_centres, room.split.train_quats,
                   room.camera, tmp_path / "map", **MAP)

@@ -258,28 +258,33 @@ def test_align_to_reference_needs_three_common_centres():
 
 def test_localize_on_calibrated_views_without_sfm(temple, tmp_path):
     """Poses from the calibration, no SfM database: localize extracts and matches its own features,
-    triangulates a map at the training poses and places the held-out views in the calibration's frame."""
+    each view with its own intrinsics (the ring's views are stored turned one way or the other, so
+    two cameras), triangulates a map at the training poses and places the held-out views in the
+    calibration's frame."""
     from conftest import BASE
 
     from posereg.baselines import SplitPoses
     from posereg.baselines.localization import read_settings, run_localize
     from posereg.params import Section
 
-    names = [f"templeR{i:04d}.png" for i in range(13, 33)]  # one side of the ring
-    camera = temple[names[0]][0]
-    names = [n for n in names if temple[n][0] == camera]  # the views that share its camera
-    test = names[2::4]
+    names = sorted(temple)
+    intrinsics = {n: temple[n][0] for n in names}
+    assert len({(c["cx"], c["cy"]) for c in intrinsics.values()}) == 2  # both turns are in the ring
+    test = names[2::5]
     train = [n for n in names if n not in test]
 
     def poses(subset):
         return np.array([temple[n][1] for n in subset]), np.array([temple[n][2] for n in subset])
 
     split = SplitPoses(train, *poses(train), test, *poses(test), "m")
-    found, scene = run_localize(None, camera, split, image_dir=TEMPLE, features=sfm_settings(),
-                                **read_settings(Section.of(BASE, "localize")))
-    assert scene.names == train and scene.num_points > 300
-    assert not found.failed.any()
+    found, scene = run_localize(None, intrinsics[names[0]], split, image_dir=TEMPLE, features=sfm_settings(),
+                                intrinsics=intrinsics, **read_settings(Section.of(BASE, "localize")))
+    distinct = {tuple(c.params) for c in scene.reconstruction.cameras.values()}
+    assert len(distinct) == 2 and scene.num_points > 1000  # each view its own camera, of the two turns
     errors = np.linalg.norm(found.centres - split.test_centres, axis=1)
-    angles = [rotation_error_deg(a, b) for a, b in zip(found.quats, split.test_quats)]
+    angles = np.array([rotation_error_deg(a, b) for a, b in zip(found.quats, split.test_quats)])
+    print(f"{len(test)} views: {found.failed.sum()} failed, median {np.median(errors[~found.failed]) * 1000:.2f} mm, "
+          f"{np.median(angles[~found.failed]):.3f} deg")
     # the calibration's own frame and units (a 0.7 m ring): millimetres and tenths of a degree
-    assert np.median(errors) < 0.01 and np.max(angles) < 1.0
+    assert not found.failed.any()
+    assert np.median(errors) < 0.005 and np.max(angles) < 1.0

@@ -114,6 +114,16 @@ def read_camera(path: str | Path) -> dict:
     return cam
 
 
+def frame_cameras(table: pd.DataFrame, camera: dict) -> dict[str, dict] | None:
+    """Per image, its own camera.json dict where frames.csv carries per-frame intrinsics (``fx fy cx cy``
+    columns: a data set whose views differ, e.g. Middlebury's turned views); None where one camera fits all."""
+    keys = ["fx", "fy", "cx", "cy"]
+    if not set(keys) <= set(table.columns):
+        return None
+    return {name: {**camera, **dict(zip(keys, map(float, row)))}
+            for name, row in zip(table["image"], table[keys].to_numpy(dtype=np.float64))}
+
+
 def camera_matrix(cam: dict) -> np.ndarray:
     return np.array([[cam["fx"], 0.0, cam["cx"]], [0.0, cam["fy"], cam["cy"]], [0.0, 0.0, 1.0]])
 

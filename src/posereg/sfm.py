@@ -208,6 +208,7 @@ def extract_and_match(
     overlap: int,
     max_num_features: int,
     seed: int,
+    intrinsics: Mapping[str, Mapping] | None = None,
     num_threads: int = 1,
     quiet: bool = True,
 ) -> Features:
@@ -217,8 +218,10 @@ def extract_and_match(
     ``"sequential"`` (each image against the next ``overlap`` ones, ordered by name as COLMAP
     does, with quadratic overlap; no loop detection, which needs a vocabulary tree) or
     ``"exhaustive"``; at most ``max_num_features`` keypoints per image. Pairs need
-    ``MIN_NUM_INLIERS`` inliers of a two-view geometry. Raises when pycolmap could not read an
-    image, when fewer than two images have features, or when no pair is verified.
+    ``MIN_NUM_INLIERS`` inliers of a two-view geometry. ``intrinsics`` (name -> camera.json
+    dict, :func:`posereg.io.frame_cameras`) gives each image a camera of its own. Raises when
+    pycolmap could not read an image, when fewer than two images have features, or when no pair
+    is verified.
     """
     image_dir, database = Path(image_dir), Path(database)
     names = list(image_names)
@@ -226,6 +229,13 @@ def extract_and_match(
         raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
     _check_images(image_dir, names)
     width, height, params = _pinhole_params(camera)
+    if intrinsics is not None:
+        missing = [n for n in names if n not in intrinsics]
+        if missing:
+            raise PoseregError(f"sfm: {len(missing)} images have no intrinsics of their own, e.g. {missing[0]}")
+        for name in names:
+            if _pinhole_params(intrinsics[name])[:2] != (width, height):
+                raise PoseregError(f"sfm: {name}'s camera is not {width}x{height} like camera.json")
     if matching == "sequential" and names != sorted(names):
         logger.warning("sfm: sequential matching orders images by name, not by the order given")
     database.parent.mkdir(parents=True, exist_ok=True)
@@ -248,14 +258,16 @@ def extract_and_match(
             database,
             image_dir,
             image_names=names,
-            camera_mode=pycolmap.CameraMode.SINGLE,
+            camera_mode=pycolmap.CameraMode.SINGLE if intrinsics is None else pycolmap.CameraMode.PER_IMAGE,
             reader_options=reader,
             extraction_options=extraction,
             device=device,
         )
+        if intrinsics is not None:
+            _set_intrinsics(database, intrinsics)
         found = _database_counts(database, names)
         counts = found.features
-        if found.camera_sizes != [(width, height)]:
+        if set(found.camera_sizes) != {(width, height)}:
             sizes = ", ".join(f"{w}x{h}" for w, h in found.camera_sizes)
             raise PoseregError(f"sfm: images are {sizes} but camera.json says {width}x{height}")
         unread = [n for n, c in zip(names, counts) if c < 0]
@@ -287,6 +299,15 @@ def extract_and_match(
             f"{_count_summary(counts)}); expected at least one"
         )
     return Features(database, counts, verified)
+
+
+def _set_intrinsics(database: Path, intrinsics: Mapping[str, Mapping]) -> None:
+    """Each image's camera in ``database`` (one per image, PER_IMAGE mode) set to its own intrinsics."""
+    with pycolmap.Database.open(database) as db, pycolmap.DatabaseTransaction(db):
+        for image in db.read_all_images():
+            cam = db.read_camera(image.camera_id)
+            cam.params = [float(intrinsics[image.name][k]) for k in ("fx", "fy", "cx", "cy")]
+            db.update_camera(cam)
 
 
 def reconstruct(
@@ -341,6 +362,7 @@ def run_sfm(
     overlap: int,
     max_num_features: int,
     seed: int,
+    intrinsics: Mapping[str, Mapping] | None = None,
     num_threads: int = 1,
     mapper_options: Mapping | None = None,
     quiet: bool = True,
@@ -358,7 +380,7 @@ def run_sfm(
     shutil.rmtree(model_dir, ignore_errors=True)
     features = extract_and_match(
         image_dir, names, camera, work_dir / "database.db", matching=matching, overlap=overlap,
-        max_num_features=max_num_features, seed=seed, num_threads=num_threads, quiet=quiet,
+        max_num_features=max_num_features, seed=seed, intrinsics=intrinsics, num_threads=num_threads, quiet=quiet,
     )
     rec, num_models = reconstruct(features, image_dir, names, seed=seed, num_threads=num_threads,
                                   mapper_options=mapper_options, quiet=quiet)

@@ -119,10 +119,11 @@ def build_map(
 ) -> SceneMap:
     """Triangulate a map from the images ``names`` at their poses ``centres``, ``quats``.
 
-    ``database`` holds the features and verified matches of (at least) these images; only the rows of ``names`` and the pairs
-    among them are copied into ``work_dir/map.db``, and ``pycolmap.triangulate_points``
-    triangulates them with the poses and the intrinsics of ``camera`` (our camera.json dict)
-    held fixed, into ``work_dir/model``; no image is read (the map needs no colours). Points
+    ``database`` holds the features and verified matches of (at least) these images; only the
+    rows of ``names`` and the pairs among them are copied into ``work_dir/map.db``, and
+    ``pycolmap.triangulate_points`` triangulates them with the poses and each image's camera in
+    ``database`` (one for all, or per image) held fixed, into ``work_dir/model``; ``camera``
+    (our camera.json dict) is the size they must have; no image is read (the map needs no colours). Points
     need a triangulation angle of at least ``min_tri_angle_deg`` and reprojection errors of at
     most ``max_reprojection_error_px``. One thread, pycolmap seeded with ``seed``.
     """
@@ -132,7 +133,7 @@ def build_map(
         raise PoseregError(f"localize: needs at least 2 training images for a map, got {len(names)}")
     if not database.is_file():
         raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
-    cam = pinhole_camera(camera, camera_id=1)
+    expected = pinhole_camera(camera)
     work_dir.mkdir(parents=True, exist_ok=True)
     map_db = work_dir / "map.db"
     map_db.unlink(missing_ok=True)
@@ -141,19 +142,23 @@ def build_map(
     with pycolmap.Database.open(database) as src:
         old_ids = _image_ids(src, names, database)
         sizes = {(c.width, c.height) for c in src.read_all_cameras()}
-        if sizes != {(cam.width, cam.height)}:
+        if sizes != {(expected.width, expected.height)}:
             shown = ", ".join(f"{w}x{h}" for w, h in sorted(sizes))
-            raise PoseregError(f"{database}: its images are {shown} but camera.json says {cam.width}x{cam.height}")
+            raise PoseregError(f"{database}: its images are {shown} but camera.json says "
+                               f"{expected.width}x{expected.height}")
+        # each image keeps the camera the database gives it (one for all, or its own intrinsics)
+        camera_of = {n: src.read_image(old_ids[n]).camera_id for n in names}
         # New ids keep the order of the old ones, so every pair keeps its (id1 < id2) order and
         # its matches and two-view geometry copy over unswapped.
         order = sorted(names, key=old_ids.get)
         new_id = {old_ids[n]: k + 1 for k, n in enumerate(order)}
 
         rec = pycolmap.Reconstruction()
-        rec.add_camera_with_trivial_rig(cam)
+        for camera_id in sorted(set(camera_of.values())):
+            rec.add_camera_with_trivial_rig(src.read_camera(camera_id))
         for name in order:
             R_cw, t_cw = world_to_camera_from_pose(*pose[name])
-            image = pycolmap.Image(name=name, camera_id=cam.camera_id, image_id=new_id[old_ids[name]])
+            image = pycolmap.Image(name=name, camera_id=camera_of[name], image_id=new_id[old_ids[name]])
             rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), t_cw))
 
         pair_ids, geometries = src.read_two_view_geometries()
@@ -161,7 +166,8 @@ def build_map(
         with pycolmap.Database.open(map_db) as dst, pycolmap.DatabaseTransaction(dst):
             for rig in rec.rigs.values():
                 dst.write_rig(rig, use_rig_id=True)
-            dst.write_camera(cam, use_camera_id=True)
+            for cam in rec.cameras.values():
+                dst.write_camera(cam, use_camera_id=True)
             for frame in rec.frames.values():
                 dst.write_frame(frame, use_frame_id=True)
             for name in order:
@@ -240,7 +246,6 @@ def localize(
     scene: SceneMap,
     database: Path,
     names: Sequence[str],
-    camera: Mapping,
     *,
     ratio: float,
     max_error_px: float,
@@ -250,8 +255,8 @@ def localize(
     """Poses of the images ``names`` in ``scene``'s frame, from their features in ``database``.
 
     Each image's SIFT descriptors are matched to the map (:func:`match_to_map`) and its pose
-    comes from ``pycolmap.estimate_and_refine_absolute_pose`` with the intrinsics of
-    ``camera`` held fixed (LO-RANSAC at ``max_error_px``, seeded, one thread, then
+    comes from ``pycolmap.estimate_and_refine_absolute_pose`` with the image's camera in
+    ``database`` held fixed (LO-RANSAC at ``max_error_px``, seeded, one thread, then
     refinement). An image with no features, fewer matches than ``min_inliers``, or fewer
     inliers gets a NaN pose.
     """
@@ -260,7 +265,6 @@ def localize(
     in_map = sorted(set(names) & set(scene.names))
     if in_map:
         raise PoseregError(f"localize: {len(in_map)} test images are also training images, e.g. {in_map[0]}")
-    cam = pinhole_camera(camera, camera_id=1)
     estimation = pycolmap.AbsolutePoseEstimationOptions()
     estimation.ransac.max_error = max_error_px
     estimation.ransac.random_seed = seed
@@ -276,6 +280,7 @@ def localize(
         ids = _image_ids(db, names, database)
         for i, name in enumerate(names):
             keypoints = db.read_keypoints(ids[name])
+            cam = db.read_camera(db.read_image(ids[name]).camera_id)
             rows, points = match_to_map(db.read_descriptors(ids[name]).data, scene, ratio)
             num_matches[i] = len(rows)
             found = None
@@ -301,7 +306,7 @@ def localize(
 
 def run_localize(
     database: Path | None, camera: Mapping, split: SplitPoses, *,
-    image_dir: Path | None = None, features: Mapping | None = None,
+    image_dir: Path | None = None, features: Mapping | None = None, intrinsics: Mapping | None = None,
     min_tri_angle_deg: float, max_reprojection_error_px: float,
     ratio: float, max_error_px: float, min_inliers: int, seed: int,
 ) -> tuple[Localization, SceneMap]:
@@ -310,14 +315,16 @@ def run_localize(
     ``database`` is the sfm stage's feature database; opening an SQLite database can write to
     it, so only a copy is opened and the stage's output stays as DVC hashed it. Without one
     (labels not from SfM), the split's images under ``image_dir`` are extracted and matched
-    into a new one with ``features`` (:func:`posereg.sfm.read_feature_settings`).
+    into a new one with ``features`` (:func:`posereg.sfm.read_feature_settings`), each image
+    with its own camera where ``intrinsics`` gives them (:func:`posereg.io.frame_cameras`).
     """
     with tempfile.TemporaryDirectory(prefix="posereg-localize-") as work:
         if database is None:
             if image_dir is None or features is None:
                 raise ValueError("run_localize: without a database, image_dir and features are needed")
             names = sorted(split.train_names + split.test_names)
-            database = extract_and_match(Path(image_dir), names, camera, Path(work) / "sfm.db", **features).database
+            database = extract_and_match(Path(image_dir), names, camera, Path(work) / "sfm.db",
+                                         intrinsics=intrinsics, **features).database
         elif not Path(database).is_file():
             raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
         else:
@@ -327,7 +334,7 @@ def run_localize(
             min_tri_angle_deg=min_tri_angle_deg, max_reprojection_error_px=max_reprojection_error_px, seed=seed,
         )
         found = localize(
-            scene, database, split.test_names, camera,
+            scene, database, split.test_names,
             ratio=ratio, max_error_px=max_error_px, min_inliers=min_inliers, seed=seed,
         )
     return found, scene
