@@ -171,8 +171,9 @@ def test_report_numbers_match_the_metrics_files(repo):
 
 
 def test_three_seeds_give_t_intervals_in_the_report(repo):
-    """Run last: trains two more seeds of two variants, reports means over seeds with t-intervals."""
-    params = yaml.safe_load((repo / "params.yaml").read_text())
+    """Run last: trains two more seeds of two variants, reports means over seeds with t-intervals.
+    From the first run's params (the loss experiment before it changed the workspace's)."""
+    params = tiny_params()
     params["models"] = {k: params["models"][k] for k in ("posecap", "emposecap")}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
     params["seeds"] = [0, 1, 2]
