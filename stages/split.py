@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.data import STRATEGIES, split_table
+from posereg.data import read_split_settings, split_table
 from posereg.params import Section, load_params
 from posereg.poses import AXES, PoseStats, split_closeness
 from posereg.stage import atomic_dir, run_stage
@@ -19,13 +19,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = Section.of(load_params(args.params), "split")
     table = io.read_table(Path(args.poses), ["image", "sequence", "t", "registered", *io.POSE_COLUMNS])
-    train, test, summary = split_table(
-        table,
-        train_fraction=cfg.number("train_fraction", min=0.0, max=1.0, exclusive=True),
-        strategy=cfg.choice("strategy", STRATEGIES),
-        seed=cfg.integer("seed", min=0),
-        block_size=cfg.integer("block_size", min=1),
-    )
+    train, test, summary = split_table(table, **read_split_settings(cfg))
     stats = PoseStats.from_dict(io.read_json(args.stats))
     summary["units"] = stats.units
     summary["constant_position_axes"] = [a for a, zero in zip(AXES, stats.zero_spread) if zero]

@@ -51,6 +51,13 @@ def split_indices(
     return train_idx, test_idx
 
 
+def read_split_settings(cfg) -> dict:
+    """The ``split`` params (a :class:`~posereg.params.Section`), validated: :func:`split_table`'s options."""
+    return dict(train_fraction=cfg.number("train_fraction", min=0.0, max=1.0, exclusive=True),
+                strategy=cfg.choice("strategy", STRATEGIES), seed=cfg.integer("seed", min=0),
+                block_size=cfg.integer("block_size", min=1))
+
+
 def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed: int, block_size: int):
     """Split the registered rows of ``table``; returns (train, test, summary)."""
     registered = table["registered"].astype(bool)
