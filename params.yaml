@@ -189,6 +189,7 @@ evaluate:
     - [0.05, null]
     - [0.1, null]
     - [0.05, 10]
+  angle_error: geodesic    # geodesic | euler (seed 000's distance of xyz Euler angles, §3.1.1; what the report's % within shows)
 
 report:
   baselines: [mean, localize, retrieve]   # baseline stages whose results/<name>/ the report includes; mean is chance

@@ -66,6 +66,7 @@ def _choices() -> dict[str, tuple]:
     from posereg.data import STRATEGIES
     from posereg.images import CROP_MODES, RESIZE_MODES
     from posereg.losses import LOSSES
+    from posereg.metrics import ANGLE_ERRORS
     from posereg.sfm import LABELS, MATCHING
     from posereg.training import DEVICES, OPTIMIZERS, PRECISIONS, SCHEDULES
 
@@ -73,7 +74,8 @@ def _choices() -> dict[str, tuple]:
             "capture.format": tuple(f for f in FORMATS if f != "video"), "crop.mode": CROP_MODES,
             "image.resize": RESIZE_MODES, "sfm.labels": LABELS, "sfm.matching": MATCHING, "split.strategy": STRATEGIES,
             "train.optimizer": OPTIMIZERS, "train.lr_schedule": SCHEDULES, "train.device": DEVICES,
-            "train.precision": PRECISIONS, "retrieve.descriptor": DESCRIPTORS, "retrieve.weighting": WEIGHTINGS}
+            "train.precision": PRECISIONS, "retrieve.descriptor": DESCRIPTORS, "retrieve.weighting": WEIGHTINGS,
+            "evaluate.angle_error": ANGLE_ERRORS}
 
 
 def _strip_parentheses(text: str) -> str:

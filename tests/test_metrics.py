@@ -166,3 +166,33 @@ def test_relative_thresholds_scale_with_the_scene():
     assert s["within_10pct_extent_10deg"] == pytest.approx(100 / 3)
     with pytest.raises(PoseregError, match="evaluate.relative"):
         read_thresholds(Section({"thresholds": {"m": [[1, None]]}, "relative": [[0, None]]}, "evaluate"), "m", 1.0)
+
+
+def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
+    """Near gimbal lock (pitch 85°) a small rotation moves the xyz Euler angles a lot: the geodesic and the
+    Euler % within 10° differ, each equal to scipy's own count, and 'euler' selects the _euler keys."""
+    from scipy.spatial.transform import Rotation
+
+    from posereg.metrics import predictions_table, score, shown_within
+
+    rng = np.random.default_rng(4)
+    n = 60
+    ref = Rotation.from_euler("xyz", np.column_stack([rng.uniform(-20, 20, n), np.full(n, 85.0),
+                                                     rng.uniform(-20, 20, n)]), degrees=True)
+    pred = Rotation.from_rotvec(rng.normal(0, np.radians(4), (n, 3))) * ref
+    wxyz = lambda r: r.as_quat()[:, [3, 0, 1, 2]]  # noqa: E731
+    pred_q = wxyz(pred)
+    pred_q[0] = np.nan  # a failure is outside both
+    thresholds = [(None, 10.0, "within_10deg"), (1.0, None, "within_1m")]
+    table = predictions_table([f"{i}.png" for i in range(n)], np.zeros((n, 3)), pred_q, np.zeros((n, 3)), wxyz(ref))
+    m = score(table, thresholds, "m")
+    geodesic = np.degrees((pred * ref.inv()).magnitude())
+    diff = (pred.as_euler("xyz", degrees=True) - ref.as_euler("xyz", degrees=True) + 180) % 360 - 180
+    euler = np.linalg.norm(diff, axis=1)
+    geodesic[0] = euler[0] = np.inf
+    assert m["within_10deg"] == pytest.approx(100 * np.mean(geodesic <= 10))
+    assert m["within_10deg_euler"] == pytest.approx(100 * np.mean(euler <= 10))
+    assert m["within_10deg"] - m["within_10deg_euler"] > 10  # the point of reporting both
+    assert "within_1m_euler" not in m  # a bound on position only has no angle to swap
+    assert shown_within(thresholds, "euler") == ["within_10deg_euler", "within_1m"]
+    assert shown_within(thresholds) == ["within_10deg", "within_1m"]

@@ -36,7 +36,7 @@ SECTIONS: dict[str, frozenset] = {
     "localize": frozenset({"min_tri_angle_deg", "max_reprojection_error_px", "ratio", "max_error_px", "min_inliers",
                            "seed"}),
     "retrieve": frozenset({"descriptor", "k", "weighting", "vocabulary_size", "dense_step", "max_features", "seed"}),
-    "evaluate": frozenset({"thresholds", "relative"}),
+    "evaluate": frozenset({"thresholds", "relative", "angle_error"}),
     "report": frozenset({"baselines", "chance_factor", "chance_min_rotation_deg", "chance_min_position", "claims",
                          "visualize", "visualize_steps"}),
 }

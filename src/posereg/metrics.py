@@ -11,6 +11,11 @@ from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, 
 BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+# The angle a threshold's bound is on: the geodesic rotation error, or seed 000's Euclidean distance of
+# xyz Euler angles (its "% within 10°", §3.1.1). Both are always in metrics.json; the Euler one's
+# keys end in EULER_SUFFIX; evaluate.angle_error picks what the report shows.
+ANGLE_ERRORS = ("geodesic", "euler")
+EULER_SUFFIX = "_euler"
 
 
 def position_error(pred: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -53,21 +58,35 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
                 value = np.percentile(err, p, axis=0)
             out[key] = float(np.mean(np.where(np.isnan(value), np.inf, value)))
         _interval(out, f"{name}_median", err, "median")
+    _within(out, pos_err, rot_err, thresholds)
+    return out
+
+
+def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: list) -> None:
+    """% of images inside both bounds of each threshold, with its bootstrap interval; errors (n_images, n_seeds)."""
     for position, angle, name in thresholds:
         ok = np.ones(pos_err.shape, dtype=bool)
         if position is not None:
             ok &= pos_err <= position
         if angle is not None:
-            ok &= rot_err <= angle
+            ok &= angle_err <= angle
         out[name] = 100.0 * float(np.mean(ok))
-        _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))  # % of images inside both bounds
-    return out
+        _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))
 
 
-def headline_keys(thresholds: list) -> list[str]:
+def shown_within(thresholds: list, angle_error: str = "geodesic") -> list[str]:
+    """The % within keys that stand for ``thresholds`` when angles are ``angle_error``: a bound on an
+    angle is on the Euler distance (``<name>_euler``) under ``euler``; position-only ones are the same."""
+    if angle_error not in ANGLE_ERRORS:
+        raise ValueError(f"angle_error {angle_error!r} is not one of {ANGLE_ERRORS}")
+    euler = angle_error == "euler"
+    return [name + EULER_SUFFIX if euler and angle is not None else name for _, angle, name in thresholds]
+
+
+def headline_keys(thresholds: list, angle_error: str = "geodesic") -> list[str]:
     """The numbers a method is compared by: mean and median errors, and each % within figure."""
     return ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median",
-            *[name for *_, name in thresholds]]
+            *shown_within(thresholds, angle_error)]
 
 
 def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dict:
@@ -89,7 +108,8 @@ def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray,
             out[key] = value
     out.update(summarize(pos_err, rot_err, thresholds))
     out["seeds"] = len(per_seed)
-    for key in headline_keys(thresholds):
+    euler = [k for k in shown_within(thresholds, "euler") if k.endswith(EULER_SUFFIX) and k in per_seed[0]]
+    for key in [*headline_keys(thresholds), *euler]:
         _, out[f"{key}_t_low"], out[f"{key}_t_high"] = stats.t_interval([m[key] for m in per_seed])
     return out
 
@@ -227,21 +247,27 @@ def sphere_target(capture: dict):
 def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
     """Every pose metric of a predictions table (inference.predictions_table layout).
 
-    For viewing-sphere data (``sphere_target``: the point the cameras orbit, e.g. a turntable's
-    centre) also the azimuth and elevation errors of seed 002's small-NORB task, in degrees.
+    Each threshold with an angle bound also gets ``<name>_euler``: the same % within with seed 000's
+    Euler distance as the angle. For viewing-sphere data (``sphere_target``: the point the cameras
+    orbit, e.g. a turntable's centre) also the azimuth and elevation errors of seed 002's small-NORB
+    task, in degrees.
     """
     pred_pos, pred_q = (predictions[c].to_numpy(float) for c in (io.PRED_POSITION, io.PRED_QUATERNION))
     ref_pos, ref_q = (predictions[c].to_numpy(float) for c in (io.REF_POSITION, io.REF_QUATERNION))
     out = summarize(*(predictions[c].to_numpy(float) for c in io.ERRORS), thresholds)
     ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
     out["units"] = unit
+    euler = np.full(len(ok), np.inf)  # a failed image is outside every bound, as in summarize
     if ok.any():
-        euler = euler_distance_deg(pred_q[ok], ref_q[ok])
-        out["euler_distance_deg_mean"] = float(np.mean(euler))
-        out["euler_distance_deg_median"] = float(np.median(euler))
+        euler[ok] = euler_distance_deg(pred_q[ok], ref_q[ok])
+        out["euler_distance_deg_mean"] = float(np.mean(euler[ok]))
+        out["euler_distance_deg_median"] = float(np.median(euler[ok]))
         out["pose_mse"] = pose_mse(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok])
         for axis, err in axis_errors(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok]).items():
             out[f"axis_{axis}_error_mean"] = float(np.mean(err))
+    angled = [(p, a, name + EULER_SUFFIX) for p, a, name in thresholds if a is not None]
+    pos_err = predictions[io.ERRORS[0]].to_numpy(float)
+    _within(out, stats.as_errors(pos_err)[:, None], euler[:, None], angled)
     if sphere_target is not None:
         pa, pe = azimuth_elevation(np.where(ok[:, None], pred_pos, 0.0), sphere_target)
         ra, re = azimuth_elevation(ref_pos, sphere_target)

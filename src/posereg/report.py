@@ -29,7 +29,7 @@ from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import AXES, across_seeds, axis_errors, head_to_head, read_thresholds
+from posereg.metrics import ANGLE_ERRORS, AXES, across_seeds, axis_errors, head_to_head, read_thresholds, shown_within
 from posereg.params import Section, run_dir
 
 
@@ -507,7 +507,9 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`)."""
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
-    within = [name for *_, name in read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))]
+    evaluate = Section.of(params, "evaluate")
+    angle_error = evaluate.choice("angle_error", ANGLE_ERRORS)
+    within = shown_within(read_thresholds(evaluate, units, split.get("extent")), angle_error)
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
     claims, verdicts = claims_table(params, methods)
@@ -557,7 +559,10 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                      f"({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
-              "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside.", "",
+              "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside; "
+              + ("angle bounds on the geodesic error." if angle_error == "geodesic" else
+                 "angle bounds on seed 000's Euler-angle distance (`_euler`; `evaluate.angle_error`), "
+                 "the geodesic ones beside them in metrics.json."), "",
               threshold_table(methods, units, within), "", *_across_seeds_part(methods, units, within),
               "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
