@@ -64,7 +64,7 @@ train:
   optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0
-  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run)
+  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run) | time (lr / (1 + lr_decay * step), Keras' decay; seed 001)
   lr_decay: 0.96
   decay_steps: 1000
   step_epochs: 10

@@ -58,6 +58,10 @@ def test_schedules():
     cos = replace(cfg, lr_schedule="cosine", lr=0.2)
     assert [learning_rate(cos, t, 0, 100) for t in (0, 25, 50, 100)] == pytest.approx(
         [0.2, 0.1 * (1 + 2**-0.5), 0.1, 0.0])
+    # Keras' time-based decay, per step: seed 001's lr 0.00146 and decay lr / 500 epochs
+    time = replace(cfg, lr_schedule="time", lr=0.00146, lr_decay=0.00146 / 500)
+    assert [learning_rate(time, t, 0) for t in (0, 1000, 100_000)] == pytest.approx(
+        [0.00146, 0.00146 / 1.00292, 0.00146 / 1.292])
     # warm-up multiplies any schedule by (step + 1) / warmup_steps until it reaches 1
     warm = replace(cfg, lr_schedule="none", lr=0.2, warmup_steps=4)
     assert [learning_rate(warm, t, 0) for t in (0, 1, 3, 10)] == pytest.approx([0.05, 0.1, 0.2, 0.2])

@@ -39,7 +39,7 @@ from posereg.stage import atomic_file
 log = logging.getLogger("posereg.training")
 
 OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
-SCHEDULES = ("none", "exponential", "step", "cosine")
+SCHEDULES = ("none", "exponential", "step", "cosine", "time")
 DEVICES = ("auto", "cpu", "cuda")
 PRECISIONS = ("auto", "fp32", "bf16", "fp16")
 
@@ -224,7 +224,8 @@ def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1)
     """The learning rate of optimiser step ``step`` (0-based) in ``epoch`` of a run of ``total_steps``.
 
     ``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every
-    step_epochs; ``cosine``: half a cosine from lr to 0 over the run. A linear warm-up over the
+    step_epochs; ``cosine``: half a cosine from lr to 0 over the run; ``time``: Keras' time-based
+    decay lr / (1 + k * t) per step, seed 001 §5.1.1 (its k = lr / epochs). A linear warm-up over the
     first ``warmup_steps`` multiplies any schedule: an unnormalised deep net (PoseNet with LRN)
     trained from scratch at full rate kills most of its ReLUs in the first steps.
     """
@@ -235,6 +236,8 @@ def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1)
         return warm * cfg.lr * cfg.lr_decay ** (epoch // cfg.step_epochs)
     if cfg.lr_schedule == "cosine":
         return warm * cfg.lr * 0.5 * (1 + math.cos(math.pi * min(step, total_steps) / max(total_steps, 1)))
+    if cfg.lr_schedule == "time":
+        return warm * cfg.lr / (1.0 + cfg.lr_decay * step)
     return warm * cfg.lr
 
 
