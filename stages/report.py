@@ -7,7 +7,7 @@ from posereg import io
 from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_grid, per_axis, top_view,
                              training_curves)
 from posereg.inference import load_checkpoint
-from posereg.metrics import ANGLE_ERRORS, headline_keys, read_thresholds
+from posereg.metrics import headline_keys, read_angle_error, read_thresholds
 from posereg.params import Section, load_params, read_seeds, run_dir
 from posereg.report import (build_report, depth_examples, load_methods, method_axis_errors, not_applicable, to_html,
                             write_metrics_csv, write_metrics_json)
@@ -86,8 +86,7 @@ def main() -> None:
     with atomic_file(out / "metrics.csv") as tmp:
         write_metrics_csv(methods, tmp)
     with atomic_file(out / "metrics.json") as tmp:
-        write_metrics_json(methods, headline_keys(thresholds, Section.of(params, "evaluate").choice(
-            "angle_error", ANGLE_ERRORS)), tmp)
+        write_metrics_json(methods, headline_keys(thresholds, read_angle_error(Section.of(params, "evaluate"))), tmp)
     print(f"report: {out / 'report.md'} with {len(methods)} methods and {len(figures)} figures")
 
 

@@ -74,6 +74,11 @@ def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: l
         _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))
 
 
+def read_angle_error(cfg) -> str:
+    """``evaluate.angle_error`` (a :class:`~posereg.params.Section` of ``evaluate``): what % within's angles are."""
+    return cfg.choice("angle_error", ANGLE_ERRORS)
+
+
 def shown_within(thresholds: list, angle_error: str = "geodesic") -> list[str]:
     """The % within keys that stand for ``thresholds`` when angles are ``angle_error``: a bound on an
     angle is on the Euler distance (``<name>_euler``) under ``euler``; position-only ones are the same."""

@@ -29,7 +29,8 @@ from posereg.claims import evaluate_claim, parse_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import ANGLE_ERRORS, AXES, across_seeds, axis_errors, head_to_head, read_thresholds, shown_within
+from posereg.metrics import (AXES, across_seeds, axis_errors, head_to_head, read_angle_error, read_thresholds,
+                             shown_within)
 from posereg.params import Section, run_dir
 
 
@@ -508,7 +509,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
     evaluate = Section.of(params, "evaluate")
-    angle_error = evaluate.choice("angle_error", ANGLE_ERRORS)
+    angle_error = read_angle_error(evaluate)
     within = shown_within(read_thresholds(evaluate, units, split.get("extent")), angle_error)
     rule = ChanceRule.of(Section.of(params, "report"))
     audit, flagged = learning_audit(methods, rule)
