@@ -342,6 +342,7 @@ def test_middlebury_turned_views(tmp_path):
     _middlebury_case(tmp_path, [("v1.png", -80, "ccw"), ("v2.png", -80, "ccw"), ("v3.png", 80, "cw")])
     cap = import_dataset(tmp_path, "middlebury")
     assert cap.info["turned_ccw"] == 2 and cap.info["turned_cw"] == 1
+    assert cap.info["labels"] == "known" and cap.info["pose_origin"] == "the calibration of the multi-view set"
     assert cap.images[0].shape == (64, 48, 3)
     for k, img in enumerate(cap.images):
         K = np.array([[cap.extra_columns["fx"][k], 0, cap.extra_columns["cx"][k]],

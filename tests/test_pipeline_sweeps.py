@@ -46,6 +46,7 @@ def test_a_sweep_that_leaves_part_of_the_pose_still_runs_end_to_end(sweep):
     localize = json.loads((repo / "results/localize/metrics.json").read_text())
     assert localize["applicable"] is False
     assert "`localize` is not applicable here" in report
+    assert "Labels are the capture's own poses, from the simulated optical tracker" in report
     results = report[:report.index("## Lineage")]  # the lineage lists the stage that ran, as it should
     assert not any(line.startswith("| localize |") for line in results.splitlines())  # in no results table
     assert json.loads((repo / "reports/metrics.json").read_text()).keys() == {"posenet_bn", "mean", "retrieve"}
