@@ -133,8 +133,9 @@ def test_dynamic_routing_couples_children_to_the_parent_they_agree_on():
     assert (coupling[..., 0] > 0.5).all()
 
 
-def _em_reference(votes, a_in, beta_u, beta_a, iterations, lambda_start, lambda_step):
-    """Fig. 2.7 written out directly: Gaussian densities and (V - μ)² terms, no matrix products."""
+def _em_reference(votes, a_in, beta_u, beta_a, iterations, lambda_start, lambda_step, relative_cost=True):
+    """Fig. 2.7 written out directly: Gaussian densities and (V - μ)² terms, no matrix products; the raw
+    cost of Eq A.5 in the logistic, or (``relative_cost``) that cost standardised across parents."""
     j = votes.shape[-3]
     r = torch.full(votes.shape[:-1], 1.0 / j, dtype=votes.dtype)
     for t in range(iterations):
@@ -143,8 +144,9 @@ def _em_reference(votes, a_in, beta_u, beta_a, iterations, lambda_start, lambda_
         mu = (weights * votes).sum(-2) / (mass + EPS)
         var = (weights * (votes - mu.unsqueeze(-2)) ** 2).sum(-2) / (mass + EPS) + VARIANCE_FLOOR
         cost = ((beta_u.unsqueeze(-1) + var.sqrt().log()) * mass).sum(-1)
-        relative = (cost - cost.mean(-1, keepdim=True)) / cost.std(-1, unbiased=False, keepdim=True)
-        a_out = torch.sigmoid((lambda_start + lambda_step * t) * (beta_a - relative))
+        if relative_cost:
+            cost = (cost - cost.mean(-1, keepdim=True)) / cost.std(-1, unbiased=False, keepdim=True)
+        a_out = torch.sigmoid((lambda_start + lambda_step * t) * (beta_a - cost))
         if t < iterations - 1:
             density = torch.exp(-((votes - mu.unsqueeze(-2)) ** 2 / (2 * var.unsqueeze(-2))).sum(-1))
             p = density / (2 * math.pi * var).prod(-1).sqrt().unsqueeze(-1)  # (..., J, N)
@@ -157,11 +159,17 @@ def test_em_routing_matches_the_direct_formulas():
     votes = 0.3 * torch.randn(2, 5, 4, 30, 16, dtype=torch.float64)  # (B, L, J, N, 16)
     a_in = torch.rand(2, 5, 30, dtype=torch.float64)
     beta_u, beta_a = 0.1 * torch.randn(4, dtype=torch.float64), 0.1 * torch.randn(4, dtype=torch.float64)
-    expected = _em_reference(votes, a_in, beta_u, beta_a, 3, 1.0, 1.0)
-    for dtype, tol in ((torch.float64, 1e-6), (torch.float32, 1e-4)):
-        got = em_routing(votes.to(dtype), a_in.to(dtype), beta_u.to(dtype), beta_a.to(dtype), 3, 1.0, 1.0)
-        for g, e in zip(got, expected):
-            assert torch.allclose(g.double(), e, atol=tol), (dtype, (g.double() - e).abs().max())
+    for relative in (True, False):  # the standardised cost (the default) and Eq A.5 as written
+        expected = _em_reference(votes, a_in, beta_u, beta_a, 3, 1.0, 1.0, relative)
+        for dtype, tol in ((torch.float64, 1e-6), (torch.float32, 1e-4)):
+            got = em_routing(votes.to(dtype), a_in.to(dtype), beta_u.to(dtype), beta_a.to(dtype), 3, 1.0, 1.0,
+                             relative_cost=relative)
+            for g, e in zip(got, expected):
+                assert torch.allclose(g.double(), e, atol=tol), (relative, dtype, (g.double() - e).abs().max())
+    # why the default standardises: the raw cost (30 children, log σ < 0) drives every logistic to 1
+    raw = em_routing(votes, a_in, beta_u, beta_a, 3, 1.0, 1.0, relative_cost=False)[1]
+    standardised = em_routing(votes, a_in, beta_u, beta_a, 3, 1.0, 1.0)[1]
+    assert raw.min() > 0.999 and standardised.std() > 0.1
 
 
 def _em_grads(votes, a_in):

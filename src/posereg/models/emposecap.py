@@ -16,7 +16,8 @@ inactive children (a = 0) give zeros rather than 0/0; the E-step works in the lo
 and each parent's activation cost is taken relative to the other parents' at that position
 (centred and scaled to unit spread, as in Suofei Zhang's implementation), since the raw cost
 grows with the number of children and with ``-log σ`` and would otherwise drive the logistic
-to exactly 0 or 1, where it has no gradient.
+to exactly 0 or 1, where it has no gradient. ``relative_cost: false`` is Eq A.5 exactly,
+a_j = logistic(λ(β_a − Σ_h cost_j^h)), as the seed wrote it.
 
 Guesses where the seed is silent: each 3x3 patch is routed on its own (the common
 simplification; a child shared by overlapping patches is normalised per patch), the final
@@ -64,6 +65,7 @@ class EMPoseCapConfig:
     lambda_step: float = 1.0  # added after each iteration (§A.1)
     coordinate_addition: bool = True
     head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the seed)
+    relative_cost: bool = True  # activation costs centred and scaled across parents (false: Eq A.5 as written)
 
     def __post_init__(self):
         s = Section(vars(self), "emposecap")
@@ -74,6 +76,7 @@ class EMPoseCapConfig:
         s.number("lambda_step", min=0)
         s.boolean("coordinate_addition")
         s.boolean("head_norm")
+        s.boolean("relative_cost")
 
 
 def weighted_mean(values: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -95,11 +98,13 @@ def m_step(moments: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, 
 
 
 def em_routing(votes: torch.Tensor, a_in: torch.Tensor, beta_u: torch.Tensor, beta_a: torch.Tensor,
-               iterations: int, lambda_start: float, lambda_step: float) -> tuple[torch.Tensor, torch.Tensor]:
+               iterations: int, lambda_start: float, lambda_step: float,
+               relative_cost: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """EM routing (seed Fig. 2.7) of votes (..., J, N, 16) from children with activations (..., N).
 
     Returns the parents' poses μ (..., J, 16) and activations (..., J). ``beta_u`` and ``beta_a``
-    are (J,); leading dimensions (batch, positions) are routed independently.
+    are (J,); leading dimensions (batch, positions) are routed independently. ``relative_cost``:
+    each parent's cost relative to the other parents' (centred, unit spread); else the raw cost of Eq A.5.
     Sums over children are matrix products with [V, V²], so no (J, N, 16) temporary is built per iteration.
     """
     j = votes.shape[-3]
@@ -109,10 +114,10 @@ def em_routing(votes: torch.Tensor, a_in: torch.Tensor, beta_u: torch.Tensor, be
         inverse_temperature = lambda_start + lambda_step * t
         mu, var, mass = m_step(moments, r * a_in.unsqueeze(-2))  # (..., J, 16), (..., J, 16), (..., J)
         cost = ((beta_u.unsqueeze(-1) + 0.5 * var.log()) * mass.unsqueeze(-1)).sum(-1)  # Σ_h cost_j^h (..., J)
-        # Costs relative to the other parents': how many children and how small σ is scale freely.
-        centred = cost - cost.mean(-1, keepdim=True)
-        relative = centred / (centred.square().mean(-1, keepdim=True) + STD_EPS).sqrt()  # (..., J)
-        logit = inverse_temperature * (beta_a - relative)  # a_j = logistic(logit)
+        if relative_cost:  # relative to the other parents': how many children and how small σ is scale freely
+            centred = cost - cost.mean(-1, keepdim=True)
+            cost = centred / (centred.square().mean(-1, keepdim=True) + STD_EPS).sqrt()  # (..., J)
+        logit = inverse_temperature * (beta_a - cost)  # a_j = logistic(logit)
         if t == iterations - 1:
             break
         # E-step: R_ij ∝ a_j p_j(V_ij), normalised over parents, all in logs;
@@ -181,7 +186,8 @@ class ConvCaps(nn.Module):
         a = a.permute(0, 3, 2, 1).reshape(b, oh * ow, k * k * t_in)  # (B, L, N)
         votes = self.votes(m)  # (B, L, T_out, N, 16)
         mu, a_out = em_routing(votes, a, self.beta_u, self.beta_a, self.cfg.routing_iterations,
-                               self.cfg.lambda_start, self.cfg.lambda_step)  # (B, L, T_out, 16), (B, L, T_out)
+                               self.cfg.lambda_start, self.cfg.lambda_step,
+                               self.cfg.relative_cost)  # (B, L, T_out, 16), (B, L, T_out)
         pose = mu.permute(0, 2, 3, 1).reshape(b, self.out_types * POSE, oh, ow)  # (B, T_out*16, H', W')
         return pose, a_out.transpose(1, 2).reshape(b, self.out_types, oh, ow)  # (B, T_out, H', W')
 
