@@ -6,7 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.data import read_split_settings, split_table
 from posereg.params import Section, load_params
-from posereg.poses import AXES, PoseStats, split_closeness
+from posereg.poses import PoseStats, split_closeness
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -22,7 +22,7 @@ def main() -> None:
     train, test, summary = split_table(table, **read_split_settings(cfg))
     stats = PoseStats.from_dict(io.read_json(args.stats))
     summary["units"] = stats.units
-    summary["constant_position_axes"] = [a for a, zero in zip(AXES, stats.zero_spread) if zero]
+    summary["constant_position_axes"] = stats.constant_axes
     summary.update(split_closeness(stats.destandardize(train[io.POSITION].to_numpy()), train[io.QUATERNION].to_numpy(),
                                    stats.destandardize(test[io.POSITION].to_numpy()), test[io.QUATERNION].to_numpy()))
     with atomic_dir(args.out) as tmp:

@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.poses import AXES, standardize_table
+from posereg.poses import standardize_table
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -22,8 +22,8 @@ def main() -> None:
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")
         io.write_json(stats.to_dict(), tmp / "stats.json")
-    flagged = [a for a, z in zip(AXES, stats.zero_spread) if z]
-    print(f"standardize: {int(table['registered'].sum())} poses; zero-spread axes left unscaled: {flagged or 'none'}")
+    print(f"standardize: {int(table['registered'].sum())} poses; zero-spread axes left unscaled: "
+          f"{stats.constant_axes or 'none'}")
 
 
 if __name__ == "__main__":

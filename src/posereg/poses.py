@@ -49,6 +49,11 @@ class PoseStats:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @property
+    def constant_axes(self) -> list[str]:
+        """The position axes with zero spread (centred, not scaled), e.g. all three for a rotation-only sweep."""
+        return [a for a, zero in zip(AXES, self.zero_spread) if zero]
+
     def standardize(self, positions: np.ndarray) -> np.ndarray:
         return (np.asarray(positions, dtype=np.float64) - self.mean) / self.std
 
