@@ -259,7 +259,8 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
     """
     pred_pos, pred_q = (predictions[c].to_numpy(float) for c in (io.PRED_POSITION, io.PRED_QUATERNION))
     ref_pos, ref_q = (predictions[c].to_numpy(float) for c in (io.REF_POSITION, io.REF_QUATERNION))
-    out = summarize(*(predictions[c].to_numpy(float) for c in io.ERRORS), thresholds)
+    pos_err, rot_err = (stats.as_errors(predictions[c].to_numpy(float)) for c in io.ERRORS)
+    out = summarize(pos_err, rot_err, thresholds)
     ok = np.isfinite(pred_pos).all(axis=1) & np.isfinite(pred_q).all(axis=1)
     out["units"] = unit
     euler = np.full(len(ok), np.inf)  # a failed image is outside every bound, as in summarize
@@ -271,8 +272,7 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
         for axis, err in axis_errors(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok]).items():
             out[f"axis_{axis}_error_mean"] = float(np.mean(err))
     angled = [(p, a, name + EULER_SUFFIX) for p, a, name in thresholds if a is not None]
-    pos_err = predictions[io.ERRORS[0]].to_numpy(float)
-    _within(out, stats.as_errors(pos_err)[:, None], euler[:, None], angled)
+    _within(out, pos_err[:, None], euler[:, None], angled)
     if sphere_target is not None:
         pa, pe = azimuth_elevation(np.where(ok[:, None], pred_pos, 0.0), sphere_target)
         ra, re = azimuth_elevation(ref_pos, sphere_target)
