@@ -119,13 +119,18 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
                               folders[0]))
     for name in baselines:
-        if name in not_applicable(results_dir, [name]):
-            continue
         metrics, table = _read_run(results_dir / name)
+        if not applies(metrics):
+            continue
         methods.append(Method(name, metrics, table, "baseline", folder=results_dir / name))
     if not methods:
         raise PoseregError("report: no methods to report; expected models in params.yaml")
     return methods
+
+
+def applies(metrics: dict) -> bool:
+    """Whether a baseline's metrics.json scores it on this data (localize writes ``applicable: false`` without a camera)."""
+    return metrics.get("applicable") is not False
 
 
 def not_applicable(results_dir: Path, baselines: list[str]) -> dict[str, str]:
@@ -137,7 +142,7 @@ def not_applicable(results_dir: Path, baselines: list[str]) -> dict[str, str]:
     found = {}
     for name in baselines:
         metrics = io.read_json(Path(results_dir) / name / "metrics.json")
-        if metrics.get("applicable") is False:
+        if not applies(metrics):
             found[name] = metrics.get("note", "does not apply to this data")
     return found
 
