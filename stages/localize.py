@@ -43,11 +43,12 @@ def main() -> None:
     else:
         camera = io.read_camera(frames / "camera.json")
         intrinsics = io.frame_cameras(io.read_table(frames / "frames.csv"), camera)
-        found, scene = run_localize(database if database.exists() else None, camera, split, image_dir=frames / "frames",
+        from_sfm = database.exists()
+        found, scene = run_localize(database if from_sfm else None, camera, split, image_dir=frames / "frames",
                                     features=features, intrinsics=intrinsics, **options)
         table, metrics = score(split, found.centres, found.quats, thresholds, target)
         metrics.update(applicable=True, map_points=scene.num_points, map_images=len(scene.names),
-                       map_features="sfm stage" if database.exists() else "extracted here (labels not from SfM)",
+                       map_features="sfm stage" if from_sfm else "extracted here (labels not from SfM)",
                        inliers_median=float(np.median(found.num_inliers)))
         message = (f"localize: median {metrics['position_error_median']:.4f} {split.units}, "
                    f"{metrics['rotation_error_deg_median']:.3f} deg, {metrics['failed']} of {metrics['count']} failed "

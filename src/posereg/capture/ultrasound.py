@@ -255,8 +255,8 @@ def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
     keys = np.array([[0, 0, 0], [0, fan, 0], [0, -fan, 0], [yaw, -0.4 * fan, rock], [-yaw, 0.4 * fan, -rock],
                      [0, 0, 0]], dtype=np.float64)
     angles = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t) + _tremor(rng, t, np.array([0.5, 0.5, 0.5]))
-    fixed = np.broadcast_to([x0, z0, 1.0], (len(t), 3))
-    return np.column_stack([fixed[:, :2], angles, fixed[:, 2]])
+    n = len(t)
+    return np.column_stack([np.full(n, x0), np.full(n, z0), angles, np.ones(n)])  # press 1 mm
 
 
 def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
