@@ -1,18 +1,19 @@
-# The pipeline (DESIGN.md, The DAG). Each stage declares its script and the posereg modules
-# it imports (tests/test_lineage.py checks this), so a code change re-runs what it affects.
+# The pipeline (DESIGN.md, The DAG). The sources stage writes, per stage script, the posereg files
+# it imports with their md5 (data/sources/<script>.json); each stage depends on its own manifest,
+# so a code change re-runs exactly the stages it can affect (tests/test_lineage.py).
 stages:
+  sources:
+    cmd: python stages/sources.py --root . --out data/sources
+    deps:
+      - stages
+      - src/posereg
+    outs:
+      - data/sources
+
   capture:
     cmd: python stages/capture.py --out data/raw
     deps:
-      - stages/capture.py
-      - src/posereg/__init__.py
-      - src/posereg/capture
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/stage.py
+      - data/sources/capture.json
     params:
       - capture
     outs:
@@ -21,34 +22,19 @@ stages:
   crop_resize:
     cmd: python stages/crop_resize.py --raw data/raw --out data/frames
     deps:
-      - stages/crop_resize.py
-      - src/posereg/__init__.py
-      - src/posereg/errors.py
-      - src/posereg/images.py
-      - src/posereg/io.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/stage.py
+      - data/sources/crop_resize.json
       - data/raw
     params:
       - crop
       - image
     outs:
-      - data/frames
+      - data/frames/manifest.json
 
   sfm:
     cmd: python stages/sfm.py --frames data/frames --capture data/raw/capture.json --out data/labels
     deps:
-      - stages/sfm.py
-      - src/posereg/__init__.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
-      - data/frames
+      - data/sources/sfm.json
+      - data/frames/manifest.json
       - data/raw/capture.json
     params:
       - sfm
@@ -58,13 +44,7 @@ stages:
   standardize:
     cmd: python stages/standardize.py --labels data/labels --out data/standardized
     deps:
-      - stages/standardize.py
-      - src/posereg/__init__.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/poses.py
-      - src/posereg/stage.py
+      - data/sources/standardize.json
       - data/labels
     outs:
       - data/standardized
@@ -72,16 +52,7 @@ stages:
   split:
     cmd: python stages/split.py --poses data/standardized/poses.csv --stats data/standardized/stats.json --out data/split
     deps:
-      - stages/split.py
-      - src/posereg/__init__.py
-      - src/posereg/data.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/stage.py
+      - data/sources/split.json
       - data/standardized/poses.csv
       - data/standardized/stats.json
     params:
@@ -92,20 +63,7 @@ stages:
   variants:                # every variant's resolved settings; each train depends on its own file only
     cmd: python stages/variants.py --out data/variants
     deps:
-      - stages/variants.py
-      - src/posereg/__init__.py
-      - src/posereg/chance.py
-      - src/posereg/data.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/keys.py
-      - src/posereg/losses.py
-      - src/posereg/models
-      - src/posereg/params.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
-      - src/posereg/training.py
+      - data/sources/variants.json
     params:
       - loss
       - train
@@ -121,22 +79,9 @@ stages:
       python stages/train.py --variant ${item.variant} --seed ${item.seed} --settings data/variants/${item.variant}.json
       --out models/${item.variant}/seed${item.seed} --live dvclive/${item.variant}/seed${item.seed}
     deps:
-      - stages/train.py
-      - src/posereg/__init__.py
-      - src/posereg/chance.py
-      - src/posereg/data.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/losses.py
-      - src/posereg/models
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
-      - src/posereg/training.py
+      - data/sources/train.json
       - data/split/train.csv
-      - data/frames
+      - data/frames/manifest.json
       - data/labels
       - data/standardized/stats.json
       - data/variants/${item.variant}.json
@@ -155,25 +100,11 @@ stages:
       python stages/evaluate.py --variant ${item.variant} --seed ${item.seed}
       --model models/${item.variant}/seed${item.seed}/model.pt --out results/${item.variant}/seed${item.seed}
     deps:
-      - stages/evaluate.py
-      - src/posereg/__init__.py
-      - src/posereg/data.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/inference.py
-      - src/posereg/io.py
-      - src/posereg/losses.py
-      - src/posereg/metrics.py
-      - src/posereg/stats.py
-      - src/posereg/models
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/stage.py
+      - data/sources/evaluate.json
       - models/${item.variant}/seed${item.seed}/model.pt
       - data/split/test.csv
       - data/split/split.json
-      - data/frames
+      - data/frames/manifest.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
@@ -189,20 +120,7 @@ stages:
       python stages/mean.py --train data/split/train.csv --test data/split/test.csv
       --stats data/standardized/stats.json --capture data/raw/capture.json --out results/mean
     deps:
-      - stages/mean.py
-      - src/posereg/__init__.py
-      - src/posereg/baselines/__init__.py
-      - src/posereg/chance.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/metrics.py
-      - src/posereg/stats.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
+      - data/sources/mean.json
       - data/split/train.csv
       - data/split/test.csv
       - data/split/split.json
@@ -221,22 +139,8 @@ stages:
       --train data/split/train.csv --test data/split/test.csv --stats data/standardized/stats.json
       --capture data/raw/capture.json --out results/localize
     deps:
-      - stages/localize.py
-      - src/posereg/__init__.py
-      - src/posereg/baselines/__init__.py
-      - src/posereg/baselines/localization.py
-      - src/posereg/chance.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/metrics.py
-      - src/posereg/stats.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
-      - data/frames
+      - data/sources/localize.json
+      - data/frames/manifest.json
       - data/labels
       - data/split/train.csv
       - data/split/test.csv
@@ -257,22 +161,8 @@ stages:
       python stages/retrieve.py --frames data/frames --train data/split/train.csv --test data/split/test.csv
       --stats data/standardized/stats.json --capture data/raw/capture.json --out results/retrieve
     deps:
-      - stages/retrieve.py
-      - src/posereg/__init__.py
-      - src/posereg/baselines/__init__.py
-      - src/posereg/baselines/retrieval.py
-      - src/posereg/chance.py
-      - src/posereg/errors.py
-      - src/posereg/geometry.py
-      - src/posereg/io.py
-      - src/posereg/metrics.py
-      - src/posereg/stats.py
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/sfm.py
-      - src/posereg/stage.py
-      - data/frames/frames
+      - data/sources/retrieve.json
+      - data/frames/manifest.json
       - data/split/train.csv
       - data/split/test.csv
       - data/split/split.json
@@ -291,33 +181,12 @@ stages:
       python stages/report.py --results results --live dvclive --models models --capture data/raw/capture.json
       --sfm data/labels/sfm.json --split data/split/split.json --frames data/frames --out reports
     deps:
-      - stages/report.py
-      - src/posereg/__init__.py
-      - src/posereg/chance.py
-      - src/posereg/data.py
-      - src/posereg/errors.py
-      - src/posereg/figures.py
-      - src/posereg/geometry.py
-      - src/posereg/inference.py
-      - src/posereg/io.py
-      - src/posereg/losses.py
-      - src/posereg/metrics.py
-      - src/posereg/stats.py
-      - src/posereg/models
-      - src/posereg/keys.py
-      - src/posereg/params.py
-      - src/posereg/poses.py
-      - src/posereg/report.py
-      - src/posereg/claims.py
-      - src/posereg/published.py
-      - src/posereg/published.yaml
-      - src/posereg/stage.py
-      - src/posereg/visualize.py
+      - data/sources/report.json
       - data/raw/capture.json
       - data/labels/sfm.json
       - data/split/split.json
       - data/variants
-      - data/frames
+      - data/frames/manifest.json
       - results
       - dvclive
       - models

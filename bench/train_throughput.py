@@ -15,19 +15,25 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from posereg.models import create_model
+from posereg.params import load_params
 from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype, resolve_variant
+
+PARAMS = Path(__file__).resolve().parents[1] / "params.yaml"
 
 
 def config(size: int, batch: int, precision: str, epochs: int = 1) -> TrainConfig:
-    """The train stage's config for these settings, every other key at its params default."""
-    params = {"loss": "l2", "models": {"bench": {"arch": "posenet", "norm": "batch"}},
-              "train": {"optimizer": "adam", "lr": 1e-3, "epochs": epochs, "batch_size": batch, "image_size": size,
-                        "precision": precision, "cudnn_benchmark": True}}
+    """The train stage's config for these settings, every other key at its params.yaml default."""
+    params = load_params(PARAMS)
+    params["loss"] = "l2"
+    params["models"] = {"bench": {"arch": "posenet", "norm": "batch"}}
+    params["train"].update(epochs=epochs, batch_size=batch, image_size=size, precision=precision,
+                           cudnn_benchmark=True)
     return resolve_variant(params, "bench")[2]
 
 

@@ -1,10 +1,15 @@
-"""crop_resize: crop and resize frames and depth maps, carrying the intrinsics along."""
+"""crop_resize: crop and resize frames and depth maps, carrying the intrinsics along.
+
+The md5 of every file written goes to manifest.json, the one file later stages depend on (posereg.sources).
+"""
 
 import argparse
+import json
 from pathlib import Path
 
 from posereg.images import crop_resize_folder
 from posereg.params import Section, load_params
+from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -17,6 +22,7 @@ def main() -> None:
     params = load_params(args.params)
     with atomic_dir(args.out) as tmp:
         info = crop_resize_folder(Path(args.raw), tmp, Section.of(params, "crop"), Section.of(params, "image"))
+        (tmp / MANIFEST).write_text(json.dumps(folder_manifest(tmp), indent=2, sort_keys=True) + "\n")
     print(f"crop_resize: crop box {info['crop_box']} -> {info['size'][0]}x{info['size'][1]}")
 
 

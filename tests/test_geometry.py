@@ -103,3 +103,20 @@ def test_align_hemisphere_signs_towards_the_reference_and_keeps_rotations():
     assert np.all(aligned[:, 1] > 0.98) and np.all(np.diff(aligned[:, 0]) < 0)  # continuous in theta
     assert np.allclose(g.rotation_error_deg(aligned, stored), 0.0, atol=1e-6)  # the same rotations
     assert np.array_equal(g.align_hemisphere(aligned, np.array([0.0, 1.0, 0.0, 0.0])), aligned)
+
+
+def test_euler_xyz_matches_scipy_including_gimbal_lock():
+    from scipy.spatial.transform import Rotation
+
+    rots = Rotation.random(200, random_state=3)
+    q = rots.as_quat()[:, [3, 0, 1, 2]]  # scipy (x, y, z, w) -> ours (w, x, y, z)
+    np.testing.assert_allclose(g.euler_xyz_deg(q), rots.as_euler("xyz", degrees=True), atol=1e-8)
+    # hand case: 30 deg about x alone, and the two gimbal locks (b = +-90: the third angle is zero)
+    assert g.euler_xyz_deg(np.array([[np.cos(np.pi / 12), np.sin(np.pi / 12), 0, 0]]))[0] == pytest.approx([30, 0, 0])
+    for b in (90.0, -90.0):
+        locked = Rotation.from_euler("xyz", [40.0, b, 0.0], degrees=True)
+        with pytest.warns(UserWarning):
+            expected = locked.as_euler("xyz", degrees=True)
+        got = g.euler_xyz_deg(locked.as_quat()[None, [3, 0, 1, 2]])[0]
+        np.testing.assert_allclose(got, expected, atol=1e-6)
+        np.testing.assert_allclose(got, [40.0, b, 0.0], atol=1e-6)

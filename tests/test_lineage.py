@@ -1,57 +1,18 @@
-"""Every stage declares as deps its script and every posereg module it imports (transitively)."""
+"""Every stage depends on the manifest of the code it imports (data/sources) and on the frames manifest."""
 
 from __future__ import annotations
 
-import ast
+import hashlib
 import re
+import shutil
 from pathlib import Path
 
 import yaml
 
+from posereg.sources import MANIFEST, folder_manifest, imported_files, manifest
+
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
-
-
-def _module_file(name: str) -> Path | None:
-    base = SRC / Path(*name.split("."))
-    if (base / "__init__.py").exists():
-        return base / "__init__.py"
-    if base.with_suffix(".py").exists():
-        return base.with_suffix(".py")
-    return None
-
-
-def _imports(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names.update(f"{node.module}.{a.name}" for a in node.names)
-    return {n for n in names if n.split(".")[0] == "posereg"}
-
-
-def imported_files(script: Path) -> set[Path]:
-    """Files of every posereg module ``script`` imports, parents' ``__init__`` included."""
-    seen: set[Path] = set()
-    todo = [script]
-    while todo:
-        path = todo.pop()
-        for name in _imports(path):
-            parts = name.split(".")
-            for i in range(1, len(parts) + 1):
-                f = _module_file(".".join(parts[:i]))
-                if f is not None and f not in seen:
-                    seen.add(f)
-                    todo.append(f)
-                    if f.name == "__init__.py" and "pkgutil.iter_modules" in f.read_text():
-                        # A registry that imports every module of its package.
-                        for sub in f.parent.glob("*.py"):
-                            if sub not in seen:
-                                seen.add(sub)
-                                todo.append(sub)
-    return seen
 
 
 def _stages():
@@ -60,24 +21,64 @@ def _stages():
         yield name, stage["cmd"], stage.get("deps", [])
 
 
-def test_every_stage_declares_the_modules_it_imports():
+def test_every_stage_depends_on_its_own_code_manifest_and_no_code_file():
     checked = 0
     for name, cmd, deps in _stages():
-        script = re.search(r"stages/\w+\.py", cmd)
+        script = re.search(r"stages/(\w+)\.py", cmd)
         assert script, f"stage {name}: command {cmd!r} runs no stages/*.py script"
-        assert script.group(0) in deps, f"stage {name}: its script {script.group(0)} is not a dep"
-        dep_paths = [ROOT / d for d in deps if "$" not in d]
-        for f in imported_files(ROOT / script.group(0)):
-            covered = any(f == d or d in f.parents for d in dep_paths)
-            assert covered, f"stage {name}: imports {f.relative_to(ROOT)} but does not declare it as a dep"
+        if name == "sources":
+            assert sorted(deps) == ["src/posereg", "stages"], deps
+            continue
+        assert f"data/sources/{script.group(1)}.json" in deps, f"stage {name}: no dep on its code manifest"
+        code = [d for d in deps if d.startswith(("src/", "stages/"))]
+        assert not code, f"stage {name}: code deps {code} beside its manifest"
         checked += 1
-    assert checked >= 7
+    assert checked >= 10
+
+
+def test_stages_reading_frames_depend_on_the_frames_manifest():
+    readers = 0
+    for name, cmd, deps in _stages():
+        assert "data/frames" not in deps and "data/frames/frames" not in deps, f"stage {name}"
+        if "--frames data/frames" in cmd or "/train.py" in cmd:
+            assert f"data/frames/{MANIFEST}" in deps, f"stage {name} reads frames without the manifest dep"
+            readers += 1
+    assert readers >= 5
 
 
 def test_the_import_scan_sees_transitive_imports():
-    files = imported_files(ROOT / "stages" / "evaluate.py")
+    files = imported_files(ROOT / "stages" / "evaluate.py", SRC)
     rel = {f.relative_to(SRC).as_posix() for f in files}
     assert {"posereg/inference.py", "posereg/geometry.py", "posereg/errors.py", "posereg/__init__.py"} <= rel
+    # the capture package's registry imports every module of the package
+    capture = {f.relative_to(SRC).as_posix() for f in imported_files(ROOT / "stages" / "capture.py", SRC)}
+    assert {p.relative_to(SRC).as_posix() for p in (SRC / "posereg" / "capture").glob("*.py")} <= capture
+    assert "posereg/inference.py" not in capture
+
+
+def test_a_code_edit_changes_exactly_the_manifests_of_scripts_importing_it(tmp_path):
+    for part in ("stages", "src/posereg"):
+        shutil.copytree(ROOT / part, tmp_path / part, ignore=shutil.ignore_patterns("__pycache__"))
+    scripts = sorted((tmp_path / "stages").glob("*.py"))
+    before = {s.stem: manifest(s, tmp_path) for s in scripts}
+    assert before["evaluate"]["files"]["stages/evaluate.py"] == hashlib.md5(
+        (ROOT / "stages" / "evaluate.py").read_bytes()).hexdigest()
+    with open(tmp_path / "src/posereg/inference.py", "a") as f:
+        f.write("\n# an edit\n")
+    after = {s.stem: manifest(s, tmp_path) for s in scripts}
+    changed = {k for k in before if before[k] != after[k]}
+    importing = {k for k, m in before.items() if "src/posereg/inference.py" in m["files"]}
+    assert changed == importing and "evaluate" in changed and "capture" not in changed
+
+
+def test_the_folder_manifest_lists_every_file_but_itself(tmp_path):
+    (tmp_path / "frames").mkdir()
+    (tmp_path / "frames" / "a.png").write_bytes(b"abc")
+    (tmp_path / "frames.csv").write_text("image\na.png\n")
+    (tmp_path / MANIFEST).write_text("{}")
+    got = folder_manifest(tmp_path)
+    assert got == {"frames.csv": hashlib.md5(b"image\na.png\n").hexdigest(),
+                   "frames/a.png": "900150983cd24fb0d6963f7d28e17f72"}  # md5("abc"), RFC 1321's test suite
 
 
 def test_no_unsafe_loading_or_shell():

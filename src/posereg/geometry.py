@@ -74,6 +74,20 @@ def rotmat_to_quat(R: np.ndarray) -> np.ndarray:
     return normalize_quat(q).reshape(R.shape[:-2] + (4,))
 
 
+def euler_xyz_deg(q: np.ndarray) -> np.ndarray:
+    """Extrinsic x-y-z Euler angles (deg) of (w, x, y, z) quaternions: R = Rz(c) Ry(b) Rx(a) -> (a, b, c).
+
+    scipy's ``Rotation.as_euler("xyz")`` convention (tests/test_geometry.py compares); at gimbal lock
+    (b = +-90 deg) the third angle is set to zero, as scipy does.
+    """
+    R = quat_to_rotmat(normalize_quat(q)).reshape(-1, 3, 3)
+    b = np.arcsin(np.clip(-R[:, 2, 0], -1.0, 1.0))
+    locked = np.abs(R[:, 2, 0]) > 1.0 - 1e-12
+    a = np.where(locked, np.arctan2(-R[:, 1, 2], R[:, 1, 1]), np.arctan2(R[:, 2, 1], R[:, 2, 2]))
+    c = np.where(locked, 0.0, np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    return np.degrees(np.stack([a, b, c], axis=-1))
+
+
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of (w, x, y, z) quaternions; the rotation ``R(a) @ R(b)``."""
     aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from posereg import io, stats
-from posereg.geometry import azimuth_elevation, normalize_quat, quat_to_rotmat, rotation_error_deg
+from posereg.geometry import azimuth_elevation, euler_xyz_deg, normalize_quat, quat_to_rotmat, rotation_error_deg
 
 BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
@@ -209,13 +209,7 @@ def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     Not a rotation metric (it depends on the axes and has singularities); reported beside the
     geodesic error, never instead of it.
     """
-    from scipy.spatial.transform import Rotation
-
-    def euler(q):
-        q = normalize_quat(q)
-        return Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("xyz", degrees=True)
-
-    return np.linalg.norm(wrap_deg(euler(q_pred) - euler(q_ref)), axis=-1)
+    return np.linalg.norm(wrap_deg(euler_xyz_deg(q_pred) - euler_xyz_deg(q_ref)), axis=-1)
 
 
 def pose_mse(pred_pos, pred_q, ref_pos, ref_q) -> float:

@@ -1,0 +1,30 @@
+"""sources: per stage script, the posereg files it imports (transitively) with their md5, to data/sources/<script>.json.
+
+Every other stage depends on its own manifest, so a code change re-runs exactly the stages that
+import a changed file (posereg.sources).
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+from posereg.sources import manifest
+from posereg.stage import atomic_dir, run_stage
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--root", default=".", help="the repository: stages/*.py and src/posereg")
+    ap.add_argument("--out", default="data/sources")
+    args = ap.parse_args()
+    root = Path(args.root).resolve()
+    scripts = sorted((root / "stages").glob("*.py"))
+    with atomic_dir(args.out) as tmp:
+        for script in scripts:
+            entry = manifest(script, root)
+            (tmp / f"{script.stem}.json").write_text(json.dumps(entry, indent=2, sort_keys=True) + "\n")
+    print(f"sources: {len(scripts)} stage scripts -> {args.out}")
+
+
+if __name__ == "__main__":
+    run_stage(main)
