@@ -69,7 +69,7 @@ train:
   decay_steps: 1000
   step_epochs: 10
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
-  epochs: 30               # PoseNet rows: at 12 (60 steps) posenet_bn_nodropout fitted its own training images only to 0.11 m; 36 gave 0.061 m on the test split (README)
+  epochs: 28               # PoseNet rows: at 12 (60 steps) posenet_bn_nodropout fitted even its training images only to 0.11 m (README)
   batch_size: 32
   image_size: 64           # network input, square
   random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop

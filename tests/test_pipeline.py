@@ -57,6 +57,22 @@ def test_repro_is_then_up_to_date(repo):
     assert "Running stage" not in again, again
 
 
+def test_a_code_edit_reruns_exactly_the_stages_importing_it(repo):
+    """The sources stage's manifests: an edit of one module re-runs the stages whose scripts import it."""
+    edited = "src/posereg/baselines/retrieval.py"
+    with open(repo / edited, "a") as f:
+        f.write("\n# an edit that changes no behaviour\n")
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "edit"], repo)
+    manifests = {p.stem: json.loads(p.read_text()) for p in (repo / "data/sources").glob("*.json")}
+    importers = {name for name, m in manifests.items() if edited in m["files"]}
+    assert importers and "train" not in importers and "capture" not in importers, importers
+    out = run(["dvc", "repro"], repo).stdout
+    ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
+    spec = yaml.safe_load((repo / "dvc.yaml").read_text())["stages"]
+    expected = {"sources"} | {name for name in importers if name in spec}
+    assert ran == expected, (sorted(ran), sorted(expected))
+
+
 def test_dag_shows_the_pipeline(repo):
     dag = run(["dvc", "dag", "--mermaid"], repo).stdout
     for stage in ("capture", "crop_resize", "sfm", "standardize", "split", "train@posenet-0", "train@posenet_bn-0",
