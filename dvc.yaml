@@ -60,6 +60,17 @@ stages:
     outs:
       - data/split
 
+  scoring:                 # the evaluate thresholds in the data's units; every scoring stage reads this file, not params
+    cmd: python stages/scoring.py --stats data/standardized/stats.json --split-info data/split/split.json --out data/scoring.json
+    deps:
+      - data/sources/scoring.json
+      - data/standardized/stats.json
+      - data/split/split.json
+    params:
+      - evaluate
+    outs:
+      - data/scoring.json
+
   variants:                # every variant's resolved settings; each train depends on its own file only
     cmd: python stages/variants.py --out data/variants
     deps:
@@ -98,17 +109,16 @@ stages:
       seed: ${seeds}
     cmd: >-
       python stages/evaluate.py --variant ${item.variant} --seed ${item.seed}
-      --model models/${item.variant}/seed${item.seed}/model.pt --out results/${item.variant}/seed${item.seed}
+      --model models/${item.variant}/seed${item.seed}/model.pt --scoring data/scoring.json
+      --out results/${item.variant}/seed${item.seed}
     deps:
       - data/sources/evaluate.json
       - models/${item.variant}/seed${item.seed}/model.pt
       - data/split/test.csv
-      - data/split/split.json
+      - data/scoring.json
       - data/frames/manifest.json
       - data/standardized/stats.json
       - data/raw/capture.json
-    params:
-      - evaluate
     outs:
       - results/${item.variant}/seed${item.seed}/predictions.csv
       - results/${item.variant}/seed${item.seed}/depth
@@ -118,16 +128,14 @@ stages:
   mean:
     cmd: >-
       python stages/mean.py --train data/split/train.csv --test data/split/test.csv
-      --stats data/standardized/stats.json --capture data/raw/capture.json --out results/mean
+      --stats data/standardized/stats.json --capture data/raw/capture.json --scoring data/scoring.json --out results/mean
     deps:
       - data/sources/mean.json
       - data/split/train.csv
       - data/split/test.csv
-      - data/split/split.json
+      - data/scoring.json
       - data/standardized/stats.json
       - data/raw/capture.json
-    params:
-      - evaluate
     outs:
       - results/mean/predictions.csv
     metrics:
@@ -137,20 +145,19 @@ stages:
     cmd: >-
       python stages/localize.py --frames data/frames --labels data/labels
       --train data/split/train.csv --test data/split/test.csv --stats data/standardized/stats.json
-      --capture data/raw/capture.json --out results/localize
+      --capture data/raw/capture.json --scoring data/scoring.json --out results/localize
     deps:
       - data/sources/localize.json
       - data/frames/manifest.json
       - data/labels
       - data/split/train.csv
       - data/split/test.csv
-      - data/split/split.json
+      - data/scoring.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
       - localize
       - sfm
-      - evaluate
     outs:
       - results/localize/predictions.csv
     metrics:
@@ -159,18 +166,18 @@ stages:
   retrieve:
     cmd: >-
       python stages/retrieve.py --frames data/frames --train data/split/train.csv --test data/split/test.csv
-      --stats data/standardized/stats.json --capture data/raw/capture.json --out results/retrieve
+      --stats data/standardized/stats.json --capture data/raw/capture.json --scoring data/scoring.json
+      --out results/retrieve
     deps:
       - data/sources/retrieve.json
       - data/frames/manifest.json
       - data/split/train.csv
       - data/split/test.csv
-      - data/split/split.json
+      - data/scoring.json
       - data/standardized/stats.json
       - data/raw/capture.json
     params:
       - retrieve
-      - evaluate
     outs:
       - results/retrieve/predictions.csv
     metrics:

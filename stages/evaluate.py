@@ -6,8 +6,8 @@ from pathlib import Path
 from posereg import io
 from posereg.data import centre_crop, load_depths
 from posereg.inference import load_checkpoint, load_size, model_images, predict_depth, predict_standardized, to_real_units
-from posereg.metrics import depth_metrics, predictions_table, read_thresholds, score, sphere_target
-from posereg.params import Section, load_params, run_dir
+from posereg.metrics import depth_metrics, predictions_table, read_resolved_thresholds, score, sphere_target
+from posereg.params import run_dir
 from posereg.poses import PoseStats
 from posereg.stage import atomic_dir, run_stage
 
@@ -18,18 +18,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--variant", required=True)
     ap.add_argument("--seed", type=int, default=0, help="the training seed, for the default paths")
-    ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--model", default=None, help="default models/<variant>/seed<seed>/model.pt")
     ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
+    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default=None, help="default results/<variant>/seed<seed>")
     args = ap.parse_args()
     stats = PoseStats.from_dict(io.read_json(args.stats))
-    thresholds = read_thresholds(Section.of(load_params(args.params), "evaluate"), stats.units,
-                                 io.read_json(args.split_info).get("extent"))
+    thresholds = read_resolved_thresholds(args.scoring)
     model, ckpt = load_checkpoint(args.model or run_dir("models", args.variant, args.seed) / "model.pt", args.variant)
     test = io.read_table(args.test, ["image", "sequence", *io.POSE_COLUMNS])
     names = test["image"].tolist()

@@ -8,7 +8,7 @@ import numpy as np
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.baselines.localization import NOT_APPLICABLE, read_settings, run_localize
-from posereg.metrics import read_thresholds, sphere_target
+from posereg.metrics import read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.sfm import read_feature_settings
 from posereg.stage import atomic_dir, run_stage
@@ -21,7 +21,7 @@ def main() -> None:
     ap.add_argument("--labels", default="data/labels", help="the sfm stage's output: its database.db, where SfM ran")
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
+    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/localize")
@@ -30,8 +30,7 @@ def main() -> None:
     options = read_settings(Section.of(params, "localize"))
     features = read_feature_settings(Section.of(params, "sfm"))
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units,
-                                 io.read_json(args.split_info).get("extent"))
+    thresholds = read_resolved_thresholds(args.scoring)
     target = sphere_target(io.read_json(args.capture))
     frames, database = Path(args.frames), Path(args.labels) / "database.db"
     if not (frames / "camera.json").exists():

@@ -7,24 +7,21 @@ import numpy as np
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.chance import mean_pose
-from posereg.metrics import read_thresholds, sphere_target
-from posereg.params import Section, load_params
+from posereg.metrics import read_resolved_thresholds, sphere_target
 from posereg.stage import atomic_dir, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
+    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/mean")
     args = ap.parse_args()
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_thresholds(Section.of(load_params(args.params), "evaluate"), split.units,
-                                 io.read_json(args.split_info).get("extent"))
+    thresholds = read_resolved_thresholds(args.scoring)
     centre, quat = mean_pose(split.train_centres, split.train_quats)
     n = len(split.test_names)
     table, metrics = score(split, np.tile(centre, (n, 1)), np.tile(quat, (n, 1)), thresholds,

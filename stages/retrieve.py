@@ -6,7 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.baselines.retrieval import read_settings, run_retrieve
-from posereg.metrics import read_thresholds, sphere_target
+from posereg.metrics import read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
 
@@ -17,7 +17,7 @@ def main() -> None:
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--train", default="data/split/train.csv")
     ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
+    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
     ap.add_argument("--out", default="results/retrieve")
@@ -26,8 +26,7 @@ def main() -> None:
     cfg = Section.of(params, "retrieve")
     options = read_settings(cfg)
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_thresholds(Section.of(params, "evaluate"), split.units,
-                                 io.read_json(args.split_info).get("extent"))
+    thresholds = read_resolved_thresholds(args.scoring)
     found = run_retrieve(Path(args.frames) / "frames", split, **options)
     table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)))
     with atomic_dir(args.out) as tmp:

@@ -55,6 +55,9 @@ CASES = {
     "a file where the output's folder should be": ("capture.py", ["--out", "out/raw"], {},
                                                    lambda w: (w / "out").write_text("not a folder"),
                                                    r"out/raw: cannot write this output \(.*\); expected a writable folder"),
+    # scoring
+    "a negative threshold": ("scoring.py", ["--out", "data/scoring2.json"], {"evaluate.thresholds.m": [[-1, 2]]}, write_split,
+                             r"evaluate.thresholds.m"),
     # crop_resize
     "crop box outside the image": ("crop_resize.py", ["--out", "data/f2"], {"crop.mode": "box", "crop.box": [100, 0, 100, 50]},
                                    None, r"crop.box: expected a box inside the 160x120 image"),
@@ -145,6 +148,8 @@ def test_model_of_another_variant_is_refused(work, capsys, tmp_path):
     write_split(work)
     params = tiny_params()
     code, err = run_stage(work, "train.py", ["--variant", "other", "--out", "models/other", "--live", "dvclive/other"], params, capsys)
+    assert code == 0, err
+    code, err = run_stage(work, "scoring.py", [], params, capsys)
     assert code == 0, err
     code, err = run_stage(work, "evaluate.py", ["--variant", "posenet", "--model", "models/other/model.pt", "--out", "results/p"],
                           params, capsys)

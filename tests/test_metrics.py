@@ -196,3 +196,15 @@ def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
     assert "within_1m_euler" not in m  # a bound on position only has no angle to swap
     assert shown_within(thresholds, "euler") == ["within_10deg_euler", "within_1m"]
     assert shown_within(thresholds) == ["within_10deg", "within_1m"]
+
+
+def test_resolved_thresholds_round_trip_through_the_scoring_file(tmp_path):
+    from posereg import io
+    from posereg.metrics import read_resolved_thresholds, read_thresholds, resolve_thresholds
+    from posereg.params import Section
+
+    cfg = Section({"thresholds": {"m": [[0.25, 2], [None, 10]]}, "relative": [[0.05, None]]}, "evaluate")
+    io.write_json(resolve_thresholds(cfg, "m", 4.0), tmp_path / "scoring.json")
+    got = read_resolved_thresholds(tmp_path / "scoring.json")
+    assert got == read_thresholds(cfg, "m", 4.0)
+    assert got == [(0.25, 2, "within_0.25m_2deg"), (None, 10, "within_10deg"), (0.2, None, "within_5pct_extent")]

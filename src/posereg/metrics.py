@@ -182,6 +182,22 @@ def read_thresholds(cfg, unit: str, extent: float | None = None) -> list[tuple[f
     return out
 
 
+def resolve_thresholds(cfg, unit: str, extent: float | None) -> dict:
+    """The ``evaluate`` thresholds in the data's units, as the scoring stage writes them to data/scoring.json.
+
+    Every stage that scores (evaluate, mean, localize, retrieve) reads that one file
+    (:func:`read_resolved_thresholds`) instead of params.yaml, so they apply the same bounds and a
+    no-op ``dvc repro`` does not parse params.yaml once per evaluate stage.
+    """
+    return {"units": unit, "extent": extent,
+            "thresholds": [[p, a, name] for p, a, name in read_thresholds(cfg, unit, extent)]}
+
+
+def read_resolved_thresholds(path) -> list[tuple[float | None, float | None, str]]:
+    """The (position, angle, metric name) triples of data/scoring.json (:func:`resolve_thresholds`)."""
+    return [(p, a, name) for p, a, name in io.read_json(path)["thresholds"]]
+
+
 AXES = ("x", "y", "z", "yaw")
 
 
