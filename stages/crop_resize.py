@@ -4,9 +4,9 @@ The md5 of every file written goes to manifest.json, the one file later stages d
 """
 
 import argparse
-import json
 from pathlib import Path
 
+from posereg import io
 from posereg.images import crop_resize_folder
 from posereg.params import Section, load_params
 from posereg.sources import MANIFEST, folder_manifest
@@ -22,7 +22,7 @@ def main() -> None:
     params = load_params(args.params)
     with atomic_dir(args.out) as tmp:
         info = crop_resize_folder(Path(args.raw), tmp, Section.of(params, "crop"), Section.of(params, "image"))
-        (tmp / MANIFEST).write_text(json.dumps(folder_manifest(tmp), indent=2, sort_keys=True) + "\n")
+        io.write_json(folder_manifest(tmp), tmp / MANIFEST)
     print(f"crop_resize: crop box {info['crop_box']} -> {info['size'][0]}x{info['size'][1]}")
 
 

@@ -22,6 +22,7 @@ def main() -> None:
     with atomic_dir(args.out) as tmp:
         for script in scripts:
             entry = manifest(script, root)
+            # json, not posereg.io: this stage runs before every other and need not import pandas
             (tmp / f"{script.stem}.json").write_text(json.dumps(entry, indent=2, sort_keys=True) + "\n")
     print(f"sources: {len(scripts)} stage scripts -> {args.out}")
 
