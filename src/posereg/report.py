@@ -392,9 +392,7 @@ def lineage(root: Path, params: dict, methods: list[Method]) -> str:
         for stage, entry in sorted((lock.get("stages") or {}).items()):
             if current and stage not in current:  # a variant or seed removed from params since: not this run
                 continue
-            for dep in entry.get("deps", []):
-                if not dep["path"].startswith(("stages/", "src/")):
-                    rows.append([stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"])
+            rows += [[stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"] for dep in entry.get("deps", [])]
         lines.append(markdown_table(["stage", "input", "md5"], rows))
         lines += ["", "Settings behind each method's numbers (a variant's resolved settings, "
                   "`data/variants/<variant>.json`, which its train stages depend on; a baseline's params in "
