@@ -103,27 +103,25 @@ stages:
     metrics:
       - dvclive/${item.variant}/seed${item.seed}/metrics.json
 
-  evaluate:
-    matrix:                # every variant x every training seed: evaluate@<variant>-<seed>
-      variant: ${models}
-      seed: ${seeds}
+  evaluate:                # every variant x every training seed in one process: the start-up (torch) paid once
     cmd: >-
-      python stages/evaluate.py --variant ${item.variant} --seed ${item.seed}
-      --model models/${item.variant}/seed${item.seed}/model.pt --scoring data/scoring.json
-      --out results/${item.variant}/seed${item.seed}
+      python stages/evaluate.py --models models --scoring data/scoring.json
+      --out results/variants --summary results/variants.json
     deps:
       - data/sources/evaluate.json
-      - models/${item.variant}/seed${item.seed}/model.pt
+      - models
       - data/split/test.csv
       - data/scoring.json
       - data/frames/manifest.json
       - data/standardized/stats.json
       - data/raw/capture.json
+    params:
+      - models
+      - seeds
     outs:
-      - results/${item.variant}/seed${item.seed}/predictions.csv
-      - results/${item.variant}/seed${item.seed}/depth
+      - results/variants
     metrics:
-      - results/${item.variant}/seed${item.seed}/metrics.json
+      - results/variants.json   # {variant: {seed<s>: metrics}}: the columns of dvc exp show
 
   mean:
     cmd: >-

@@ -1,55 +1,45 @@
-"""evaluate@<variant>-<seed>: predict the test split, de-standardise, write predictions and metrics."""
+"""evaluate: every variant x training seed predicts the test split, de-standardised and scored."""
 
 import argparse
-from pathlib import Path
 
 from posereg import io
-from posereg.data import centre_crop, load_depths
-from posereg.inference import load_checkpoint, load_size, model_images, predict_depth, predict_standardized, to_real_units
-from posereg.metrics import depth_metrics, predictions_table, read_resolved_thresholds, score, sphere_target
-from posereg.params import run_dir
+from posereg.evaluation import TestSplit, evaluate_run, write_run
+from posereg.metrics import read_resolved_thresholds, sphere_target
+from posereg.params import Section, load_params, read_seeds, run_dir
 from posereg.poses import PoseStats
-from posereg.stage import atomic_dir, run_stage
-
-DEPTH_EXAMPLES = 3
+from posereg.stage import atomic_dir, atomic_file, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--variant", required=True)
-    ap.add_argument("--seed", type=int, default=0, help="the training seed, for the default paths")
-    ap.add_argument("--model", default=None, help="default models/<variant>/seed<seed>/model.pt")
+    ap.add_argument("--params", default="params.yaml", help="its models (the variants) and seeds")
+    ap.add_argument("--models", default="models", help="models/<variant>/seed<s>/model.pt (the train stages)")
     ap.add_argument("--test", default="data/split/test.csv")
     ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
     ap.add_argument("--frames", default="data/frames")
     ap.add_argument("--stats", default="data/standardized/stats.json")
     ap.add_argument("--capture", default="data/raw/capture.json")
-    ap.add_argument("--out", default=None, help="default results/<variant>/seed<seed>")
+    ap.add_argument("--out", default="results/variants", help="<out>/<variant>/seed<s>/")
+    ap.add_argument("--summary", default="results/variants.json",
+                    help="every run's metrics in one file, {variant: {seed<s>: metrics}} (the DVC metrics file)")
     args = ap.parse_args()
+    params = load_params(args.params)
+    variants, seeds = list(Section.of(params, "models").data), read_seeds(params)
     stats = PoseStats.from_dict(io.read_json(args.stats))
-    thresholds = read_resolved_thresholds(args.scoring)
-    model, ckpt = load_checkpoint(args.model or run_dir("models", args.variant, args.seed) / "model.pt", args.variant)
-    test = io.read_table(args.test, ["image", "sequence", *io.POSE_COLUMNS])
-    names = test["image"].tolist()
-    frames = Path(args.frames)
-    images = model_images(ckpt, [io.resolve_inside(frames / "frames", n) for n in names])
-    pred_pos, pred_q = to_real_units(predict_standardized(model, images, test["sequence"].to_numpy()), stats)
-    ref_pos = stats.destandardize(test[io.POSITION].to_numpy())
-    table = predictions_table(names, pred_pos, pred_q, ref_pos, test[io.QUATERNION].to_numpy())
-    metrics = score(table, thresholds, stats.units, sphere_target(io.read_json(args.capture)))
-    with atomic_dir(args.out or run_dir("results", args.variant, args.seed)) as tmp:
-        (tmp / "depth").mkdir()  # predicted depth examples; stays empty for pose-only models
-        if getattr(model, "predicts_depth", False) and (frames / "depth").is_dir():
-            max_mm = ckpt["train"]["depth_max_mm"]
-            pred = predict_depth(model, images, max_mm)
-            ref = load_depths(frames / "depth", names, load_size(ckpt), max_mm)
-            ref = centre_crop(ref, ckpt["image_size"]).numpy()[:, 0] * max_mm
-            metrics.update(depth_metrics(pred, ref))
-            for name, d in list(zip(names, pred))[:DEPTH_EXAMPLES]:
-                io.write_depth(d, tmp / "depth" / name)
-        io.write_results(tmp, table, metrics)
-    print(f"evaluate@{args.variant}-{args.seed}: median {metrics['position_error_median']:.3f} {stats.units}, "
-          f"{metrics['rotation_error_deg_median']:.2f} deg over {metrics['count']} test images")
+    split = TestSplit.read(args.test, args.frames, stats, read_resolved_thresholds(args.scoring),
+                           sphere_target(io.read_json(args.capture)))
+    summary = {}
+    with atomic_dir(args.out) as tmp:
+        for variant in variants:
+            for seed in seeds:
+                result = evaluate_run(run_dir(args.models, variant, seed) / "model.pt", variant, split)
+                write_run(result, run_dir(tmp, variant, seed))
+                summary.setdefault(variant, {})[f"seed{seed}"] = result.metrics
+                m = result.metrics
+                print(f"evaluate {variant} seed {seed}: median {m['position_error_median']:.3f} {stats.units}, "
+                      f"{m['rotation_error_deg_median']:.2f} deg over {m['count']} test images")
+        with atomic_file(args.summary) as f:
+            io.write_json(summary, f)
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ def feature_images(cfg: Section, variants: list[str], seed: int, models_dir: Pat
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--results", default="results", help="results/<variant>/seed<s>/ and results/<baseline>/")
+    ap.add_argument("--results", default="results", help="results/variants/<variant>/seed<s>/ and results/<baseline>/")
     ap.add_argument("--live", default="dvclive", help="dvclive/<variant>/seed<s>/ (training curves)")
     ap.add_argument("--models", default="models", help="models/<variant>/seed<s>/model.pt (feature visualisations)")
     ap.add_argument("--capture", default="data/raw/capture.json")

@@ -151,10 +151,11 @@ def test_model_of_another_variant_is_refused(work, capsys, tmp_path):
     assert code == 0, err
     code, err = run_stage(work, "scoring.py", [], params, capsys)
     assert code == 0, err
-    code, err = run_stage(work, "evaluate.py", ["--variant", "posenet", "--model", "models/other/model.pt", "--out", "results/p"],
-                          params, capsys)
+    (work / "models/posenet/seed0").mkdir(parents=True)  # other's weights where posenet's belong
+    os.replace(work / "models/other/model.pt", work / "models/posenet/seed0/model.pt")
+    code, err = run_stage(work, "evaluate.py", [], params, capsys)
     assert code == 2 and "holds variant 'other', expected 'posenet'" in err, err
-    assert not (work / "results/p").exists()
+    assert not (work / "results/variants").exists() and not (work / "results/variants.json").exists()
     (work / "junk.pt").write_bytes(b"not a model")
     from posereg.__main__ import main
 

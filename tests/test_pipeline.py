@@ -41,7 +41,7 @@ def test_repro_writes_real_outputs(repo):
     assert split["extent"] > 0 and 0 < split["nearest_train_position_median"] < split["extent"]
     params = yaml.safe_load((repo / "params.yaml").read_text())
     for variant in params["models"]:
-        metrics = json.loads((repo / "results" / variant / "seed0" / "metrics.json").read_text())
+        metrics = json.loads((repo / "results/variants" / variant / "seed0" / "metrics.json").read_text())
         assert metrics["count"] == json.loads((repo / "data/split/split.json").read_text())["test"]
         assert math.isfinite(metrics["position_error_median"]) and math.isfinite(metrics["rotation_error_deg_median"])
         ckpt = __import__("torch").load(repo / "models" / variant / "seed0" / "model.pt", weights_only=True)
@@ -76,14 +76,14 @@ def test_a_code_edit_reruns_exactly_the_stages_importing_it(repo):
 def test_dag_shows_the_pipeline(repo):
     dag = run(["dvc", "dag", "--mermaid"], repo).stdout
     for stage in ("capture", "crop_resize", "sfm", "standardize", "split", "train@posenet-0", "train@posenet_bn-0",
-                  "evaluate@posenet-0", "localize", "retrieve", "report"):
+                  "evaluate", "localize", "retrieve", "report"):
         assert stage in dag, stage
 
 
 def test_predict_reproduces_a_row_of_predictions_csv(repo):
     import pandas as pd
 
-    row = pd.read_csv(repo / "results/posenet_bn/seed0/predictions.csv").iloc[0]
+    row = pd.read_csv(repo / "results/variants/posenet_bn/seed0/predictions.csv").iloc[0]
     out = run([sys.executable, "-m", "posereg", "predict", "--model", "models/posenet_bn/seed0/model.pt",
                f"data/frames/frames/{row['image']}"], repo).stdout
     pred = pd.read_csv(__import__("io").StringIO(out)).iloc[0]
@@ -94,19 +94,18 @@ def test_predict_reproduces_a_row_of_predictions_csv(repo):
 def test_localize_beats_every_regressor(repo):
     loc = json.loads((repo / "results/localize/metrics.json").read_text())
     for variant in yaml.safe_load((repo / "params.yaml").read_text())["models"]:
-        reg = json.loads((repo / "results" / variant / "seed0" / "metrics.json").read_text())
+        reg = json.loads((repo / "results/variants" / variant / "seed0" / "metrics.json").read_text())
         assert loc["position_error_median"] < 0.2 * reg["position_error_median"], variant
 
 
 def test_repro_force_is_byte_identical(repo):
     """Run late: SfM, two variants and both feature baselines re-run from scratch give the first run's bytes."""
-    folders = [repo / "results" / v / "seed0" for v in ("posenet_bn", "spaceynet_v1")]
+    folders = [repo / "results/variants" / v / "seed0" for v in ("posenet_bn", "spaceynet_v1")]
     folders += [repo / "results" / v for v in ("localize", "retrieve")]
     files = [f / name for f in folders for name in ("metrics.json", "predictions.csv")]
     files += [repo / "data/labels/poses.csv", repo / "models/posenet_bn/seed0/model.pt"]
     before = {p: p.read_bytes() for p in files}
-    stages = ["sfm", *[f"{s}@{v}-0" for v in ("posenet_bn", "spaceynet_v1") for s in ("train", "evaluate")],
-              "localize", "retrieve"]
+    stages = ["sfm", *[f"train@{v}-0" for v in ("posenet_bn", "spaceynet_v1")], "evaluate", "localize", "retrieve"]
     run(["dvc", "repro", "--force", "--single-item", *stages], repo)
     for p in files:
         assert p.read_bytes() == before[p], f"{p.relative_to(repo)} changed between two dvc repro --force"
@@ -122,7 +121,7 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    expected = {f"{s}@{v}-0" for v in params["models"] if "loss" not in params["models"][v] for s in ("train", "evaluate")}
+    expected = {f"train@{v}-0" for v in params["models"] if "loss" not in params["models"][v]} | {"evaluate"}
     assert expected <= ran and ran <= expected | {"variants", "report"}, sorted(ran)
     assert "train@posenet_bn_l1-0" not in ran  # it sets its own loss: the top-level one is not its
     # the declared plots render, for the workspace and against the experiment
@@ -134,14 +133,14 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     revs = {r for plots in diff["data"].values() for p in plots for r in p.get("revisions", [])}
     assert {"workspace", exp} <= revs, revs
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
-    assert "results/posenet_bn/seed0/metrics.json:position_error_median" in show.splitlines()[0]
+    assert "posenet_bn.seed0.position_error_median" in show.splitlines()[0].split(",")  # results/variants.json
     assert len([line for line in show.splitlines()[1:] if line.strip()]) >= 2, show
 
 
 def method_metrics(repo: Path, name: str) -> dict:
-    """A method's metrics.json: a variant's first seed (results/<v>/seed0/), a baseline's own folder."""
-    folder = repo / "results" / name
-    return json.loads(((folder / "seed0") if (folder / "seed0").is_dir() else folder).joinpath("metrics.json").read_text())
+    """A method's metrics.json: a variant's first seed (results/variants/<v>/seed0/), a baseline's own folder."""
+    variant = repo / "results/variants" / name / "seed0"
+    return json.loads((variant if variant.is_dir() else repo / "results" / name).joinpath("metrics.json").read_text())
 
 
 def _table_after(text: str, marker: str) -> list[list[str]]:
@@ -196,11 +195,10 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "repro"], repo).stdout
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
-    assert ran == {f"{s}@{v}-{k}" for s in ("train", "evaluate") for v in params["models"] for k in (1, 2)} | {
-        "variants", "report"}
+    assert ran == {f"train@{v}-{k}" for v in params["models"] for k in (1, 2)} | {"variants", "evaluate", "report"}
     summary = json.loads((repo / "reports/metrics.json").read_text())
     for variant in params["models"]:
-        per_seed = [json.loads((repo / f"results/{variant}/seed{k}/metrics.json").read_text()) for k in (0, 1, 2)]
+        per_seed = [json.loads((repo / f"results/variants/{variant}/seed{k}/metrics.json").read_text()) for k in (0, 1, 2)]
         got = summary[variant]
         assert got["seeds"] == 3
         medians = [m["position_error_median"] for m in per_seed]

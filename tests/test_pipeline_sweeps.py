@@ -33,7 +33,7 @@ def test_a_sweep_that_leaves_part_of_the_pose_still_runs_end_to_end(sweep):
     preset, repo = sweep
     split = json.loads((repo / "data/split/split.json").read_text())
     chance = json.loads((repo / "results/mean/metrics.json").read_text())
-    model = json.loads((repo / "results/posenet_bn/seed0/metrics.json").read_text())
+    model = json.loads((repo / "results/variants/posenet_bn/seed0/metrics.json").read_text())
     assert model["count"] == split["test"] == chance["count"] and model["failed"] == 0
     report = (repo / "reports/report.md").read_text()
     if preset == "forearm_fan":  # rotation-only: every position axis constant, centred and not judged

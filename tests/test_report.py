@@ -90,7 +90,7 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
     for name, level in (("good", 0.2), ("bad", 0.6)):
         for s in seeds:
             pos = level * (1 + 0.1 * s) * rng.uniform(0.5, 1.5, 30)
-            medians.setdefault(name, []).append(write_run(tmp_path / "results" / name / f"seed{s}", pos,
+            medians.setdefault(name, []).append(write_run(tmp_path / "results/variants" / name / f"seed{s}", pos,
                                                           rng.uniform(1, 9, 30))["position_error_median"])
     write_run(tmp_path / "results" / "mean", rng.uniform(1, 2, 30), rng.uniform(20, 40, 30))
     methods = load_methods(tmp_path / "results", {"good": "posenet", "bad": "posecap"}, ["mean"], tmp_path / "dvclive",
@@ -117,7 +117,7 @@ def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
     from posereg.report import load_methods, not_applicable
 
     rng = np.random.default_rng(0)
-    write_run(tmp_path / "results/v/seed0", rng.uniform(0, 1, 8), rng.uniform(0, 9, 8))
+    write_run(tmp_path / "results/variants/v/seed0", rng.uniform(0, 1, 8), rng.uniform(0, 9, 8))
     write_run(tmp_path / "results/mean", rng.uniform(1, 2, 8), rng.uniform(20, 40, 8))
     metrics = write_run(tmp_path / "results/localize", np.full(8, np.inf), np.full(8, np.inf))
     io.write_json({**metrics, "applicable": False, "note": "no pinhole camera"}, tmp_path / "results/localize/metrics.json")
@@ -136,8 +136,8 @@ def test_seeds_of_one_variant_must_share_the_test_images(tmp_path):
     from posereg.errors import PoseregError
     from posereg.report import load_methods
 
-    write_run(tmp_path / "results/v/seed0", np.ones(5), np.ones(5))
-    write_run(tmp_path / "results/v/seed1", np.ones(6), np.ones(6))
+    write_run(tmp_path / "results/variants/v/seed0", np.ones(5), np.ones(5))
+    write_run(tmp_path / "results/variants/v/seed1", np.ones(6), np.ones(6))
     with pytest.raises(PoseregError, match="seed1/predictions.csv: not the test images"):
         load_methods(tmp_path / "results", {"v": "posenet"}, [], tmp_path / "dvclive", [0, 1], [])
 
@@ -150,9 +150,9 @@ def test_the_dag_expands_every_variant_and_seed():
     root = Path(__file__).resolve().parents[1]
     dag = mermaid_dag(root, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]})
     ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in dag.splitlines() if "[" in line}
-    assert {"train@posenet-0", "train@posenet-4", "evaluate@posecap-4", "report"} <= set(ids)
-    assert f"{ids['train@posecap-4']} --> {ids['evaluate@posecap-4']}" in dag
-    assert f"{ids['train@posecap-4']} --> {ids['evaluate@posecap-0']}" not in dag
+    assert {"train@posenet-0", "train@posenet-4", "train@posecap-4", "evaluate", "report"} <= set(ids)
+    assert f"{ids['train@posecap-4']} --> {ids['evaluate']}" in dag and f"{ids['evaluate']} --> {ids['report']}" in dag
+    assert f"{ids['train@posecap-4']} --> {ids['train@posecap-0']}" not in dag
 
 
 @pytest.mark.parametrize("seeds", [None, [], [0, 0], [-1], ["0"], 3, [True]])

@@ -111,5 +111,5 @@ def read_seeds(params: dict) -> list[int]:
 
 
 def run_dir(root: str | Path, variant: str, seed: int) -> Path:
-    """Where one training run of a variant lives under models/, dvclive/ and results/: <root>/<variant>/seed<seed>."""
+    """Where one training run of a variant lives under models/, dvclive/ and results/variants/: <root>/<variant>/seed<seed>."""
     return Path(root) / variant / f"seed{seed}"

@@ -105,10 +105,11 @@ def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> 
 
 def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
                  seeds: list[int], thresholds: list) -> list[Method]:
-    """Each variant (name -> arch) from results/<variant>/seed<s>/ for every seed, then each baseline."""
+    """Each variant (name -> arch) from results/variants/<variant>/seed<s>/ for every seed, then each baseline
+    from results/<baseline>/."""
     methods = []
     for name, arch in variants.items():
-        folders = [run_dir(results_dir, name, s) for s in seeds]
+        folders = [run_dir(results_dir / "variants", name, s) for s in seeds]
         runs = [_read_run(f) for f in folders]
         tables = _paired_runs(name, folders, [t for _, t in runs])
         metrics = runs[0][0]
