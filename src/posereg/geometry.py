@@ -80,7 +80,7 @@ def euler_xyz_deg(q: np.ndarray) -> np.ndarray:
     scipy's ``Rotation.as_euler("xyz")`` convention (tests/test_geometry.py compares); at gimbal lock
     (b = +-90 deg) the third angle is set to zero, as scipy does.
     """
-    R = quat_to_rotmat(normalize_quat(q)).reshape(-1, 3, 3)
+    R = quat_to_rotmat(q).reshape(-1, 3, 3)
     b = np.arcsin(np.clip(-R[:, 2, 0], -1.0, 1.0))
     locked = np.abs(R[:, 2, 0]) > 1.0 - 1e-12
     a = np.where(locked, np.arctan2(-R[:, 1, 2], R[:, 1, 1]), np.arctan2(R[:, 2, 1], R[:, 2, 2]))
