@@ -46,6 +46,7 @@ def main() -> None:
         return
     dest = Path(tempfile.mkdtemp()) / "fresh"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True)
+    env["PYTHONPATH"] = str(dest / "src")  # the clone's own library, not whatever this interpreter has installed
     start = time.perf_counter()
     stages, last = [], None
     proc = subprocess.Popen(["dvc", "repro"], cwd=dest, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
