@@ -64,10 +64,11 @@ train:
   optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0
-  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run) | time (lr / (1 + lr_decay * step), Keras' decay; seed 001)
+  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run) | time (lr / (1 + lr_decay * step), Keras' decay; seed 001) | piecewise (lr_steps)
   lr_decay: 0.96
   decay_steps: 1000
   step_epochs: 10
+  lr_steps: []             # piecewise: [[epochs, lr], ...] in turn, the last lr after them (seed 002 Table A.2: [[250, 0.001], [100, 0.0001], [100, 0.00005]])
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
   epochs: 28               # PoseNet rows: at 12 (60 steps) posenet_bn_nodropout fitted even its training images only to 0.11 m (README)
   batch_size: 32

@@ -36,6 +36,9 @@ def test_variant_overrides_and_top_level_loss():
         ({"train": {**PARAMS["train"], "optimizer": "adamw"}}, "models.a.optimizer: expected one of"),
         ({"loss": "huber"}, "models.a.loss: expected one of"),
         ({"train": {**PARAMS["train"], "patience": 3}}, "validation_fraction"),
+        ({"train": {**PARAMS["train"], "lr_schedule": "piecewise"}}, r"models.a.lr_steps: expected \[\[epochs, lr\]"),
+        ({"train": {**PARAMS["train"], "lr_steps": [[0, 0.1]]}}, r"models.a.lr_steps: expected a list of \[epochs >= 1"),
+        ({"train": {**PARAMS["train"], "lr_steps": [[10, -1]]}}, r"models.a.lr_steps: expected a list"),
     ],
 )
 def test_bad_settings_name_the_key(patch, message):
@@ -66,6 +69,8 @@ def test_schedules():
     warm = replace(cfg, lr_schedule="none", lr=0.2, warmup_steps=4)
     assert [learning_rate(warm, t, 0) for t in (0, 1, 3, 10)] == pytest.approx([0.05, 0.1, 0.2, 0.2])
     assert learning_rate(replace(cos, warmup_steps=4), 1, 0, 100) == pytest.approx(0.5 * 0.1 * (1 + np.cos(np.pi / 100)))
+    piece = replace(cos, lr_schedule="piecewise", lr_steps=[[2, 0.1], [3, 0.01], [1, 0.001]])
+    assert [learning_rate(piece, 0, e) for e in (0, 1, 2, 4, 5, 9)] == pytest.approx([0.1, 0.1, 0.01, 0.01, 0.001, 0.001])
 
 
 def tiny_data(n=12, seed=0) -> TrainData:

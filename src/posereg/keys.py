@@ -14,7 +14,7 @@ from difflib import get_close_matches
 from posereg.errors import PoseregError
 
 TRAIN = frozenset({
-    "loss", "beta", "optimizer", "lr", "weight_decay", "lr_schedule", "lr_decay", "decay_steps", "step_epochs",
+    "loss", "beta", "optimizer", "lr", "weight_decay", "lr_schedule", "lr_decay", "decay_steps", "step_epochs", "lr_steps",
     "warmup_steps", "epochs", "batch_size", "image_size", "random_crop", "validation_fraction", "patience",
     "depth_weight", "depth_max_mm", "device", "precision", "threads", "cudnn_benchmark", "resume_every_s",
 })

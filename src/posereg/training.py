@@ -39,7 +39,7 @@ from posereg.stage import atomic_file
 log = logging.getLogger("posereg.training")
 
 OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
-SCHEDULES = ("none", "exponential", "step", "cosine", "time")
+SCHEDULES = ("none", "exponential", "step", "cosine", "time", "piecewise")
 DEVICES = ("auto", "cpu", "cuda")
 PRECISIONS = ("auto", "fp32", "bf16", "fp16")
 
@@ -55,6 +55,7 @@ class TrainConfig:
     lr_decay: float
     decay_steps: int
     step_epochs: int
+    lr_steps: list  # piecewise: [[epochs, lr], ...] in order
     warmup_steps: int
     epochs: int
     batch_size: int
@@ -96,6 +97,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         lr_decay=merged.number("lr_decay", min=0.0, max=1.0),
         decay_steps=merged.integer("decay_steps", min=1),
         step_epochs=merged.integer("step_epochs", min=1),
+        lr_steps=read_lr_steps(merged),
         warmup_steps=merged.integer("warmup_steps", min=0),
         epochs=merged.integer("epochs", min=1),
         batch_size=merged.integer("batch_size", min=1),
@@ -111,6 +113,8 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         cudnn_benchmark=merged.boolean("cudnn_benchmark"),
         resume_every_s=merged.number("resume_every_s", min=0.0),
     )
+    if cfg.lr_schedule == "piecewise" and not cfg.lr_steps:
+        raise merged.fail("lr_steps", cfg.lr_steps, "[[epochs, lr], ...] for lr_schedule: piecewise")
     if cfg.patience and not cfg.validation_fraction:
         raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
     options = {k: v for k, v in variant.data.items() if k not in TRAIN_KEYS and k != "arch"}
@@ -119,6 +123,17 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "
                            f"expected {problem}")
     return arch, options, cfg
+
+
+def read_lr_steps(section: Section) -> list:
+    """``lr_steps``: [[epochs, lr], ...], each a whole number of epochs >= 1 and a learning rate > 0."""
+    steps = section.get("lr_steps")
+    ok = isinstance(steps, list) and all(
+        isinstance(s, list) and len(s) == 2 and isinstance(s[0], int) and not isinstance(s[0], bool) and s[0] >= 1
+        and isinstance(s[1], (int, float)) and not isinstance(s[1], bool) and s[1] > 0 for s in steps)
+    if not ok:
+        raise section.fail("lr_steps", steps, "a list of [epochs >= 1, lr > 0] pairs")
+    return [[int(e), float(lr)] for e, lr in steps]
 
 
 def variant_settings(arch: str, options: dict, cfg: TrainConfig) -> dict:
@@ -225,7 +240,8 @@ def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1)
 
     ``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every
     step_epochs; ``cosine``: half a cosine from lr to 0 over the run; ``time``: Keras' time-based
-    decay lr / (1 + k * t) per step, seed 001 §5.1.1 (its k = lr / epochs). A linear warm-up over the
+    decay lr / (1 + k * t) per step, seed 001 §5.1.1 (its k = lr / epochs); ``piecewise``: each
+    [epochs, lr] of lr_steps in turn, the last lr after them (seed 002 Table A.2; lr itself unused). A linear warm-up over the
     first ``warmup_steps`` multiplies any schedule: an unnormalised deep net (PoseNet with LRN)
     trained from scratch at full rate kills most of its ReLUs in the first steps.
     """
@@ -238,6 +254,13 @@ def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1)
         return warm * cfg.lr * 0.5 * (1 + math.cos(math.pi * min(step, total_steps) / max(total_steps, 1)))
     if cfg.lr_schedule == "time":
         return warm * cfg.lr / (1.0 + cfg.lr_decay * step)
+    if cfg.lr_schedule == "piecewise":
+        end = 0
+        for epochs, lr in cfg.lr_steps:
+            end += epochs
+            if epoch < end:
+                return warm * lr
+        return warm * cfg.lr_steps[-1][1]
     return warm * cfg.lr
 
 
