@@ -46,6 +46,8 @@ stages:
     deps:
       - data/sources/standardize.json
       - data/labels
+    params:
+      - standardize
     outs:
       - data/standardized
 

@@ -52,7 +52,8 @@ sfm:
   align_to_ground_truth: true
   seed: 0
 
-standardize: {}
+standardize:
+  method: zscore           # zscore (seed 001: per axis, positions) | none (seed 000: raw positions in the data's units)
 
 split:
   strategy: random         # random | blocks | given (the data set's own split; capture.keep_split)
@@ -61,6 +62,7 @@ split:
   seed: 0
 
 train:
+  target: quaternion       # the rotation regressed: quaternion (signed towards the training mean) | euler_xyz_deg (seed 000 §2.1; element-wise losses only)
   optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0

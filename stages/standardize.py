@@ -1,28 +1,31 @@
-"""standardize: z-score positions per axis (statistics saved), unit quaternions with qw >= 0."""
+"""standardize: z-score positions per axis (statistics saved; or leave them raw), unit quaternions with qw >= 0."""
 
 import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.poses import standardize_table
+from posereg.params import Section, load_params
+from posereg.poses import METHODS, standardize_table
 from posereg.stage import atomic_dir, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--labels", default="data/labels")
     ap.add_argument("--out", default="data/standardized")
     args = ap.parse_args()
+    method = Section.of(load_params(args.params), "standardize").choice("method", METHODS)
     labels = Path(args.labels)
     table = io.read_table(labels / "poses.csv", ["image", "sequence", "t", "registered", *io.POSE_COLUMNS])
     table["registered"] = table["registered"].astype(bool)
     io.check_poses(table, labels / "poses.csv", table["registered"])
     units = io.read_json(labels / "sfm.json")["units"]
-    out, stats = standardize_table(table, units)
+    out, stats = standardize_table(table, units, method)
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")
         io.write_json(stats.to_dict(), tmp / "stats.json")
-    print(f"standardize: {int(table['registered'].sum())} poses; zero-spread axes left unscaled: "
+    print(f"standardize ({method}): {int(table['registered'].sum())} poses; zero-spread axes left unscaled: "
           f"{stats.constant_axes or 'none'}")
 
 

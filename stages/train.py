@@ -52,7 +52,7 @@ def main() -> None:
                 live.summary[key] = value
         extra = {"in_channels": int(data.images.shape[1]), "image_size": cfg.image_size,
                  "load_size": cfg.image_size + cfg.random_crop, "stats": stats,
-                 "sequence_window": trainer.window, "pixels": PIXELS}
+                 "sequence_window": trainer.window, "pixels": PIXELS, "target": trainer.pose_target.to_dict()}
         torch.save(checkpoint(model, args.variant, arch, options, cfg, extra), tmp / "model.pt")
     resume.unlink(missing_ok=True)
     print(f"train@{args.variant}-{seed}: {arch} trained on {len(train)} images -> {out / 'model.pt'}")

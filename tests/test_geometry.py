@@ -120,3 +120,22 @@ def test_euler_xyz_matches_scipy_including_gimbal_lock():
         got = g.euler_xyz_deg(locked.as_quat()[None, [3, 0, 1, 2]])[0]
         np.testing.assert_allclose(got, expected, atol=1e-6)
         np.testing.assert_allclose(got, [40.0, b, 0.0], atol=1e-6)
+
+
+def test_quat_from_euler_xyz_matches_scipy_and_inverts_euler_xyz():
+    from scipy.spatial.transform import Rotation
+
+    angles = np.random.default_rng(5).uniform([-180, -89, -180], [180, 89, 180], size=(200, 3))
+    expected = Rotation.from_euler("xyz", angles, degrees=True).as_quat()[:, [3, 0, 1, 2]]
+    got = g.quat_from_euler_xyz_deg(angles)
+    assert np.all(got[:, 0] >= 0)
+    np.testing.assert_allclose(g.rotation_error_deg(got, expected), 0, atol=1e-5)
+    np.testing.assert_allclose(g.euler_xyz_deg(got), angles, atol=1e-8)
+    # hand case: 90 deg about z alone is (cos 45, 0, 0, sin 45)
+    np.testing.assert_allclose(g.quat_from_euler_xyz_deg(np.array([[0.0, 0.0, 90.0]]))[0],
+                               [2**-0.5, 0, 0, 2**-0.5], atol=1e-12)
+
+
+def test_wrap_deg_by_hand():
+    np.testing.assert_allclose(g.wrap_deg(np.array([190.0, -190.0, 179.0, 540.0])), [-170.0, 170.0, 179.0, -180.0])
+    np.testing.assert_allclose(g.wrap_deg(np.array([-179.0, 179.0]), 170.0), [181.0, 179.0])

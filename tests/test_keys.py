@@ -67,7 +67,9 @@ def _choices() -> dict[str, tuple]:
     from posereg.images import CROP_MODES, RESIZE_MODES
     from posereg.losses import LOSSES
     from posereg.metrics import ANGLE_ERRORS
+    from posereg.poses import METHODS
     from posereg.sfm import LABELS, MATCHING
+    from posereg.targets import TARGETS
     from posereg.training import DEVICES, OPTIMIZERS, PRECISIONS, SCHEDULES
 
     return {"loss": LOSSES, "capture.source": SOURCES, "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
@@ -75,7 +77,7 @@ def _choices() -> dict[str, tuple]:
             "image.resize": RESIZE_MODES, "sfm.labels": LABELS, "sfm.matching": MATCHING, "split.strategy": STRATEGIES,
             "train.optimizer": OPTIMIZERS, "train.lr_schedule": SCHEDULES, "train.device": DEVICES,
             "train.precision": PRECISIONS, "retrieve.descriptor": DESCRIPTORS, "retrieve.weighting": WEIGHTINGS,
-            "evaluate.angle_error": ANGLE_ERRORS}
+            "evaluate.angle_error": ANGLE_ERRORS, "train.target": TARGETS, "standardize.method": METHODS}
 
 
 def _strip_parentheses(text: str) -> str:
@@ -132,7 +134,8 @@ def test_the_training_keys_are_the_trainers():
      "params.yaml: unknown key 'split.train_fration'; did you mean 'split.train_fraction'?"),
     (lambda p: p["capture"]["ultrasound"].__setitem__("noise", 1.0),
      "params.yaml: unknown key 'capture.ultrasound.noise'; did you mean 'capture.ultrasound.noise_mm'?"),
-    (lambda p: p["standardize"].__setitem__("robust", True), "unknown key 'standardize.robust'; this section takes no keys"),
+    (lambda p: p["standardize"].__setitem__("metod", "none"),
+     "unknown key 'standardize.metod'; did you mean 'standardize.method'?"),
     (lambda p: p.__setitem__("zzz", 1), "unknown key 'zzz'; expected one of ['capture'"),
 ])
 def test_a_typo_is_refused_with_its_full_path_and_the_nearest_key(tmp_path, edit, message):

@@ -78,3 +78,27 @@ def test_family_beats_chance_on_unseen_frames(room, family):
     assert np.median(chance_rot) > 2.0  # the capture turns: rotation is there to be learned
     assert np.median(pos_err) < np.median(chance_pos), (np.median(pos_err), np.median(chance_pos))
     assert np.median(rot_err) < np.median(chance_rot), (np.median(rot_err), np.median(chance_rot))
+
+
+def test_the_seed000_target_learns_raw_positions_and_euler_angles(room):
+    """train.target: euler_xyz_deg with standardize.method: none (seed 000 §2.1, §2.3): raw positions and
+    degrees, decoded to quaternions through the trainer's own target."""
+    from posereg.inference import to_real_units
+    from posereg.poses import PoseStats
+
+    capture, train, test, _, _, _ = room
+    raw_targets = torch.from_numpy(np.hstack([capture.centres, capture.quats]).astype(np.float32))
+    params = {"seeds": [0], "loss": "l1", "train": {**TRAIN, "target": "euler_xyz_deg"},
+              "models": {"v": FAMILIES["posenet_bn"]}}
+    arch, options, cfg = resolve_variant(params, "v")
+    data = TrainData(images(capture, train, cfg.image_size), raw_targets[train], np.zeros(len(train), int))
+    trainer = Trainer(arch, options, cfg, data, seed=0, variant="v")
+    model = trainer.fit().eval()
+    assert trainer.pose_target.kind == "euler_xyz_deg" and trainer.loss.weights[6].item() == 0.0
+    raw = predict_standardized(model, images(capture, test, cfg.image_size), np.zeros(len(test), int))
+    pos, q = to_real_units(raw, PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m"), trainer.pose_target)
+    centre, quat = mean_pose(capture.centres[train], capture.quats[train])
+    chance_pos = np.median(np.linalg.norm(centre - capture.centres[test], axis=1))
+    chance_rot = np.median(rotation_error_deg(np.tile(quat, (len(test), 1)), capture.quats[test]))
+    assert np.median(np.linalg.norm(pos - capture.centres[test], axis=1)) < chance_pos
+    assert np.median(rotation_error_deg(q, capture.quats[test])) < chance_rot

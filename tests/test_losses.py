@@ -35,6 +35,18 @@ def test_scaled_losses_use_training_ranges_only():
         PoseLoss("scaled_l1", 1.0)
 
 
+def test_a_mask_leaves_the_idle_output_out_of_every_element_wise_loss():
+    # the Euler target's seventh output: row 2's qz difference is 0 anyway, so move it and check nothing changes
+    mask = [1.0] * 6 + [0.0]
+    moved = PRED.clone()
+    moved[:, 6] += 5.0
+    for kind in ("l2", "l1"):
+        assert PoseLoss(kind, 2.0, mask=mask)(moved, TARGET)[0].item() == pytest.approx(
+            PoseLoss(kind, 2.0)(PRED, TARGET)[0].item())
+    train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 1, 0.5, 0, 3]])
+    assert PoseLoss("scaled_l2", 1.0, train, mask=mask).weights[6].item() == 0.0
+
+
 def test_posenet_loss_by_hand():
     got = PoseLoss("posenet", beta=500.0)(PRED, TARGET)[0].item()
     l_x = (3.0 + 1.0) / 2

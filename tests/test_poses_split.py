@@ -33,6 +33,13 @@ def test_zscore_round_trip_with_a_zero_spread_axis():
     np.testing.assert_allclose(out[io.QUATERNION].to_numpy(), np.c_[np.ones(20), np.zeros((20, 3))])
 
 
+def test_standardize_none_keeps_the_positions_raw_and_still_flags_a_constant_axis():
+    table = robot_table()
+    out, stats = standardize_table(table, "cm", "none")
+    assert (stats.mean, stats.std, stats.zero_spread) == ([0.0] * 3, [1.0] * 3, [False, False, True])
+    np.testing.assert_array_equal(out[io.POSITION].to_numpy(), table[io.POSITION].to_numpy())
+
+
 def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():
     table = robot_table()
     table.loc[3, io.POSE_COLUMNS] = np.nan

@@ -36,6 +36,8 @@ def test_variant_overrides_and_top_level_loss():
         ({"train": {**PARAMS["train"], "optimizer": "adamw"}}, "models.a.optimizer: expected one of"),
         ({"loss": "huber"}, "models.a.loss: expected one of"),
         ({"train": {**PARAMS["train"], "patience": 3}}, "validation_fraction"),
+        ({"train": {**PARAMS["train"], "target": "euler_xyz_deg"}, "loss": "posenet"},
+         r"models.a.loss: expected an element-wise loss .* with target: euler_xyz_deg"),
         ({"train": {**PARAMS["train"], "lr_schedule": "piecewise"}}, r"models.a.lr_steps: expected \[\[epochs, lr\]"),
         ({"train": {**PARAMS["train"], "lr_steps": [[0, 0.1]]}}, r"models.a.lr_steps: expected a list of \[epochs >= 1"),
         ({"train": {**PARAMS["train"], "lr_steps": [[10, -1]]}}, r"models.a.lr_steps: expected a list"),

@@ -11,7 +11,8 @@ import torch
 
 from posereg import io
 from posereg.data import centre_crop, load_depths
-from posereg.inference import load_checkpoint, load_size, model_images, predict_depth, predict_standardized, to_real_units
+from posereg.inference import (checkpoint_target, load_checkpoint, load_size, model_images, predict_depth,
+                               predict_standardized, to_real_units)
 from posereg.metrics import depth_metrics, predictions_table, score
 from posereg.poses import PoseStats
 
@@ -57,7 +58,8 @@ def evaluate_run(model_path: str | Path, variant: str, split: TestSplit) -> RunR
     """One trained run on the test split: predictions de-standardised, pose (and depth) metrics."""
     model, ckpt = load_checkpoint(model_path, variant)
     images = split.images(ckpt)
-    pred_pos, pred_q = to_real_units(predict_standardized(model, images, split.sequences), split.stats)
+    pred_pos, pred_q = to_real_units(predict_standardized(model, images, split.sequences), split.stats,
+                                     checkpoint_target(ckpt))
     table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
     metrics = score(table, split.thresholds, split.stats.units, split.sphere)
     depths = []

@@ -88,6 +88,24 @@ def euler_xyz_deg(q: np.ndarray) -> np.ndarray:
     return np.degrees(np.stack([a, b, c], axis=-1))
 
 
+def quat_from_euler_xyz_deg(angles: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z; ``qw >= 0``) of extrinsic x-y-z Euler angles (deg), the inverse of
+    :func:`euler_xyz_deg`: R = Rz(c) Ry(b) Rx(a), so q = q_z(c) q_y(b) q_x(a)."""
+    half = np.radians(np.asarray(angles, dtype=np.float64)) / 2
+    c, s = np.cos(half), np.sin(half)
+    zero = np.zeros_like(c[..., 0])
+    qx = np.stack([c[..., 0], s[..., 0], zero, zero], -1)
+    qy = np.stack([c[..., 1], zero, s[..., 1], zero], -1)
+    qz = np.stack([c[..., 2], zero, zero, s[..., 2]], -1)
+    return normalize_quat(quat_multiply(quat_multiply(qz, qy), qx))
+
+
+def wrap_deg(angles: np.ndarray, centre: np.ndarray | float = 0.0) -> np.ndarray:
+    """Angles (deg) shifted by whole turns into [centre - 180, centre + 180)."""
+    centre = np.asarray(centre, dtype=np.float64)
+    return (np.asarray(angles, dtype=np.float64) - centre + 180.0) % 360.0 - 180.0 + centre
+
+
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of (w, x, y, z) quaternions; the rotation ``R(a) @ R(b)``."""
     aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)

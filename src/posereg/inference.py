@@ -11,9 +11,9 @@ import torch
 from posereg import io
 from posereg.data import PIXELS, centre_crop, covering_windows, load_image_files, to_input
 from posereg.errors import PoseregError
-from posereg.geometry import normalize_quat
 from posereg.models import create_model
 from posereg.poses import PoseStats
+from posereg.targets import PoseTarget
 
 
 def load_checkpoint(path: str | Path, variant: str | None = None) -> tuple[torch.nn.Module, dict]:
@@ -70,9 +70,15 @@ def model_images(ckpt: dict, paths: list[Path]) -> torch.Tensor:
     return centre_crop(load_image_files(paths, load_size(ckpt), ckpt["in_channels"]), ckpt["image_size"])
 
 
-def to_real_units(raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
-    """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output."""
-    return stats.destandardize(raw[:, :3]), normalize_quat(raw[:, 3:7])
+def to_real_units(raw: np.ndarray, stats: PoseStats, target: PoseTarget) -> tuple[np.ndarray, np.ndarray]:
+    """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output (``target``: what
+    the network regressed)."""
+    return stats.destandardize(raw[:, :3]), target.decode_rotation(raw[:, 3:7])
+
+
+def checkpoint_target(ckpt: dict) -> PoseTarget:
+    """The pose target a checkpoint's network regressed (``train.target`` and its reference)."""
+    return PoseTarget.from_dict(ckpt.get("target"))
 
 
 def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.DataFrame:
@@ -82,7 +88,7 @@ def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.
     """
     model, ckpt = load_checkpoint(model_path)
     images = model_images(ckpt, [Path(p) for p in image_paths])
-    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
+    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]), checkpoint_target(ckpt))
     df = pd.DataFrame({"image": [str(p) for p in image_paths]})
     df[io.POSE_COLUMNS] = np.hstack([pos, q])
     return df

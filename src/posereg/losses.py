@@ -22,9 +22,12 @@ from posereg.errors import PoseregError
 LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
 
 
-def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None) -> torch.Tensor:
-    """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets."""
+def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None, mask=None) -> torch.Tensor:
+    """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets;
+    ``mask`` (7,) zeroes the outputs a target leaves idle (targets.PoseTarget.element_mask)."""
     weights = torch.tensor([1.0, 1.0, 1.0, beta, beta, beta, beta])
+    if mask is not None:
+        weights = weights * torch.tensor(mask, dtype=weights.dtype)
     if kind.startswith("scaled_"):
         if train_targets is None:
             raise ValueError("scaled losses need the training targets")
@@ -37,14 +40,14 @@ class PoseLoss(nn.Module):
     """The configured pose loss; ``forward(pred, target, index)`` returns (loss, logged parts)."""
 
     def __init__(self, kind: str, beta: float = 1.0, train_targets: torch.Tensor | None = None,
-                 reprojection: "ReprojectionTargets | None" = None):
+                 reprojection: "ReprojectionTargets | None" = None, mask=None):
         super().__init__()
         if kind not in LOSSES:
             raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")
         if kind == "reprojection" and reprojection is None:
             raise PoseregError("loss: 'reprojection' needs the SfM model of the sfm stage (labels from sfm)")
         self.kind, self.beta = kind, beta
-        self.register_buffer("weights", element_weights(kind, beta, train_targets))
+        self.register_buffer("weights", element_weights(kind, beta, train_targets, mask))
         if kind == "homoscedastic":
             self.s_x = nn.Parameter(torch.tensor(0.0))
             self.s_q = nn.Parameter(torch.tensor(-3.0))

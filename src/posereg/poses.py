@@ -2,6 +2,8 @@
 
 Seed 001 §3 z-scores the pose labels before training. A planar robot's height never changes,
 so an axis whose spread is zero is flagged and only centred, never divided by its spread.
+Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
+(mean 0, std 1 in stats.json), zero-spread axes still flagged.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from posereg.geometry import normalize_quat, rotation_error_deg
 log = logging.getLogger("posereg.poses")
 
 AXES = ("x", "y", "z")
+METHODS = ("zscore", "none")
 
 
 @dataclass(frozen=True)
@@ -29,7 +32,7 @@ class PoseStats:
     units: str
 
     @classmethod
-    def fit(cls, positions: np.ndarray, units: str, rel_tol: float = 1e-9) -> "PoseStats":
+    def fit(cls, positions: np.ndarray, units: str, method: str = "zscore", rel_tol: float = 1e-9) -> "PoseStats":
         positions = np.asarray(positions, dtype=np.float64)
         if len(positions) == 0:
             raise PoseregError("standardize: no registered poses to compute statistics from")
@@ -40,6 +43,8 @@ class PoseStats:
         if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
             log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
                         "rotation-only capture; positions are centred only", len(positions), mean.tolist())
+        if method == "none":
+            return cls([0.0] * 3, [1.0] * 3, zero.tolist(), units)
         return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
 
     @classmethod
@@ -61,11 +66,11 @@ class PoseStats:
         return np.asarray(z, dtype=np.float64) * self.std + self.mean
 
 
-def standardize_table(table: pd.DataFrame, units: str) -> tuple[pd.DataFrame, PoseStats]:
-    """z-score the registered rows' positions and normalise their quaternions."""
+def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore") -> tuple[pd.DataFrame, PoseStats]:
+    """z-score (``method``) the registered rows' positions and normalise their quaternions."""
     registered = table["registered"].astype(bool)
     out = table.copy()
-    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units)
+    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, method)
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats

@@ -26,8 +26,6 @@ import torch
 import torch.distributed as dist
 
 from posereg import io
-from posereg.chance import chordal_mean_quaternion
-from posereg.geometry import align_hemisphere
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
@@ -35,6 +33,7 @@ from posereg.models import create_model, input_size_problem
 from posereg.models.posenet import start_at
 from posereg.params import Section
 from posereg.stage import atomic_file
+from posereg.targets import QUATERNION_LOSSES, TARGETS, PoseTarget
 
 log = logging.getLogger("posereg.training")
 
@@ -46,6 +45,7 @@ PRECISIONS = ("auto", "fp32", "bf16", "fp16")
 
 @dataclass(frozen=True)
 class TrainConfig:
+    target: str
     loss: str
     beta: float
     optimizer: str
@@ -88,6 +88,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     own = {k: v for k, v in variant.data.items() if k in TRAIN_KEYS}
     merged = Section({**shared.data, "loss": params.get("loss"), **own}, f"models.{name}")
     cfg = TrainConfig(
+        target=merged.choice("target", TARGETS),
         loss=merged.choice("loss", LOSSES),
         beta=merged.number("beta", min=0.0),
         optimizer=merged.choice("optimizer", OPTIMIZERS),
@@ -113,6 +114,9 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         cudnn_benchmark=merged.boolean("cudnn_benchmark"),
         resume_every_s=merged.number("resume_every_s", min=0.0),
     )
+    if cfg.target != "quaternion" and cfg.loss in QUATERNION_LOSSES:
+        raise merged.fail("loss", cfg.loss, f"an element-wise loss (l2, l1, scaled_l2, scaled_l1) with target: {cfg.target}; "
+                          f"{cfg.loss} reads the output as a quaternion")
     if cfg.lr_schedule == "piecewise" and not cfg.lr_steps:
         raise merged.fail("lr_steps", cfg.lr_steps, "[[epochs, lr], ...] for lr_schedule: piecewise")
     if cfg.patience and not cfg.validation_fraction:
@@ -269,7 +273,7 @@ class TrainData:
     """What one variant trains on, all preloaded: decoding happens once, not per epoch."""
 
     images: torch.Tensor  # (N, C, H, W) uint8
-    targets: torch.Tensor  # (N, 7) standardised position, unit quaternion
+    targets: torch.Tensor  # (N, 7) standardised position, unit quaternion (as stored; the trainer encodes them)
     groups: np.ndarray  # (N,) sequence id of each row, rows in sequence order within a group
     depth: torch.Tensor | None = None  # (N, 1, H, W) float in [0, 1], 0 = no depth
     reprojection: ReprojectionTargets | None = None
@@ -329,16 +333,17 @@ class Trainer:
         train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
         self.train_samples, self.val_samples = samples[train_s], samples[val_s]
         train_rows = np.unique(self.train_samples)
-        # Quaternion targets signed towards the training split's chordal mean (geometry.align_hemisphere):
-        # under the stored qw >= 0 a capture turned ~180 degrees from the identity (the ultrasound presets)
-        # has neighbouring frames at +q and -q, and a regressor averages them to nothing. Every pose head
-        # starts at the training split's mean pose (the chance prediction).
-        mean_q = chordal_mean_quaternion(data.targets[train_rows, 3:].double().numpy())
+        # The rotation as the network regresses it (posereg.targets: the quaternion signed towards the
+        # training split's mean, or seed 000's Euler angles); every pose head starts at the training
+        # split's mean pose (the chance prediction).
+        quats = data.targets[:, 3:].double().numpy()
+        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows])
         self.targets = torch.cat([data.targets[:, :3], torch.from_numpy(
-            align_hemisphere(data.targets[:, 3:].double().numpy(), mean_q)).to(data.targets.dtype)], dim=1)
+            self.pose_target.encode_rotation(quats)).to(data.targets.dtype)], dim=1)
         train_targets = self.targets[train_rows]
-        start_at(self.model, torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(mean_q).float()]))
-        self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection).to(self.device)
+        start_at(self.model, torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(self.pose_target.start()).float()]))
+        self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
+                             mask=self.pose_target.element_mask()).to(self.device)
         loss_params = list(self.loss.parameters())
         self.optimizer = build_optimizer(
             [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),
