@@ -1,4 +1,8 @@
-"""Command line: ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``."""
+"""Command line.
+
+``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``: poses of new images.
+``python -m posereg protocol seed000 [--paper] [-S key=value ...]``: a seed's protocol as a DVC experiment.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +23,22 @@ def _predict(args: argparse.Namespace) -> None:
         table.to_csv(sys.stdout, index=False, float_format=io.FLOAT_FORMAT, lineterminator="\n")
 
 
+def _protocol(args: argparse.Namespace) -> int:
+    import shlex
+    import subprocess
+    from pathlib import Path
+
+    from posereg.protocols import check, experiment_command, load_protocol, overrides
+
+    root = Path(args.params).resolve().parent
+    protocol = load_protocol(root, args.name)
+    sets = overrides(protocol, args.paper, args.set)
+    check(Path(args.params), sets)
+    cmd = experiment_command(args.name + ("-paper" if args.paper else ""), sets)
+    print(" ".join(shlex.quote(c) for c in cmd), flush=True)
+    return 0 if args.dry_run else subprocess.run(cmd, cwd=root).returncode
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="posereg", description="posereg command line")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -26,7 +46,17 @@ def main(argv: list[str] | None = None) -> None:
     predict.add_argument("--model", required=True, help="a models/<variant>/seed<seed>/model.pt")
     predict.add_argument("--out", help="write a CSV here instead of printing it")
     predict.add_argument("images", nargs="+")
+    protocol = sub.add_parser("protocol", help="run a seed's protocol (protocols/<name>.yaml) as a DVC experiment")
+    protocol.add_argument("name", help="seed000, seed001 or seed002")
+    protocol.add_argument("--paper", action="store_true", help="add the seed's own scale (a GPU's work)")
+    protocol.add_argument("-S", "--set", action="append", default=[], help="a further override, as dvc exp run -S")
+    protocol.add_argument("--params", default="params.yaml")
+    protocol.add_argument("--dry-run", action="store_true", help="check and print the dvc exp run command only")
     args = ap.parse_args(argv)
+    if args.command == "protocol":
+        code = []
+        run_stage(lambda: code.append(_protocol(args)))
+        sys.exit(code[0])
     run_stage(lambda: _predict(args))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -13,11 +14,23 @@ from posereg.keys import check_keys
 _MISSING = object()
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2's floats: ``5e-05`` (no dot), as DVC's ruamel writes a small number back after ``-S``,
+    is a string to YAML 1.1's resolver and a float to DVC's."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+    list("-+0123456789."),
+)
+
+
 def load_params(path: str | Path = "params.yaml") -> dict:
     path = Path(path)
     try:
         with open(path) as f:
-            params = yaml.safe_load(f)
+            params = yaml.load(f, Loader=_Loader)
     except FileNotFoundError:
         raise PoseregError(f"{path}: params file not found") from None
     except yaml.YAMLError as exc:
