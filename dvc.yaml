@@ -63,11 +63,14 @@ stages:
       - data/split
 
   scoring:                 # the evaluate thresholds in the data's units; every scoring stage reads this file, not params
-    cmd: python stages/scoring.py --stats data/standardized/stats.json --split-info data/split/split.json --out data/scoring.json
+    cmd: >-
+      python stages/scoring.py --stats data/standardized/stats.json --split-info data/split/split.json
+      --train data/split/train.csv --out data/scoring.json
     deps:
       - data/sources/scoring.json
       - data/standardized/stats.json
       - data/split/split.json
+      - data/split/train.csv
     params:
       - evaluate
     outs:

@@ -4,7 +4,7 @@ import argparse
 
 from posereg import io
 from posereg.evaluation import TestSplit, evaluate_run, write_run
-from posereg.metrics import read_resolved_thresholds, sphere_target
+from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params, read_seeds, run_dir
 from posereg.poses import PoseStats
 from posereg.stage import atomic_dir, atomic_file, run_stage
@@ -27,7 +27,7 @@ def main() -> None:
     variants, seeds = list(Section.of(params, "models").data), read_seeds(params)
     stats = PoseStats.from_dict(io.read_json(args.stats))
     split = TestSplit.read(args.test, args.frames, stats, read_resolved_thresholds(args.scoring),
-                           sphere_target(io.read_json(args.capture)))
+                           sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring))
     summary = {}
     with atomic_dir(args.out) as tmp:
         for variant in variants:

@@ -8,7 +8,7 @@ import numpy as np
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.baselines.localization import NOT_APPLICABLE, read_settings, run_localize
-from posereg.metrics import read_resolved_thresholds, sphere_target
+from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.sfm import read_feature_settings
 from posereg.stage import atomic_dir, run_stage
@@ -31,12 +31,12 @@ def main() -> None:
     features = read_feature_settings(Section.of(params, "sfm"))
     split = read_split(args.train, args.test, args.stats)
     thresholds = read_resolved_thresholds(args.scoring)
-    target = sphere_target(io.read_json(args.capture))
+    target, frame = sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring)
     frames, database = Path(args.frames), Path(args.labels) / "database.db"
     if not (frames / "camera.json").exists():
         # No map can be built: the method is reported as not applicable, not as failing every image.
         nan = np.full((len(split.test_names), 4), np.nan)
-        table, metrics = score(split, nan[:, :3], nan, thresholds, target)
+        table, metrics = score(split, nan[:, :3], nan, thresholds, target, frame)
         metrics.update(applicable=False, note=NOT_APPLICABLE)
         message = f"localize: not applicable ({NOT_APPLICABLE})"
     else:
@@ -45,7 +45,7 @@ def main() -> None:
         from_sfm = database.exists()
         found, scene = run_localize(database if from_sfm else None, camera, split, image_dir=frames / "frames",
                                     features=features, intrinsics=intrinsics, **options)
-        table, metrics = score(split, found.centres, found.quats, thresholds, target)
+        table, metrics = score(split, found.centres, found.quats, thresholds, target, frame)
         metrics.update(applicable=True, map_points=scene.num_points, map_images=len(scene.names),
                        map_features="sfm stage" if from_sfm else "extracted here (labels not from SfM)",
                        inliers_median=float(np.median(found.num_inliers)))

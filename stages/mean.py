@@ -7,7 +7,7 @@ import numpy as np
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.chance import mean_pose
-from posereg.metrics import read_resolved_thresholds, sphere_target
+from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -25,7 +25,7 @@ def main() -> None:
     centre, quat = mean_pose(split.train_centres, split.train_quats)
     n = len(split.test_names)
     table, metrics = score(split, np.tile(centre, (n, 1)), np.tile(quat, (n, 1)), thresholds,
-                           sphere_target(io.read_json(args.capture)))
+                           sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring))
     with atomic_dir(args.out) as tmp:
         io.write_results(tmp, table, metrics)
     print(f"mean: median {metrics['position_error_median']:.4f} {split.units}, "

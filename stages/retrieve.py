@@ -6,7 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.baselines import read_split, score
 from posereg.baselines.retrieval import read_settings, run_retrieve
-from posereg.metrics import read_resolved_thresholds, sphere_target
+from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
 
@@ -28,7 +28,8 @@ def main() -> None:
     split = read_split(args.train, args.test, args.stats)
     thresholds = read_resolved_thresholds(args.scoring)
     found = run_retrieve(Path(args.frames) / "frames", split, **options)
-    table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)))
+    table, metrics = score(split, found.centres, found.quats, thresholds, sphere_target(io.read_json(args.capture)),
+                           read_euler_frame(args.scoring))
     with atomic_dir(args.out) as tmp:
         io.write_results(tmp, table, metrics)
     print(f"retrieve: median {metrics['position_error_median']:.4f} {split.units}, "

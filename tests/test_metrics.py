@@ -208,3 +208,16 @@ def test_resolved_thresholds_round_trip_through_the_scoring_file(tmp_path):
     got = read_resolved_thresholds(tmp_path / "scoring.json")
     assert got == read_thresholds(cfg, "m", 4.0)
     assert got == [(0.25, 2, "within_0.25m_2deg"), (None, 10, "within_10deg"), (0.2, None, "within_5pct_extent")]
+
+
+def test_euler_distance_in_a_frame_is_the_turn_not_the_trackers_axes():
+    from posereg.geometry import quat_from_euler_xyz_deg, quat_multiply
+    from posereg.metrics import euler_distance_deg
+
+    base = quat_from_euler_xyz_deg(np.array([[0.0, -90.0, 0.0]]))  # the forearm probe's pose: the xyz singularity
+    a = quat_multiply(base, quat_from_euler_xyz_deg(np.array([[0.0, 1.0, 0.0]])))  # pitch -89 and -91: across it
+    b = quat_multiply(base, quat_from_euler_xyz_deg(np.array([[0.0, -1.0, 0.0]])))
+    assert euler_distance_deg(a, b, base[0])[0] == pytest.approx(2.0, abs=1e-6)
+    assert euler_distance_deg(a, b)[0] > 10.0  # about the tracker's own axes: degenerate
+    identity = np.array([1.0, 0, 0, 0])
+    np.testing.assert_allclose(euler_distance_deg(a, b, identity), euler_distance_deg(a, b))

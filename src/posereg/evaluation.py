@@ -31,13 +31,14 @@ class TestSplit:
     stats: PoseStats
     thresholds: list
     sphere: object = None
+    euler_frame: np.ndarray | None = None  # the rotation seed 000's Euler distance is taken in (data/scoring.json)
     _images: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def read(cls, test_csv, frames, stats: PoseStats, thresholds: list, sphere=None) -> TestSplit:
+    def read(cls, test_csv, frames, stats: PoseStats, thresholds: list, sphere=None, euler_frame=None) -> TestSplit:
         test = io.read_table(test_csv, ["image", "sequence", *io.POSE_COLUMNS])
         return cls(test["image"].tolist(), test["sequence"].to_numpy(), stats.destandardize(test[io.POSITION].to_numpy()),
-                   test[io.QUATERNION].to_numpy(), Path(frames), stats, thresholds, sphere)
+                   test[io.QUATERNION].to_numpy(), Path(frames), stats, thresholds, sphere, euler_frame)
 
     def images(self, ckpt: dict) -> torch.Tensor:
         """The test images as the model of ``ckpt`` sees them; decoded once per load size, crop and channels."""
@@ -61,7 +62,7 @@ def evaluate_run(model_path: str | Path, variant: str, split: TestSplit) -> RunR
     pred_pos, pred_q = to_real_units(predict_standardized(model, images, split.sequences), split.stats,
                                      checkpoint_target(ckpt))
     table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
-    metrics = score(table, split.thresholds, split.stats.units, split.sphere)
+    metrics = score(table, split.thresholds, split.stats.units, split.sphere, split.euler_frame)
     depths = []
     if getattr(model, "predicts_depth", False) and (split.frames / "depth").is_dir():
         max_mm = ckpt["train"]["depth_max_mm"]

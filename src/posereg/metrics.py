@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 
 from posereg import io, stats
-from posereg.geometry import azimuth_elevation, euler_xyz_deg, normalize_quat, quat_to_rotmat, rotation_error_deg
+from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_multiply, quat_to_rotmat,
+                              rotation_error_deg)
 
 BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
@@ -182,20 +183,26 @@ def read_thresholds(cfg, unit: str, extent: float | None = None) -> list[tuple[f
     return out
 
 
-def resolve_thresholds(cfg, unit: str, extent: float | None) -> dict:
+def resolve_thresholds(cfg, unit: str, extent: float | None, euler_frame=None) -> dict:
     """The ``evaluate`` thresholds in the data's units, as the scoring stage writes them to data/scoring.json.
 
     Every stage that scores (evaluate, mean, localize, retrieve) reads that one file
     (:func:`read_resolved_thresholds`) instead of params.yaml, so they apply the same bounds and a
     no-op ``dvc repro`` does not parse params.yaml once per evaluate stage.
     """
-    return {"units": unit, "extent": extent,
+    return {"units": unit, "extent": extent, "euler_frame": None if euler_frame is None else list(euler_frame),
             "thresholds": [[p, a, name] for p, a, name in read_thresholds(cfg, unit, extent)]}
 
 
 def read_resolved_thresholds(path) -> list[tuple[float | None, float | None, str]]:
     """The (position, angle, metric name) triples of data/scoring.json (:func:`resolve_thresholds`)."""
     return [(p, a, name) for p, a, name in io.read_json(path)["thresholds"]]
+
+
+def read_euler_frame(path) -> np.ndarray | None:
+    """data/scoring.json's ``euler_frame``: the rotation (w, x, y, z) seed 000's Euler distance is taken in."""
+    frame = io.read_json(path).get("euler_frame")
+    return None if frame is None else np.asarray(frame, dtype=np.float64)
 
 
 AXES = ("x", "y", "z", "yaw")
@@ -219,12 +226,19 @@ def axis_errors(pred_pos, pred_q, ref_pos, ref_q) -> dict[str, np.ndarray]:
     return out
 
 
-def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray, frame: np.ndarray | None = None) -> np.ndarray:
     """Seed 000's "Euclidean angle distance": norm of the wrapped difference of xyz Euler angles.
 
     Not a rotation metric (it depends on the axes and has singularities); reported beside the
-    geodesic error, never instead of it.
+    geodesic error, never instead of it. ``frame`` (a unit quaternion): both rotations are first
+    expressed relative to it, ``frame^-1 q``. The scoring stage passes the training split's mean
+    rotation, so that the angles are the probe's turns about its usual pose rather than about the
+    tracker's axes: the simulated forearm probe sits at a pitch of -90 deg in the tracker frame, the
+    xyz singularity, where the distance of two poses 2 deg apart can be anything up to 360 deg.
     """
+    if frame is not None:
+        inverse = np.asarray(frame, dtype=np.float64) * np.array([1.0, -1.0, -1.0, -1.0])
+        q_pred, q_ref = quat_multiply(inverse, q_pred), quat_multiply(inverse, q_ref)
     return np.linalg.norm(wrap_deg(euler_xyz_deg(q_pred) - euler_xyz_deg(q_ref)), axis=-1)
 
 
@@ -259,13 +273,13 @@ def sphere_target(capture: dict):
     return capture.get("target") if capture.get("viewing_sphere") else None
 
 
-def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
+def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_frame=None) -> dict:
     """Every pose metric of a predictions table (inference.predictions_table layout).
 
     Each threshold with an angle bound also gets ``<name>_euler``: the same % within with seed 000's
-    Euler distance as the angle. For viewing-sphere data (``sphere_target``: the point the cameras
-    orbit, e.g. a turntable's centre) also the azimuth and elevation errors of seed 002's small-NORB
-    task, in degrees.
+    Euler distance as the angle (in ``euler_frame``, :func:`euler_distance_deg`). For viewing-sphere
+    data (``sphere_target``: the point the cameras orbit, e.g. a turntable's centre) also the azimuth
+    and elevation errors of seed 002's small-NORB task, in degrees.
     """
     pred_pos, pred_q = (predictions[c].to_numpy(float) for c in (io.PRED_POSITION, io.PRED_QUATERNION))
     ref_pos, ref_q = (predictions[c].to_numpy(float) for c in (io.REF_POSITION, io.REF_QUATERNION))
@@ -275,7 +289,7 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None) -> dict:
     out["units"] = unit
     euler = np.full(len(ok), np.inf)  # a failed image is outside every bound, as in summarize
     if ok.any():
-        euler[ok] = euler_distance_deg(pred_q[ok], ref_q[ok])
+        euler[ok] = euler_distance_deg(pred_q[ok], ref_q[ok], euler_frame)
         out["euler_distance_deg_mean"] = float(np.mean(euler[ok]))
         out["euler_distance_deg_median"] = float(np.median(euler[ok]))
         out["pose_mse"] = pose_mse(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok])
