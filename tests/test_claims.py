@@ -5,9 +5,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
 
-from posereg.claims import DEFAULT_CLAIMS_YAML, Claim, evaluate_claim, parse_claims
+from posereg.claims import Claim, evaluate_claim, parse_claims, read_claims
 from posereg.errors import PoseregError
 from posereg.published import load_published
 
@@ -70,7 +69,7 @@ def test_parse_claims_wants_a_list():
 
 
 def test_default_claims_parse_and_cite_a_seed():
-    claims = parse_claims(yaml.safe_load(DEFAULT_CLAIMS_YAML), METHODS)
+    claims = parse_claims(read_claims("seeds"), METHODS)
     assert 12 <= len(claims) <= 24
     assert all(c.source[:3] in {"000", "001", "002"} for c in claims)
     assert all(c.statement.startswith(("Position", "Rotation")) for c in claims)  # which part of the pose
@@ -143,3 +142,10 @@ def test_published_numbers_appear_in_their_seed_text():
             for value in row["values"]:
                 if value is not None:
                     assert f"{value:g}" in text, (t["table"], row["label"], value)
+
+
+def test_report_claims_is_seeds_or_a_list():
+    assert read_claims([GOOD]) == [GOOD]
+    assert len(read_claims("seeds")) == 24
+    with pytest.raises(PoseregError, match=r"report\.claims: expected 'seeds' or a list of claims, got 3"):
+        read_claims(3)

@@ -54,6 +54,8 @@ def test_the_import_scan_sees_transitive_imports():
     capture = {f.relative_to(SRC).as_posix() for f in imported_files(ROOT / "stages" / "capture.py", SRC)}
     assert {p.relative_to(SRC).as_posix() for p in (SRC / "posereg" / "capture").glob("*.py")} <= capture
     assert "posereg/inference.py" not in capture
+    report = {p.relative_to(SRC).as_posix() for p in imported_files(ROOT / "stages" / "report.py", SRC)}
+    assert {"posereg/claims.yaml", "posereg/published.yaml"} <= report  # a module's own data file is its code
 
 
 def test_a_code_edit_changes_exactly_the_manifests_of_scripts_importing_it(tmp_path):

@@ -67,7 +67,7 @@ def check(params_path: Path, sets: list[str]) -> dict:
             models = Section.of(params, "models").data
             for name in models:
                 resolve_variant(params, name)
-            for i, entry in enumerate(Section.of(params, "report").get("visualize", [])):
+            for i, entry in enumerate(Section.of(params, "report").get("visualize")):
                 Section(entry, f"report.visualize[{i}]").choice("variant", list(models))
         except PoseregError as exc:
             raise PoseregError(str(exc).replace(str(copy), f"{params_path} with the protocol")) from None

@@ -25,7 +25,7 @@ import yaml
 
 from posereg import io
 from posereg.chance import CHANCE
-from posereg.claims import evaluate_claim, parse_claims
+from posereg.claims import evaluate_claim, parse_claims, read_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
@@ -312,9 +312,7 @@ def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, in
     Returns the markdown (table, then any claims skipped because a method is not in this run) and the
     verdict counts.
     """
-    entries = Section.of(params, "report").get("claims")
-    if not isinstance(entries, list):
-        raise PoseregError(f"report.claims: expected a list of claims, got {entries!r}")
+    entries = read_claims(Section.of(params, "report").get("claims"))
     present = {m.name for m in methods}
     run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
     skipped = [e for e in entries if e not in run]

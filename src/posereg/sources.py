@@ -1,6 +1,7 @@
 """Fingerprints DVC depends on in place of many files: a stage script's code, and a folder's files.
 
-A stage script's code is its posereg imports, followed transitively, with the md5 of each file.
+A stage script's code is its posereg imports, followed transitively, with the md5 of each file, and
+each imported module's own data file beside it (``published.py`` reads ``published.yaml``).
 
 The ``sources`` stage writes one such manifest per script (``data/sources/<script>.json``) and every other
 stage depends on its own manifest instead of listing a dozen modules: a code change re-runs exactly the
@@ -62,7 +63,7 @@ def imported_files(script: Path, src: Path) -> set[Path]:
                         if sub not in seen:
                             seen.add(sub)
                             todo.append(sub)
-    return seen
+    return seen | {f.with_suffix(".yaml") for f in seen if f.with_suffix(".yaml").is_file()}
 
 
 def md5(path: Path) -> str:
