@@ -16,14 +16,15 @@ stages:
       - data/sources/capture.json
     params:
       - capture
-    outs:
-      - data/raw
+    outs:                  # the md5 of every file written, in place of the folder (DESIGN.md); capture.json for its readers
+      - data/raw/manifest.json
+      - data/raw/capture.json
 
   crop_resize:
     cmd: python stages/crop_resize.py --raw data/raw --out data/frames
     deps:
       - data/sources/crop_resize.json
-      - data/raw
+      - data/raw/manifest.json
     params:
       - crop
       - image

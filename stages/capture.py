@@ -2,8 +2,10 @@
 
 import argparse
 
+from posereg import io
 from posereg.capture import run_capture
 from posereg.params import Section, load_params
+from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 
 
@@ -16,6 +18,7 @@ def main() -> None:
     seed = capture.integer("seed", min=0)
     with atomic_dir(args.out) as tmp:
         info = run_capture(capture, seed, tmp)
+        io.write_json(folder_manifest(tmp), tmp / MANIFEST)  # what DVC tracks in place of the folder
     print(f"capture: {info['frames']} frames of {info['width']}x{info['height']} from {info['source']}")
 
 

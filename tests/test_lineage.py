@@ -46,6 +46,13 @@ def test_stages_reading_frames_depend_on_the_frames_manifest():
     assert readers >= 5
 
 
+def test_no_stage_walks_the_raw_capture_folder():
+    """capture writes data/raw/manifest.json; crop_resize, its one reader, depends on that file."""
+    stages = {name: deps for name, _, deps in _stages()}
+    assert all("data/raw" not in deps for deps in stages.values())
+    assert f"data/raw/{MANIFEST}" in stages["crop_resize"]
+
+
 def test_the_import_scan_sees_transitive_imports():
     files = imported_files(ROOT / "stages" / "evaluate.py", SRC)
     rel = {f.relative_to(SRC).as_posix() for f in files}
