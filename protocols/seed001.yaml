@@ -15,7 +15,6 @@ set:
   - train.lr_schedule=time                   # §5.1.1
   - train.lr=0.00146
   - train.lr_decay=0.0000104                 # k = lr / epochs over 140 steps a run (28 epochs of 5 steps)
-  - models.posenet.lr=0.00146
   - ~models.posenet_bn_scaled_l2
   - ~models.posenet_bn_l1
   - ~models.posenet_bn_scaled_l1
@@ -44,5 +43,6 @@ departures: >-
   The LaSER lab's robot tour (RGB-D, odometry) is a rendered room with a robot trajectory; SpaceYNet's
   widths are a quarter of the seed's (base_width 8) and its partition dropout is 0 (README, Learning on
   the default run: at the seed's 30 % the unnormalised encoder does not learn); posenet_bn stays beside
-  the LRN PoseNet as the normalised reference. Table 5.1's four optimisers are one -S each
+  the LRN PoseNet as the normalised reference, and the LRN PoseNet keeps its lr of 3e-4 (at 1e-3 most of
+  its ReLUs die in the first steps; README, Learning on the default run). Table 5.1's four optimisers are one -S each
   (train.optimizer=amsgrad | adam | sgd | rmsprop).
