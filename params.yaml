@@ -1,5 +1,5 @@
 # Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
-# about 13 minutes on a 2-core CPU (786 s on 2026-12-16; 879 s with the install) and every variant learns (README "Learning on the default");
+# 9 to 13 minutes on a 2-core CPU (561 s on a fast hour of 2026-12-16, 654 s with the install) and every variant learns (README "Learning on the default");
 # README "Paper-scale settings" lists the seed-scale overrides.
 seeds: [0]         # training seeds: every variant is trained and scored once per seed (train@<variant>-<seed>);
                    # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Several seeds")
