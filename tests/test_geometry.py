@@ -139,3 +139,8 @@ def test_quat_from_euler_xyz_matches_scipy_and_inverts_euler_xyz():
 def test_wrap_deg_by_hand():
     np.testing.assert_allclose(g.wrap_deg(np.array([190.0, -190.0, 179.0, 540.0])), [-170.0, 170.0, 179.0, -180.0])
     np.testing.assert_allclose(g.wrap_deg(np.array([-179.0, 179.0]), 170.0), [181.0, 179.0])
+
+
+def test_quat_conjugate_inverts_the_rotation():
+    q = random_quats(5, seed=4)
+    np.testing.assert_allclose(g.quat_multiply(q, g.quat_conjugate(q)), np.tile([1.0, 0, 0, 0], (5, 1)), atol=1e-12)

@@ -23,7 +23,7 @@ def _predict(args: argparse.Namespace) -> None:
         table.to_csv(sys.stdout, index=False, float_format=io.FLOAT_FORMAT, lineterminator="\n")
 
 
-def _protocol(args: argparse.Namespace) -> int:
+def _protocol(args: argparse.Namespace) -> None:
     import shlex
     import subprocess
     from pathlib import Path
@@ -36,7 +36,8 @@ def _protocol(args: argparse.Namespace) -> int:
     check(Path(args.params), sets)
     cmd = experiment_command(args.name + ("-paper" if args.paper else ""), sets)
     print(" ".join(shlex.quote(c) for c in cmd), flush=True)
-    return 0 if args.dry_run else subprocess.run(cmd, cwd=root).returncode
+    if not args.dry_run:
+        sys.exit(subprocess.run(cmd, cwd=root).returncode)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -53,11 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     protocol.add_argument("--params", default="params.yaml")
     protocol.add_argument("--dry-run", action="store_true", help="check and print the dvc exp run command only")
     args = ap.parse_args(argv)
-    if args.command == "protocol":
-        code = []
-        run_stage(lambda: code.append(_protocol(args)))
-        sys.exit(code[0])
-    run_stage(lambda: _predict(args))
+    run_stage(lambda: (_protocol if args.command == "protocol" else _predict)(args))
 
 
 if __name__ == "__main__":

@@ -100,6 +100,11 @@ def quat_from_euler_xyz_deg(angles: np.ndarray) -> np.ndarray:
     return normalize_quat(quat_multiply(quat_multiply(qz, qy), qx))
 
 
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """The conjugate (w, -x, -y, -z): the inverse rotation of a unit quaternion."""
+    return np.asarray(q, dtype=np.float64) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
 def wrap_deg(angles: np.ndarray, centre: np.ndarray | float = 0.0) -> np.ndarray:
     """Angles (deg) shifted by whole turns into [centre - 180, centre + 180)."""
     centre = np.asarray(centre, dtype=np.float64)

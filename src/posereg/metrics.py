@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 
 from posereg import io, stats
-from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_multiply, quat_to_rotmat,
-                              rotation_error_deg)
+from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_conjugate, quat_multiply,
+                              quat_to_rotmat, rotation_error_deg, wrap_deg)
 
 BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
@@ -214,10 +214,6 @@ def yaw_deg(q: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(fwd[..., 1], fwd[..., 0]))
 
 
-def wrap_deg(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a) + 180.0) % 360.0 - 180.0
-
-
 def axis_errors(pred_pos, pred_q, ref_pos, ref_q) -> dict[str, np.ndarray]:
     """Absolute error per axis: x, y, z (data units) and yaw (degrees, wrapped)."""
     diff = np.abs(np.asarray(pred_pos, float) - np.asarray(ref_pos, float))
@@ -237,7 +233,7 @@ def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray, frame: np.ndarray 
     xyz singularity, where the distance of two poses 2 deg apart can be anything up to 360 deg.
     """
     if frame is not None:
-        inverse = np.asarray(frame, dtype=np.float64) * np.array([1.0, -1.0, -1.0, -1.0])
+        inverse = quat_conjugate(frame)
         q_pred, q_ref = quat_multiply(inverse, q_pred), quat_multiply(inverse, q_ref)
     return np.linalg.norm(wrap_deg(euler_xyz_deg(q_pred) - euler_xyz_deg(q_ref)), axis=-1)
 

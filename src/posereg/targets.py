@@ -24,7 +24,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from posereg.chance import chordal_mean_quaternion
-from posereg.geometry import align_hemisphere, euler_xyz_deg, normalize_quat, quat_from_euler_xyz_deg, quat_multiply
+from posereg.geometry import (align_hemisphere, euler_xyz_deg, normalize_quat, quat_conjugate, quat_from_euler_xyz_deg,
+                              quat_multiply)
 
 TARGETS = ("quaternion", "euler_xyz_deg")
 QUATERNION_LOSSES = ("posenet", "homoscedastic", "reprojection")  # they read the output as a quaternion
@@ -54,7 +55,7 @@ class PoseTarget:
         """(n, 4) network targets of unit quaternions (n, 4)."""
         if self.kind == "quaternion":
             return align_hemisphere(quats, np.asarray(self.reference))
-        angles = euler_xyz_deg(quat_multiply(self._inverse(), quats))
+        angles = euler_xyz_deg(quat_multiply(quat_conjugate(self.reference), quats))
         return np.column_stack([angles, np.zeros(len(angles))])
 
     def decode_rotation(self, raw: np.ndarray) -> np.ndarray:
@@ -67,9 +68,6 @@ class PoseTarget:
     def start(self) -> np.ndarray:
         """(4,) the rotation outputs a pose head starts at: the training split's mean rotation."""
         return np.asarray(self.reference if self.kind == "quaternion" else [0.0] * 4, dtype=np.float64)
-
-    def _inverse(self) -> np.ndarray:
-        return np.asarray(self.reference, dtype=np.float64) * np.array([1.0, -1.0, -1.0, -1.0])
 
     def element_mask(self) -> list[float]:
         """Per output (7,): 1 where the loss counts it, 0 for the idle seventh output of the Euler target."""
