@@ -123,6 +123,7 @@ stages:
       - data/raw/capture.json
     params:
       - models
+      - combine
       - seeds
     outs:
       - results/variants
@@ -204,6 +205,7 @@ stages:
     params:
       - seeds
       - models
+      - combine
       - report
       - evaluate
     outs:

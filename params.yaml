@@ -166,6 +166,9 @@ models:
     lr: 0.01               # Table A.2: 0.001; at 1e-3 it stays at chance for the CPU budget (README)
     epochs: 24
 
+combine: {}                # variants joined at evaluation: name: {position: <variant>, rotation: <variant>}, e.g. seed 002's
+                           # Caps-Pos-Net and Caps-Ori-Net trained apart (posecap_split with part: position / rotation; the seed002 protocol)
+
 localize:                  # structure-based baseline (hloc-like): map from training images only
   min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)
   max_reprojection_error_px: 4.0

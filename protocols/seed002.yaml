@@ -11,7 +11,10 @@ set:
   - loss=posenet                             # §3.3's beta-loss for every variant
   - train.beta=1.0                           # positions z-scored: beta 1 weighs the two terms alike here
   - +models.posecap.random_crop=8            # loadSize 56 -> fineSize 48
-  - +models.posecap_split.random_crop=8
+  - ~models.posecap_split                    # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart, scored together
+  - "+models.caps_pos={arch: posecap_split, part: position, beta: 0.0, conv_channels: 64, primary_types: 8, image_size: 48, input_size: 48, random_crop: 8, epochs: 40}"
+  - "+models.caps_ori={arch: posecap_split, part: rotation, beta: 500.0, conv_channels: 64, primary_types: 8, image_size: 48, input_size: 48, random_crop: 8, epochs: 40}"
+  - "+combine.posecap_split={position: caps_pos, rotation: caps_ori}"
   - +models.emposecap.lr_schedule=piecewise   # Table A.2: 0.001 / 1e-4 / 5e-5 for 250 / 100 / 100 epochs
   - "+models.emposecap.lr_steps=[[14, 0.01], [6, 0.001], [4, 0.0005]]"
   - ~models.posenet_bn_scaled_l2
@@ -26,10 +29,13 @@ set:
 paper:                                       # Tables 3.1, 4.5, A.1, A.2
   - models.posecap.conv_channels=256
   - models.posecap.primary_types=32
-  - models.posecap_split.conv_channels=256
-  - models.posecap_split.primary_types=32
+  - models.caps_pos.conv_channels=256
+  - models.caps_pos.primary_types=32
+  - models.caps_ori.conv_channels=256
+  - models.caps_ori.primary_types=32
   - models.posecap.epochs=320
-  - models.posecap_split.epochs=860
+  - models.caps_pos.epochs=320               # Table 4.5's best epochs
+  - models.caps_ori.epochs=860
   - models.emposecap.primary_types=32
   - models.emposecap.convcaps1_types=32
   - models.emposecap.convcaps2_types=32
@@ -39,8 +45,8 @@ paper:                                       # Tables 3.1, 4.5, A.1, A.2
   - models.emposecap.epochs=450
   - "seeds=[0,1,2,3,4]"
 departures: >-
-  One beta for Caps-Pos and Caps-Ori (Table 4.5 trains them apart, beta 0 vs 500, best epochs 320 vs
-  860): posecap_split is one training stage here. The small-NORB task is not a 2-D azimuth /
+  Caps-Pos-Net and Caps-Ori-Net train apart as in Table 4.5 (beta 0 and 500), at the same 40 epochs on
+  the CPU (the paper scale takes the seed's best epochs, 320 and 860). The small-NORB task is not a 2-D azimuth /
   elevation regression here: the turntable source (-S capture.source=turntable) gives a 7-D pose, whose
   azimuth and elevation errors the report adds. The positions are z-scored, so the seed's x100 output
   scale of the positions is the output_scale option's [3, 3, 3, 2, 2, 2, 2]. EMPoseCap's lr is 10x

@@ -3,7 +3,7 @@
 import argparse
 
 from posereg import io
-from posereg.evaluation import TestSplit, evaluate_run, write_run
+from posereg.evaluation import TestSplit, combine_runs, evaluate_run, read_combinations, write_run
 from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
 from posereg.params import Section, load_params, read_seeds, run_dir
 from posereg.poses import PoseStats
@@ -12,7 +12,7 @@ from posereg.stage import atomic_dir, atomic_file, run_stage
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--params", default="params.yaml", help="its models (the variants) and seeds")
+    ap.add_argument("--params", default="params.yaml", help="its models (the variants), combine and seeds")
     ap.add_argument("--models", default="models", help="models/<variant>/seed<s>/model.pt (the train stages)")
     ap.add_argument("--test", default="data/split/test.csv")
     ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
@@ -28,15 +28,17 @@ def main() -> None:
     stats = PoseStats.from_dict(io.read_json(args.stats))
     split = TestSplit.read(args.test, args.frames, stats, read_resolved_thresholds(args.scoring),
                            sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring))
+    combinations = read_combinations(params)
     summary = {}
     with atomic_dir(args.out) as tmp:
-        for variant in variants:
-            for seed in seeds:
-                result = evaluate_run(run_dir(args.models, variant, seed) / "model.pt", variant, split)
-                write_run(result, run_dir(tmp, variant, seed))
-                summary.setdefault(variant, {})[f"seed{seed}"] = result.metrics
-                m = result.metrics
-                print(f"evaluate {variant} seed {seed}: median {m['position_error_median']:.3f} {stats.units}, "
+        for seed in seeds:
+            results = {v: evaluate_run(run_dir(args.models, v, seed) / "model.pt", v, split) for v in variants}
+            results |= {name: combine_runs(results[pos], results[rot], split)
+                        for name, (pos, rot) in combinations.items()}
+            for name, result in results.items():
+                write_run(result, run_dir(tmp, name, seed))
+                summary.setdefault(name, {})[f"seed{seed}"] = m = result.metrics
+                print(f"evaluate {name} seed {seed}: median {m['position_error_median']:.3f} {stats.units}, "
                       f"{m['rotation_error_deg_median']:.2f} deg over {m['count']} test images")
         with atomic_file(args.summary) as f:
             io.write_json(summary, f)

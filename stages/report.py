@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 
 from posereg import io
+from posereg.evaluation import read_combinations
 from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_grid, per_axis, top_view,
                              training_curves)
 from posereg.inference import load_checkpoint
@@ -44,13 +45,16 @@ def main() -> None:
     cfg = Section.of(params, "report")
     models = Section.of(params, "models")
     variants = {name: models.section(name).get("arch", name) for name in models.data}
+    parts = {name: models.section(name).get("part") for name in models.data if models.section(name).get("part", "both") != "both"}
+    # a combination is of its position part's family (figures.FAMILIES)
+    variants |= {name: variants[pos] for name, (pos, _) in read_combinations(params).items()}
     seeds = read_seeds(params)
     capture = io.read_json(args.capture)
     units = capture["units"]
     split = io.read_json(args.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
     baselines = list(cfg.get("baselines"))
-    methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds)
+    methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds, parts)
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
         figures = []
@@ -72,7 +76,7 @@ def main() -> None:
         if depth_rows:
             depth_pairs(depth_rows, figs / "depth.png")
             add("depth.png", "Depth predictions beside the ground truth (seed 001 Fig 5.5)")
-        features = feature_images(cfg, list(variants), seeds[0], Path(args.models))
+        features = feature_images(cfg, list(models.data), seeds[0], Path(args.models))
         if features:
             image_grid(features, figs / "features.png")
             add("features.png", "Inputs that maximally activate chosen filters and capsules (seed 002 §5.1.1)")

@@ -114,6 +114,31 @@ def test_posecap_split_runs_two_capsule_nets():
     assert torch.allclose(pose[:, :3], 100 * position) and torch.allclose(pose[:, 3:], 1.5 * orientation)
 
 
+
+@pytest.mark.parametrize("part, trained, fixed", [("position", slice(0, 3), slice(3, 7)), ("rotation", slice(3, 7), slice(0, 3))])
+def test_posecap_split_one_part_trains_alone(part, trained, fixed):
+    """Table 4.5: Caps-Pos-Net or Caps-Ori-Net alone; the other outputs stay at the start pose, untouched by training."""
+    from posereg.models.posenet import start_at
+
+    torch.manual_seed(0)
+    model = _small("posecap_split", part=part)
+    assert hasattr(model, "position") == (part == "position") and hasattr(model, "orientation") == (part == "rotation")
+    rest = torch.tensor([0.1, -0.2, 0.3, 0.9, 0.1, 0.0, 0.1])
+    start_at(model, rest)
+    x = _images()
+    pose = model(x)["pose"]
+    assert pose.shape == (2, 7)
+    assert torch.equal(pose[:, fixed], rest[fixed].expand(2, -1))
+    net = model.position if part == "position" else model.orientation
+    assert torch.allclose(pose[:, trained], net(x))
+    pose.square().sum().backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in model.parameters())
+    assert not model.rest.requires_grad
+    both = _small("posecap_split")
+    assert sum(p.numel() for p in model.parameters()) < sum(p.numel() for p in both.parameters())
+    with pytest.raises(PoseregError, match="part"):
+        _small("posecap_split", part="orientation")
+
 def test_dynamic_routing_couplings_sum_to_one_over_parents():
     torch.manual_seed(0)
     votes = torch.randn(2, 50, 5, 7)  # (B, children, parents, D)

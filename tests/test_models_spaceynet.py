@@ -111,6 +111,58 @@ def test_overfits_eight_images(name, options, lr, max_steps):
     assert falls_tenfold(model, lambda m: _total_loss(m(images), pose, depth, mask), lr, max_steps)
 
 
+TEMPORAL = {"base_width": 4, "lstm_hidden": (16, 8), "sequence_window": 3, "dropout": 0.0}
+
+
+def test_temporal_v2_shapes():
+    torch.manual_seed(0)
+    model = create_model("spaceynet_v2", **TEMPORAL).eval()
+    assert model.sequence_window == 3 and model.predicts_depth is True
+    frames = _images(batch=6, size=32).unflatten(0, (2, 3))  # two windows of three frames
+    out = model(frames)
+    assert out["pose"].shape == (2, 3, 7) and out["depth"].shape == (2, 3, 1, 32, 32)
+    one = model(frames[:, 0])  # a (B, C, H, W) input is a window of one frame
+    assert one["pose"].shape == (2, 7) and one["depth"].shape == (2, 1, 32, 32)
+    # the first frame of a window has seen nothing before it: the same pose as alone
+    torch.testing.assert_close(one["pose"], out["pose"][:, 0])
+    with pytest.raises(ValueError, match="B, T, C, H, W"):
+        model(frames[None])
+
+
+def test_temporal_v2_pose_reads_earlier_frames_and_depth_does_not():
+    torch.manual_seed(0)
+    model = create_model("spaceynet_v2", **TEMPORAL).eval()
+    frames = _images(batch=3, size=32)[None]  # (1, 3, C, H, W)
+    changed = frames.clone()
+    changed[0, 0] = _images(batch=1, size=32)[0]  # a different first frame
+    a, b = model(frames), model(changed)
+    # The LSTMs carry the first frame into the third frame's pose ...
+    assert not torch.allclose(a["pose"][0, 2], b["pose"][0, 2])
+    # ... but run forward only: a later frame never changes an earlier pose.
+    later = frames.clone()
+    later[0, 2] = changed[0, 0]
+    torch.testing.assert_close(model(later)["pose"][0, :2], a["pose"][0, :2])
+    # Depth is per frame: the third frame's map is the same whatever came before it.
+    torch.testing.assert_close(a["depth"][0, 2], b["depth"][0, 2])
+
+
+def test_temporal_v2_every_parameter_gets_a_gradient():
+    torch.manual_seed(0)
+    model = create_model("spaceynet_v2", **TEMPORAL)
+    depth, mask = _depth_targets(6, 32)
+    out = model(_images(batch=6, size=32).unflatten(0, (2, 3)))
+    loss = (spaceynet_pose_loss(out["pose"].flatten(0, 1), torch.randn(6, 7), 1.0)
+            + depth_loss(out["depth"].flatten(0, 1), depth, mask))
+    loss.backward()
+    for pname, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, pname
+
+
+def test_temporal_v2_bad_window():
+    for bad in (0, 2.5, True):
+        with pytest.raises(PoseregError, match="sequence_window"):
+            create_model("spaceynet_v2", base_width=2, sequence_window=bad)
+
 def test_depth_loss_by_hand():
     pred = torch.tensor([[[[0.2, 0.5], [0.9, 0.0]]]])
     target = torch.tensor([[[[0.0, 0.5], [0.6, 1.0]]]])

@@ -11,6 +11,8 @@ import pytest
 import yaml
 from conftest import ROOT, dvc_checkout, run
 
+from posereg import io
+
 
 def tiny_params() -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -20,6 +22,11 @@ def tiny_params() -> dict:
     # one variant of each family keeps the run short; every default variant is its own stage the same way
     keep = ["posenet", "posenet_bn", "posenet_bn_l1", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
     params["models"] = {k: {o: v for o, v in params["models"][k].items() if o != "epochs"} for k in keep}
+    # seed 002 Table 4.5: Caps-Pos-Net and Caps-Ori-Net in their own train stages, joined by evaluate
+    split = {o: v for o, v in params["models"]["posecap"].items() if o != "epochs"} | {"arch": "posecap_split"}
+    params["models"] |= {"caps_pos": split | {"part": "position", "beta": 0.0},
+                         "caps_ori": split | {"part": "rotation", "beta": 500.0}}
+    params["combine"] = {"caps_both": {"position": "caps_pos", "rotation": "caps_ori"}}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in keep]
     params["report"]["visualize_steps"] = 4
     return params
@@ -46,8 +53,13 @@ def test_repro_writes_real_outputs(repo):
         assert math.isfinite(metrics["position_error_median"]) and math.isfinite(metrics["rotation_error_deg_median"])
         ckpt = __import__("torch").load(repo / "models" / variant / "seed0" / "model.pt", weights_only=True)
         assert ckpt["variant"] == variant and len(ckpt["state_dict"]) > 4
+    both, pos, rot = (io.read_table(repo / "results/variants" / v / "seed0/predictions.csv")
+                      for v in ("caps_both", "caps_pos", "caps_ori"))
+    assert both[io.PRED_POSITION].equals(pos[io.PRED_POSITION]) and both[io.PRED_QUATERNION].equals(rot[io.PRED_QUATERNION])
+    assert both["position_error"].equals(pos["position_error"])
+    assert json.loads((repo / "results/variants.json").read_text())["caps_both"]["seed0"]["count"] == len(both)
     report = (repo / "reports/report.md").read_text()
-    assert all(f"| {v} |" in report for v in params["models"])
+    assert all(f"| {v} |" in report for v in [*params["models"], "caps_both"])
 
 
 def test_repro_is_then_up_to_date(repo):
@@ -116,6 +128,7 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     takes the top-level loss, one that sets its own) keep it short; the others' stages stay as they are."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
     params["models"] = {k: params["models"][k] for k in ("posenet_bn", "posenet_bn_l1")}
+    params["combine"] = {}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
@@ -176,12 +189,18 @@ def test_report_numbers_match_the_metrics_files(repo):
     assert text.index("## Summary") < text.index("## Learning audit") < text.index("## Dataset")
     chance = json.loads((repo / "results/mean/metrics.json").read_text())
     header, *rows = _table_after(text, "## Learning audit")
-    assert {r[0] for r in rows} == set(yaml.safe_load((repo / "params.yaml").read_text())["models"])
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    assert {r[0] for r in rows} == set(params["models"]) | set(params["combine"])
     for row in rows:
         metrics = method_metrics(repo, row[0])
         ratios = [metrics[k] / chance[k] for k in ("position_error_median", "rotation_error_deg_median")]
+        if chance["rotation_error_deg_median"] <= 2.0:
+            ratios[1] = None
+        part = params["models"].get(row[0], {}).get("part")  # a part alone is judged on that part
+        ratios = {"position": [ratios[0], None], "rotation": [None, ratios[1]]}.get(part, ratios)
         assert row[header.index("median pos / chance")] == fmt(ratios[0]), row[0]
-        counted = ratios if chance["rotation_error_deg_median"] > 2.0 else ratios[:1]
+        assert row[header.index("median rot / chance")] == fmt(ratios[1]), row[0]
+        counted = [r for r in ratios if r is not None]
         assert row[-1] == ("learned" if max(counted) <= 0.5 else "**not 2x better than chance**"), row[0]
 
 
@@ -190,6 +209,7 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     From the first run's params (the loss experiment before it changed the workspace's)."""
     params = tiny_params()
     params["models"] = {k: params["models"][k] for k in ("posecap", "emposecap")}
+    params["combine"] = {}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
     params["seeds"] = [0, 1, 2]
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))

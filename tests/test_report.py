@@ -37,6 +37,19 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     assert flagged == [] and rule.ratios(methods[0], methods[1])[1] is None
 
 
+
+def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
+    # Caps-Pos-Net alone keeps the mean rotation (ratio 1), Caps-Ori-Net the mean position
+    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
+    caps_pos, caps_ori = method("caps_pos", 0.2, 30.0), method("caps_ori", 1.0, 5.0)
+    caps_pos.part, caps_ori.part = "position", "rotation"
+    bad_pos = method("bad_pos", 0.8, 5.0)
+    bad_pos.part = "position"
+    chance = method("mean", 1.0, 30.0, "baseline")
+    table, flagged = learning_audit([caps_pos, caps_ori, bad_pos, chance], rule)
+    assert flagged == ["bad_pos"]
+    assert rule.ratios(caps_pos, chance)[1] is None and rule.ratios(caps_ori, chance)[0] is None
+
 def test_without_the_chance_baseline_learning_is_not_judged():
     table, flagged = learning_audit([method("v", 0.2, 3.0)], ChanceRule())
     assert flagged == [] and "cannot be judged" in table

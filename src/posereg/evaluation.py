@@ -11,9 +11,11 @@ import torch
 
 from posereg import io
 from posereg.data import centre_crop, load_depths
+from posereg.errors import PoseregError
 from posereg.inference import (checkpoint_target, load_checkpoint, load_size, model_images, predict_depth,
                                predict_standardized, to_real_units)
 from posereg.metrics import depth_metrics, predictions_table, score
+from posereg.params import Section
 from posereg.poses import PoseStats
 
 DEPTH_EXAMPLES = 3  # predicted depth maps kept per depth model, for the report's figure
@@ -80,3 +82,39 @@ def write_run(result: RunResult, folder: Path) -> None:
     for name, depth in result.depths:
         io.write_depth(depth, folder / "depth" / name)
     io.write_results(folder, result.table, result.metrics)
+
+
+def read_combinations(params: dict) -> dict[str, tuple[str, str]]:
+    """params.yaml's ``combine``: each name -> (the variant whose positions it takes, the one whose rotations).
+
+    Seed 002 Table 4.5 trains Caps-Pos-Net and Caps-Ori-Net apart and scores them as one: here two
+    ``models`` entries (``posecap_split`` with ``part: position`` and ``part: rotation``), each its own
+    train stage, joined by the evaluate stage into ``results/variants/<name>/``.
+    """
+    entries = params.get("combine") or {}
+    if not isinstance(entries, dict):
+        raise PoseregError(f"params.yaml: combine: expected a mapping name -> {{position: <variant>, rotation: "
+                           f"<variant>}}, got {entries!r}")
+    models = Section.of(params, "models").data
+    out = {}
+    for name, entry in entries.items():
+        if name in models:
+            raise PoseregError(f"params.yaml: combine.{name}: a models entry has that name; expected a new name")
+        item = Section(entry, f"combine.{name}") if isinstance(entry, dict) else None
+        if item is None or set(entry) != {"position", "rotation"}:
+            raise PoseregError(f"params.yaml: combine.{name}: expected {{position: <variant>, rotation: <variant>}}, "
+                               f"got {entry!r}")
+        out[name] = (item.choice("position", models), item.choice("rotation", models))
+    return out
+
+
+def combine_runs(position: RunResult, rotation: RunResult, split: TestSplit) -> RunResult:
+    """One run of a combination: ``position``'s predicted positions with ``rotation``'s predicted rotations,
+    scored as any run."""
+    for part in (position, rotation):
+        if part.table["image"].tolist() != split.names:
+            raise PoseregError("combine: a part was not scored on this test split; expected the same images in order")
+    pred_pos = position.table[io.PRED_POSITION].to_numpy(float)
+    pred_q = rotation.table[io.PRED_QUATERNION].to_numpy(float)
+    table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
+    return RunResult(table, score(table, split.thresholds, split.stats.units, split.sphere, split.euler_frame), [])

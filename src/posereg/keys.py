@@ -20,7 +20,7 @@ TRAIN = frozenset({
 })
 
 SECTIONS: dict[str, frozenset] = {
-    "": frozenset({"seeds", "loss", "capture", "crop", "image", "sfm", "standardize", "split", "train", "models",
+    "": frozenset({"seeds", "loss", "capture", "crop", "image", "sfm", "standardize", "split", "train", "models", "combine",
                    "localize", "retrieve", "evaluate", "report"}),
     "capture": frozenset({"source", "seed", "trajectory", "frames", "width", "height", "fov_deg", "preset",
                           "ultrasound", "turntable", "path", "format", "units", "every", "keep_split", "options"}),
@@ -40,7 +40,7 @@ SECTIONS: dict[str, frozenset] = {
     "report": frozenset({"baselines", "chance_factor", "chance_min_rotation_deg", "chance_min_position", "claims",
                          "visualize", "visualize_steps"}),
 }
-USER_KEYED = frozenset({"models", "capture.options", "evaluate.thresholds"})
+USER_KEYED = frozenset({"models", "combine", "capture.options", "evaluate.thresholds"})
 
 
 def unknown_key(where: str, name: str, key: str, known) -> PoseregError:

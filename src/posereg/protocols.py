@@ -51,6 +51,7 @@ def check(params_path: Path, sets: list[str]) -> dict:
     """The params that ``sets`` make of ``params_path`` (on a copy), through the checks every stage runs."""
     from dvc.utils.hydra import apply_overrides
 
+    from posereg.evaluation import read_combinations
     from posereg.training import resolve_variant
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -67,6 +68,7 @@ def check(params_path: Path, sets: list[str]) -> dict:
             models = Section.of(params, "models").data
             for name in models:
                 resolve_variant(params, name)
+            read_combinations(params)
             for i, entry in enumerate(Section.of(params, "report").get("visualize")):
                 Section(entry, f"report.visualize[{i}]").choice("variant", list(models))
         except PoseregError as exc:

@@ -74,6 +74,7 @@ class Method:
     seeds: list[int] = field(default_factory=list)  # the training seeds of a variant; empty for a baseline
     runs: list[pd.DataFrame] = field(default_factory=list)
     folder: Path | None = None  # the first run's results folder
+    part: str = "both"  # what a variant was trained on: both, or only position or rotation (combined at evaluation)
 
     def __post_init__(self):
         if not self.runs:
@@ -104,9 +105,10 @@ def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> 
 
 
 def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
-                 seeds: list[int], thresholds: list) -> list[Method]:
+                 seeds: list[int], thresholds: list, parts: dict[str, str] | None = None) -> list[Method]:
     """Each variant (name -> arch) from results/variants/<variant>/seed<s>/ for every seed, then each baseline
-    from results/<baseline>/."""
+    from results/<baseline>/. ``parts``: the variants trained on one part of the pose only (name -> position
+    or rotation), which the learning audit judges on that part."""
     methods = []
     for name, arch in variants.items():
         folders = [run_dir(results_dir / "variants", name, s) for s in seeds]
@@ -118,7 +120,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
             metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
-                              folders[0]))
+                              folders[0], (parts or {}).get(name, "both")))
     for name in baselines:
         metrics, table = _read_run(results_dir / name)
         if not applies(metrics):
@@ -206,10 +208,12 @@ class ChanceRule:
     def ratios(self, m: Method, chance: Method) -> tuple[float | None, float | None]:
         """Median position and rotation errors of ``m`` over chance's (None where that part does not count)."""
         out = []
-        for key, floor in (("position_error_median", self.min_position), ("rotation_error_deg_median", self.min_rotation_deg)):
+        for part, key, floor in (("position", "position_error_median", self.min_position),
+                                 ("rotation", "rotation_error_deg_median", self.min_rotation_deg)):
             ref = chance.metrics.get(key)
-            # a part that does not move at all (chance exact up to rounding) has nothing to learn either
-            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 1e-9
+            # a part that does not move at all (chance exact up to rounding) has nothing to learn either, and
+            # a variant trained on the other part only (Caps-Pos-Net, Caps-Ori-Net) is not judged on it
+            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 1e-9 and m.part in ("both", part)
             out.append(m.metrics[key] / ref if counts else None)
         return out[0], out[1]
 

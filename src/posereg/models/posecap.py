@@ -18,7 +18,10 @@ gave 0.16x / 0.16x on the same frames with their ground-truth labels.
 
 ``posecap_split`` is §4.1's Caps-Pos-Net and Caps-Ori-Net (Table 4.5): two such networks, one
 with a 3-D pose capsule for the position and one with a 4-D capsule for the quaternion, each
-with its own output scale, run side by side and concatenated to the (B, 7) pose. The seed
+with its own output scale, run side by side and concatenated to the (B, 7) pose. By default the
+two train together with one loss; ``part: position`` or ``part: rotation`` builds one of them, so
+that each trains in its own stage with its own beta and epochs, as the seed did, and params.yaml's
+``combine`` joins the two at evaluation. The seed
 multiplied Caps-Pos-Net by 100 and names no constant for Caps-Ori-Net (so 1); at 1 a unit
 quaternion lies on squash's unreachable bound, hence the default 2 here. Caps-Pos-Net's default is 3:
 standardised positions within about ±2 then need capsules of length 0.2 to 0.7, where squash is
@@ -133,6 +136,7 @@ class PoseCapSplitConfig(CapsuleNetConfig):
 
     position_output_scale: float = 3.0
     orientation_output_scale: float = 2.0  # a unit quaternion is out of squash's reach at scale 1
+    part: str = "both"  # both | position (Caps-Pos-Net alone) | rotation (Caps-Ori-Net alone)
 
     arch = "posecap_split"
 
@@ -141,6 +145,10 @@ class PoseCapSplitConfig(CapsuleNetConfig):
         s = Section(vars(self), self.arch)
         s.number("position_output_scale", min=0, exclusive=True)
         s.number("orientation_output_scale", min=0, exclusive=True)
+        s.choice("part", PARTS)
+
+
+PARTS = ("both", "position", "rotation")
 
 
 class CapsuleRegressor(nn.Module):
@@ -203,11 +211,24 @@ class PoseCapSplit(nn.Module):
         super().__init__()
         self.cfg = cfg
         # Each net's primary capsules have its pose capsule's dimension (the seed does not say).
-        self.position = CapsuleRegressor(cfg, 3, 3, (float(cfg.position_output_scale),) * 3)
-        self.orientation = CapsuleRegressor(cfg, 4, 4, (float(cfg.orientation_output_scale),) * 4)
+        # ``part`` builds one of the two, trained on its own (Table 4.5: its own beta and epochs) and joined
+        # with the other at evaluation (``combine`` in params.yaml); the missing net's outputs stay at
+        # ``rest``, the training split's mean pose (:meth:`start_at`), which no gradient moves.
+        if cfg.part != "rotation":
+            self.position = CapsuleRegressor(cfg, 3, 3, (float(cfg.position_output_scale),) * 3)
+        if cfg.part != "position":
+            self.orientation = CapsuleRegressor(cfg, 4, 4, (float(cfg.orientation_output_scale),) * 4)
+        self.register_buffer("rest", torch.zeros(7))
+
+    def start_at(self, pose: torch.Tensor) -> None:
+        """The outputs of the net ``part`` leaves out: ``pose`` (7,), the training split's mean."""
+        self.rest.copy_(pose)
 
     def forward(self, x: torch.Tensor) -> dict:
-        return {"pose": torch.cat([self.position(x), self.orientation(x)], dim=1)}  # (B, 3 + 4)
+        b = x.shape[0]
+        position = self.position(x) if hasattr(self, "position") else self.rest[:3].expand(b, 3)
+        rotation = self.orientation(x) if hasattr(self, "orientation") else self.rest[3:].expand(b, 4)
+        return {"pose": torch.cat([position, rotation], dim=1)}  # (B, 3 + 4)
 
 
 def capsule_input_problem(options: dict, size: int) -> str | None:

@@ -199,8 +199,8 @@ class PoseHead(nn.Module):
         whose bias must travel to the mean quaternion under Adam's per-step bound takes hundreds
         of steps to get there; starting at the mean pose, the network learns the residual.
         """
-        self.position.bias.copy_(pose[:3])
-        self.orientation.bias.copy_(pose[3:])
+        self.position.bias.copy_(pose[:3].to(self.position.bias))
+        self.orientation.bias.copy_(pose[3:].to(self.orientation.bias))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([self.position(x), self.orientation(x)], dim=1)
@@ -262,9 +262,11 @@ def init_weights(module: nn.Module) -> None:
 
 
 def start_at(model: nn.Module, pose: torch.Tensor) -> None:
-    """:meth:`PoseHead.start_at` on every pose head of ``model``."""
-    for head in (m for m in model.modules() if isinstance(m, PoseHead)):
-        head.start_at(pose.to(head.position.bias))
+    """``start_at(pose)`` on every part of ``model`` that has one: each :class:`PoseHead`, and a capsule
+    net's fixed outputs (``posecap_split`` with one ``part``)."""
+    for part in model.modules():
+        if callable(getattr(part, "start_at", None)):
+            part.start_at(pose.float())
 
 
 class PoseNet(nn.Module):

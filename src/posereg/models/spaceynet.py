@@ -36,13 +36,20 @@ Where the seed is silent or cannot be followed literally, we chose:
 - Fig 4.11's "AveragePool 7x7 s:1" is PoseNet's pool, which covers PoseNet's whole 7x7 map; our
   map is H/16 (16x16 for the seed's 256 px input, 4x4 for 64 px), so we pool globally, which is
   what PoseNet's pool does and keeps the dense layers independent of the image size.
-- v2's LSTMs: the seed says only that two LSTM layers are inserted before the pose regression,
-  and the model stays single-image (§5.1.3.2: "from monocular image RGB"). We read the flattened
-  feature vector as a sequence, as PoseLSTM (Walch et al. 2017) does with its 2048-vector
-  (32 steps of 32): it is cut into ``lstm_steps`` equal chunks (zero-padded at the front when
-  the length does not divide), the LSTMs run over the chunks, and the last output of the second
-  regresses the pose. The sizes default to ContextualNet's 512 and 50 (§2.2.5.2), since §4.4
-  calls v2 "similar to ContextualNet".
+- v2's LSTMs: the seed says that two LSTM layers are inserted before the pose regression, calls
+  v2 "similar to ContextualNet" (§4.4) and credits it with smoothing the route (Figs 5.17–5.20);
+  it also calls the input "monocular image RGB" (§5.1.3.2). Both readings are built:
+
+  - ``sequence_window`` > 1 (the seed-001 protocol): as ContextualNet, the LSTMs run over the
+    feature vectors of that many consecutive frames (B, T, C, H, W), one pose (and depth map)
+    per frame, each window from a zero state. A (B, C, H, W) input is a window of one frame
+    (what the depth figure feeds).
+  - ``sequence_window`` 1 (the CPU default): one image; the feature vector is read as a
+    sequence, as PoseLSTM (Walch et al. 2017) does with its 2048-vector (32 steps of 32): it is
+    cut into ``lstm_steps`` equal chunks (zero-padded at the front when the length does not
+    divide), the LSTMs run over the chunks, and the last output of the second regresses the pose.
+
+  The sizes default to ContextualNet's 512 and 50 (§2.2.5.2).
 - v2 additions the seed does not have, both needed to train it: a LayerNorm on the feature vector
   before the LSTMs (``lstm_layer_norm``; the unnormalised ReLU features grow during training and
   saturate the LSTM gates, after which every image gets the same output), and PyTorch's default
@@ -105,6 +112,7 @@ class SpaceYNetV2Config(SpaceYNetConfig):
     lstm_hidden: tuple[int, int] = (512, 50)
     lstm_steps: int = 32
     lstm_layer_norm: bool = True
+    sequence_window: int = 1  # > 1: the LSTMs run over this many consecutive frames (as ContextualNet)
 
     def __post_init__(self):
         super().__post_init__()
@@ -116,6 +124,7 @@ class SpaceYNetV2Config(SpaceYNetConfig):
         self.lstm_hidden = tuple(hidden)
         keys.integer("lstm_steps", min=1)
         keys.boolean("lstm_layer_norm")
+        keys.integer("sequence_window", min=1)
 
 
 class Partition(nn.Sequential):
@@ -172,8 +181,10 @@ class SpaceYNet(nn.Module):
         self.lstms = nn.ModuleList()
         head_features = channels
         if isinstance(cfg, SpaceYNetV2Config):
+            self.sequence_window = cfg.sequence_window
             self.lstm_steps = cfg.lstm_steps
-            sizes = (math.ceil(channels / cfg.lstm_steps), *cfg.lstm_hidden)
+            step_size = channels if self.temporal else math.ceil(channels / cfg.lstm_steps)
+            sizes = (step_size, *cfg.lstm_hidden)
             # Two layers rather than nn.LSTM(num_layers=2): ContextualNet's layers differ in width.
             self.lstms.extend(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
             head_features = sizes[-1]
@@ -184,7 +195,30 @@ class SpaceYNet(nn.Module):
         self.head = PoseHead(head_features, small_init=not self.lstms)
         init_weights(self)  # He init for the ReLU convs; the pose head keeps its own init
 
+    @property
+    def temporal(self) -> bool:
+        """v2 over windows of consecutive frames (``sequence_window`` > 1)."""
+        return self.sequence_window > 1
+
     def forward(self, x: torch.Tensor) -> dict:
+        if not self.temporal:
+            return self.frame_outputs(x)
+        if x.dim() == 4:  # one frame: a window of one
+            out = self.forward(x[:, None])
+            return {"pose": out["pose"][:, 0], "depth": out["depth"][:, 0]}
+        if x.dim() != 5:
+            raise ValueError(f"temporal SpaceYNet v2 expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
+        b, t = x.shape[:2]
+        out = self.frame_outputs(x.flatten(0, 1))  # per frame: depth and the pooled features
+        h = out["features"].unflatten(0, (b, t))  # (B, T, 832)
+        for lstm in self.lstms:
+            h, _ = lstm(h)  # (B, T, 512) then (B, T, 50)
+        pose = self.head(h.flatten(0, 1)).unflatten(0, (b, t))  # (B, T, 7)
+        return {"pose": pose, "depth": out["depth"].unflatten(0, (b, t))}  # (B, T, 7), (B, T, 1, H, W)
+
+    def frame_outputs(self, x: torch.Tensor) -> dict:
+        """Depth and pose of single frames (B, C, H, W); for the temporal v2, in place of the pose, the
+        normalised, dropped-out feature vectors that its LSTMs read across frames."""
         h, w = x.shape[-2:]
         if h % DOWNSAMPLING or w % DOWNSAMPLING:
             raise PoseregError(
@@ -209,7 +243,9 @@ class SpaceYNet(nn.Module):
         # Pose path.
         p = self.inception(code)  # (B, 832, H/16, W/16)
         p = F.adaptive_avg_pool2d(p, 1).flatten(1)  # (B, 832)
-        if self.lstms:  # v2
+        if self.temporal:
+            return {"features": self.dropout(self.lstm_norm(p)), "depth": depth}
+        if self.lstms:  # v2 on one image
             p = self.recur(self.dropout(self.lstm_norm(p)))  # (B, 50)
         else:
             p = self.dropout(p)
