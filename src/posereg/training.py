@@ -358,7 +358,7 @@ class Trainer:
         """Inputs, targets and depth of ``samples``; random crops for training, centre crops otherwise."""
         idx = torch.from_numpy(samples)
         images = self.data.images[idx]  # (B, T, C, H, W) uint8
-        depth = self.data.depth[idx if self.window > 1 else idx[:, 0]] if self.wants_depth else None  # a window's: (B, T, 1, H, W)
+        depth = self.data.depth[idx if self.window > 1 else idx[:, 0]] if self.wants_depth else None  # windows: (B, T, 1, H, W)
         size = self.cfg.image_size
         if self.cfg.random_crop and train:
             images, depth = random_crops(images, size, self.generator, depth)
