@@ -145,3 +145,34 @@ def test_writes_the_raw_layout(tmp_path):
     depth = io.read_depth(tmp_path / "raw" / "depth" / "000000.png")
     np.testing.assert_allclose(depth, np.round(cap.depths_mm[0]))
     assert (tmp_path / "raw" / "camera.json").exists()
+
+
+def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
+    """Seed 002's small-NORB task through the trainer: azimuth and elevation regressed, decoded to poses."""
+    import torch
+
+    from conftest import PLAIN_TRAIN
+    from posereg.inference import predict_standardized, to_real_units
+    from posereg.poses import PoseStats
+    from posereg.training import TrainData, Trainer, resolve_variant
+
+    cap = render_turntable(None, width=48, height=48, seed=0, lightings=1)  # the 9 x 18 grid
+    order = np.random.default_rng(0).permutation(len(cap.centres))
+    train, test = np.sort(order[:113]), np.sort(order[113:])
+    stats = PoseStats.fit(cap.centres[train], "m")
+    grey = np.stack(cap.images)[..., None]  # (N, H, W, 1): small NORB is grey
+    images = torch.from_numpy(grey).permute(0, 3, 1, 2).contiguous()
+    targets = torch.from_numpy(np.hstack([stats.standardize(cap.centres), cap.quats])).float()
+    params = {"seeds": [0], "loss": "l2", "models": {"v": {"arch": "posenet", "norm": "batch"}},
+              "train": {**PLAIN_TRAIN, "optimizer": "adam", "target": "azimuth_elevation_deg", "epochs": 25, "batch_size": 16, "image_size": 48,
+                        "lr": 1e-3, "lr_schedule": "cosine", "warmup_steps": 10, "precision": "auto", "threads": 1}}
+    arch, options, cfg = resolve_variant(params, "v")
+    data = TrainData(images[train], targets[train], np.zeros(len(train), int), stats=stats)
+    trainer = Trainer(arch, options, cfg, data, seed=0, variant="v")
+    model = trainer.fit().eval()
+    pos, _ = to_real_units(predict_standardized(model, images[test]), stats, trainer.pose_target)
+    (pa, pe), (ra, re) = azimuth_elevation(pos), azimuth_elevation(cap.centres[test])
+    err = np.hypot(_circular_diff(pa, ra), pe - re)
+    mean_az, mean_el = np.mean(ra), np.mean(re)  # chance: the mean view for every image
+    chance = np.hypot(_circular_diff(np.full_like(ra, mean_az), ra), mean_el - re)
+    assert np.median(err) < 0.5 * np.median(chance), (np.median(err), np.median(chance))

@@ -94,6 +94,7 @@ def test_viewing_sphere_errors_by_hand():
     s = score(pd.DataFrame([row]), named([(0.5, 5.0)]), "m", sphere_target=[0, 0, 0])
     assert s["azimuth_error_deg_mean"] == pytest.approx(20)
     assert s["elevation_error_deg_median"] == pytest.approx(10)
+    assert s["azimuth_elevation_mse_deg2"] == pytest.approx((20**2 + 10**2) / 2)  # Keras' MSE of the two outputs
 
 
 def test_medians_and_within_figures_carry_bootstrap_intervals():

@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from posereg import geometry as g
+from posereg.errors import PoseregError
+from posereg.poses import PoseStats
 from posereg.targets import PoseTarget
 
 
@@ -35,10 +37,45 @@ def test_the_euler_target_by_hand():
     np.testing.assert_allclose(g.rotation_error_deg(np.array(target.reference)[None], at_lock), 0, atol=1e-6)
     np.testing.assert_allclose(target.encode_rotation(q), [[2, 0, 0, 0], [-2, 0, 0, 0], [0, 0, 3, 0], [0, 0, -3, 0]],
                                atol=1e-6)
-    assert target.element_mask() == [1.0] * 6 + [0.0] and target.start().tolist() == [0.0] * 4
+    assert target.element_mask().tolist() == [1.0] * 6 + [0.0]
+    encoded = np.column_stack([np.ones((4, 3)), target.encode_rotation(q)])
+    np.testing.assert_allclose(target.start(encoded), [1, 1, 1, 0, 0, 0, 0], atol=1e-6)  # the mean turn is none
 
 
 def test_a_checkpoint_without_a_target_regressed_the_quaternion():
     target = PoseTarget.from_dict(None)
-    assert target.kind == "quaternion" and target.element_mask() == [1.0] * 7
+    assert target.kind == "quaternion" and target.element_mask().tolist() == [1.0] * 7
     np.testing.assert_allclose(target.decode_rotation(np.array([[-2.0, 0, 0, 0]])), [[1.0, 0, 0, 0]])
+
+
+def _orbit(az_deg, el_deg, point=(0.1, -0.2, 0.05), radius=0.6):
+    """Cameras on a sphere about ``point`` looking at it, image up towards +z (the turntable's layout)."""
+    az, el = np.radians(az_deg), np.radians(el_deg)
+    centres = np.asarray(point) + radius * np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    quats = g.rotmat_to_quat(np.stack([g.look_at_rotation(np.asarray(point) - c) for c in centres]))
+    return centres, quats
+
+
+def test_the_orbit_target_by_hand():
+    """Seed 002's small-NORB target: azimuth and elevation in degrees about the point the cameras look at."""
+    az, el = np.array([0.0, 20.0, 90.0, 200.0, 340.0]), np.array([30.0, 45.0, 70.0, 35.0, 60.0])
+    centres, quats = _orbit(az, el)
+    stats = PoseStats([0.1, 0.0, 0.2], [0.5, 0.25, 2.0], [False] * 3, "m")
+    target = PoseTarget.fit("azimuth_elevation_deg", quats, centres)
+    np.testing.assert_allclose(target.orbit, [0.1, -0.2, 0.05, 0.6], atol=1e-9)
+    encoded = target.encode(stats.standardize(centres), quats, stats)
+    np.testing.assert_allclose(encoded[:, :2], np.column_stack([az, el]), atol=1e-9)
+    assert (encoded[:, 2:] == 0).all() and target.element_mask().tolist() == [1, 1, 0, 0, 0, 0, 0]
+    np.testing.assert_allclose(target.start(encoded)[:2], [az.mean(), el.mean()])
+    pos, q = target.decode(encoded, stats)
+    np.testing.assert_allclose(pos, centres, atol=1e-9)
+    np.testing.assert_allclose(g.rotation_error_deg(q, quats), 0, atol=1e-5)
+    assert PoseTarget.from_dict(target.to_dict()) == target
+    # an azimuth 360 deg on is the same camera
+    np.testing.assert_allclose(target.decode(encoded + [360, 0, 0, 0, 0, 0, 0], stats)[0], centres, atol=1e-9)
+
+
+def test_the_orbit_target_refuses_cameras_that_look_one_way():
+    centres = np.column_stack([np.arange(5.0), np.zeros(5), np.zeros(5)])  # a dolly shot: every axis parallel
+    with pytest.raises(PoseregError, match="optical axes are"):
+        PoseTarget.fit("azimuth_elevation_deg", np.tile([1.0, 0, 0, 0], (5, 1)), centres)

@@ -73,7 +73,7 @@ def model_images(ckpt: dict, paths: list[Path]) -> torch.Tensor:
 def to_real_units(raw: np.ndarray, stats: PoseStats, target: PoseTarget) -> tuple[np.ndarray, np.ndarray]:
     """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output (``target``: what
     the network regressed)."""
-    return stats.destandardize(raw[:, :3]), target.decode_rotation(raw[:, 3:7])
+    return target.decode(raw, stats)
 
 
 def checkpoint_target(ckpt: dict) -> PoseTarget:

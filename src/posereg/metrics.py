@@ -269,6 +269,9 @@ def sphere_target(capture: dict):
     return capture.get("target") if capture.get("viewing_sphere") else None
 
 
+AZEL_MSE = "azimuth_elevation_mse_deg2"
+
+
 def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_frame=None) -> dict:
     """Every pose metric of a predictions table (inference.predictions_table layout).
 
@@ -301,4 +304,6 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_fr
             err = np.where(ok, err, np.inf)  # a failed image counts, as everywhere
             out[f"{name}_error_deg_mean"] = float(np.mean(err))
             out[f"{name}_error_deg_median"] = float(np.median(err))
+        # seed 002 Tables 4.1-4.3: the MSE of the two outputs in degrees (Keras' mean over both), azimuth wrapped
+        out[AZEL_MSE] = float(np.mean(np.where(ok, (errs["azimuth"] ** 2 + errs["elevation"] ** 2) / 2, np.inf)))
     return out

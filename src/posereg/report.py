@@ -29,7 +29,7 @@ from posereg.claims import evaluate_claim, parse_claims, read_claims
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import (AXES, across_seeds, axis_errors, head_to_head, read_angle_error, read_thresholds,
+from posereg.metrics import (AXES, AZEL_MSE, across_seeds, axis_errors, head_to_head, read_angle_error, read_thresholds,
                              shown_within)
 from posereg.params import Section, run_dir
 
@@ -347,12 +347,15 @@ def published_section(methods: list[Method], capture: dict, within: list[str]) -
              f"{seed_count_text(methods)}, sized for a CPU. Theirs: the real captures named under each table. The numbers "
              "are set side by side to compare orderings, not values.", ""]
     for table in load_published():
+        keys = ["position_error_median", "rotation_error_deg_median", *within]
         own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
+        if any(c.startswith("MSE loss (azimuth") for c in table["columns"]):  # seed 002's small-NORB tables
+            keys.append(AZEL_MSE)
+            own.append("our MSE (azimuth, elevation) (deg²)")
         rows = []
         for row in table["rows"]:
             m = ours.get(row["variant"]) if row["variant"] else None
-            mine = ([m.metrics.get("position_error_median"), m.metrics.get("rotation_error_deg_median"),
-                     *[m.metrics.get(k) for k in within]] if m else [None] * len(own))
+            mine = [m.metrics.get(k) for k in keys] if m else [None] * len(own)
             rows.append([row["label"], row["variant"] or "–", *row["values"], *mine])
         with_ours = any(r["variant"] in ours for r in table["rows"])
         parts += [f"**Seed {table['seed'][:3]}, {table['table']}**: {table['caption']}. Their data: {table['data']}", "",

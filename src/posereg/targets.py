@@ -14,7 +14,14 @@ stage left it (z-scored, or raw under ``standardize.method: none``). The other f
   have x and z angles 180 deg apart. The seventh output is idle (weight 0 in every loss), so the
   head is the seed's six-output regressor plus one unit that nothing trains.
 
-Evaluation always decodes to a unit quaternion first (:meth:`PoseTarget.decode_rotation`).
+- ``azimuth_elevation_deg``: seed 002's small-NORB task (§3.4.1, Tables 4.1–4.3), for a capture whose
+  cameras orbit one point and look at it (the turntable): the first two outputs are the camera's
+  azimuth and elevation in degrees (:func:`posereg.geometry.azimuth_elevation`) about the point, the
+  other five idle. The point is the one nearest every training camera's optical axis (least squares)
+  and the radius the training cameras' mean distance from it, so no capture metadata is needed; the
+  pose decodes to the camera on that sphere looking at the point, image up towards +z.
+
+Evaluation always decodes to our pose convention first (:meth:`PoseTarget.decode`).
 """
 
 from __future__ import annotations
@@ -24,29 +31,58 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from posereg.chance import chordal_mean_quaternion
-from posereg.geometry import (align_hemisphere, euler_xyz_deg, normalize_quat, quat_conjugate, quat_from_euler_xyz_deg,
-                              quat_multiply)
+from posereg.errors import PoseregError
+from posereg.geometry import (align_hemisphere, azimuth_elevation, euler_xyz_deg, look_at_rotation, normalize_quat,
+                              quat_conjugate, quat_from_euler_xyz_deg, quat_multiply, quat_to_rotmat, rotmat_to_quat)
+from posereg.poses import PoseStats
 
-TARGETS = ("quaternion", "euler_xyz_deg")
+TARGETS = ("quaternion", "euler_xyz_deg", "azimuth_elevation_deg")
 QUATERNION_LOSSES = ("posenet", "homoscedastic", "reprojection")  # they read the output as a quaternion
+ORBIT = "azimuth_elevation_deg"
 
 
 @dataclass(frozen=True)
 class PoseTarget:
     kind: str
     reference: list[float]  # the training split's chordal mean rotation (w, x, y, z)
+    orbit: list[float] | None = None  # azimuth_elevation_deg: the orbited point (x, y, z) and the radius
 
     @classmethod
-    def fit(cls, kind: str, train_quats: np.ndarray) -> PoseTarget:
-        """The target of ``kind`` with its reference from the training split's unit quaternions (n, 4)."""
+    def fit(cls, kind: str, train_quats: np.ndarray, train_centres: np.ndarray | None = None) -> PoseTarget:
+        """The target of ``kind`` from the training split's unit quaternions (n, 4) and, for the orbit
+        target, camera centres (n, 3) in real units."""
         if kind not in TARGETS:
             raise ValueError(f"unknown target {kind!r}; expected one of {TARGETS}")
-        return cls(kind, chordal_mean_quaternion(train_quats).tolist())
+        orbit = None
+        if kind == ORBIT:
+            point = orbit_point(train_centres, train_quats)
+            orbit = [*point.tolist(), float(np.linalg.norm(train_centres - point, axis=1).mean())]
+        return cls(kind, chordal_mean_quaternion(train_quats).tolist(), orbit)
 
     @classmethod
     def from_dict(cls, d: dict | None) -> PoseTarget:
         """From a checkpoint's ``target``; a checkpoint without one regressed the quaternion."""
-        return cls(d["kind"], list(d["reference"])) if d else cls("quaternion", [1.0, 0.0, 0.0, 0.0])
+        if not d:
+            return cls("quaternion", [1.0, 0.0, 0.0, 0.0])
+        return cls(d["kind"], list(d["reference"]), d.get("orbit"))
+
+    def encode(self, positions: np.ndarray, quats: np.ndarray, stats: PoseStats) -> np.ndarray:
+        """(n, 7) network targets of standardised positions (n, 3) and unit quaternions (n, 4)."""
+        if self.kind == ORBIT:
+            az, el = azimuth_elevation(stats.destandardize(positions), self.orbit[:3])
+            return np.column_stack([az, el, np.zeros((len(az), 5))])
+        return np.column_stack([positions, self.encode_rotation(quats)])
+
+    def decode(self, raw: np.ndarray, stats: PoseStats) -> tuple[np.ndarray, np.ndarray]:
+        """Positions in real units and unit quaternions (``qw >= 0``) of raw network outputs (n, 7)."""
+        raw = np.asarray(raw, dtype=np.float64)
+        if self.kind != ORBIT:
+            return stats.destandardize(raw[:, :3]), self.decode_rotation(raw[:, 3:7])
+        az, el = np.radians(raw[:, 0]), np.radians(raw[:, 1])
+        point, radius = np.asarray(self.orbit[:3]), self.orbit[3]
+        centres = point + radius * np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        quats = rotmat_to_quat(np.stack([look_at_rotation(point - c) for c in centres]))
+        return centres, normalize_quat(quats)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -65,10 +101,28 @@ class PoseTarget:
             return normalize_quat(raw)
         return normalize_quat(quat_multiply(np.asarray(self.reference), quat_from_euler_xyz_deg(raw[:, :3])))
 
-    def start(self) -> np.ndarray:
-        """(4,) the rotation outputs a pose head starts at: the training split's mean rotation."""
-        return np.asarray(self.reference if self.kind == "quaternion" else [0.0] * 4, dtype=np.float64)
+    def start(self, train_targets: np.ndarray) -> np.ndarray:
+        """(7,) the outputs a pose head starts at, from the encoded training targets (n, 7): their mean, with the
+        training split's mean rotation for the quaternion."""
+        start = np.asarray(train_targets, dtype=np.float64).mean(axis=0) * self.element_mask()
+        if self.kind == "quaternion":
+            start[3:] = self.reference
+        return start
 
-    def element_mask(self) -> list[float]:
-        """Per output (7,): 1 where the loss counts it, 0 for the idle seventh output of the Euler target."""
-        return [1.0] * 7 if self.kind == "quaternion" else [1.0] * 6 + [0.0]
+    def element_mask(self) -> np.ndarray:
+        """Per output (7,): 1 where the loss counts it, 0 for an idle output (the Euler target's seventh, the
+        orbit target's last five)."""
+        idle = {"quaternion": 0, "euler_xyz_deg": 1, ORBIT: 5}[self.kind]
+        return np.array([1.0] * (7 - idle) + [0.0] * idle)
+
+
+def orbit_point(centres: np.ndarray, quats: np.ndarray) -> np.ndarray:
+    """(3,) the point nearest every camera's optical axis (the line through its centre along its +z), least squares:
+    ``sum_i (I - d_i d_i^T) p = sum_i (I - d_i d_i^T) c_i``."""
+    forward = quat_to_rotmat(np.asarray(quats, dtype=np.float64))[:, :, 2]  # (n, 3)
+    proj = np.eye(3) - forward[:, :, None] * forward[:, None, :]  # (n, 3, 3)
+    a, b = proj.sum(axis=0), np.einsum("nij,nj->i", proj, np.asarray(centres, dtype=np.float64))
+    if np.linalg.cond(a) > 1e8:
+        raise PoseregError("train.target azimuth_elevation_deg: the training cameras' optical axes are (near) parallel; "
+                           "expected cameras that look at one point from around it (a turntable or viewing sphere)")
+    return np.linalg.solve(a, b)

@@ -32,8 +32,9 @@ from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import create_model, input_size_problem
 from posereg.models.posenet import start_at
 from posereg.params import Section
+from posereg.poses import PoseStats
 from posereg.stage import atomic_file
-from posereg.targets import QUATERNION_LOSSES, TARGETS, PoseTarget
+from posereg.targets import ORBIT, QUATERNION_LOSSES, TARGETS, PoseTarget
 
 log = logging.getLogger("posereg.training")
 
@@ -277,6 +278,7 @@ class TrainData:
     groups: np.ndarray  # (N,) sequence id of each row, rows in sequence order within a group
     depth: torch.Tensor | None = None  # (N, 1, H, W) float in [0, 1], 0 = no depth
     reprojection: ReprojectionTargets | None = None
+    stats: PoseStats | None = None  # how the positions were standardised (the orbit target needs real units)
 
 
 def split_validation(n_samples: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -336,14 +338,16 @@ class Trainer:
         # The rotation as the network regresses it (posereg.targets: the quaternion signed towards the
         # training split's mean, or seed 000's Euler angles); every pose head starts at the training
         # split's mean pose (the chance prediction).
-        quats = data.targets[:, 3:].double().numpy()
-        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows])
-        self.targets = torch.cat([data.targets[:, :3], torch.from_numpy(
-            self.pose_target.encode_rotation(quats)).to(data.targets.dtype)], dim=1)
+        positions, quats = data.targets[:, :3].double().numpy(), data.targets[:, 3:].double().numpy()
+        if cfg.target == ORBIT and data.stats is None:
+            raise PoseregError(f"train@{variant}: target {ORBIT} needs the position statistics (standardize stage)")
+        centres = data.stats.destandardize(positions[train_rows]) if cfg.target == ORBIT else None
+        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows], centres)
+        self.targets = torch.from_numpy(self.pose_target.encode(positions, quats, data.stats)).to(data.targets.dtype)
         train_targets = self.targets[train_rows]
-        start_at(self.model, torch.cat([train_targets[:, :3].mean(0), torch.from_numpy(self.pose_target.start()).float()]))
+        start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())
         self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
-                             mask=self.pose_target.element_mask()).to(self.device)
+                             mask=self.pose_target.element_mask().tolist()).to(self.device)
         loss_params = list(self.loss.parameters())
         self.optimizer = build_optimizer(
             [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),
@@ -515,6 +519,7 @@ def prepare_data(table, frames_dir: Path, labels_dir: Path, stats: dict, cfg: Tr
         images=load_images(frames_dir / "frames", names, cfg.image_size + cfg.random_crop),
         targets=pose_targets(table),
         groups=table["sequence"].to_numpy(),
+        stats=PoseStats.from_dict(stats),
     )
     if cfg.depth_weight > 0 and (frames_dir / "depth").is_dir():
         data.depth = load_depths(frames_dir / "depth", names, cfg.image_size + cfg.random_crop, cfg.depth_max_mm)
