@@ -19,7 +19,7 @@ POSENET_ROWS = {"posenet", "posenet_bn", "posenet_bn_scaled_l2", "posenet_bn_l1"
                 "posenet_bn_large", "posenet_bn_l1_large", "posenet_bn_nodropout"}
 
 
-@pytest.mark.parametrize("name", ["seed000", "seed001", "seed002"])
+@pytest.mark.parametrize("name", ["seed000", "seed001", "seed002", "seed002_norb"])
 @pytest.mark.parametrize("paper", [False, True])
 def test_each_protocol_applies_and_passes_the_params_checks(name, paper):
     protocol = load_protocol(ROOT, name)
@@ -43,6 +43,15 @@ def test_the_protocols_set_what_their_seeds_set():
     assert seed002["loss"] == "posenet" and seed002["models"]["emposecap"]["lr_steps"] == [
         [250, 0.001], [100, 0.0001], [100, 0.00005]]  # 5e-05 as DVC writes it back is a float, not a string
     assert seed002["models"]["posecap"]["random_crop"] == 8
+    # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart with their own beta and best epochs, scored as one
+    assert [(seed002["models"][v]["part"], seed002["models"][v]["beta"], seed002["models"][v]["epochs"])
+            for v in ("caps_pos", "caps_ori")] == [("position", 0.0, 320), ("rotation", 500.0, 860)]
+    assert seed002["combine"] == {"posecap_split": {"position": "caps_pos", "rotation": "caps_ori"}}
+    assert seed001["models"]["spaceynet_v2"]["sequence_window"] == 3
+    norb = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, "seed002_norb")))
+    assert (norb["capture"]["source"], norb["train"]["target"], norb["loss"]) == (
+        "synthetic_turntable", "azimuth_elevation_deg", "l2")
+    assert norb["models"]["posecap"]["output_scale"] == [360, 90, 1, 1, 1, 1, 1]
 
 
 def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
@@ -56,7 +65,7 @@ def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
     with pytest.raises(PoseregError, match=r"protocol 'seed009': no .*seed009.yaml; expected one of \['seed000'"):
         load_protocol(ROOT, "seed009")
     assert (ROOT / "params.yaml").read_bytes() == before
-    assert available(ROOT) == ["seed000", "seed001", "seed002"]
+    assert available(ROOT) == ["seed000", "seed001", "seed002", "seed002_norb"]
 
 
 def test_the_command_line_checks_and_prints_the_experiment():
