@@ -165,7 +165,8 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     targets = torch.from_numpy(np.hstack([stats.standardize(cap.centres), cap.quats])).float()
     params = {"seeds": [0], "loss": "l2", "models": {"v": {"arch": "posenet", "norm": "batch"}},
               "train": {**PLAIN_TRAIN, "optimizer": "adam", "target": "azimuth_elevation_deg", "epochs": 25,
-                        "batch_size": 16, "image_size": 48, "lr": 1e-3, "lr_schedule": "cosine", "warmup_steps": 10, "precision": "auto", "threads": 1}}
+                        "batch_size": 16, "image_size": 48, "lr": 1e-3, "lr_schedule": "cosine", "warmup_steps": 10,
+                        "precision": "auto", "threads": 1}}
     arch, options, cfg = resolve_variant(params, "v")
     data = TrainData(images[train], targets[train], np.zeros(len(train), int), stats=stats)
     trainer = Trainer(arch, options, cfg, data, seed=0, variant="v")
