@@ -62,7 +62,7 @@ split:
   seed: 0
 
 train:
-  target: quaternion       # the rotation regressed: quaternion (signed towards the training mean) | euler_xyz_deg (seed 000 §2.1; element-wise losses only)
+  target: quaternion       # what is regressed: quaternion (signed towards the training mean) | euler_xyz_deg (seed 000 §2.1; element-wise losses only) | azimuth_elevation_deg (seed 002 small NORB)
   optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0
