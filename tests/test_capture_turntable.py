@@ -152,7 +152,7 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     import torch
 
     from conftest import PLAIN_TRAIN
-    from posereg.inference import predict_standardized, to_real_units
+    from posereg.inference import predict_standardized
     from posereg.poses import PoseStats
     from posereg.training import TrainData, Trainer, resolve_variant
 
@@ -171,7 +171,7 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     data = TrainData(images[train], targets[train], np.zeros(len(train), int), stats=stats)
     trainer = Trainer(arch, options, cfg, data, seed=0, variant="v")
     model = trainer.fit().eval()
-    pos, _ = to_real_units(predict_standardized(model, images[test]), stats, trainer.pose_target)
+    pos, _ = trainer.pose_target.decode(predict_standardized(model, images[test]), stats)
     (pa, pe), (ra, re) = azimuth_elevation(pos), azimuth_elevation(cap.centres[test])
     err = np.hypot(_circular_diff(pa, ra), pe - re)
     mean_az, mean_el = np.mean(ra), np.mean(re)  # chance: the mean view for every image

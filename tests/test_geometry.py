@@ -144,3 +144,15 @@ def test_wrap_deg_by_hand():
 def test_quat_conjugate_inverts_the_rotation():
     q = random_quats(5, seed=4)
     np.testing.assert_allclose(g.quat_multiply(q, g.quat_conjugate(q)), np.tile([1.0, 0, 0, 0], (5, 1)), atol=1e-12)
+
+
+def test_sphere_direction_is_the_inverse_of_azimuth_elevation():
+    from posereg.geometry import azimuth_elevation, sphere_direction
+
+    az, el = np.array([0.0, 90.0, 200.0, 340.0]), np.array([30.0, 0.0, -45.0, 70.0])
+    v = sphere_direction(az, el)
+    np.testing.assert_allclose(v[1], [0, 1, 0], atol=1e-12)  # azimuth 90 on the horizon: +y
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0)
+    back_az, back_el = azimuth_elevation(v)
+    np.testing.assert_allclose(back_az, az, atol=1e-9)
+    np.testing.assert_allclose(back_el, el, atol=1e-9)

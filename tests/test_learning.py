@@ -85,7 +85,6 @@ def test_family_beats_chance_on_unseen_frames(room, family):
 def test_the_seed000_target_learns_raw_positions_and_euler_angles(room):
     """train.target: euler_xyz_deg with standardize.method: none (seed 000 §2.1, §2.3): raw positions and
     degrees, decoded to quaternions through the trainer's own target."""
-    from posereg.inference import to_real_units
     from posereg.poses import PoseStats
 
     capture, train, test, _, _, _ = room
@@ -98,7 +97,7 @@ def test_the_seed000_target_learns_raw_positions_and_euler_angles(room):
     model = trainer.fit().eval()
     assert trainer.pose_target.kind == "euler_xyz_deg" and trainer.loss.weights[6].item() == 0.0
     raw = predict_standardized(model, images(capture, test, cfg.image_size), np.zeros(len(test), int))
-    pos, q = to_real_units(raw, PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m"), trainer.pose_target)
+    pos, q = trainer.pose_target.decode(raw, PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m"))
     centre, quat = mean_pose(capture.centres[train], capture.quats[train])
     chance_pos = np.median(np.linalg.norm(centre - capture.centres[test], axis=1))
     chance_rot = np.median(rotation_error_deg(np.tile(quat, (len(test), 1)), capture.quats[test]))

@@ -61,7 +61,7 @@ def test_the_orbit_target_by_hand():
     az, el = np.array([0.0, 20.0, 90.0, 200.0, 340.0]), np.array([30.0, 45.0, 70.0, 35.0, 60.0])
     centres, quats = _orbit(az, el)
     stats = PoseStats([0.1, 0.0, 0.2], [0.5, 0.25, 2.0], [False] * 3, "m")
-    target = PoseTarget.fit("azimuth_elevation_deg", quats, centres)
+    target = PoseTarget.fit("azimuth_elevation_deg", quats, stats.standardize(centres), stats)
     np.testing.assert_allclose(target.orbit, [0.1, -0.2, 0.05, 0.6], atol=1e-9)
     encoded = target.encode(stats.standardize(centres), quats, stats)
     np.testing.assert_allclose(encoded[:, :2], np.column_stack([az, el]), atol=1e-9)
@@ -78,4 +78,5 @@ def test_the_orbit_target_by_hand():
 def test_the_orbit_target_refuses_cameras_that_look_one_way():
     centres = np.column_stack([np.arange(5.0), np.zeros(5), np.zeros(5)])  # a dolly shot: every axis parallel
     with pytest.raises(PoseregError, match="optical axes are"):
-        PoseTarget.fit("azimuth_elevation_deg", np.tile([1.0, 0, 0, 0], (5, 1)), centres)
+        PoseTarget.fit("azimuth_elevation_deg", np.tile([1.0, 0, 0, 0], (5, 1)), centres,
+                       PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m"))

@@ -13,7 +13,7 @@ from posereg import io
 from posereg.data import centre_crop, load_depths
 from posereg.errors import PoseregError
 from posereg.inference import (checkpoint_target, load_checkpoint, load_size, model_images, predict_depth,
-                               predict_standardized, to_real_units)
+                               predict_standardized)
 from posereg.metrics import depth_metrics, predictions_table, score
 from posereg.params import Section
 from posereg.poses import PoseStats
@@ -61,8 +61,7 @@ def evaluate_run(model_path: str | Path, variant: str, split: TestSplit) -> RunR
     """One trained run on the test split: predictions de-standardised, pose (and depth) metrics."""
     model, ckpt = load_checkpoint(model_path, variant)
     images = split.images(ckpt)
-    pred_pos, pred_q = to_real_units(predict_standardized(model, images, split.sequences), split.stats,
-                                     checkpoint_target(ckpt))
+    pred_pos, pred_q = checkpoint_target(ckpt).decode(predict_standardized(model, images, split.sequences), split.stats)
     table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
     metrics = score(table, split.thresholds, split.stats.units, split.sphere, split.euler_frame)
     depths = []

@@ -173,6 +173,13 @@ def look_at_rotation(forward: np.ndarray, up_hint: np.ndarray = (0.0, 0.0, 1.0))
     return np.stack([x, y, z], axis=1)
 
 
+def sphere_direction(az_deg: np.ndarray, el_deg: np.ndarray) -> np.ndarray:
+    """Unit vectors (N, 3) at azimuth and elevation (degrees), the inverse of :func:`azimuth_elevation`:
+    ``(cos el cos az, cos el sin az, sin el)``."""
+    az, el = np.radians(az_deg), np.radians(el_deg)
+    return np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+
+
 def azimuth_elevation(centres: np.ndarray, target=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Azimuth in [0, 360) and elevation in [-90, 90] (degrees) of camera centres (N, 3) seen
     from ``target``: azimuth anticlockwise about +z from +x, elevation above the xy-plane

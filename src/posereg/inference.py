@@ -70,12 +70,6 @@ def model_images(ckpt: dict, paths: list[Path]) -> torch.Tensor:
     return centre_crop(load_image_files(paths, load_size(ckpt), ckpt["in_channels"]), ckpt["image_size"])
 
 
-def to_real_units(raw: np.ndarray, stats: PoseStats, target: PoseTarget) -> tuple[np.ndarray, np.ndarray]:
-    """De-standardised positions and unit quaternions (``qw >= 0``) from raw network output (``target``: what
-    the network regressed)."""
-    return target.decode(raw, stats)
-
-
 def checkpoint_target(ckpt: dict) -> PoseTarget:
     """The pose target a checkpoint's network regressed (``train.target`` and its reference)."""
     return PoseTarget.from_dict(ckpt.get("target"))
@@ -88,7 +82,7 @@ def predict_images(model_path: str | Path, image_paths: list[str | Path]) -> pd.
     """
     model, ckpt = load_checkpoint(model_path)
     images = model_images(ckpt, [Path(p) for p in image_paths])
-    pos, q = to_real_units(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]), checkpoint_target(ckpt))
+    pos, q = checkpoint_target(ckpt).decode(predict_standardized(model, images), PoseStats.from_dict(ckpt["stats"]))
     df = pd.DataFrame({"image": [str(p) for p in image_paths]})
     df[io.POSE_COLUMNS] = np.hstack([pos, q])
     return df

@@ -33,7 +33,8 @@ import numpy as np
 from posereg.chance import chordal_mean_quaternion
 from posereg.errors import PoseregError
 from posereg.geometry import (align_hemisphere, azimuth_elevation, euler_xyz_deg, look_at_rotation, normalize_quat,
-                              quat_conjugate, quat_from_euler_xyz_deg, quat_multiply, quat_to_rotmat, rotmat_to_quat)
+                              quat_conjugate, quat_from_euler_xyz_deg, quat_multiply, quat_to_rotmat, rotmat_to_quat,
+                              sphere_direction)
 from posereg.poses import PoseStats
 
 TARGETS = ("quaternion", "euler_xyz_deg", "azimuth_elevation_deg")
@@ -48,15 +49,20 @@ class PoseTarget:
     orbit: list[float] | None = None  # azimuth_elevation_deg: the orbited point (x, y, z) and the radius
 
     @classmethod
-    def fit(cls, kind: str, train_quats: np.ndarray, train_centres: np.ndarray | None = None) -> PoseTarget:
+    def fit(cls, kind: str, train_quats: np.ndarray, train_positions: np.ndarray | None = None,
+            stats: PoseStats | None = None) -> PoseTarget:
         """The target of ``kind`` from the training split's unit quaternions (n, 4) and, for the orbit
-        target, camera centres (n, 3) in real units."""
+        target, its standardised positions (n, 3) with the ``stats`` that standardised them."""
         if kind not in TARGETS:
             raise ValueError(f"unknown target {kind!r}; expected one of {TARGETS}")
         orbit = None
         if kind == ORBIT:
-            point = orbit_point(train_centres, train_quats)
-            orbit = [*point.tolist(), float(np.linalg.norm(train_centres - point, axis=1).mean())]
+            if stats is None or train_positions is None:
+                raise PoseregError(f"train.target {ORBIT}: needs the training positions and their statistics "
+                                   "(the standardize stage's stats.json)")
+            centres = stats.destandardize(train_positions)
+            point = orbit_point(centres, train_quats)
+            orbit = [*point.tolist(), float(np.linalg.norm(centres - point, axis=1).mean())]
         return cls(kind, chordal_mean_quaternion(train_quats).tolist(), orbit)
 
     @classmethod
@@ -78,9 +84,8 @@ class PoseTarget:
         raw = np.asarray(raw, dtype=np.float64)
         if self.kind != ORBIT:
             return stats.destandardize(raw[:, :3]), self.decode_rotation(raw[:, 3:7])
-        az, el = np.radians(raw[:, 0]), np.radians(raw[:, 1])
         point, radius = np.asarray(self.orbit[:3]), self.orbit[3]
-        centres = point + radius * np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        centres = point + radius * sphere_direction(raw[:, 0], raw[:, 1])
         quats = rotmat_to_quat(np.stack([look_at_rotation(point - c) for c in centres]))
         return centres, normalize_quat(quats)
 

@@ -34,7 +34,7 @@ from posereg.models.posenet import start_at
 from posereg.params import Section
 from posereg.poses import PoseStats
 from posereg.stage import atomic_file
-from posereg.targets import ORBIT, QUATERNION_LOSSES, TARGETS, PoseTarget
+from posereg.targets import QUATERNION_LOSSES, TARGETS, PoseTarget
 
 log = logging.getLogger("posereg.training")
 
@@ -339,10 +339,7 @@ class Trainer:
         # training split's mean, or seed 000's Euler angles); every pose head starts at the training
         # split's mean pose (the chance prediction).
         positions, quats = data.targets[:, :3].double().numpy(), data.targets[:, 3:].double().numpy()
-        if cfg.target == ORBIT and data.stats is None:
-            raise PoseregError(f"train@{variant}: target {ORBIT} needs the position statistics (standardize stage)")
-        centres = data.stats.destandardize(positions[train_rows]) if cfg.target == ORBIT else None
-        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows], centres)
+        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows], positions[train_rows], data.stats)
         self.targets = torch.from_numpy(self.pose_target.encode(positions, quats, data.stats)).to(data.targets.dtype)
         train_targets = self.targets[train_rows]
         start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())

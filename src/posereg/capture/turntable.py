@@ -37,7 +37,7 @@ from tqdm import tqdm
 from posereg.capture import Capture, check_int
 from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
-from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat
+from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat, sphere_direction
 
 log = logging.getLogger(__name__)
 
@@ -103,7 +103,7 @@ def render_turntable(
             raise PoseregError(f"capture.frames: expected null or an integer in [2, {total}], got {frames!r}")
         grid = grid[np.rint(np.linspace(0, total - 1, frames)).astype(int)]
     lighting, el, az = grid[:, 0].astype(int), grid[:, 1], grid[:, 2]
-    centres = distance * _direction(az, el)
+    centres = distance * sphere_direction(az, el)
     rotations = np.stack([look_at_rotation(-c) for c in centres])
     K = intrinsics(width, height, fov_deg)
     images, depths = [], []
@@ -119,11 +119,6 @@ def render_turntable(
     return Capture(images=images, centres=centres, quats=rotmat_to_quat(rotations), info=info, K=K,
                    depths_mm=depths,
                    extra_columns={"azimuth": az.astype(float), "elevation": el.astype(float), "lighting": lighting})
-
-
-def _direction(az_deg: np.ndarray, el_deg: np.ndarray) -> np.ndarray:
-    az, el = np.radians(az_deg), np.radians(el_deg)
-    return np.column_stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
 
 
 # --- scene -------------------------------------------------------------------------------
@@ -309,7 +304,7 @@ def _render_view(scene, K, width, height, centre, R_wc, lighting, azimuth_deg):
     u, v = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
     colour = np.zeros((3, height * width))
     parts = scene[:-1]  # the disc shadows nothing that stands on it
-    lights = [(_direction(np.array([azimuth_deg + a]), np.array([e]))[0], i) for a, e, i in lamps]
+    lights = [(sphere_direction(np.array([azimuth_deg + a]), np.array([e]))[0], i) for a, e, i in lamps]
     for du, dv in offsets:
         rays = np.stack([((u + du) - K[0, 2]) / K[0, 0], ((v + dv) - K[1, 2]) / K[1, 1], np.ones_like(u)])
         d = R_wc @ rays.reshape(3, -1)
