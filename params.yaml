@@ -54,6 +54,7 @@ sfm:
 
 standardize:
   method: zscore           # zscore (seed 001: per axis, positions) | none (seed 000: raw positions in the data's units)
+  min_relative_spread: 0.05  # an axis spread less than this x the widest axis's (label noise: an SfM robot's height) is centred, not scaled
 
 split:
   strategy: random         # random | blocks | given (the data set's own split; capture.keep_split)
@@ -72,7 +73,7 @@ train:
   step_epochs: 10
   lr_steps: []             # piecewise: [[epochs, lr], ...] in turn, the last lr after them (seed 002 Table A.2: [[250, 0.001], [100, 0.0001], [100, 0.00005]])
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
-  epochs: 28               # PoseNet rows: at 12 (60 steps) posenet_bn_nodropout fitted even its training images only to 0.11 m (README)
+  epochs: 42               # PoseNet rows: at 28 the best position on capture.seed=1 was 1.63x retrieval's, at 42 1.20x (README)
   batch_size: 32
   image_size: 64           # network input, square
   random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop
@@ -81,6 +82,7 @@ train:
   depth_weight: 0.0        # weight of the depth loss (depth-predicting models)
   depth_max_mm: 10000.0    # depth scaled to [0, 1] by this
   beta: 1.0                # weight of the quaternion elements in the loss
+  scaled_range_floor: 0.05 # scaled_l2 / scaled_l1: each element's range at least this x the widest one's (no weight above 20x another; README)
   device: auto             # auto (CUDA when present) | cpu | cuda
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 0               # torch CPU threads; 0 = torch's default

@@ -37,6 +37,6 @@ paper:                                       # Table 3.1 and §3: 256 px, batch 
   - "seeds=[0,1,2,3,4]"
 departures: >-
   Simulated forearm ultrasound instead of the GE LOGIQ 9 recordings (6592 / 2826 images); 64 px inputs
-  (80 for the "Size 512" rows), batch 32 and lr 1e-3 (3e-4 for the LRN baseline) so that 28 epochs fit
+  (80 for the "Size 512" rows), batch 32 and lr 1e-3 (3e-4 for the LRN baseline) so that 42 epochs fit
   the CPU; the exponential decay then barely moves over a few hundred steps, as over the seed's
   20 epochs of 1318 steps.

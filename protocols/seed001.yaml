@@ -14,7 +14,7 @@ set:
   - train.target=quaternion
   - train.lr_schedule=time                   # §5.1.1
   - train.lr=0.00146
-  - train.lr_decay=0.0000104                 # k = lr / epochs over 140 steps a run (28 epochs of 5 steps)
+  - train.lr_decay=0.00000695                # k = lr / epochs over 210 steps a run (42 epochs of 5 steps)
   - +models.spaceynet_v2.sequence_window=3   # v2's LSTMs over consecutive frames, as ContextualNet (§4.4, Figs 5.17-5.20)
   - models.spaceynet_v2.epochs=20            # three frames a sample; 20 epochs cost about 1.7x the single-image 60
   - ~models.posenet_bn_scaled_l2

@@ -15,17 +15,19 @@ def main() -> None:
     ap.add_argument("--labels", default="data/labels")
     ap.add_argument("--out", default="data/standardized")
     args = ap.parse_args()
-    method = Section.of(load_params(args.params), "standardize").choice("method", METHODS)
+    section = Section.of(load_params(args.params), "standardize")
+    method = section.choice("method", METHODS)
+    min_relative_spread = section.number("min_relative_spread", min=0.0, max=1.0)
     labels = Path(args.labels)
     table = io.read_table(labels / "poses.csv", ["image", "sequence", "t", "registered", *io.POSE_COLUMNS])
     table["registered"] = table["registered"].astype(bool)
     io.check_poses(table, labels / "poses.csv", table["registered"])
     units = io.read_json(labels / "sfm.json")["units"]
-    out, stats = standardize_table(table, units, method)
+    out, stats = standardize_table(table, units, method, min_relative_spread)
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")
         io.write_json(stats.to_dict(), tmp / "stats.json")
-    print(f"standardize ({method}): {int(table['registered'].sum())} poses; zero-spread axes left unscaled: "
+    print(f"standardize ({method}): {int(table['registered'].sum())} poses; axes of zero or noise-level spread, centred only: "
           f"{stats.constant_axes or 'none'}")
 
 

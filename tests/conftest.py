@@ -30,7 +30,8 @@ def one_torch_thread():
 BASE = yaml.safe_load((ROOT / "params.yaml").read_text())
 # Plain training settings for tests that build their own train section (no schedule, no warm-up,
 # no regularisation); a test sets what it is about on top. The shipped ones are in params.yaml.
-PLAIN_TRAIN = {"beta": 1.0, "weight_decay": 0.0, "lr_schedule": "none", "lr_decay": 1.0, "decay_steps": 1,
+PLAIN_TRAIN = {"beta": 1.0, "scaled_range_floor": 0.05, "weight_decay": 0.0, "lr_schedule": "none", "lr_decay": 1.0,
+               "decay_steps": 1,
                "step_epochs": 10, "lr_steps": [], "target": "quaternion", "warmup_steps": 0, "random_crop": 0,
                "validation_fraction": 0.0, "patience": 0,
                "depth_weight": 0.0, "depth_max_mm": 10000.0, "device": "auto", "precision": "auto", "threads": 0,

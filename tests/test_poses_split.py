@@ -33,6 +33,21 @@ def test_zscore_round_trip_with_a_zero_spread_axis():
     np.testing.assert_allclose(out[io.QUATERNION].to_numpy(), np.c_[np.ones(20), np.zeros((20, 3))])
 
 
+def test_a_noise_level_axis_is_centred_not_scaled():
+    # A planar robot's height as SfM labels it: 7.5 mm of noise on a 0.4 m plane, against metres of x and y.
+    table = robot_table()
+    noise = np.random.default_rng(1).normal(0.0, 0.0075, len(table))
+    table["tz"] = 0.4 + noise
+    _, plain = standardize_table(table, "m")
+    assert plain.zero_spread == [False, False, False]
+    out, stats = standardize_table(table, "m", min_relative_spread=0.05)
+    assert stats.zero_spread == [False, False, True] and stats.std[2] == 1.0
+    np.testing.assert_allclose(out["tz"].to_numpy(), noise - noise.mean(), atol=1e-12)  # centred, in metres
+    np.testing.assert_allclose(out[["tx", "ty"]].to_numpy().std(0), 1, atol=1e-12)
+    # y's spread (0.58 m) is well above 5 % of x's (1.7 m): scaled as before.
+    assert stats.std[1] == plain.std[1]
+
+
 def test_standardize_none_keeps_the_positions_raw_and_still_flags_a_constant_axis():
     table = robot_table()
     out, stats = standardize_table(table, "cm", "none")

@@ -80,3 +80,14 @@ def test_the_orbit_target_refuses_cameras_that_look_one_way():
     with pytest.raises(PoseregError, match="optical axes are"):
         PoseTarget.fit("azimuth_elevation_deg", np.tile([1.0, 0, 0, 0], (5, 1)), centres,
                        PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m"))
+
+
+def test_a_noise_level_position_axis_is_left_out_and_predicted_at_the_mean():
+    stats = PoseStats([4.0, 3.0, 0.4], [1.4, 1.0, 1.0], [False, False, True], "m")
+    target = PoseTarget.fit("quaternion", np.array([[1.0, 0, 0, 0]]))
+    assert target.element_mask(stats).tolist() == [1, 1, 0, 1, 1, 1, 1]
+    assert target.element_mask().tolist() == [1.0] * 7
+    raw = np.array([[1.0, -1.0, 0.3, 1, 0, 0, 0]])
+    centres, quats = target.decode(raw, stats)
+    np.testing.assert_allclose(centres, [[5.4, 2.0, 0.4]])  # z: whatever the network says, the mean
+    np.testing.assert_allclose(quats, [[1, 0, 0, 0]])

@@ -14,7 +14,8 @@ from difflib import get_close_matches
 from posereg.errors import PoseregError
 
 TRAIN = frozenset({
-    "target", "loss", "beta", "optimizer", "lr", "weight_decay", "lr_schedule", "lr_decay", "decay_steps", "step_epochs",
+    "target", "loss", "beta", "scaled_range_floor", "optimizer", "lr", "weight_decay", "lr_schedule", "lr_decay",
+    "decay_steps", "step_epochs",
     "lr_steps", "warmup_steps", "epochs", "batch_size", "image_size", "random_crop", "validation_fraction", "patience",
     "depth_weight", "depth_max_mm", "device", "precision", "threads", "cudnn_benchmark", "resume_every_s",
 })
@@ -30,7 +31,7 @@ SECTIONS: dict[str, frozenset] = {
     "image": frozenset({"resize", "size"}),
     "sfm": frozenset({"labels", "matching", "overlap", "max_num_features", "min_registered_fraction",
                       "align_to_ground_truth", "seed"}),
-    "standardize": frozenset({"method"}),
+    "standardize": frozenset({"method", "min_relative_spread"}),
     "split": frozenset({"strategy", "train_fraction", "block_size", "seed"}),
     "train": TRAIN - {"loss"},  # the loss is top-level or a variant's own
     "localize": frozenset({"min_tri_angle_deg", "max_reprojection_error_px", "ratio", "max_error_px", "min_inliers",

@@ -3,7 +3,12 @@
 - ``l2`` / ``l1``: PoseNet's least squares and seed 000's least absolute deviations (§2.3,
   Table 3.2), summed over the seven elements, quaternion elements weighted by ``beta``.
 - ``scaled_l2`` / ``scaled_l1``: the same with each element weighted by 1/range, the range
-  taken from the training targets only (seed 000 §3.3).
+  taken from the training targets only (seed 000 §3.3). Departure: each range counts as at least
+  ``train.scaled_range_floor`` (0.05) x the widest element's. Where the probe barely turns
+  (forearm_1axis: quaternion parts spanning 0.03 from hand jitter, against 3.5 for the z-scored x)
+  the seed's weights are 100x larger on the jitter than on the motion, and the L1 gradient, whose
+  size does not shrink with the error, then trains the network on jitter alone: 2.20 cm against
+  chance's 4.13 cm, 0.34 cm with the floor.
 - ``posenet``: ``||x̂ - x|| + beta ||q̂ - q/||q|| ||`` (Kendall et al. 2015; seed 002 §3.3).
 - ``homoscedastic``: ``L_x exp(-s_x) + s_x + L_q exp(-s_q) + s_q`` with learned ``s_x, s_q``
   starting at 0 and -3 (Kendall & Cipolla 2017); the total can go negative, so both terms
@@ -22,9 +27,11 @@ from posereg.errors import PoseregError
 LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
 
 
-def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None, mask=None) -> torch.Tensor:
-    """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets;
-    ``mask`` (7,) zeroes the outputs a target leaves idle (targets.PoseTarget.element_mask)."""
+def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None, mask=None,
+                    range_floor: float = 0.0) -> torch.Tensor:
+    """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets,
+    each range taken as at least ``range_floor`` x the widest counted element's; ``mask`` (7,) zeroes the
+    outputs a target leaves idle and the position axes with nothing to learn (targets.PoseTarget.element_mask)."""
     weights = torch.tensor([1.0, 1.0, 1.0, beta, beta, beta, beta])
     if mask is not None:
         weights = weights * torch.tensor(mask, dtype=weights.dtype)
@@ -32,6 +39,9 @@ def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None =
         if train_targets is None:
             raise ValueError("scaled losses need the training targets")
         span = train_targets.amax(0) - train_targets.amin(0)
+        counted = weights > 0
+        if counted.any():  # no element's range below range_floor x the widest counted one's
+            span = torch.maximum(span, range_floor * span[counted].max())
         weights = weights / torch.where(span > 1e-12, span, torch.ones_like(span))
     return weights
 
@@ -40,14 +50,14 @@ class PoseLoss(nn.Module):
     """The configured pose loss; ``forward(pred, target, index)`` returns (loss, logged parts)."""
 
     def __init__(self, kind: str, beta: float = 1.0, train_targets: torch.Tensor | None = None,
-                 reprojection: "ReprojectionTargets | None" = None, mask=None):
+                 reprojection: "ReprojectionTargets | None" = None, mask=None, range_floor: float = 0.0):
         super().__init__()
         if kind not in LOSSES:
             raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")
         if kind == "reprojection" and reprojection is None:
             raise PoseregError("loss: 'reprojection' needs the SfM model of the sfm stage (labels from sfm)")
         self.kind, self.beta = kind, beta
-        self.register_buffer("weights", element_weights(kind, beta, train_targets, mask))
+        self.register_buffer("weights", element_weights(kind, beta, train_targets, mask, range_floor))
         if kind == "homoscedastic":
             self.s_x = nn.Parameter(torch.tensor(0.0))
             self.s_q = nn.Parameter(torch.tensor(-3.0))

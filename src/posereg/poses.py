@@ -1,7 +1,12 @@
 """Pose standardisation: z-scored positions per axis, unit quaternions with ``qw >= 0``.
 
 Seed 001 §3 z-scores the pose labels before training. A planar robot's height never changes,
-so an axis whose spread is zero is flagged and only centred, never divided by its spread.
+so an axis whose spread is zero is flagged and only centred, never divided by its spread. So is
+an axis whose spread is below ``min_relative_spread`` of the widest axis's: a robot's height as
+SfM labels it (7.5 mm of noise against 1.43 m across the room), a probe slid along the arm off
+its axis (1 mm of tracker noise). z-scored, that noise became a target as large as the real
+motion, which the network spent its steps on (a departure from the seed, whose constant height
+came from odometry, exactly constant).
 Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
 (mean 0, std 1 in stats.json), zero-spread axes still flagged.
 """
@@ -32,14 +37,17 @@ class PoseStats:
     units: str
 
     @classmethod
-    def fit(cls, positions: np.ndarray, units: str, method: str = "zscore", rel_tol: float = 1e-9) -> "PoseStats":
+    def fit(cls, positions: np.ndarray, units: str, method: str = "zscore", rel_tol: float = 1e-9,
+            min_relative_spread: float = 0.0) -> "PoseStats":
+        """``zero_spread`` flags the axes with no spread (to ``rel_tol`` of the largest coordinate)
+        and those whose spread is below ``min_relative_spread`` of the widest axis's."""
         positions = np.asarray(positions, dtype=np.float64)
         if len(positions) == 0:
             raise PoseregError("standardize: no registered poses to compute statistics from")
         mean = positions.mean(axis=0)
         std = positions.std(axis=0)
         scale = max(1.0, float(np.abs(positions).max()))
-        zero = std <= rel_tol * scale
+        zero = (std <= rel_tol * scale) | (std < min_relative_spread * std.max())
         if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
             log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
                         "rotation-only capture; positions are centred only", len(positions), mean.tolist())
@@ -66,11 +74,13 @@ class PoseStats:
         return np.asarray(z, dtype=np.float64) * self.std + self.mean
 
 
-def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore") -> tuple[pd.DataFrame, PoseStats]:
+def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore",
+                      min_relative_spread: float = 0.0) -> tuple[pd.DataFrame, PoseStats]:
     """z-score (``method``) the registered rows' positions and normalise their quaternions."""
     registered = table["registered"].astype(bool)
     out = table.copy()
-    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, method)
+    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, method,
+                          min_relative_spread=min_relative_spread)
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats

@@ -83,7 +83,9 @@ class PoseTarget:
         """Positions in real units and unit quaternions (``qw >= 0``) of raw network outputs (n, 7)."""
         raw = np.asarray(raw, dtype=np.float64)
         if self.kind != ORBIT:
-            return stats.destandardize(raw[:, :3]), self.decode_rotation(raw[:, 3:7])
+            # an axis of zero or noise-level spread is not learned (element_mask): the training mean
+            standardized = np.where(np.asarray(stats.zero_spread, dtype=bool), 0.0, raw[:, :3])
+            return stats.destandardize(standardized), self.decode_rotation(raw[:, 3:7])
         point, radius = np.asarray(self.orbit[:3]), self.orbit[3]
         centres = point + radius * sphere_direction(raw[:, 0], raw[:, 1])
         quats = rotmat_to_quat(np.stack([look_at_rotation(point - c) for c in centres]))
@@ -114,11 +116,15 @@ class PoseTarget:
             start[3:] = self.reference
         return start
 
-    def element_mask(self) -> np.ndarray:
+    def element_mask(self, stats: PoseStats | None = None) -> np.ndarray:
         """Per output (7,): 1 where the loss counts it, 0 for an idle output (the Euler target's seventh, the
-        orbit target's last five)."""
+        orbit target's last five) and for a position axis of zero or noise-level spread (``stats.zero_spread``:
+        nothing to learn there, the output stays at the training mean it starts at)."""
         idle = {"quaternion": 0, "euler_xyz_deg": 1, ORBIT: 5}[self.kind]
-        return np.array([1.0] * (7 - idle) + [0.0] * idle)
+        mask = np.array([1.0] * (7 - idle) + [0.0] * idle)
+        if stats is not None and self.kind != ORBIT:
+            mask[:3] *= ~np.asarray(stats.zero_spread, dtype=bool)
+        return mask
 
 
 def orbit_point(centres: np.ndarray, quats: np.ndarray) -> np.ndarray:

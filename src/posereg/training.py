@@ -49,6 +49,7 @@ class TrainConfig:
     target: str
     loss: str
     beta: float
+    scaled_range_floor: float
     optimizer: str
     lr: float
     weight_decay: float
@@ -92,6 +93,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
         target=merged.choice("target", TARGETS),
         loss=merged.choice("loss", LOSSES),
         beta=merged.number("beta", min=0.0),
+        scaled_range_floor=merged.number("scaled_range_floor", min=0.0, max=1.0),
         optimizer=merged.choice("optimizer", OPTIMIZERS),
         lr=merged.number("lr", min=0.0, exclusive=True),
         weight_decay=merged.number("weight_decay", min=0.0),
@@ -344,7 +346,8 @@ class Trainer:
         train_targets = self.targets[train_rows]
         start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())
         self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
-                             mask=self.pose_target.element_mask().tolist()).to(self.device)
+                             mask=self.pose_target.element_mask(data.stats).tolist(),
+                             range_floor=cfg.scaled_range_floor).to(self.device)
         loss_params = list(self.loss.parameters())
         self.optimizer = build_optimizer(
             [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),

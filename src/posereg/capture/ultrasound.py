@@ -44,7 +44,7 @@ and longitudinal sweeps, rotations, fanning and rocking, little motion along y (
 orientation with hand jitter (§4.2); ``forearm_fan`` holds the probe face at one point of the
 skin and only turns it (fanning, rocking, a turn about its axis: a rotation-only tracked sweep,
 as for a 3-D fan acquisition; not in the seeds); ``phantom`` rasters a flat phantom with wires and cysts,
-probe kept upright, little rotation (§4.1). Each path is a fixed list of keyframes for a
+probe kept upright and turned about its axis (§4.1). Each path is a fixed list of keyframes for a
 seed, sampled at ``frames`` evenly spaced times, so any frame count covers the same motion.
 """
 
@@ -260,14 +260,18 @@ def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
 
 
 def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """Seed 000 §4.1: lanes across the phantom along x, stepped in z, probe upright, slight turns."""
+    """Seed 000 §4.1: lanes across the phantom along x, stepped in z, the probe upright (minimal
+    fanning and rocking) at "different probe orientations perpendicular to the surface": turned
+    about its axis by up to 30 degrees either way. (At up to 8 degrees the turn was nearly
+    invisible in the image, the wires all running within 7 degrees of z: retrieval's rotation
+    error was 0.69x the training mean's.)"""
     lanes = 5
     zs = np.linspace(3.0, 9.7, lanes) + rng.uniform(-0.3, 0.3, lanes)
     keys = []
     for i, z in enumerate(zs):
         xs = (3.5, 14.3) if i % 2 == 0 else (14.3, 3.5)
         for x in xs:
-            keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-8, 8), rng.uniform(-1.5, 1.5),
+            keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-30, 30), rng.uniform(-1.5, 1.5),
                          rng.uniform(-1.5, 1.5), rng.uniform(0.3, 0.8)])
     keys = np.array(keys)
     states = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t)
