@@ -55,7 +55,8 @@ def pass_through_known(capture: dict, table, path: Path) -> dict:
     table["registered"] = finite
     return {"source": "known", "origin": capture.get("pose_origin"), "units": capture["units"], "total": len(table),
             "registered": int(finite.sum()),
-            "unregistered": table.loc[~finite, "image"].tolist()}
+            "unregistered": table.loc[~finite, "image"].tolist(),
+            "label_error": capture.get("label_error")}  # a simulated tracker's noise against the true poses
 
 
 def main() -> None:

@@ -50,8 +50,10 @@ def test_capture_layout(captures):
         np.testing.assert_allclose(np.linalg.norm(cap.quats, axis=1), 1.0)
         assert np.all(cap.quats[:, 0] >= 0)
         assert cap.K is None and cap.depths_mm is None
-        assert cap.info == {"source": "synthetic_ultrasound", "preset": preset, "units": "cm",
-                            "labels": "known", "pose_origin": "the simulated optical tracker", "crop_box": [150, 62, 555, 555]}
+        info = dict(cap.info)
+        assert set(info.pop("label_error")) == {"position_median", "rotation_median_deg"}
+        assert info == {"source": "synthetic_ultrasound", "preset": preset, "units": "cm",
+                        "labels": "known", "pose_origin": "the simulated optical tracker", "crop_box": [150, 62, 555, 555]}
 
 
 def test_same_seed_same_bytes_other_seed_differs(captures):
@@ -214,3 +216,13 @@ def test_writes_the_raw_layout(tmp_path, captures):
     np.testing.assert_allclose(table[io.POSITION].to_numpy(), captures["forearm_1axis"].centres, rtol=1e-9)
     frame = cv2.imread(str(tmp_path / "raw" / "frames" / "000000.png"), cv2.IMREAD_UNCHANGED)
     np.testing.assert_array_equal(frame, captures["forearm_1axis"].images[0])
+
+
+def test_the_capture_records_the_tracker_error_of_its_labels():
+    cap = render_ultrasound("forearm_fan", 40, seed=3, noise_mm=2.0)
+    true_c, true_q = probe_path("forearm_fan", 40, 3)
+    err = cap.info["label_error"]
+    assert err["position_median"] == pytest.approx(np.median(np.linalg.norm(cap.centres - true_c, axis=1)))
+    # 2 mm per axis: the median length of a 3-D normal vector is 1.538 sigma = 0.31 cm (loosely, 40 draws)
+    assert 0.2 < err["position_median"] < 0.42
+    assert err["rotation_median_deg"] == pytest.approx(np.median(rotation_error_deg(cap.quats, true_q)))

@@ -38,6 +38,19 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
 
 
 
+def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy_labels():
+    # a rotation-only sweep under tracker noise: chance's median position error (0.15 cm) is the noise
+    # itself (0.15 cm), so no predictor can reach half of it; the rotation (40 deg) still counts
+    chance = method("mean", 0.15, 40.0, "baseline")
+    v = method("v", 0.14, 5.0)
+    noisy = ChanceRule(factor=0.5, label_error={"position_median": 0.15, "rotation_median_deg": 0.88})
+    assert noisy.floor("position") == pytest.approx(0.30) and noisy.floor("rotation") == pytest.approx(2.0)
+    assert noisy.ratios(v, chance) == (None, pytest.approx(v.metrics["rotation_error_deg_median"] / chance.metrics[
+        "rotation_error_deg_median"]))
+    assert learning_audit([v, chance], noisy)[1] == []
+    assert learning_audit([v, chance], ChanceRule(factor=0.5))[1] == ["v"]  # without the labels' error: judged
+
+
 def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
     # Caps-Pos-Net alone keeps the mean rotation (ratio 1), Caps-Ori-Net the mean position
     rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)

@@ -15,7 +15,7 @@ import html
 import itertools
 import re
 import subprocess
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -192,12 +192,16 @@ class ChanceRule:
 
     Where chance's median rotation error is under ``min_rotation_deg`` (a translation-only capture,
     nothing to learn in rotation) only the position counts, and likewise for position below
-    ``min_position`` (a rotation-only capture; in data units).
+    ``min_position`` (a rotation-only capture; in data units). Where the labels' own errors against
+    the truth are known (``label_error``: SfM against the renderer, a simulated tracker's noise), a
+    part counts only where chance's median is above that error / ``factor``: a predictor of the true
+    poses scores the labels' error, so below that not even it could pass.
     """
 
     factor: float = 0.5
     min_rotation_deg: float = 2.0
     min_position: float = 0.0
+    label_error: dict | None = None  # position_median (data units), rotation_median_deg
 
     @classmethod
     def of(cls, cfg: Section) -> "ChanceRule":
@@ -208,14 +212,20 @@ class ChanceRule:
     def ratios(self, m: Method, chance: Method) -> tuple[float | None, float | None]:
         """Median position and rotation errors of ``m`` over chance's (None where that part does not count)."""
         out = []
-        for part, key, floor in (("position", "position_error_median", self.min_position),
-                                 ("rotation", "rotation_error_deg_median", self.min_rotation_deg)):
+        for part, key, floor in (("position", "position_error_median", self.floor("position")),
+                                 ("rotation", "rotation_error_deg_median", self.floor("rotation"))):
             ref = chance.metrics.get(key)
             # a part that does not move at all (chance exact up to rounding) has nothing to learn either, and
             # a variant trained on the other part only (Caps-Pos-Net, Caps-Ori-Net) is not judged on it
             counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 1e-9 and m.part in ("both", part)
             out.append(m.metrics[key] / ref if counts else None)
         return out[0], out[1]
+
+    def floor(self, part: str) -> float:
+        """Chance's median error of ``part`` at or under which the part is not judged."""
+        own = self.min_position if part == "position" else self.min_rotation_deg
+        noise = (self.label_error or {}).get("position_median" if part == "position" else "rotation_median_deg")
+        return max(own, noise / self.factor) if noise is not None else own
 
     def learned(self, m: Method, chance: Method) -> bool:
         return all(r is None or r <= self.factor for r in self.ratios(m, chance))
@@ -520,7 +530,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     evaluate = Section.of(params, "evaluate")
     angle_error = read_angle_error(evaluate)
     within = shown_within(read_thresholds(evaluate, units, split.get("extent")), angle_error)
-    rule = ChanceRule.of(Section.of(params, "report"))
+    rule = replace(ChanceRule.of(Section.of(params, "report")), label_error=sfm.get("label_error"))
     audit, flagged = learning_audit(methods, rule)
     claims, verdicts = claims_table(params, methods)
     summary = summary_section(methods, units, rule, flagged, verdicts, skipped)
@@ -530,8 +540,10 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
              f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
              f"(`mean`: the training split's mean pose for every test image). A ratio above {rule.factor:g} "
              "flags the variant; a part chance cannot be beaten on "
-             f"(chance median rotation under {rule.min_rotation_deg:g} deg, position under "
-             f"{rule.min_position:g} {units}) does not count.", "", audit, "", "## Dataset", ""]
+             f"(chance median rotation under {fmt(rule.floor('rotation'))} deg, position under "
+             f"{fmt(rule.floor('position'))} {units}) does not count"
+             + (f": {rule.factor:g}x chance would have to beat the labels' own error against the truth"
+                if rule.label_error else "") + ".", "", audit, "", "## Dataset", ""]
     lines.append(markdown_table(
         ["source", "frames", "image size", "units", "labels", "train", "test", "split", f"extent ({units})",
          f"test to nearest train, median ({units})", "test to nearest train, median (deg)"],
@@ -546,7 +558,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     constant = split.get("constant_position_axes") or []
     if constant:
         what = "the position does not vary (a rotation-only sweep)" if len(constant) == 3 else \
-            f"the position does not vary along {', '.join(constant)}"
+            f"the position does not vary along {', '.join(constant)} beyond a noise-level spread " \
+            "(`standardize.min_relative_spread`), which the networks do not regress"
         lines += ["", f"In this capture {what}: positions are centred, not scaled, and a position error "
                   "is not judged against chance where chance cannot be beaten (Learning audit)."]
     if split.get("excluded_unregistered"):
@@ -567,6 +580,10 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     else:
         lines.append(f"Labels are the capture's own poses, from {sfm.get('origin') or 'the data set'} "
                      f"({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
+        err = sfm.get("label_error")
+        if err:
+            lines[-1] += (f" They are off the true poses by a median {fmt(err['position_median'])} {units} and "
+                          f"{fmt(err['rotation_median_deg'])} deg (the tracker's noise).")
     lines += ["", "## Results", "",
               f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
               "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside; "

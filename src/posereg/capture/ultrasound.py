@@ -61,7 +61,7 @@ from tqdm import tqdm
 
 from posereg.capture import Capture, check_int
 from posereg.errors import PoseregError
-from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotmat_to_quat
+from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotation_error_deg, rotmat_to_quat
 
 log = logging.getLogger(__name__)
 
@@ -132,8 +132,11 @@ def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float = 1.0
         images.append(screen.frame(bmode(tissue, centre, R, settings, key), i, frames))
     centres, quats = tracker_readings(centres_true, quats_true, noise_mm, seed)
     log.debug("rendered %d ultrasound frames (%s, seed %d)", frames, preset, seed)
+    # what the labels themselves are off by: a perfect predictor's median errors against them
+    label_error = {"position_median": float(np.median(np.linalg.norm(centres - centres_true, axis=1))),
+                   "rotation_median_deg": float(np.median(rotation_error_deg(quats, quats_true)))}
     info = {"source": "synthetic_ultrasound", "preset": preset, "units": "cm", "labels": "known",
-            "pose_origin": "the simulated optical tracker", "crop_box": list(CROP_BOX)}
+            "pose_origin": "the simulated optical tracker", "crop_box": list(CROP_BOX), "label_error": label_error}
     return Capture(images=images, centres=centres, quats=quats, info=info, K=None)
 
 
