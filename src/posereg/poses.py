@@ -3,8 +3,8 @@
 Seed 001 §3 z-scores the pose labels before training. A planar robot's height never changes,
 so an axis whose spread is zero is flagged and only centred, never divided by its spread. So is
 an axis whose spread is below ``min_relative_spread`` of the widest axis's: a robot's height as
-SfM labels it (7.5 mm of noise against 1.43 m across the room), a probe slid along the arm off
-its axis (1 mm of tracker noise). z-scored, that noise became a target as large as the real
+SfM labels it (SfM's error: 7.5 mm against 1.43 m across the room), a probe slid along the arm
+off its axis (1 mm of tracker noise). z-scored, that error became a target as large as the real
 motion, which the network spent its steps on (a departure from the seed, whose constant height
 came from odometry, exactly constant).
 Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
