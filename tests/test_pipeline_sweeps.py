@@ -40,8 +40,10 @@ def test_a_sweep_that_leaves_part_of_the_pose_still_runs_end_to_end(sweep):
         assert split["constant_position_axes"] == ["x", "y", "z"] and split["extent"] == pytest.approx(0, abs=1e-9)
         assert chance["position_error_median"] == pytest.approx(0, abs=1e-9) and chance["rotation_error_deg_median"] > 5
         assert "the position does not vary (a rotation-only sweep)" in report
-    else:  # translation-only: the orientation moves by hand jitter only, below the rotation floor of the audit
-        assert split["constant_position_axes"] == [] and chance["rotation_error_deg_median"] < 2.0
+    else:  # translation-only: the orientation moves by hand jitter only, below the rotation floor of the audit;
+        # so do y and z, under 5 % of x's spread (standardize.min_relative_spread): centred, not regressed
+        assert split["constant_position_axes"] == ["y", "z"] and chance["rotation_error_deg_median"] < 2.0
+        assert "the position does not vary along y, z beyond a noise-level spread" in report
         assert chance["position_error_median"] > 1.0  # cm
     localize = json.loads((repo / "results/localize/metrics.json").read_text())
     assert localize["applicable"] is False
