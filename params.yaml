@@ -1,5 +1,5 @@
 # Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
-# 9 to 13 minutes on a 2-core CPU (561 s on a fast hour of 2026-12-16, 654 s with the install) and every variant learns (README "Learning on the default");
+# 10 to 14 minutes on a 2-core CPU (594 s on 2026-12-16 with the PoseNet rows at 42 epochs, about 690 s with the install) and every variant learns (README "Learning on the default");
 # README "Paper-scale settings" lists the seed-scale overrides.
 seeds: [0]         # training seeds: every variant is trained and scored once per seed (train@<variant>-<seed>);
                    # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Several seeds")
