@@ -48,11 +48,14 @@ def test_a_noise_level_axis_is_centred_not_scaled():
     assert stats.std[1] == plain.std[1]
 
 
-def test_standardize_none_keeps_the_positions_raw_and_still_flags_a_constant_axis():
+def test_standardize_none_keeps_the_positions_raw_and_centres_a_flagged_axis():
+    # the flagged axis is predicted at its mean (PoseTarget.decode), so its mean must be the stats' mean
     table = robot_table()
     out, stats = standardize_table(table, "cm", "none")
-    assert (stats.mean, stats.std, stats.zero_spread) == ([0.0] * 3, [1.0] * 3, [False, False, True])
-    np.testing.assert_array_equal(out[io.POSITION].to_numpy(), table[io.POSITION].to_numpy())
+    assert stats.mean == pytest.approx([0.0, 0.0, 0.4]) and (stats.std, stats.zero_spread) == ([1.0] * 3, [False, False, True])
+    np.testing.assert_array_equal(out[["tx", "ty"]].to_numpy(), table[["tx", "ty"]].to_numpy())
+    np.testing.assert_allclose(out["tz"].to_numpy(), 0.0, atol=1e-12)
+    np.testing.assert_allclose(stats.destandardize(out[io.POSITION].to_numpy()), table[io.POSITION].to_numpy())
 
 
 def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():

@@ -8,7 +8,7 @@ off its axis (1 mm of tracker noise). z-scored, that error became a target as la
 motion, which the network spent its steps on (a departure from the seed, whose constant height
 came from odometry, exactly constant).
 Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
-(mean 0, std 1 in stats.json), zero-spread axes still flagged.
+(mean 0, std 1 in stats.json), except that a flagged axis is still centred.
 """
 
 from __future__ import annotations
@@ -51,8 +51,8 @@ class PoseStats:
         if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
             log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
                         "rotation-only capture; positions are centred only", len(positions), mean.tolist())
-        if method == "none":
-            return cls([0.0] * 3, [1.0] * 3, zero.tolist(), units)
+        if method == "none":  # raw, but a flagged axis is still centred: it is predicted at its mean (targets)
+            return cls(np.where(zero, mean, 0.0).tolist(), [1.0] * 3, zero.tolist(), units)
         return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
 
     @classmethod
