@@ -93,7 +93,9 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     out = run([sys.executable, "-m", "posereg", "protocol", "seed000", *[a for s in tiny for a in ("-S", s)]], repo).stdout
     assert "Running stage 'report'" in out
     assert run(["dvc", "exp", "list", "--name-only"], repo).stdout.split() == ["seed000"]
-    assert json.loads((repo / "data/standardized/stats.json").read_text())["mean"] == [0.0, 0.0, 0.0]
+    # raw cm; y and z move by tracker noise only (under 5 % of x's spread): flagged and centred
+    stats = json.loads((repo / "data/standardized/stats.json").read_text())
+    assert stats["mean"][0] == 0.0 and stats["std"] == [1.0] * 3 and stats["zero_spread"] == [False, True, True]
     summary = json.loads((repo / "results/variants.json").read_text())
     assert set(summary) == POSENET_ROWS
     for variant in POSENET_ROWS:
