@@ -55,6 +55,7 @@ sfm:
 standardize:
   method: zscore           # zscore (seed 001: per axis, positions) | none (seed 000: raw positions in the data's units)
   min_relative_spread: 0.05  # an axis spread less than this x the widest axis's (label error: an SfM robot's height) is centred, not scaled
+  min_spread_over_noise: 2.0  # so is one spread less than this x the labels' own error per axis, where known (sfm.json label_error)
 
 split:
   strategy: random         # random | blocks | given (the data set's own split; capture.keep_split)

@@ -149,11 +149,10 @@ def test_preset_motion():
     # forearm_fan: the centre stands still while the probe fans, rocks and turns.
     pos, rot = ranges["forearm_fan"]
     assert np.all(pos < 1e-9) and rot[0] > 35.0 and rot[1] > 40.0 and rot[2] > 10.0
-    # phantom: rasters x and z on a flat surface, upright (little fanning or rocking), turned
-    # about the probe's axis by up to 30 degrees either way.
+    # phantom: rasters x and z on a flat surface, upright, with minimal turning, fanning or rocking.
     pos, rot = ranges["phantom"]
     assert pos[0] > 9.0 and pos[2] > 5.0 and pos[1] < 0.15
-    assert 30.0 < rot[1] < 62.0 and rot[0] < 6.0 and rot[2] < 6.0
+    assert np.all(rot < 7.0) and rot[1] > 2.0
     # forearm: all six degrees of freedom, y the least (the probe stays on the skin).
     pos, rot = ranges["forearm"]
     assert pos[0] > 9.0 and pos[2] > 1.5 and 0.05 < pos[1] < 0.5 * pos[2]

@@ -64,6 +64,9 @@ def test_posenet_loss_by_hand():
     l_x = (3.0 + 1.0) / 2
     l_q = (0.0 + math.sqrt(2)) / 2
     assert got == pytest.approx(l_x + 500 * l_q)
+    # a flagged axis (z here) is left out of the position norm: row 1 (1, 2, 0), row 2 (0, 0, 0)
+    masked = PoseLoss("posenet", beta=500.0, mask=[1, 1, 0, 1, 1, 1, 1])(PRED, TARGET)[0].item()
+    assert masked == pytest.approx(math.sqrt(5) / 2 + 500 * l_q)
 
 
 def test_homoscedastic_starts_at_0_and_minus_3_and_learns():

@@ -7,7 +7,7 @@ import pytest
 from posereg import io
 from posereg.data import split_indices, split_table
 from posereg.errors import PoseregError
-from posereg.poses import PoseStats, standardize_table
+from posereg.poses import PoseStats, axis_noise, standardize_table
 
 
 def robot_table(n=20, seed=0):
@@ -46,6 +46,34 @@ def test_a_noise_level_axis_is_centred_not_scaled():
     np.testing.assert_allclose(out[["tx", "ty"]].to_numpy().std(0), 1, atol=1e-12)
     # y's spread (0.58 m) is well above 5 % of x's (1.7 m): scaled as before.
     assert stats.std[1] == plain.std[1]
+
+
+def test_axis_noise_inverts_the_median_error_of_isotropic_gaussian_noise():
+    # independent of chi2: the median length of simulated N(0, 0.1^2) errors in 3-D, mapped back to 0.1
+    errors = np.random.default_rng(2).normal(0.0, 0.1, (200_000, 3))
+    sigma = axis_noise({"position_median": float(np.median(np.linalg.norm(errors, axis=1)))})
+    assert sigma == pytest.approx(0.1, rel=0.01)
+    assert axis_noise(None) is None and axis_noise({"rotation_median_deg": 1.0}) is None
+
+
+def test_a_rotation_only_sweep_has_every_axis_flagged_by_its_label_noise():
+    # A fan sweep: the probe turns in place, so all three axes are the tracker's 1 mm noise. None is narrower
+    # than the others (the relative rule flags none); against the labels' known error all three are noise.
+    table = robot_table()
+    rng = np.random.default_rng(3)
+    table[io.POSITION] = np.array([-14.0, 86.0, 31.0]) + rng.normal(0.0, 0.1, (len(table), 3))
+    noise = 0.1
+    _, relative = standardize_table(table, "cm", min_relative_spread=0.05)
+    assert relative.zero_spread == [False, False, False]
+    out, stats = standardize_table(table, "cm", min_relative_spread=0.05, noise=noise, min_spread_over_noise=2.0)
+    assert stats.zero_spread == [True, True, True] and stats.std == [1.0] * 3
+    np.testing.assert_allclose(out[io.POSITION].to_numpy().mean(0), 0.0, atol=1e-12)
+    # a real motion (x across 4 cm) beside the same noise keeps its scale; unknown noise flags nothing more
+    table["tx"] = rng.uniform(-7.0, 7.0, len(table))
+    _, moving = standardize_table(table, "cm", noise=noise, min_spread_over_noise=2.0)
+    assert moving.zero_spread == [False, True, True] and moving.std[0] == pytest.approx(table["tx"].std(ddof=0))
+    _, unknown = standardize_table(table, "cm", noise=None, min_spread_over_noise=2.0)
+    assert unknown.zero_spread == [False, False, False]
 
 
 def test_standardize_none_keeps_the_positions_raw_and_centres_a_flagged_axis():

@@ -31,7 +31,7 @@ SECTIONS: dict[str, frozenset] = {
     "image": frozenset({"resize", "size"}),
     "sfm": frozenset({"labels", "matching", "overlap", "max_num_features", "min_registered_fraction",
                       "align_to_ground_truth", "seed"}),
-    "standardize": frozenset({"method", "min_relative_spread"}),
+    "standardize": frozenset({"method", "min_relative_spread", "min_spread_over_noise"}),
     "split": frozenset({"strategy", "train_fraction", "block_size", "seed"}),
     "train": TRAIN - {"loss"},  # the loss is top-level or a variant's own
     "localize": frozenset({"min_tri_angle_deg", "max_reprojection_error_px", "ratio", "max_error_px", "min_inliers",

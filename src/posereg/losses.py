@@ -70,7 +70,7 @@ class PoseLoss(nn.Module):
             return (diff.square() * self.weights).sum(-1).mean(), {}
         if self.kind in ("l1", "scaled_l1"):
             return (diff.abs() * self.weights).sum(-1).mean(), {}
-        l_x = diff[:, :3].norm(dim=-1).mean()
+        l_x = (diff[:, :3] * (self.weights[:3] > 0)).norm(dim=-1).mean()  # a masked axis (element_mask) not counted
         q_ref = target[:, 3:] / target[:, 3:].norm(dim=-1, keepdim=True)
         l_q = (pred[:, 3:] - q_ref).norm(dim=-1).mean()
         if self.kind == "posenet":

@@ -4,9 +4,12 @@ Seed 001 §3 z-scores the pose labels before training. A planar robot's height n
 so an axis whose spread is zero is flagged and only centred, never divided by its spread. So is
 an axis whose spread is below ``min_relative_spread`` of the widest axis's: a robot's height as
 SfM labels it (SfM's error: 7.5 mm against 1.43 m across the room), a probe slid along the arm
-off its axis (1 mm of tracker noise). z-scored, that error became a target as large as the real
-motion, which the network spent its steps on (a departure from the seed, whose constant height
-came from odometry, exactly constant).
+off its axis (1 mm of tracker noise). So, where the labels' own error is known (``label_error`` in
+sfm.json: SfM against the renderer, a simulated tracker against the true poses), is an axis whose
+spread is under ``min_spread_over_noise`` x that error per axis: a rotation-only sweep's three
+position axes, all tracker noise, none narrower than the others. z-scored, that error became a
+target as large as the real motion, which the network spent its steps on (a departure from the
+seed, whose constant height came from odometry, exactly constant).
 Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
 (mean 0, std 1 in stats.json), except that a flagged axis is still centred.
 """
@@ -20,6 +23,8 @@ import numpy as np
 import pandas as pd
 
 from posereg import io
+from scipy.stats import chi2
+
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, rotation_error_deg
 
@@ -27,6 +32,15 @@ log = logging.getLogger("posereg.poses")
 
 AXES = ("x", "y", "z")
 METHODS = ("zscore", "none")
+# the median length of a 3-D error of independent N(0, sigma^2) axes, in sigmas: sqrt of chi2(3)'s median
+MEDIAN_NORM_3D = float(np.sqrt(chi2.ppf(0.5, 3)))
+
+
+def axis_noise(label_error: dict | None) -> float | None:
+    """The labels' error per position axis (sigma, data units) from their median 3-D error against the truth
+    (``label_error["position_median"]``), taken as isotropic Gaussian; None where the truth is unknown."""
+    median = (label_error or {}).get("position_median")
+    return None if median is None else float(median) / MEDIAN_NORM_3D
 
 
 @dataclass(frozen=True)
@@ -38,9 +52,11 @@ class PoseStats:
 
     @classmethod
     def fit(cls, positions: np.ndarray, units: str, method: str = "zscore", rel_tol: float = 1e-9,
-            min_relative_spread: float = 0.0) -> "PoseStats":
-        """``zero_spread`` flags the axes with no spread (to ``rel_tol`` of the largest coordinate)
-        and those whose spread is below ``min_relative_spread`` of the widest axis's."""
+            min_relative_spread: float = 0.0, noise: float | None = None,
+            min_spread_over_noise: float = 0.0) -> "PoseStats":
+        """``zero_spread`` flags the axes with no spread (to ``rel_tol`` of the largest coordinate), those
+        whose spread is below ``min_relative_spread`` of the widest axis's, and, where the labels' error per
+        axis (``noise``, a std) is known, those whose spread is below ``min_spread_over_noise`` x it."""
         positions = np.asarray(positions, dtype=np.float64)
         if len(positions) == 0:
             raise PoseregError("standardize: no registered poses to compute statistics from")
@@ -48,6 +64,8 @@ class PoseStats:
         std = positions.std(axis=0)
         scale = max(1.0, float(np.abs(positions).max()))
         zero = (std <= rel_tol * scale) | (std < min_relative_spread * std.max())
+        if noise is not None:
+            zero |= std < min_spread_over_noise * noise
         if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
             log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
                         "rotation-only capture; positions are centred only", len(positions), mean.tolist())
@@ -74,13 +92,14 @@ class PoseStats:
         return np.asarray(z, dtype=np.float64) * self.std + self.mean
 
 
-def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore",
-                      min_relative_spread: float = 0.0) -> tuple[pd.DataFrame, PoseStats]:
+def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore", min_relative_spread: float = 0.0,
+                      noise: float | None = None, min_spread_over_noise: float = 0.0) -> tuple[pd.DataFrame, PoseStats]:
     """z-score (``method``) the registered rows' positions and normalise their quaternions."""
     registered = table["registered"].astype(bool)
     out = table.copy()
     stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, method,
-                          min_relative_spread=min_relative_spread)
+                          min_relative_spread=min_relative_spread, noise=noise,
+                          min_spread_over_noise=min_spread_over_noise)
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats

@@ -559,7 +559,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     if constant:
         what = "the position does not vary (a rotation-only sweep)" if len(constant) == 3 else \
             f"the position does not vary along {', '.join(constant)} beyond a noise-level spread " \
-            "(`standardize.min_relative_spread`), which the networks do not regress"
+            "(`standardize.min_relative_spread`, `min_spread_over_noise`), which the networks do not regress"
         lines += ["", f"In this capture {what}: positions are centred, not scaled, and a position error "
                   "is not judged against chance where chance cannot be beaten (Learning audit)."]
     if split.get("excluded_unregistered"):

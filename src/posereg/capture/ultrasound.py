@@ -263,18 +263,21 @@ def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
 
 
 def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """Seed 000 §4.1: lanes across the phantom along x, stepped in z, the probe upright (minimal
-    fanning and rocking) at "different probe orientations perpendicular to the surface": turned
-    about its axis by up to 30 degrees either way. (At up to 8 degrees the turn was nearly
-    invisible in the image, the wires all running within 7 degrees of z: retrieval's rotation
-    error was 0.69x the training mean's.)"""
+    """Seed 000 §4.1: lanes across the phantom along x, stepped in z, the probe kept perpendicular
+    to the surface with "minimal variation in rotation" and "minimal fanning": turned about its
+    axis by up to 2 degrees either way, fanned and rocked by up to 1.5. A wider turn cannot be
+    seen in the image: every wire and cyst runs within 7 degrees of z, so a plane turned by +15
+    and one turned by -15 degrees cut them at the same places (blurred to their structure, the two
+    frames differ by less than a 1 mm slide in x does). Turned by up to 30 degrees, chance's
+    median rotation error was 9.6 degrees and seven of fourteen networks did not halve it; only
+    the speckle of the nearest training frame told the turn (retrieval, 0.31x chance)."""
     lanes = 5
     zs = np.linspace(3.0, 9.7, lanes) + rng.uniform(-0.3, 0.3, lanes)
     keys = []
     for i, z in enumerate(zs):
         xs = (3.5, 14.3) if i % 2 == 0 else (14.3, 3.5)
         for x in xs:
-            keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-30, 30), rng.uniform(-1.5, 1.5),
+            keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-2, 2), rng.uniform(-1.5, 1.5),
                          rng.uniform(-1.5, 1.5), rng.uniform(0.3, 0.8)])
     keys = np.array(keys)
     states = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t)
