@@ -194,12 +194,14 @@ def test_report_numbers_match_the_metrics_files(repo):
     for row in rows:
         metrics = method_metrics(repo, row[0])
         ratios = [metrics[k] / chance[k] for k in ("position_error_median", "rotation_error_deg_median")]
-        if chance["rotation_error_deg_median"] <= 2.0:
-            ratios[1] = None
+        cells = [fmt(r) for r in ratios]
+        if chance["rotation_error_deg_median"] <= 2.0:  # shown in parentheses, not judged
+            ratios[1], cells[1] = None, f"({cells[1]})"
         part = params["models"].get(row[0], {}).get("part")  # a part alone is judged on that part
         ratios = {"position": [ratios[0], None], "rotation": [None, ratios[1]]}.get(part, ratios)
-        assert row[header.index("median pos / chance")] == fmt(ratios[0]), row[0]
-        assert row[header.index("median rot / chance")] == fmt(ratios[1]), row[0]
+        cells = {"position": [cells[0], fmt(None)], "rotation": [fmt(None), cells[1]]}.get(part, cells)
+        assert row[header.index("median pos / chance")] == cells[0], row[0]
+        assert row[header.index("median rot / chance")] == cells[1], row[0]
         counted = [r for r in ratios if r is not None]
         assert row[-1] == ("learned" if max(counted) <= 0.5 else "**not 2x better than chance**"), row[0]
 

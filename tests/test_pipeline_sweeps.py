@@ -10,11 +10,14 @@ import pytest
 import yaml
 from conftest import ROOT, dvc_checkout, run
 
+from posereg.report import fmt
+
 
 def sweep_params(preset: str) -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["capture"].update(source="synthetic_ultrasound", preset=preset)
-    params["capture"]["ultrasound"].update(frames=20, noise_mm=0.0)  # no tracker noise: the still part is exact
+    # the fan keeps the tracker's 1 mm of noise, so its still centre is flagged against the labels' own error
+    params["capture"]["ultrasound"].update(frames=20, noise_mm=1.0 if preset == "forearm_fan" else 0.0)
     params["image"].update(resize="square", size=64)
     params["train"].update(epochs=1, batch_size=4, image_size=64)
     params["models"] = {"posenet_bn": {"arch": "posenet", "norm": "batch"}}
@@ -36,10 +39,15 @@ def test_a_sweep_that_leaves_part_of_the_pose_still_runs_end_to_end(sweep):
     model = json.loads((repo / "results/variants/posenet_bn/seed0/metrics.json").read_text())
     assert model["count"] == split["test"] == chance["count"] and model["failed"] == 0
     report = (repo / "reports/report.md").read_text()
-    if preset == "forearm_fan":  # rotation-only: every position axis constant, centred and not judged
-        assert split["constant_position_axes"] == ["x", "y", "z"] and split["extent"] == pytest.approx(0, abs=1e-9)
-        assert chance["position_error_median"] == pytest.approx(0, abs=1e-9) and chance["rotation_error_deg_median"] > 5
+    if preset == "forearm_fan":  # rotation-only: every axis is tracker noise (min_spread_over_noise), centred
+        assert split["constant_position_axes"] == ["x", "y", "z"]
+        stats = json.loads((repo / "data/standardized/stats.json").read_text())
+        noise = json.loads((repo / "data/labels/sfm.json").read_text())["label_error"]["position_median"]
+        assert stats["std"] == [1.0] * 3 and 0.05 < noise < 0.3  # cm: the tracker's 1 mm per axis
+        # chance (the mean centre) is off the labels by their noise only, under the floor: position not judged
+        assert chance["position_error_median"] < 2 * noise and chance["rotation_error_deg_median"] > 5
         assert "the position does not vary (a rotation-only sweep)" in report
+        assert f"position under {fmt(noise / 0.5)} cm" in report  # report.chance_factor 0.5
     else:  # translation-only: the orientation moves by hand jitter only, below the rotation floor of the audit;
         # so do y and z, under 5 % of x's spread (standardize.min_relative_spread): centred, not regressed
         assert split["constant_position_axes"] == ["y", "z"] and chance["rotation_error_deg_median"] < 2.0

@@ -35,7 +35,9 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     methods = [method("v", 0.2, 3.0), method("mean", 1.0, 1.0, "baseline")]
     table, flagged = learning_audit(methods, rule)
     assert flagged == [] and rule.ratios(methods[0], methods[1])[1] is None
-
+    # shown all the same, in parentheses: this variant is 3x worse than the constant on that part
+    assert rule.shown(methods[0], methods[1]) == [pytest.approx(0.2), "(3)"]
+    assert "| 0.2 | (3) | learned |" in table
 
 
 def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy_labels():
@@ -62,6 +64,8 @@ def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
     table, flagged = learning_audit([caps_pos, caps_ori, bad_pos, chance], rule)
     assert flagged == ["bad_pos"]
     assert rule.ratios(caps_pos, chance)[1] is None and rule.ratios(caps_ori, chance)[0] is None
+    assert rule.shown(caps_pos, chance)[1] is None  # a part it was not trained on is not shown at all
+
 
 def test_without_the_chance_baseline_learning_is_not_judged():
     table, flagged = learning_audit([method("v", 0.2, 3.0)], ChanceRule())

@@ -227,6 +227,19 @@ class ChanceRule:
         noise = (self.label_error or {}).get("position_median" if part == "position" else "rotation_median_deg")
         return max(own, noise / self.factor) if noise is not None else own
 
+    def shown(self, m: Method, chance: Method) -> list:
+        """The audit's two ratio cells: ``ratios``, and where a part is under its floor the ratio anyway, in
+        parentheses (a variant much worse than the constant on a part that barely moves is still seen)."""
+        cells = []
+        for ratio, part, key in zip(self.ratios(m, chance), ("position", "rotation"),
+                                    ("position_error_median", "rotation_error_deg_median")):
+            ref, got = chance.metrics.get(key), m.metrics.get(key)
+            if ratio is None and m.part in ("both", part) and ref is not None and got is not None \
+                    and np.isfinite(ref) and ref > 1e-9:
+                ratio = f"({fmt(got / ref)})"
+            cells.append(ratio)
+        return cells
+
     def learned(self, m: Method, chance: Method) -> bool:
         return all(r is None or r <= self.factor for r in self.ratios(m, chance))
 
@@ -246,11 +259,11 @@ def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[s
         val = m.training.get("best_val_loss")
         if val is None and "val/loss" in m.curves and len(m.curves["val/loss"]):
             val = m.curves["val/loss"].iloc[-1, -1]
-        pos, rot = rule.ratios(m, chance)
         ok = rule.learned(m, chance)
         if not ok:
             flagged.append(m.name)
-        rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val, pos, rot,
+        rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val,
+                     *rule.shown(m, chance),
                      "learned" if ok else f"**not {1 / rule.factor:g}x better than chance**"])
     header = ["variant", "steps", "epochs", "train loss first", "train loss last", "val loss",
               "median pos / chance", "median rot / chance", "verdict"]
@@ -541,7 +554,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
              f"(`mean`: the training split's mean pose for every test image). A ratio above {rule.factor:g} "
              "flags the variant; a part chance cannot be beaten on "
              f"(chance median rotation under {fmt(rule.floor('rotation'))} deg, position under "
-             f"{fmt(rule.floor('position'))} {units}) does not count"
+             f"{fmt(rule.floor('position'))} {units}) does not count (its ratio is shown in parentheses)"
              + (f": {rule.factor:g}x chance would have to beat the labels' own error against the truth"
                 if rule.label_error else "") + ".", "", audit, "", "## Dataset", ""]
     lines.append(markdown_table(
