@@ -38,6 +38,11 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     # shown all the same, in parentheses: this variant is 3x worse than the constant on that part
     assert rule.shown(methods[0], methods[1]) == [pytest.approx(0.2), "(3)"]
     assert "| 0.2 | (3) | learned |" in table
+    lines = summary_section(methods, "m", rule, flagged, {})
+    median = fmt(methods[1].metrics["rotation_error_deg_median"])
+    assert any(line.startswith(f"- Rotation is not judged on this capture: chance's median ({median} deg) is at or "
+                               "under the audit's floor (2 deg)") for line in lines)
+    assert not any(line.startswith("- Position is not judged") for line in lines)
 
 
 def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy_labels():

@@ -186,6 +186,9 @@ def _safe_q(q: np.ndarray) -> np.ndarray:
     return q
 
 
+PART_KEYS = {"position": "position_error_median", "rotation": "rotation_error_deg_median"}
+
+
 @dataclass(frozen=True)
 class ChanceRule:
     """When a variant counts as having learned: each median error at most ``factor`` x the chance baseline's.
@@ -212,14 +215,17 @@ class ChanceRule:
     def ratios(self, m: Method, chance: Method) -> tuple[float | None, float | None]:
         """Median position and rotation errors of ``m`` over chance's (None where that part does not count)."""
         out = []
-        for part, key, floor in (("position", "position_error_median", self.floor("position")),
-                                 ("rotation", "rotation_error_deg_median", self.floor("rotation"))):
-            ref = chance.metrics.get(key)
-            # a part that does not move at all (chance exact up to rounding) has nothing to learn either, and
+        for part, key in PART_KEYS.items():
             # a variant trained on the other part only (Caps-Pos-Net, Caps-Ori-Net) is not judged on it
-            counts = ref is not None and np.isfinite(ref) and ref > floor and ref > 1e-9 and m.part in ("both", part)
-            out.append(m.metrics[key] / ref if counts else None)
+            counts = self.counts(part, chance) and m.part in ("both", part)
+            out.append(m.metrics[key] / chance.metrics[key] if counts else None)
         return out[0], out[1]
+
+    def counts(self, part: str, chance: Method) -> bool:
+        """Whether ``part`` is judged on this capture: chance's median is above the floor (a part that does
+        not move at all, chance exact up to rounding, has nothing to learn either)."""
+        ref = chance.metrics.get(PART_KEYS[part])
+        return ref is not None and np.isfinite(ref) and ref > self.floor(part) and ref > 1e-9
 
     def floor(self, part: str) -> float:
         """Chance's median error of ``part`` at or under which the part is not judged."""
@@ -231,8 +237,7 @@ class ChanceRule:
         """The audit's two ratio cells: ``ratios``, and where a part is under its floor the ratio anyway, in
         parentheses (a variant much worse than the constant on a part that barely moves is still seen)."""
         cells = []
-        for ratio, part, key in zip(self.ratios(m, chance), ("position", "rotation"),
-                                    ("position_error_median", "rotation_error_deg_median")):
+        for ratio, (part, key) in zip(self.ratios(m, chance), PART_KEYS.items()):
             ref, got = chance.metrics.get(key), m.metrics.get(key)
             if ratio is None and m.part in ("both", part) and ref is not None and got is not None \
                     and np.isfinite(ref) and ref > 1e-9:
@@ -310,6 +315,14 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
                        for name in (CHANCE, "retrieve", "localize")]])
     lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
     lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
+    chance = next((m for m in methods if m.name == CHANCE), None)
+    for part, key in PART_KEYS.items():
+        if chance is not None and key in chance.metrics and not rule.counts(part, chance):
+            unit = "deg" if part == "rotation" else units
+            lines.append(f"- {part.capitalize()} is not judged on this capture: chance's median "
+                         f"({fmt(chance.metrics[key])} {unit}) is at or under the audit's floor "
+                         f"({fmt(rule.floor(part))} {unit}): the part barely moves, or no more than the labels' own "
+                         "error, so the best variant there compares nothing (Learning audit).")
     if max(len(m.seeds) for m in methods) > 1:
         lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
                   "in brackets the 95 % bootstrap interval over those images (seeds averaged in each resample), "
