@@ -21,10 +21,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
-
-from posereg import io
 from scipy.stats import chi2
 
+from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, rotation_error_deg
 

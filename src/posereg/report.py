@@ -238,9 +238,8 @@ class ChanceRule:
         parentheses (a variant much worse than the constant on a part that barely moves is still seen)."""
         cells = []
         for ratio, (part, key) in zip(self.ratios(m, chance), PART_KEYS.items()):
-            ref, got = chance.metrics.get(key), m.metrics.get(key)
-            if ratio is None and m.part in ("both", part) and ref is not None and got is not None \
-                    and np.isfinite(ref) and ref > 1e-9:
+            ref, got = chance.metrics.get(key, np.nan), m.metrics.get(key, np.nan)
+            if ratio is None and m.part in ("both", part) and np.isfinite(ref) and ref > 1e-9:
                 ratio = f"({fmt(got / ref)})"
             cells.append(ratio)
         return cells
