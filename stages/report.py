@@ -54,7 +54,8 @@ def main() -> None:
     split = io.read_json(args.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), units, split.get("extent"))
     baselines = list(cfg.get("baselines"))
-    methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds, parts)
+    methods = load_methods(Path(args.results), variants, baselines, Path(args.live), seeds, thresholds, parts,
+                           Path(args.models))
     out = Path(args.out)
     with atomic_dir(out / "figures") as figs:
         figures = []

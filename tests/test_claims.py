@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from posereg.claims import Claim, evaluate_claim, parse_claims, read_claims
+from posereg.claims import SETTINGS, Claim, Context, compare_claim, judge, parse_claims, read_claims, setting_of
 from posereg.errors import PoseregError
 from posereg.published import load_published
 
@@ -44,14 +44,18 @@ def claim(**changes) -> Claim:
 
 
 def test_parse_claims_reads_a_valid_entry():
-    (got,) = parse_claims([{**GOOD, "margin": 0.5}], METHODS)
-    assert got == Claim("posenet_bn", "posenet", "position_error_median", "000 Table 3.2", "BN beats LRN", 0.5)
+    (got,) = parse_claims([{**GOOD, "margin": 0.5, "kind": "tie", "settings": ["ultrasound"]}], METHODS)
+    assert got == Claim("posenet_bn", "posenet", "position_error_median", "000 Table 3.2", "BN beats LRN", "tie",
+                        ("ultrasound",), 0.5)
+    assert claim().kind == "better" and claim().settings == SETTINGS
 
 
 @pytest.mark.parametrize("entry, message", [
     ({**GOOD, "a": "posenet_xl"}, r"report\.claims\[1\]\.a: expected one of"),
     ({**GOOD, "b": "posenet_bn"}, r"report\.claims\[1\]\.b: expected a method other than a"),
     ({**GOOD, "metric": "within_1cm"}, r"report\.claims\[1\]\.metric: expected one of"),
+    ({**GOOD, "kind": "worse"}, r"report\.claims\[1\]\.kind: expected one of"),
+    ({**GOOD, "settings": ["moon"]}, r"report\.claims\[1\]\.settings: expected a non-empty list of ultrasound"),
     ({**GOOD, "colour": "red"}, r"report\.claims\[1\]\.colour: unknown key"),
     ({k: v for k, v in GOOD.items() if k != "statement"}, r"report\.claims\[1\]\.statement: missing"),
     ({**GOOD, "source": ""}, r"report\.claims\[1\]\.source: expected a non-empty string"),
@@ -68,42 +72,90 @@ def test_parse_claims_wants_a_list():
         parse_claims(GOOD, METHODS)
 
 
-def test_default_claims_parse_and_cite_a_seed():
+def test_default_claims_parse_name_their_thesis_and_setting():
     claims = parse_claims(read_claims("seeds"), METHODS)
-    assert 12 <= len(claims) <= 24
-    assert all(c.source[:3] in {"000", "001", "002"} for c in claims)
-    assert all(c.statement.startswith(("Position", "Rotation")) for c in claims)  # which part of the pose
-    pairs = {(c.a, c.b) for c in claims}
-    assert {("posenet_bn", "posenet"), ("posenet_bn_l1", "posenet_bn"), ("spaceynet_v2", "spaceynet_v1"),
-            ("posecap_split", "posecap"), ("posecap", "emposecap"), ("retrieve", "posenet_bn")} <= pairs
+    assert len(claims) == 31
+    theses = {"Ultrasound PoseNet thesis": "ultrasound", "SpaceYNet thesis": "robot", "PoseCap thesis": None}
+    for c in claims:
+        thesis = next(t for t in theses if c.source.startswith(t) or t in c.source)
+        assert theses[thesis] is None or c.settings == (theses[thesis],), c.name
+        assert c.statement.startswith(("Position", "Rotation")) or c.metric == "azimuth_elevation_mse", c.name
+    by_pair = {(c.a, c.b, c.metric): c for c in claims}
+    assert by_pair["posenet_bn_l1", "posenet_bn_scaled_l1", "position_error_median"].kind == "tie"
+    assert by_pair["retrieve", "posenet_bn", "position_error_median"].kind == "no_worse"
+    assert by_pair["posecap", "emposecap", "azimuth_elevation_mse"].settings == ("turntable",)
+    for added in [("posenet_bn_l1", "posenet", "position_error_median"),
+                  ("posenet_bn_l1", "posenet_bn_l1_large", "rotation_error_deg_median"),
+                  ("spaceynet_v2", "contextualnet", "position_error_median"),
+                  ("posecap", "posenet", "azimuth_elevation_mse"),
+                  ("posecap_split", "posenet", "rotation_error_deg_median"),
+                  ("emposecap", "posenet", "azimuth_elevation_mse")]:
+        assert added in by_pair, added
 
 
-def test_planted_difference_over_images_is_supported():
-    got = evaluate_claim(claim(), planted(n_seeds=1), n_resamples=500)
-    assert got["test"] == "wilcoxon over images" and got["n_images"] == 120 and got["n_seeds"] == 1
-    assert got["high"] < 0 and got["p_value"] < 1e-6 and got["verdict"] == "supported"
-    swapped = evaluate_claim(claim(a="posenet", b="posenet_bn"), planted(n_seeds=1), n_resamples=500)
-    assert swapped["verdict"] == "reversed"
-    assert swapped["difference"] == pytest.approx(-got["difference"])
+def context(**changes) -> Context:
+    return Context(**{"setting": "handheld", "trained": {"posenet_bn", "posenet"}, **changes})
 
 
-def test_planted_difference_over_seeds_uses_the_t_test():
-    got = evaluate_claim(claim(), planted(n_seeds=3), n_resamples=300)
-    assert got["test"] == "paired t over seeds" and got["n_seeds"] == 3
-    assert got["verdict"] == "supported"
-    assert got["over_images"]["high"] < 0
-    # the per-seed difference of medians, recomputed by hand after joining on image
+def test_planted_difference_over_seeds_is_supported_and_its_swap_reversed():
     predictions = planted(n_seeds=3)
-    per_seed = [np.median(a["position_error"]) - np.median(b["position_error"])
+    got, swapped = judge([claim(), claim(a="posenet", b="posenet_bn")], predictions, context())
+    assert got.status == "judged" and got.family == 2 and got.comparison.seeds == (3, 3)
+    low, high = got.interval
+    assert high < 0 and got.test.p < 1e-6 and got.verdict == "supported"
+    assert got.p_adjusted == pytest.approx(min(1.0, 2 * min(got.test.p, swapped.test.p)))
+    assert swapped.verdict == "reversed"
+    assert swapped.comparison.difference == pytest.approx(-got.comparison.difference)
+    per_seed = [np.median(a["position_error"]) - np.median(b.set_index("image").loc[a["image"], "position_error"])
                 for a, b in zip(predictions["posenet_bn"], predictions["posenet"])]
-    assert got["difference"] == pytest.approx(np.mean(per_seed))
+    assert got.comparison.difference == pytest.approx(np.mean(per_seed))
 
 
-def test_identical_methods_with_a_margin_are_not_supported():
-    predictions = planted(n_seeds=1)
-    predictions["posenet"] = [predictions["posenet_bn"][0].copy()]
-    assert evaluate_claim(claim(margin=0.1), predictions, n_resamples=300)["verdict"] == "not supported"
-    assert evaluate_claim(claim(), predictions, n_resamples=300)["verdict"] == "inconclusive"
+def test_one_training_seed_gives_no_verdict_between_trained_methods():
+    (got,) = judge([claim()], planted(n_seeds=1), context())
+    assert got.status == "descriptive" and got.verdict == "" and "one training seed" in got.reason
+    assert got.interval[1] < 0  # the image-level interval is still shown
+    # two baselines (one run each, nothing trained) are judged
+    (base,) = judge([claim()], planted(n_seeds=1), context(trained=set()))
+    assert base.status == "judged" and base.verdict == "supported"
+
+
+def test_a_method_that_did_not_learn_or_a_part_not_judged_gives_no_verdict():
+    (got,) = judge([claim()], planted(n_seeds=3), context(not_learned={"posenet": "did not learn (Learning audit)"}))
+    assert got.status == "not judged" and got.reason == "posenet did not learn (Learning audit)" and not got.verdict
+    (got,) = judge([claim()], planted(n_seeds=3), context(unjudged_parts={"position"}))
+    assert got.status == "not judged" and "position is not judged" in got.reason
+
+
+def test_a_claim_outside_its_setting_is_described_not_judged():
+    (got,) = judge([claim(settings=["ultrasound"])], planted(n_seeds=3), context())
+    assert got.status == "outside setting" and "made on ultrasound, this run is handheld" in got.reason
+    assert got.comparison is not None and got.verdict == ""
+
+
+def test_identical_methods_tie_and_do_not_support_a_difference():
+    predictions = planted(n_seeds=3)
+    predictions["posenet"] = [t.copy() for t in predictions["posenet_bn"]]
+    tie, better = judge([claim(kind="tie"), claim()], predictions, context())
+    assert (tie.verdict, better.verdict) == ("supported", "not supported")
+    assert tie.margin == pytest.approx(0.1 * np.mean([np.median(t["position_error"]) for t in predictions["posenet"]]))
+
+
+def test_a_mean_claim_leaves_out_the_images_a_method_failed():
+    predictions = planted(n_seeds=3)
+    for t in predictions["posenet_bn"]:
+        t.loc[0, "position_error"] = np.inf
+    (got,) = judge([claim(metric="position_error_mean")], predictions, context())
+    assert got.left_out == 1 and np.isfinite(got.comparison.difference) and got.verdict == "supported"
+
+
+def test_setting_of_a_capture():
+    assert setting_of({"source": "synthetic_ultrasound"}) == "ultrasound"
+    assert setting_of({"source": "folder", "format": "plus"}) == "ultrasound"
+    assert setting_of({"source": "synthetic_turntable", "viewing_sphere": True}) == "turntable"
+    assert setting_of({"source": "synthetic_room", "trajectory": "robot"}) == "robot"
+    assert setting_of({"source": "synthetic_room", "trajectory": "handheld"}) == "handheld"
+    assert setting_of({"source": "folder", "format": "cambridge"}) == "handheld"
 
 
 def test_methods_tested_on_different_images_are_an_error():
@@ -112,9 +164,9 @@ def test_methods_tested_on_different_images_are_an_error():
     other.loc[0, "image"] = "elsewhere.png"
     predictions["posenet"] = [other]
     with pytest.raises(PoseregError, match=r"different images \(1 only in posenet_bn, 1 only in posenet"):
-        evaluate_claim(claim(), predictions)
+        compare_claim(claim(), predictions, 0.1)
     with pytest.raises(PoseregError, match="no predictions for 'posenet'"):
-        evaluate_claim(claim(), {"posenet_bn": planted(1)["posenet_bn"]})
+        compare_claim(claim(), {"posenet_bn": planted(1)["posenet_bn"]}, 0.1)
 
 
 def test_published_tables_load_with_rows():
@@ -146,6 +198,6 @@ def test_published_numbers_appear_in_their_seed_text():
 
 def test_report_claims_is_seeds_or_a_list():
     assert read_claims([GOOD]) == [GOOD]
-    assert len(read_claims("seeds")) == 24
+    assert len(read_claims("seeds")) == 31
     with pytest.raises(PoseregError, match=r"report\.claims: expected 'seeds' or a list of claims, got 3"):
         read_claims(3)

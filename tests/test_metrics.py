@@ -97,18 +97,27 @@ def test_viewing_sphere_errors_by_hand():
     assert s["azimuth_elevation_mse_deg2"] == pytest.approx((20**2 + 10**2) / 2)  # Keras' MSE of the two outputs
 
 
-def test_medians_and_within_figures_carry_bootstrap_intervals():
+def test_medians_and_within_figures_carry_intervals_that_count_the_trajectory():
+    from scipy import stats as sps
+
     from posereg.metrics import summarize
 
     rng = np.random.default_rng(0)
     pos = rng.exponential(1.0, 100)
-    rot = np.where(np.arange(100) < 30, 1.0, 50.0)  # 30 % inside 10 degrees
+    inside = np.array([True, False, False] * 33 + [True])[:100]  # 34 % inside 10 degrees, never two in a row
+    rot = np.where(inside, 1.0, 50.0)
     out = summarize(pos, rot, named([(None, 10.0)]))
     assert out["position_error_median_ci_low"] < out["position_error_median"] < out["position_error_median_ci_high"]
-    # the percentile bootstrap of a proportion of 0.3 over 100 images: about 30 +- 1.96 * sqrt(.3 * .7 / 100)
-    assert out["within_10deg"] == 30.0
-    assert 19 <= out["within_10deg_ci_low"] <= 24 and 36 <= out["within_10deg_ci_high"] <= 41
+    # no positive correlation: Clopper-Pearson over the 100 images
+    exact = sps.binomtest(34, 100).proportion_ci(0.95, method="exact")
+    assert out["within_10deg"] == 34.0
+    assert (out["within_10deg_ci_low"], out["within_10deg_ci_high"]) == pytest.approx((100 * exact.low, 100 * exact.high))
     assert out["rotation_error_deg_median_ci_low"] == out["rotation_error_deg_median_ci_high"] == 50.0
+    assert out["rotation_error_deg_lag1"] < 0
+    # the same share in one run of frames along the trajectory: far fewer independent images, a wider interval
+    run = summarize(pos, np.sort(rot), named([(None, 10.0)]))
+    assert run["rotation_error_deg_lag1"] > 0.9 and run["within_10deg"] == 34.0
+    assert run["within_10deg_ci_high"] - run["within_10deg_ci_low"] > 2 * (100 * (exact.high - exact.low))
 
 
 def test_several_seeds_average_each_seeds_statistic():

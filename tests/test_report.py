@@ -6,7 +6,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from posereg.claims import Context
 from posereg.report import ChanceRule, Method, claims_table, fmt, learning_audit, summary_section
+
+
+def not_learned(status: dict[str, str]) -> list[str]:
+    return [name for name, s in status.items() if s == "not learned"]
+
+
+def run_claims(params: dict, methods: list[Method], trained: set[str] | None = None):
+    ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained)
+    return claims_table(params, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
 
 
 def method(name: str, pos: float, rot: float, kind: str = "variant", n: int = 40, seed: int = 0) -> Method:
@@ -22,10 +32,10 @@ def method(name: str, pos: float, rot: float, kind: str = "variant", n: int = 40
 def test_a_variant_above_half_of_chance_is_flagged():
     rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
     methods = [method("good", 0.2, 5.0), method("rot_only", 0.2, 20.0), method("mean", 1.0, 30.0, "baseline")]
-    table, flagged = learning_audit(methods, rule)
-    assert flagged == ["rot_only"]
-    assert "**not 2x better than chance**" in table and table.count("learned") == 1
-    lines = summary_section(methods, "m", rule, flagged, {})
+    table, status = learning_audit(methods, rule)
+    assert not_learned(status) == ["rot_only"] and status["good"] == "learned"
+    assert "**not 2x better than chance**" in table and table.count("| learned |") == 1
+    lines = summary_section(methods, "m", rule, status, {})
     assert any("1 of 2 variants did not learn" in line and "rot_only" in line for line in lines)
 
 
@@ -33,12 +43,15 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     # a translation-only capture: chance's median rotation error is 1 degree, nothing to learn there
     rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
     methods = [method("v", 0.2, 3.0), method("mean", 1.0, 1.0, "baseline")]
-    table, flagged = learning_audit(methods, rule)
-    assert flagged == [] and rule.ratios(methods[0], methods[1])[1] is None
+    table, status = learning_audit(methods, rule)
+    assert status == {"v": "learned"} and rule.ratios(methods[0], methods[1])[1] is None
     # shown all the same, in parentheses: this variant is 3x worse than the constant on that part
     assert rule.shown(methods[0], methods[1]) == [pytest.approx(0.2), "(3)"]
-    assert "| 0.2 | (3) | learned |" in table
-    lines = summary_section(methods, "m", rule, flagged, {})
+    row = next(line for line in table.splitlines() if line.startswith("| v |"))
+    ratio, rotation = row.split(" | ")[6:8]
+    assert ratio.startswith(fmt(rule.ratios(methods[0], methods[1])[0]) + " [") and rotation.startswith("(")
+    assert row.endswith("| learned |")
+    lines = summary_section(methods, "m", rule, status, {})
     median = fmt(methods[1].metrics["rotation_error_deg_median"])
     assert any(line.startswith(f"- Rotation is not judged on this capture: chance's median ({median} deg) is at or "
                                "under the audit's floor (2 deg)") for line in lines)
@@ -54,8 +67,32 @@ def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy
     assert noisy.floor("position") == pytest.approx(0.30) and noisy.floor("rotation") == pytest.approx(2.0)
     assert noisy.ratios(v, chance) == (None, pytest.approx(v.metrics["rotation_error_deg_median"] / chance.metrics[
         "rotation_error_deg_median"]))
-    assert learning_audit([v, chance], noisy)[1] == []
-    assert learning_audit([v, chance], ChanceRule(factor=0.5))[1] == ["v"]  # without the labels' error: judged
+    assert not_learned(learning_audit([v, chance], noisy)[1]) == []
+    assert not_learned(learning_audit([v, chance], ChanceRule(factor=0.5))[1]) == ["v"]  # without the labels' error
+
+
+def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
+    # bug 4: chance below both floors (a capture that neither moves nor turns beyond the labels' noise):
+    # a variant 5000x worse than chance was "learned" (all() over two Nones)
+    chance = method("mean", 0.1, 1.0, "baseline")
+    awful = method("awful", 500.0, 5000.0)
+    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0, min_position=0.5)
+    table, status = learning_audit([awful, chance], rule)
+    assert status == {"awful": "not judged"} and "| learned |" not in table
+    lines = summary_section([awful, chance], "m", rule, status, {})
+    assert any("Learning not judged for awful" in line for line in lines)
+    assert not any(line.startswith("All ") for line in lines)
+
+
+def test_the_audit_ratio_has_its_interval_and_the_difference_to_retrieval():
+    chance, retrieval = method("mean", 1.0, 30.0, "baseline", seed=1), method("retrieve", 0.3, 8.0, "baseline", seed=2)
+    v = method("v", 0.2, 5.0, seed=3)
+    table, _ = learning_audit([v, chance, retrieval], ChanceRule())
+    row = next(line for line in table.splitlines() if line.startswith("| v |")).split(" | ")
+    low, high = (float(x) for x in row[6].split("[")[1].rstrip("]").split(", "))
+    assert low < float(row[6].split(" ")[0]) < high
+    diff = np.median(v.predictions["position_error"]) - np.median(retrieval.predictions["position_error"])
+    assert row[8].startswith(fmt(diff) + " [")
 
 
 def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
@@ -66,15 +103,15 @@ def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
     bad_pos = method("bad_pos", 0.8, 5.0)
     bad_pos.part = "position"
     chance = method("mean", 1.0, 30.0, "baseline")
-    table, flagged = learning_audit([caps_pos, caps_ori, bad_pos, chance], rule)
-    assert flagged == ["bad_pos"]
+    table, status = learning_audit([caps_pos, caps_ori, bad_pos, chance], rule)
+    assert not_learned(status) == ["bad_pos"]
     assert rule.ratios(caps_pos, chance)[1] is None and rule.ratios(caps_ori, chance)[0] is None
     assert rule.shown(caps_pos, chance)[1] is None  # a part it was not trained on is not shown at all
 
 
 def test_without_the_chance_baseline_learning_is_not_judged():
-    table, flagged = learning_audit([method("v", 0.2, 3.0)], ChanceRule())
-    assert flagged == [] and "cannot be judged" in table
+    table, status = learning_audit([method("v", 0.2, 3.0)], ChanceRule())
+    assert status == {} and "cannot be judged" in table
 
 
 def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
@@ -84,9 +121,12 @@ def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
         {"a": "b", "b": "a", "metric": "position_error_median", "source": "000 Table 3.2", "statement": "b wins"},
         {"a": "a", "b": "gone", "metric": "position_error_median", "source": "x", "statement": "not run"},
     ]}}
-    text, counts = claims_table(params, methods)
+    text, counts = run_claims(params, methods, trained=set())  # as baselines: one run is the whole method
     assert counts == {"supported": 1, "reversed": 1}
     assert "Skipped (a method is not in this run): a vs gone." in text
+    assert "p (Holm)" in text and "frames per independent image" in text
+    text, counts = run_claims(params, methods)  # trained, one seed each: descriptive, no verdict
+    assert counts == {"descriptive": 2} and "**Descriptive only** (2 claims)" in text and "supported" not in text
 
 
 def test_published_tables_print_with_our_numbers_beside_matching_rows():
@@ -139,12 +179,12 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
         pytest.approx(low), pytest.approx(high))
     table = seeds_table(methods, ["position_error_median"])
     assert f"| good | 3 | {fmt(m.mean())} [{fmt(low)}, {fmt(high)}] |" in table and "| mean |" not in table
-    lines = summary_section(methods, "m", ChanceRule(), [], {})
+    lines = summary_section(methods, "m", ChanceRule(), {}, {})
     assert any("3 training seeds" in line for line in lines)
     params = {"report": {"claims": [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x",
                                      "statement": "good wins"}]}}
-    text, counts = claims_table(params, methods)
-    assert counts == {"supported": 1} and "paired t over seeds" in text
+    text, counts = run_claims(params, methods)
+    assert counts == {"supported": 1} and "**Judged** (1 claims" in text
 
 
 def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
@@ -161,7 +201,7 @@ def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
     assert [m.name for m in methods] == ["v", "mean"]
     skipped = not_applicable(tmp_path / "results", baselines)
     assert skipped == {"localize": "no pinhole camera"}
-    lines = summary_section(methods, "m", ChanceRule(), [], {}, skipped)
+    lines = summary_section(methods, "m", ChanceRule(), {}, {}, skipped)
     rows = lines[0].splitlines()[2:]  # the headline table: its localize column
     assert len(rows) == 2 and all(row.endswith("| not applicable |") for row in rows)
     assert "- `localize` is not applicable here: no pinhole camera." in lines

@@ -1,4 +1,4 @@
-"""Report statistics against hand computations, scipy on the same numbers, and planted samples."""
+"""Report statistics against hand computations, scipy on the same numbers, planted samples and coverage."""
 
 import math
 
@@ -9,6 +9,16 @@ from scipy import stats as sps
 from posereg import stats
 
 
+def ar1(n: int, rho: float, rng) -> np.ndarray:
+    """A stationary Gaussian AR(1) series, unit variance: x_t = rho x_(t-1) + sqrt(1 - rho²) e_t."""
+    x = np.empty(n)
+    x[0] = rng.normal()
+    e = rng.normal(size=n) * math.sqrt(1 - rho ** 2)
+    for t in range(1, n):
+        x[t] = rho * x[t - 1] + e[t]
+    return x
+
+
 def test_t_interval_by_hand():
     # mean 2.5, sample sd sqrt(5/3), t(0.975, 3 dof) = 3.182446 from a t table
     mean, low, high = stats.t_interval([1.0, 2.0, 3.0, 4.0])
@@ -16,8 +26,7 @@ def test_t_interval_by_hand():
     assert mean == 2.5
     assert low == pytest.approx(2.5 - half, abs=1e-5)
     assert high == pytest.approx(2.5 + half, abs=1e-5)
-    # 90%: t(0.95, 3) = 2.353363
-    _, low90, _ = stats.t_interval([1.0, 2.0, 3.0, 4.0], level=0.90)
+    _, low90, _ = stats.t_interval([1.0, 2.0, 3.0, 4.0], level=0.90)  # t(0.95, 3) = 2.353363
     assert low90 == pytest.approx(2.5 - 2.353363 * math.sqrt(5 / 3) / 2, abs=1e-5)
 
 
@@ -28,21 +37,69 @@ def test_t_interval_one_value_or_a_failure_has_no_interval():
     assert mean == np.inf and math.isnan(low) and math.isnan(high)
 
 
-def test_bootstrap_interval_of_the_mean_covers_the_true_mean():
+def test_ranks_are_scipys_average_ranks_with_failures_on_top():
+    x = np.array([3.0, 1.0, np.inf, 3.0, 2.0, np.inf])
+    assert list(stats.ranks(x)) == list(sps.rankdata(np.where(np.isinf(x), 1e9, x)))
+
+
+def test_lag1_by_hand():
+    # ranks 1..5 of an increasing series: centred -2..2, sum of products 2*(-1)*... = (-2)(-1)+(-1)0+0*1+1*2 = 4,
+    # sum of squares 10
+    assert stats.lag1([1.0, 2.0, 3.0, 4.0, 5.0]) == pytest.approx(0.4)
+    assert stats.lag1([1.0, 5.0, 1.0, 5.0, 1.0, 5.0]) < 0
+    assert stats.lag1(np.ones(10)) == 0.0
+    traj = stats.trajectory(np.ones(10))
+    assert traj.rho == 0.0 and traj.factor == 1.0 and traj.n_eff == 10
+
+
+def test_trajectory_factor_is_the_ar1_variance_ratio():
+    traj = stats.trajectory(ar1(5000, 0.7, np.random.default_rng(0)))
+    assert traj.rho == pytest.approx(0.7, abs=0.03)
+    assert traj.factor == pytest.approx(math.sqrt(1.7 / 0.3), rel=0.08)
+    assert traj.n_eff == pytest.approx(5000 * 0.3 / 1.7, rel=0.15)
+    # negative correlation never narrows an interval
+    assert stats.trajectory([0.0, 1.0] * 30).factor == 1.0
+
+
+def test_bootstrap_interval_of_the_mean_covers_the_true_mean_on_independent_images():
     rng = np.random.default_rng(1)
     covered = 0
     for i in range(200):
         sample = rng.normal(5.0, 2.0, size=40)
-        low, high = stats.bootstrap_ci(sample, np.mean, n_resamples=400, seed=i)
+        low, high = stats.bootstrap_ci(sample, np.mean, n_resamples=400, seed=i, lower_bound=None)
         assert low < np.mean(sample) < high
         covered += low <= 5.0 <= high
-    assert 0.90 <= covered / 200 <= 0.99
+    assert 0.90 <= covered / 200 <= 0.995
 
 
 def test_bootstrap_is_reproducible_and_named_statistics_match_callables():
     x = np.random.default_rng(2).exponential(size=100)
     assert stats.bootstrap_ci(x, "median", seed=3) == stats.bootstrap_ci(x, np.median, seed=3)
     assert stats.bootstrap_ci(x, "median", seed=3) != stats.bootstrap_ci(x, "median", seed=4)
+
+
+def test_coverage_on_a_correlated_trajectory():
+    """Bug 7: on AR(1) errors (n = 60, lag 1 0.7), the default interval of a median covers >= 0.90, the
+    i.i.d. bootstrap about 0.65; the paired comparison's interval and "% within"'s likewise hold."""
+    rng = np.random.default_rng(3)
+    reps, n, hits = 200, 60, {"default": 0, "iid": 0, "paired": 0, "within": 0}
+    for i in range(reps):
+        x = np.exp(0.5 * ar1(n, 0.7, rng))  # log-normal errors, true median 1
+        low, high = stats.bootstrap_ci(x, "median", n_resamples=1000, seed=i)
+        hits["default"] += low <= 1.0 <= high
+        (samples,) = stats._resampled([x[:, None]], np.median, 1000, i)
+        iid_low, iid_high = stats._percentile_interval(samples, 0.95)
+        hits["iid"] += iid_low <= 1.0 <= iid_high
+        common = ar1(n, 0.7, rng)  # two methods alike in the same images, no true difference
+        a, b = (np.exp(0.4 * common + 0.3 * ar1(n, 0.7, rng)) for _ in range(2))
+        lo, hi = stats.compare(a, b, "median", n_resamples=1000, seed=i).interval()
+        hits["paired"] += lo <= 0.0 <= hi
+        _, lo, hi = stats.proportion_ci(x <= 1.0)  # true share 50 %
+        hits["within"] += lo <= 50.0 <= hi
+    cover = {k: v / reps for k, v in hits.items()}
+    assert cover["default"] >= 0.90, cover
+    assert 0.55 <= cover["iid"] <= 0.75, cover
+    assert cover["paired"] >= 0.90 and cover["within"] >= 0.90, cover
 
 
 def test_failures_are_infinite_errors():
@@ -52,7 +109,6 @@ def test_failures_are_infinite_errors():
     assert stats.point_statistic(errors, "median") == 3.0  # fewer than half failed: finite
     assert stats.point_statistic([1.0, np.inf, np.inf], "median") == np.inf
     assert stats.point_statistic(errors, "mean") == np.inf
-    # a bootstrap over mostly-failed images gives inf ends, never NaN
     low, high = stats.bootstrap_ci([1.0, np.inf, np.inf, np.inf], "median", n_resamples=200)
     assert high == np.inf and not math.isnan(low)
 
@@ -61,80 +117,145 @@ def test_difference_of_two_failures_is_zero():
     assert list(stats.difference([np.inf, np.inf, 1.0], [np.inf, 2.0, np.inf])) == [0.0, np.inf, -np.inf]
 
 
-def test_wilcoxon_p_is_scipys_on_the_same_differences():
+def test_proportion_interval_is_clopper_pearson_and_never_collapses():
+    """Bug 5: 0 of 60 independent images is [0, 5.96] %, not [0, 0]; 100 % likewise."""
+    share, low, high = stats.proportion_ci(np.zeros(60, dtype=bool))
+    assert (share, low) == (0.0, 0.0) and high == pytest.approx(5.96, abs=0.005)
+    share, low, high = stats.proportion_ci(np.ones(60, dtype=bool))
+    assert (share, high) == (100.0, 100.0) and low == pytest.approx(100 - 5.96, abs=0.005)
+    ok = np.array([True, False, False, False, False] * 12)  # 12 of 60, negatively correlated: n_eff = 60
+    exact = sps.binomtest(12, 60).proportion_ci(0.95, method="exact")
+    assert stats.proportion_ci(ok) == pytest.approx((20.0, 100 * exact.low, 100 * exact.high))
+    # the same share in runs of 5 consecutive frames counts fewer independent images: a wider interval
+    runs = np.repeat([True, False, False, False, False] * 12, 1).reshape(12, 5).T.ravel()
+    assert np.mean(runs) == 0.2
+    _, low_runs, high_runs = stats.proportion_ci(runs)
+    assert high_runs - low_runs > 100 * (exact.high - exact.low)
+
+
+def test_mean_comparison_on_independent_images_is_the_paired_t_test():
     rng = np.random.default_rng(4)
-    a, b = rng.exponential(size=80), rng.exponential(size=80) + 0.1
-    got = stats.paired_difference(a, b, n_resamples=200)
-    assert got.p_value == pytest.approx(sps.wilcoxon(a - b).pvalue, rel=1e-12)
-    assert got.difference == pytest.approx(np.median(a) - np.median(b))
-    assert got.n == 80 and got.test == "wilcoxon over images"
+    a = rng.normal(1.0, 1.0, size=400)
+    b = a + rng.normal(0.1, 0.5, size=400)
+    got = stats.compare(a, b, "mean", n_resamples=4000)
+    assert got.trajectory.factor == pytest.approx(1.0, abs=0.1)
+    assert got.difference == pytest.approx(np.mean(a - b))
+    assert got.se == pytest.approx(np.std(a - b, ddof=1) / 20, rel=0.1)
+    assert got.p_two_sided() == pytest.approx(sps.ttest_rel(a, b).pvalue, rel=0.5, abs=1e-4)
 
 
-def test_wilcoxon_ranks_one_failure_above_every_finite_difference_and_drops_two():
+def test_interval_and_p_come_from_one_estimand():
+    """Bug 1: a is slightly better on the 60 % of images with low errors and much worse on the rest. The
+    difference of medians is -0.15 (a's median is lower), while per image a is worse (a Wilcoxon says so).
+    The old verdict read the interval of one and the p of the other; now both are the medians'."""
     rng = np.random.default_rng(5)
-    a, b = rng.exponential(size=30), rng.exponential(size=30)
-    a_fail, b_fail = a.copy(), b.copy()
-    a_fail[0] = np.inf  # only a failed image 0: the largest positive difference
-    b_fail[1] = a_fail[1] = np.inf  # both failed image 1: a tie, dropped
-    d = a - b
-    d[0] = 1e6
-    d = np.delete(d, 1)
-    assert stats.wilcoxon_p(stats.difference(a_fail, b_fail)) == pytest.approx(sps.wilcoxon(d).pvalue, rel=1e-12)
-    assert stats.wilcoxon_p(np.zeros(10)) == 1.0
+    b = np.sort(rng.uniform(1.0, 2.0, size=200))
+    a = np.where(np.arange(200) < 120, b - 0.15, b + 3.0)
+    rng.shuffle(order := np.arange(200))
+    a, b = a[order], b[order]
+    assert sps.wilcoxon(a, b, alternative="greater").pvalue < 1e-3  # per image a is worse
+    c = stats.compare(a, b, "median")
+    assert c.difference == pytest.approx(np.median(a) - np.median(b))
+    low, high = c.interval()
+    assert high < 0 and c.p_two_sided() < 0.05
+    for level in (0.9, 0.95, 0.99):  # the interval excludes 0 exactly when p < 1 - level
+        low, high = c.interval(level)
+        assert (high < 0) == (c.p_two_sided() < 1 - level)
+    t = stats.claim_test(c, "better", margin=0.01)
+    assert stats.verdict(c, "better", t, t.p, family=1) == "supported"  # a's median is the lower, significantly
 
 
-def test_planted_large_difference_is_supported_and_its_swap_reversed():
+def test_one_estimand_cannot_be_significant_with_an_interval_across_zero():
     rng = np.random.default_rng(6)
-    good = rng.exponential(1.0, size=300)
-    bad = good + 1.0 + rng.exponential(0.5, size=300)
-    ab = stats.paired_difference(good, bad, n_resamples=500)
-    assert ab.high < 0 and ab.p_value < 1e-6
-    assert stats.verdict(ab.low, ab.high, ab.p_value, expected_sign=-1) == "supported"
-    ba = stats.paired_difference(bad, good, n_resamples=500)
-    assert stats.verdict(ba.low, ba.high, ba.p_value, expected_sign=-1) == "reversed"
-    # the same data as a "% within 1" figure, where higher is better
-    within = stats.paired_difference(good, bad, metric=stats.within(1.0), n_resamples=500)
-    assert within.low > 0
-    assert stats.verdict(within.low, within.high, within.p_value, expected_sign=+1) == "supported"
+    b = rng.exponential(size=80)
+    a = b + rng.normal(0, 0.3, size=80)
+    c = stats.compare(a, b, "median")
+    low, high = c.interval()
+    assert (low < 0 < high) == (c.p_two_sided() >= 0.05)
 
 
-def test_identical_methods_are_not_supported_with_a_margin_and_inconclusive_without():
-    x = np.random.default_rng(7).exponential(size=100)
-    same = stats.paired_difference(x, x.copy(), n_resamples=300)
-    assert (same.difference, same.low, same.high, same.p_value) == (0.0, 0.0, 0.0, 1.0)
-    assert stats.verdict(same.low, same.high, same.p_value, -1, margin=0.05) == "not supported"
-    assert stats.verdict(same.low, same.high, same.p_value, -1) == "inconclusive"
+def test_shared_failures_neither_hide_nor_invent_a_difference():
+    """Bug 2: one image both failed left out of a mean comparison, not counted as a difference of 0."""
+    rng = np.random.default_rng(7)
+    b = rng.uniform(1.0, 2.0, size=60)
+    a = b - 0.032 + rng.normal(0, 0.005, size=60)
+    a[5] = b[5] = np.inf
+    kept_a, kept_b, left_out = stats.paired_complete(a, b)
+    assert left_out == 1 and len(kept_a) == 59
+    c = stats.compare(kept_a, kept_b, "mean")
+    low, high = c.interval()
+    assert c.difference == pytest.approx(-0.032, abs=0.003) and low < -0.028 and high < -0.028
+    assert np.isfinite(c.p_two_sided()) and c.p_two_sided() < 1e-6
+    a[7], b[9] = np.inf, np.inf  # failures on different images: still a finite comparison of the rest
+    kept_a, kept_b, left_out = stats.paired_complete(a, b)
+    assert left_out == 3 and np.all(np.isfinite(stats.compare(kept_a, kept_b, "mean").interval()))
 
 
-def test_verdict_rule():
-    assert stats.verdict(-2.0, -1.0, 0.01, -1) == "supported"
-    assert stats.verdict(-2.0, -1.0, 0.20, -1) == "inconclusive"  # interval and test disagree
-    assert stats.verdict(1.0, 2.0, 0.01, +1) == "supported"
-    assert stats.verdict(1.0, 2.0, 0.01, -1) == "reversed"
-    assert stats.verdict(-0.1, 0.1, 0.5, -1, margin=0.2) == "not supported"
-    assert stats.verdict(-0.3, 0.1, 0.5, -1, margin=0.2) == "inconclusive"  # too wide to rule out an effect
-    assert stats.verdict(math.nan, math.nan, math.nan, -1, margin=1.0) == "inconclusive"
-    with pytest.raises(ValueError):
-        stats.verdict(-1.0, 1.0, 0.5, 0)
-
-
-def test_seeds_are_compared_by_a_paired_t_test():
-    a, b = np.array([1.0, 1.3, 0.9, 1.2]), np.array([1.5, 1.6, 1.4, 1.9])
-    got = stats.paired_over_seeds(a, b)
-    d = a - b
-    half = 3.182446 * np.std(d, ddof=1) / 2  # t(0.975, 3 dof), sqrt(4) seeds
-    assert got.difference == pytest.approx(np.mean(d))
-    assert (got.low, got.high) == pytest.approx((np.mean(d) - half, np.mean(d) + half), abs=1e-5)
-    assert got.p_value == pytest.approx(sps.ttest_rel(a, b).pvalue)
-    assert got.test == "paired t over seeds" and got.n == 4
-    assert stats.paired_over_seeds([1.0, 2.0], [1.0, 2.0]).p_value == 1.0
-    one = stats.paired_over_seeds([1.0], [2.0])
-    assert one.difference == -1.0 and math.isnan(one.low) and math.isnan(one.p_value)
+def test_seeds_count_through_the_per_seed_differences():
+    """Bug 3: the seeds' part is the spread of the per-seed differences; with no image part (a is b shifted
+    by a constant per seed) the test is the one-sample t-test of those differences, p finite."""
+    rng = np.random.default_rng(8)
+    b = rng.exponential(size=(50, 4))
+    shifts = np.array([-0.30, -0.10, -0.25, -0.05])
+    c = stats.compare(b + shifts, b, "median")
+    assert c.se_images == pytest.approx(0.0, abs=1e-12) and c.df == pytest.approx(3)
+    assert c.difference == pytest.approx(np.mean(shifts))
+    assert c.p_two_sided() == pytest.approx(sps.ttest_1samp(shifts, 0.0).pvalue, rel=1e-6)
+    low, high = c.interval()
+    half = 3.182446 * np.std(shifts, ddof=1) / 2
+    assert (low, high) == pytest.approx((np.mean(shifts) - half, np.mean(shifts) + half), abs=1e-5)
 
 
 def test_several_seeds_share_the_image_resamples():
-    rng = np.random.default_rng(8)
+    rng = np.random.default_rng(9)
     a = rng.exponential(size=(50, 3))
-    got = stats.paired_difference(a, a[:, ::-1].copy(), n_resamples=200)  # the same seeds, in another order
-    assert (got.difference, got.low, got.high) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    got = stats.compare(a, a[:, ::-1].copy(), "median", n_resamples=200, paired_seeds=False)
+    assert got.difference == pytest.approx(0.0, abs=1e-12) and got.se_images == pytest.approx(0.0, abs=1e-12)
     assert stats.point_statistic(a, "median") == pytest.approx(np.mean(np.median(a, axis=0)))
+
+
+def test_holm_by_hand():
+    # sorted 0.01, 0.03, 0.04: x3 = 0.03, x2 = 0.06, x1 = 0.04 -> running max 0.06
+    got = stats.holm([0.01, 0.04, 0.03, math.nan])
+    assert got[:3] == pytest.approx([0.03, 0.06, 0.06]) and math.isnan(got[3])
+    assert stats.holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])
+
+
+def test_kinds_and_their_verdicts():
+    rng = np.random.default_rng(10)
+    x = rng.exponential(size=200) + 1.0
+    same = stats.compare(x, x.copy(), "median")
+    margin = 0.1 * np.median(x)
+    for kind, expected in (("better", "not supported"), ("tie", "supported"), ("no_worse", "supported")):
+        t = stats.claim_test(same, kind, margin)
+        assert stats.verdict(same, kind, t, t.p, family=5) == expected, kind
+    worse = stats.compare(x * 1.5, x, "median")  # a 50 % worse
+    for kind, expected in (("better", "reversed"), ("tie", "not supported"), ("no_worse", "reversed")):
+        t = stats.claim_test(worse, kind, margin)
+        assert stats.verdict(worse, kind, t, t.p, family=5) == expected, kind
+    better = stats.compare(x * 0.5, x, "median")
+    t = stats.claim_test(better, "better", margin)
+    assert stats.verdict(better, "better", t, t.p, family=5) == "supported"
+    # higher is better ("% within"): a larger statistic of a is the better
+    t = stats.claim_test(worse, "better", margin, expected_sign=+1)
+    assert stats.verdict(worse, "better", t, t.p, family=1, expected_sign=+1) == "supported"
+    assert stats.verdict(worse, "better", t, math.nan, family=1) == "inconclusive"
+    with pytest.raises(ValueError):
+        stats.claim_test(same, "bigger", margin)
+
+
+def test_holm_adjusted_p_decides_the_verdict():
+    rng = np.random.default_rng(11)
+    x = rng.exponential(size=100) + 1.0
+    c = stats.compare(x * 0.97 + rng.normal(0, 0.02, 100), x, "median")
+    t = stats.claim_test(c, "better", 0.1 * np.median(x))
+    assert t.p < 0.05
+    assert stats.verdict(c, "better", t, t.p, family=1) == "supported"
+    assert stats.verdict(c, "better", t, min(1.0, 30 * t.p), family=30) != "supported"
+
+
+def test_minimum_detectable_effect_by_hand():
+    c = stats.Comparison(0.0, 1.0, math.inf, 1.0, 0.0, 100, (1, 1), stats.trajectory(np.arange(100.0)))
+    # (z_0.975 + z_0.8) * se = 1.959964 + 0.841621
+    assert c.mde(0.05) == pytest.approx(2.801585, abs=1e-5)
+    assert c.mde(0.05 / 10) > c.mde(0.05)

@@ -9,7 +9,6 @@ from posereg import io, stats
 from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_conjugate, quat_multiply,
                               quat_to_rotmat, rotation_error_deg, wrap_deg)
 
-BOOTSTRAP_RESAMPLES = 2000  # resamples of the test images for every 95 % interval; resampling seed 0
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 # The angle a threshold's bound is on: the geodesic rotation error, or seed 000's Euclidean distance of
@@ -39,10 +38,12 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
     Errors are (n_images,) for one run, or (n_images, n_seeds) for a method trained with several
     seeds (row i the same test image in every column): each statistic is then the mean over seeds
     of the per-seed statistic, and ``failed`` the mean count of failed images per seed.
-    Each median and each % within has a 95 % percentile-bootstrap interval over the test images
-    (``<key>_ci_low``, ``<key>_ci_high``; :func:`posereg.stats.bootstrap_ci`, fixed resampling seed,
-    images resampled jointly for all seeds). A failed image carries an infinite (or NaN) error: it
-    counts as outside every threshold.
+    Each median has a 95 % bootstrap interval over the test images widened for the trajectory's
+    correlation, each % within a Clopper-Pearson interval on the effective number of images
+    (``<key>_ci_low``, ``<key>_ci_high``; :func:`posereg.stats.bootstrap_ci`, :func:`~posereg.stats.proportion_ci`),
+    and ``<error>_lag1`` is the lag-1 autocorrelation of the errors' ranks in capture order
+    (:func:`posereg.stats.lag1`). A failed image carries an infinite (or NaN) error: it counts as
+    outside every threshold.
     """
     pos_err, rot_err = stats.as_errors(pos_err), stats.as_errors(rot_err)
     pos_err, rot_err = pos_err.reshape(len(pos_err), -1), rot_err.reshape(len(rot_err), -1)
@@ -59,6 +60,7 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
                 value = np.percentile(err, p, axis=0)
             out[key] = float(np.mean(np.where(np.isnan(value), np.inf, value)))
         _interval(out, f"{name}_median", err, "median")
+        out[f"{name}_lag1"] = stats.lag1(np.mean(err, axis=1))  # neighbouring test frames' likeness (stats)
     _within(out, pos_err, rot_err, thresholds)
     return out
 
@@ -71,8 +73,7 @@ def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: l
             ok &= pos_err <= position
         if angle is not None:
             ok &= angle_err <= angle
-        out[name] = 100.0 * float(np.mean(ok))
-        _interval(out, name, np.where(ok, 0.0, 1.0), stats.within(0.5))
+        out[name], out[f"{name}_ci_low"], out[f"{name}_ci_high"] = stats.proportion_ci(ok)
 
 
 def read_angle_error(cfg) -> str:
@@ -122,8 +123,7 @@ def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray,
 
 def _interval(out: dict, key: str, values: np.ndarray, statistic) -> None:
     if len(values):
-        out[f"{key}_ci_low"], out[f"{key}_ci_high"] = stats.bootstrap_ci(
-            values, statistic, n_resamples=BOOTSTRAP_RESAMPLES, seed=0)
+        out[f"{key}_ci_low"], out[f"{key}_ci_high"] = stats.bootstrap_ci(values, statistic)
 
 
 def pose_errors(pred_pos, pred_q, ref_pos, ref_q) -> tuple[np.ndarray, np.ndarray]:
@@ -297,13 +297,25 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_fr
     angled = [(p, a, name + EULER_SUFFIX) for p, a, name in thresholds if a is not None]
     _within(out, pos_err[:, None], euler[:, None], angled)
     if sphere_target is not None:
-        pa, pe = azimuth_elevation(np.where(ok[:, None], pred_pos, 0.0), sphere_target)
-        ra, re = azimuth_elevation(ref_pos, sphere_target)
-        errs = {"azimuth": np.abs(wrap_deg(pa - ra)), "elevation": np.abs(pe - re)}
+        errs = azimuth_elevation_errors(pred_pos, ref_pos, sphere_target)
         for name, err in errs.items():
-            err = np.where(ok, err, np.inf)  # a failed image counts, as everywhere
             out[f"{name}_error_deg_mean"] = float(np.mean(err))
             out[f"{name}_error_deg_median"] = float(np.median(err))
-        # seed 002 Tables 4.1-4.3: the MSE of the two outputs in degrees (Keras' mean over both), azimuth wrapped
-        out[AZEL_MSE] = float(np.mean(np.where(ok, (errs["azimuth"] ** 2 + errs["elevation"] ** 2) / 2, np.inf)))
+        out[AZEL_MSE] = float(np.mean(azimuth_elevation_squared(errs)))
     return out
+
+
+def azimuth_elevation_errors(pred_pos, ref_pos, sphere_target) -> dict[str, np.ndarray]:
+    """Per image, the absolute azimuth (wrapped) and elevation errors in degrees about ``sphere_target``;
+    inf where the prediction failed (a failed image counts, as everywhere)."""
+    pred_pos, ref_pos = np.asarray(pred_pos, dtype=np.float64), np.asarray(ref_pos, dtype=np.float64)
+    ok = np.isfinite(pred_pos).all(axis=1)
+    pa, pe = azimuth_elevation(np.where(ok[:, None], pred_pos, 0.0), sphere_target)
+    ra, re = azimuth_elevation(ref_pos, sphere_target)
+    return {"azimuth": np.where(ok, np.abs(wrap_deg(pa - ra)), np.inf), "elevation": np.where(ok, np.abs(pe - re), np.inf)}
+
+
+def azimuth_elevation_squared(errors: dict[str, np.ndarray]) -> np.ndarray:
+    """Per image, the PoseCap thesis's small-NORB loss (Tables 4.1-4.3): the mean of the squared azimuth and
+    elevation errors in deg² (Keras' mean over both outputs), azimuth wrapped; its mean is ``AZEL_MSE``."""
+    return (errors["azimuth"] ** 2 + errors["elevation"] ** 2) / 2

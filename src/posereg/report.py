@@ -23,15 +23,18 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from posereg import io
+from posereg import io, stats
 from posereg.chance import CHANCE
-from posereg.claims import evaluate_claim, parse_claims, read_claims
+from posereg.claims import (AZEL_SQUARED, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims, setting_of,
+                            verdict_counts)
 from posereg.published import load_published
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.metrics import (AXES, AZEL_MSE, across_seeds, axis_errors, head_to_head, read_angle_error, read_thresholds,
-                             shown_within)
+from posereg.metrics import (AXES, AZEL_MSE, across_seeds, axis_errors, azimuth_elevation_errors, azimuth_elevation_squared,
+                             head_to_head, read_angle_error, read_thresholds, shown_within, sphere_target)
 from posereg.params import Section, run_dir
+
+RETRIEVAL = "retrieve"  # the baseline a regressor is compared against first (Sattler et al. 2019)
 
 
 
@@ -75,6 +78,7 @@ class Method:
     runs: list[pd.DataFrame] = field(default_factory=list)
     folder: Path | None = None  # the first run's results folder
     part: str = "both"  # what a variant was trained on: both, or only position or rotation (combined at evaluation)
+    budget: dict = field(default_factory=dict)  # a variant's steps, epochs, parameters, input size (:func:`budget`)
 
     def __post_init__(self):
         if not self.runs:
@@ -105,10 +109,12 @@ def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> 
 
 
 def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[str], live_dir: Path,
-                 seeds: list[int], thresholds: list, parts: dict[str, str] | None = None) -> list[Method]:
+                 seeds: list[int], thresholds: list, parts: dict[str, str] | None = None,
+                 models_dir: Path | None = None) -> list[Method]:
     """Each variant (name -> arch) from results/variants/<variant>/seed<s>/ for every seed, then each baseline
     from results/<baseline>/. ``parts``: the variants trained on one part of the pose only (name -> position
-    or rotation), which the learning audit judges on that part."""
+    or rotation), which the learning audit judges on that part. ``models_dir``: where the first seed's
+    model.pt of each variant is, for its parameter count and input size (:func:`budget`)."""
     methods = []
     for name, arch in variants.items():
         folders = [run_dir(results_dir / "variants", name, s) for s in seeds]
@@ -120,7 +126,8 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
             metrics = across_seeds([m for m, _ in runs], pos, rot, thresholds)
         curves, training = _read_live(run_dir(live_dir, name, seeds[0]))
         methods.append(Method(name, metrics, tables[0], "variant", curves, training, arch, list(seeds), tables,
-                              folders[0], (parts or {}).get(name, "both")))
+                              folders[0], (parts or {}).get(name, "both"),
+                              budget(training, models_dir and run_dir(models_dir, name, seeds[0]) / "model.pt")))
     for name in baselines:
         metrics, table = _read_run(results_dir / name)
         if not applies(metrics):
@@ -129,6 +136,38 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
     if not methods:
         raise PoseregError("report: no methods to report; expected models in params.yaml")
     return methods
+
+
+def budget(training: dict, model_path: Path | None) -> dict:
+    """A variant's training budget: optimiser steps and epochs (dvclive's summary), parameters and input size
+    (its model.pt, where there is one: a combination of two variants has none)."""
+    out = {"steps": training.get("steps"), "epochs": training.get("epochs_run")}
+    if model_path is not None and Path(model_path).exists():
+        import torch
+
+        ckpt = torch.load(model_path, map_location="cpu", weights_only=True)
+        out["parameters"] = int(sum(v.numel() for k, v in ckpt["state_dict"].items()
+                                    if v.is_floating_point() and not k.endswith(("running_mean", "running_var"))))
+        out["image_size"] = ckpt.get("image_size")
+    return out
+
+
+BUDGET_KEYS = {"steps": ("steps", 0.1), "epochs": ("ep", 0.0), "parameters": ("M", 0.1), "image_size": ("px", 0.0)}
+
+
+def _budget_value(key: str, value) -> str:
+    return f"{value / 1e6:.3g} M" if key == "parameters" else f"{value} {BUDGET_KEYS[key][0]}"
+
+
+def budget_text(b: dict) -> str:
+    """``1260 steps, 42 ep, 12.3 M, 64 px`` (what is known of it); ``–`` for a baseline."""
+    return ", ".join(_budget_value(k, b[k]) for k in BUDGET_KEYS if b.get(k)) or "–"
+
+
+def budget_differences(a: dict, b: dict) -> list[str]:
+    """What differs between two variants' budgets: steps or parameters by over 10 %, epochs, input size."""
+    return [f"{_budget_value(k, a[k])} vs {_budget_value(k, b[k])}" for k, (_, rel) in BUDGET_KEYS.items()
+            if a.get(k) and b.get(k) and abs(a[k] - b[k]) > rel * max(a[k], b[k])]
 
 
 def applies(metrics: dict) -> bool:
@@ -244,34 +283,69 @@ class ChanceRule:
             cells.append(ratio)
         return cells
 
-    def learned(self, m: Method, chance: Method) -> bool:
-        return all(r is None or r <= self.factor for r in self.ratios(m, chance))
+    def status(self, m: Method, chance: Method) -> str:
+        """``learned`` (every judged part at most ``factor`` x chance's), ``not learned``, or ``not judged``
+        (no part of it is judged on this capture: nothing says whether it learned)."""
+        judged = [r for r in self.ratios(m, chance) if r is not None]
+        if not judged:
+            return "not judged"
+        return "learned" if all(r <= self.factor for r in judged) else "not learned"
 
 
-def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, list[str]]:
-    """Per variant: optimiser steps, training loss first -> last, validation loss, median errors / chance's.
+def errors_of(m: Method, column: str, images: list[str]) -> np.ndarray:
+    """(n_images, n_seeds) per-image errors of ``m`` in the order of ``images`` (capture order)."""
+    return np.stack([t.set_index("image").loc[images, column].to_numpy(np.float64) for t in m.runs], axis=1)
 
-    Returns the markdown table and the names of the variants that did not learn (empty without ``mean``).
+
+def _ratio_cell(m: Method, chance: Method, column: str, shown) -> str:
+    """``ratio [low, high]`` of m's median over chance's (a log-ratio comparison, :func:`posereg.stats.compare`);
+    the audit's parentheses kept where the part is not judged."""
+    if shown is None:
+        return "–"
+    images = chance.predictions["image"].tolist()
+    c = stats.compare(errors_of(m, column, images), errors_of(chance, column, images), "median", transform=np.log)
+    low, high = (np.exp(v) for v in c.interval())
+    text = f"{fmt(float(np.exp(c.difference)))} [{fmt(low)}, {fmt(high)}]"
+    return f"({text})" if isinstance(shown, str) else text
+
+
+def _difference_cell(m: Method, other: Method | None, column: str) -> str:
+    """``median(m) - median(other) [low, high]`` on the same images, or – without ``other``."""
+    if other is None:
+        return "–"
+    images = other.predictions["image"].tolist()
+    c = stats.compare(errors_of(m, column, images), errors_of(other, column, images), "median")
+    low, high = c.interval()
+    return f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}]"
+
+
+def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, dict[str, str]]:
+    """Per variant: optimiser steps, training loss first -> last, validation loss, median errors / chance's
+    (with intervals), the paired difference to retrieval, and the verdict.
+
+    Returns the markdown table and each variant's status (:meth:`ChanceRule.status`; empty without ``mean``).
     """
     chance = next((m for m in methods if m.name == CHANCE), None)
     if chance is None:
-        return "No chance baseline (`mean` in `report.baselines`): learning cannot be judged.", []
-    rows, flagged = [], []
+        return "No chance baseline (`mean` in `report.baselines`): learning cannot be judged.", {}
+    retrieval = next((m for m in methods if m.name == RETRIEVAL), None)
+    rows, status = [], {}
     for m in (m for m in methods if m.kind == "variant"):
         loss = m.curves.get("train/loss")
         first, last = (loss.iloc[0, -1], loss.iloc[-1, -1]) if loss is not None and len(loss) else (None, None)
         val = m.training.get("best_val_loss")
         if val is None and "val/loss" in m.curves and len(m.curves["val/loss"]):
             val = m.curves["val/loss"].iloc[-1, -1]
-        ok = rule.learned(m, chance)
-        if not ok:
-            flagged.append(m.name)
-        rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val,
-                     *rule.shown(m, chance),
-                     "learned" if ok else f"**not {1 / rule.factor:g}x better than chance**"])
+        status[m.name] = rule.status(m, chance)
+        cells = [_ratio_cell(m, chance, column, shown) for column, shown in zip(io.ERRORS, rule.shown(m, chance))]
+        cells += [_difference_cell(m, retrieval, column) for column in io.ERRORS]
+        verdict = {"learned": "learned", "not judged": "not judged (no part judged on this capture)"}.get(
+            status[m.name], f"**not {1 / rule.factor:g}x better than chance**")
+        rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val, *cells, verdict])
     header = ["variant", "steps", "epochs", "train loss first", "train loss last", "val loss",
-              "median pos / chance", "median rot / chance", "verdict"]
-    return markdown_table(header, rows), flagged
+              "median pos / chance [95 %]", "median rot / chance [95 %]", f"median pos − {RETRIEVAL} [95 %]",
+              f"median rot − {RETRIEVAL} [95 %] (deg)", "verdict"]
+    return markdown_table(header, rows), status
 
 
 def _with_interval(metrics: dict, key: str) -> str:
@@ -297,7 +371,7 @@ def seeds_table(methods: list[Method], keys: list[str]) -> str:
     return markdown_table(["variant", "seeds", *keys], rows)
 
 
-def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged: list[str],
+def summary_section(methods: list[Method], units: str, rule: ChanceRule, status: dict[str, str],
                     verdicts: dict[str, int], skipped: dict[str, str] | None = None) -> list[str]:
     """The report's first screen: the best variant per headline metric, the baselines for scale, what did not learn."""
     skipped = skipped or {}
@@ -330,44 +404,120 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, flagged
         lines += ["", "Medians over the test images with 95 % bootstrap intervals over those images (one training "
                   "seed: set `seeds` in params.yaml for intervals over seeds)."]
     if verdicts:
-        lines += ["", "Claims of the seeds on this run: " + ", ".join(
+        lines += ["", "The theses' claims on this run: " + ", ".join(
             f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
     lines.append("")
     n = len(variants)
+    flagged = [name for name, s in status.items() if s == "not learned"]
+    unjudged = [name for name, s in status.items() if s == "not judged"]
     if not any(m.name == CHANCE for m in methods):
         lines.append("Learning not judged: the chance baseline `mean` is not in `report.baselines`.")
     elif flagged:
         lines.append(f"**{len(flagged)} of {n} variants did not learn** (a median error above {rule.factor:g}x "
                      f"the chance baseline's): {', '.join(flagged)}. Their numbers below compare nothing.")
-    else:
+    elif not unjudged:
         lines.append(f"All {n} variants learned: every median error counted is at most {rule.factor:g}x the "
                      "chance baseline's (Learning audit).")
+    if unjudged:
+        lines.append(f"**Learning not judged for {', '.join(unjudged)}**: no part of the pose they predict is judged "
+                     "on this capture (Learning audit).")
     return lines
 
 
-def claims_table(params: dict, methods: list[Method]) -> tuple[str, dict[str, int]]:
-    """``report.claims`` judged on this run: paired differences with 95 % intervals, tests, verdicts.
+def claim_context(params: dict, methods: list[Method], capture: dict, status: dict[str, str],
+                  rule: ChanceRule) -> Context:
+    """What the claims need to know of this run: its setting, the trained methods, who did not learn."""
+    cfg = Section.of(params, "report")
+    chance = next((m for m in methods if m.name == CHANCE), None)
+    reasons = {"not learned": "did not learn (Learning audit)",
+               "not judged": "could not be judged on learning (Learning audit)"}
+    return Context(
+        setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
+        not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
+        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)},
+        margin=cfg.number("claim_margin", min=0.0, exclusive=True), alpha=cfg.number("alpha", min=0.0, max=1.0,
+                                                                                        exclusive=True))
 
-    Returns the markdown (table, then any claims skipped because a method is not in this run) and the
-    verdict counts.
+
+def _with_azimuth_elevation(methods: list[Method], capture: dict) -> dict[str, list[pd.DataFrame]]:
+    """Each method's runs, with the per-image azimuth / elevation loss on a viewing-sphere capture."""
+    target = sphere_target(capture)
+    if target is None:
+        return {m.name: m.runs for m in methods}
+    out = {}
+    for m in methods:
+        out[m.name] = [t.assign(**{AZEL_SQUARED: azimuth_elevation_squared(azimuth_elevation_errors(
+            t[io.PRED_POSITION].to_numpy(float), t[io.REF_POSITION].to_numpy(float), target))}) for t in m.runs]
+    return out
+
+
+def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> list:
+    c, claim = j.comparison, j.claim
+    low, high = j.interval
+    differs = budget_differences(budgets.get(claim.a, {}), budgets.get(claim.b, {}))
+    row = [i, f"{claim.name}" + (f" (**budgets differ**: {'; '.join(differs)})" if differs else ""), claim.metric,
+           claim.source, budget_text(budgets.get(claim.a, {})), budget_text(budgets.get(claim.b, {})),
+           f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}]", f"±{fmt(j.margin)}",
+           f"{fmt(c.trajectory.lag1)}, {fmt(c.trajectory.factor ** 2)}", j.test.p]
+    mde = j.mde()
+    power = f"{fmt(mde)} ({fmt(100 * mde / abs(j.stat_b))} % of b)" if j.stat_b else fmt(mde)
+    if judged:
+        return [*row, j.p_adjusted, power, f"**{j.verdict}**"]
+    return [*row, power, j.reason]
+
+
+def claims_table(params: dict, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
+    """``report.claims`` on this run (:func:`posereg.claims.judge`): the judged family with raw and Holm p and
+    verdicts, the descriptive ones (one training seed), those not judged and those outside their setting.
+
+    Returns the markdown and the count of each verdict (and of each status that is not a verdict).
     """
     entries = read_claims(Section.of(params, "report").get("claims"))
     present = {m.name for m in methods}
     run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
     skipped = [e for e in entries if e not in run]
-    rows, counts = [], {}
-    predictions = {m.name: m.runs for m in methods}
-    for claim in parse_claims(run, present):
-        r = evaluate_claim(claim, predictions)
-        counts[r["verdict"]] = counts.get(r["verdict"], 0) + 1
-        rows.append([f"{claim.a} better than {claim.b}", claim.metric, claim.source, r["difference"],
-                     f"[{fmt(r['low'])}, {fmt(r['high'])}]", r["p_value"], r["test"], f"**{r['verdict']}**"])
-    parts = [markdown_table(["claim", "metric", "source", "difference a − b", "95 % interval", "p", "test",
-                             "verdict"], rows) if rows else "No claims in `report.claims`."]
+    results = judge(parse_claims(run, present), _with_azimuth_elevation(methods, capture), ctx)
+    budgets = {m.name: m.budget for m in methods}
+    numbered = list(enumerate(results, start=1))
+    head = ["#", "claim", "metric", "source", "budget a", "budget b", "a − b [95 %]", "margin",
+            "lag 1, frames per independent image", "p"]
+    parts = []
+    judged = [(i, j) for i, j in numbered if j.status == "judged"]
+    if judged:
+        parts += [f"**Judged** ({len(judged)} claims, one family: Holm-adjusted p, verdicts at alpha "
+                  f"{fmt(ctx.alpha)}):", "",
+                  markdown_table([*head, "p (Holm)", "detectable (80 % power)", "verdict"],
+                                 [_claim_row(i, j, budgets, True) for i, j in judged]), ""]
+        weak = [(i, j) for i, j in judged if j.verdict == "inconclusive"]
+        if weak:
+            parts += ["Inconclusive, and what would help: " + "; ".join(
+                f"#{i} detects {fmt(j.mde())} ({fmt(100 * j.mde() / abs(j.stat_b))} % of b); "
+                + ("training seeds are most of its error: more seeds would help" if j.seed_share > 0.5 else
+                   "the test images are most of its error: more seeds alone would help little")
+                for i, j in weak) + ".", ""]
+    described = [(i, j) for i, j in numbered if j.status == "descriptive"]
+    if described:
+        parts += [f"**Descriptive only** ({len(described)} claims): a trained method has one training seed, so "
+                  f"its training variation is unmeasured and no verdict is given; with {MIN_SEEDS} or more seeds "
+                  "(`seeds: [0, 1, 2]`) every claim here would be judged. The interval counts the test images only.", "",
+                  markdown_table([*head, "detectable (images only)", "why no verdict"],
+                                 [_claim_row(i, j, budgets, False) for i, j in described]), ""]
+    unjudged = [(i, j) for i, j in numbered if j.status == "not judged"]
+    if unjudged:
+        parts += ["**Not judged**:", "", *[f"- #{i} {j.claim.name} ({j.claim.metric}, {j.claim.source}): {j.reason}."
+                                             for i, j in unjudged], ""]
+    outside = [(i, j) for i, j in numbered if j.status == "outside setting"]
+    if outside:
+        rows = [[i, j.claim.name, j.claim.metric, j.claim.source, " / ".join(j.claim.settings),
+                 f"{fmt(j.comparison.difference)} [{fmt(j.interval[0])}, {fmt(j.interval[1])}]"
+                 if j.comparison else "–"] for i, j in outside]
+        parts += [f"**Outside the thesis's setting** ({len(outside)} claims, made on other captures than this "
+                  f"run's {ctx.setting}): shown for reference, never judged.", "",
+                  markdown_table(["#", "claim", "metric", "source", "made on", "a − b [95 %, images only]"], rows), ""]
     if skipped:
         names = ", ".join(f"{e.get('a')} vs {e.get('b')}" if isinstance(e, dict) else repr(e) for e in skipped)
-        parts += ["", f"Skipped (a method is not in this run): {names}."]
-    return "\n".join(parts), counts
+        parts += [f"Skipped (a method is not in this run): {names}.", ""]
+    return ("\n".join(parts) if parts else "No claims in `report.claims`."), verdict_counts(results)
 
 
 def published_section(methods: list[Method], capture: dict, within: list[str]) -> str:
@@ -556,9 +706,10 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     angle_error = read_angle_error(evaluate)
     within = shown_within(read_thresholds(evaluate, units, split.get("extent")), angle_error)
     rule = replace(ChanceRule.of(Section.of(params, "report")), label_error=sfm.get("label_error"))
-    audit, flagged = learning_audit(methods, rule)
-    claims, verdicts = claims_table(params, methods)
-    summary = summary_section(methods, units, rule, flagged, verdicts, skipped)
+    audit, status = learning_audit(methods, rule)
+    ctx = claim_context(params, methods, capture, status, rule)
+    claims, verdicts = claims_table(params, methods, capture, ctx)
+    summary = summary_section(methods, units, rule, status, verdicts, skipped)
     lines = ["# posereg report", "", "## Summary", "", *summary, "",
              "## Learning audit", "",
              "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
@@ -620,12 +771,19 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
               f"({units}; yaw in degrees).", "", extra_table(methods), "",
               "## Claims", "",
-              "Each claim of the seeds (`report.claims`) as a paired comparison on the same test images: the "
-              "difference of the metric (a − b; negative means a is better, as claimed), its 95 % paired bootstrap "
-              "interval, and a Wilcoxon signed-rank test over the images (a paired t-test over seeds when both "
-              "methods have several). Verdict: **supported** (interval below 0 and p < 0.05), **reversed** (above "
-              "0 and p < 0.05), **not supported** (inside the claim's equivalence margin), else **inconclusive**. "
-              "Our data are simulated, not the seeds' captures: a verdict says what holds here.", "", claims, "",
+              "Each claim of the three theses (`report.claims`; README \"Claims\") compares methods a and b on the "
+              "same test images. The estimand is the difference of the metric, a − b (each side's statistic the mean "
+              "over its training seeds; negative: a has the lower error). Its standard error counts the test images "
+              "(a paired bootstrap, widened by the trajectory's factor: test frames in capture order are correlated, "
+              "so an image counts as 1 / (frames per independent image)) and, with several seeds, the training "
+              "seeds; the 95 % interval and p are both from it. Kinds: *better than* (two-sided test of 0), "
+              "*ties with* (inside ± margin, TOST), *no worse than* (not worse by more than the margin, one-sided); "
+              f"the margin is {fmt(100 * ctx.margin)} % of b's statistic unless the claim sets its own. The verdicts "
+              f"of one run are one family, Holm-adjusted at alpha {fmt(ctx.alpha)}: **supported**, **reversed** (b "
+              "better), **not supported** (a tie where a difference was claimed, or a difference where a tie was; "
+              "at Bonferroni's alpha / m), else **inconclusive**; *detectable* is the smallest difference the run "
+              "finds with 80 % power at alpha / m. "
+              "Our data are simulated, not the theses' captures: a verdict says what holds here.", "", claims, "",
               "## Published numbers beside ours", "", published_section(methods, capture, within),
               "## Head to head", "", head_to_head_tables(methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]

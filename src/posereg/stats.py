@@ -1,31 +1,37 @@
-"""Uncertainty for the report: bootstrap intervals over test images, t-intervals over seeds, paired tests, verdicts.
+"""Uncertainty for the report: intervals that count the trajectory and the training seeds, tests, verdicts.
 
-The seeds compare variants by one number each from one training run; these functions say how sure a
-comparison on our own runs is. Two sources of variation are covered separately:
+Two sources of variation make a number on our test split uncertain, and every interval counts both:
 
-- **Test images** (one run of each method, or a method's seeds averaged): a percentile bootstrap that
-  resamples image indices with a fixed seed (``numpy.random.default_rng(seed)``), jointly for the two
-  methods of a comparison, and a two-sided Wilcoxon signed-rank test on the per-image differences.
-- **Training seeds** (both methods trained with the same number >= 2 of seeds): a Student t interval of
-  the mean per-seed difference and a paired t-test (``scipy.stats.ttest_rel``). Not the Wilcoxon: with
-  n seeds its smallest two-sided p is 2 / 2**n, so with fewer than 6 seeds it can never reach p < 0.05.
+- **Test images.** They come from one trajectory: neighbouring test frames look alike and their errors
+  are correlated (lag-1 autocorrelation 0.5-0.8 on our captures). An i.i.d. bootstrap over such images
+  covers 62-80 % instead of 95 %. Each interval here is the bootstrap over images (indices resampled
+  jointly for every method and seed of a comparison, resampling seed fixed) with its spread widened by
+  the AR(1) variance factor ``f = sqrt((1 + rho) / (1 - rho))``, ``rho`` the lag-1 autocorrelation of
+  the ranks of the errors in capture order (:func:`trajectory`): ``n / f**2`` is the number of
+  effectively independent images. Measured on simulated AR(1) errors (n = 60, lag 1 = 0.7,
+  ``tests/test_stats.py``), this covers >= 0.90 where the i.i.d. bootstrap covers about 0.65 and a
+  moving-block bootstrap of 10 frames about 0.80 (too few blocks in 60 frames to see the correlation).
+- **Training seeds.** With k >= 2 training seeds, the spread of the per-seed statistic over seeds
+  (on the same images) adds its variance / k (:func:`compare`): an equivalent of a two-level (seeds,
+  then images) model, with Satterthwaite's degrees of freedom for the t quantile, so that 3 seeds
+  give a fittingly wide interval. With one seed, training variation is unmeasured: a comparison
+  involving a trained method is then descriptive only (:mod:`posereg.claims`).
 
-Failed images. An image that a method failed on has an infinite error (NaN is read as a failure too):
-a median over errors with failures is finite while fewer than half failed and inf otherwise, a mean is
-inf as soon as one failed, and a "% within threshold" figure (:func:`within`) counts a failure as
-outside. Where both statistics are inf, their difference is 0 (equally failed), not NaN. Interval ends
-are order statistics of the bootstrap distribution (the ``lower`` quantile for the low end, ``higher``
-for the high end): they never interpolate between inf and a number, and are a little conservative.
+A comparison's estimand is the difference of the two methods' statistics (median, mean, or "% within"),
+each the mean over seeds of the per-seed statistic; its interval and its p-values are from one normal
+(t) approximation with the standard error above, so they cannot disagree: the 95 % interval excludes 0
+exactly when the two-sided p is under 0.05. "% within" figures of one method get a Clopper-Pearson
+interval on the effective number of images (never collapsing at 0 % or 100 %).
 
-Verdict (:func:`verdict`), for a claim "A is better than B" judged on the difference d = stat(A) - stat(B)
-with interval [low, high] and p-value p, with ``expected_sign`` -1 when lower is better (errors) and +1
-when higher is better ("% within"):
+Failed images. A failure (inf or NaN error) is the worst error: a median over errors with failures is
+finite while fewer than half failed; "% within" counts it outside. A mean has no value with a failure
+in it: a mean comparison is over the images both methods scored (:func:`paired_complete`), and the
+report says how many were left out. Where both statistics of a resample are the same infinity, the
+resample's difference is 0 (no evidence either way).
 
-- **supported**: the interval excludes 0 on the expected side (high < 0 for -1, low > 0 for +1) and p < alpha;
-- **reversed**: the interval excludes 0 on the opposite side and p < alpha;
-- **not supported**: the interval contains 0 and lies inside the equivalence margin, -margin <= low and
-  high <= margin (so any effect is smaller than the margin); only given a margin;
-- **inconclusive**: anything else (a wide interval around 0, interval and test disagreeing, a NaN).
+Claims (:func:`verdict`) are judged on the Holm-adjusted p (:func:`holm`) over the family of claims of
+one run; a secondary conclusion (a tie where a difference was claimed, a contradiction of a tie or a
+non-inferiority claim) only at Bonferroni's level alpha / m, the strictest of Holm's.
 """
 
 from __future__ import annotations
@@ -38,8 +44,7 @@ import numpy as np
 
 
 def _scipy_stats():
-    # Imported where a test or a t quantile is needed: scipy.stats takes 1.3-1.7 s to import, which every
-    # evaluate stage (bootstrap intervals only) would otherwise pay.
+    # Imported where a quantile or a test is needed: scipy.stats takes 1.3-1.7 s to import.
     from scipy import stats
 
     return stats
@@ -52,18 +57,8 @@ STATISTICS: dict[str, Statistic] = {"median": np.median, "mean": np.mean}
 
 # Resamples are drawn in blocks so that (block, images, seeds) stays near this many values in memory.
 _BLOCK_VALUES = 4_000_000
-
-
-@dataclass(frozen=True)
-class Paired:
-    """A paired comparison: the difference a - b of a statistic, its interval and a test's p-value."""
-
-    difference: float
-    low: float
-    high: float
-    p_value: float
-    n: int  # images or seeds paired
-    test: str
+RESAMPLES = 2000  # bootstrap resamples of the test images behind every interval; resampling seed 0
+MAX_RHO = 0.95  # the autocorrelation used at most: f = 6.2, an image counts 1/39
 
 
 def as_errors(values) -> np.ndarray:
@@ -97,17 +92,78 @@ def difference(a, b) -> np.ndarray:
         return np.where(a == b, 0.0, a - b)
 
 
-def _interval(samples: np.ndarray, level: float) -> tuple[float, float]:
-    """Percentile interval from order statistics (never interpolates, so inf ends stay inf, never NaN)."""
-    tail = (1.0 - level) / 2.0
-    low = np.quantile(samples, tail, method="lower")
-    high = np.quantile(samples, 1.0 - tail, method="higher")
-    return float(low), float(high)
-
-
 def _check_level(level: float) -> None:
     if not 0.0 < level < 1.0:
         raise ValueError(f"level: expected a number in (0, 1), got {level!r}")
+
+
+def _as_columns(values) -> np.ndarray:
+    """(n_images,) or (n_images, n_seeds) errors as a (n_images, n_seeds) array of errors."""
+    x = as_errors(values)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[0] == 0 or x.shape[1] == 0:
+        raise ValueError(f"expected errors of shape (n_images,) or (n_images, n_seeds), got shape {x.shape}")
+    return x
+
+
+# --- the trajectory: how correlated neighbouring test images are ---------------------------------------------
+
+
+def ranks(x) -> np.ndarray:
+    """Average ranks (1..n) of ``x``; inf ranks above every number, ties share their mean rank."""
+    x = np.asarray(x, dtype=np.float64)
+    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    upper = np.cumsum(counts)
+    return ((upper - (counts - 1) / 2.0)[inverse]).astype(np.float64)
+
+
+def lag1(series) -> float:
+    """Lag-1 autocorrelation of the ranks of ``series`` (in capture order); 0 for a constant series.
+
+    Ranks make it robust to a few huge errors and defined with failures (inf) in the series.
+    """
+    r = ranks(np.asarray(series, dtype=np.float64).ravel())
+    if r.size < 3:
+        return 0.0
+    r = r - r.mean()
+    denom = float(np.sum(r * r))
+    return 0.0 if denom == 0 else float(np.sum(r[1:] * r[:-1]) / denom)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The correlation of a series of per-image values in capture order, as it widens an interval."""
+
+    n: int
+    lag1: float  # measured (ranks), as reported in metrics.json
+    rho: float  # used: lag1 corrected for its small-sample bias, clipped to [0, MAX_RHO]
+
+    @property
+    def factor(self) -> float:
+        """The standard error's widening, sqrt((1 + rho) / (1 - rho))."""
+        return math.sqrt((1.0 + self.rho) / (1.0 - self.rho))
+
+    @property
+    def n_eff(self) -> float:
+        """Effectively independent images: n / factor**2."""
+        return self.n / self.factor ** 2
+
+
+def trajectory(series) -> Trajectory:
+    """:class:`Trajectory` of ``series``: its rank lag-1 autocorrelation, bias-corrected for the interval.
+
+    The lag-1 estimate of an AR(1) series is biased low by about (1 + 3 rho) / n (Kendall 1954); the
+    correction is added before clipping at 0 (negative correlation never narrows an interval) and MAX_RHO.
+    """
+    x = np.asarray(series, dtype=np.float64).ravel()
+    r = lag1(x)
+    varies = x.size >= 3 and np.unique(x).size > 1  # a constant series has no correlation to correct
+    rho = min(max(r + (1.0 + 3.0 * r) / x.size, 0.0), MAX_RHO) if varies else 0.0
+    return Trajectory(int(x.size), r, rho)
+
+
+# --- one method's statistic ---------------------------------------------------------------------------------
 
 
 def _seed_mean_stat(values: np.ndarray, statistic: Statistic) -> np.ndarray:
@@ -132,36 +188,62 @@ def _resampled(arrays: list[np.ndarray], statistic: Statistic, n_resamples: int,
     return [np.concatenate(acc) for acc in out]
 
 
-def _as_columns(values) -> np.ndarray:
-    """(n_images,) or (n_images, n_seeds) errors as a (n_images, n_seeds) array of errors."""
-    x = as_errors(values)
-    if x.ndim == 1:
-        x = x[:, None]
-    if x.ndim != 2 or x.shape[0] == 0 or x.shape[1] == 0:
-        raise ValueError(f"expected errors of shape (n_images,) or (n_images, n_seeds), got shape {x.shape}")
-    return x
-
-
 def point_statistic(values, statistic: str | Statistic = "median") -> float:
     """The statistic over images, averaged over seeds when ``values`` is (n_images, n_seeds)."""
     x = _as_columns(values)
     return float(_seed_mean_stat(x[None], resolve_statistic(statistic))[0])
 
 
-def bootstrap_ci(
-    values, statistic: str | Statistic, *, n_resamples: int = 2000, level: float = 0.95, seed: int = 0,
-) -> tuple[float, float]:
-    """Percentile bootstrap interval of ``statistic`` over test images (the rows of ``values``).
+def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, float]:
+    """Order statistics of the bootstrap distribution (never interpolating between inf and a number)."""
+    tail = (1.0 - level) / 2.0
+    return float(np.quantile(samples, tail, method="lower")), float(np.quantile(samples, 1.0 - tail, method="higher"))
 
-    ``values``: (n_images,) errors, or (n_images, n_seeds) when a method has several runs (the statistic
-    is then the mean over seeds of the per-seed statistic; images are resampled jointly for all seeds).
-    ``statistic``: "median", "mean", or a callable reducing an axis like numpy does, ``statistic(x, axis=k)``
-    (e.g. ``np.median``, :func:`within`); it is called on (resamples, images, seeds) arrays with axis=1.
+
+def bootstrap_ci(
+    values, statistic: str | Statistic, *, n_resamples: int = RESAMPLES, level: float = 0.95, seed: int = 0,
+    lower_bound: float | None = 0.0,
+) -> tuple[float, float]:
+    """Interval of one method's ``statistic`` over the test images (rows of ``values``, in capture order).
+
+    The percentile bootstrap interval, each end moved away from the estimate by the trajectory's factor
+    (:func:`trajectory` of the per-image errors, averaged over seeds), then clipped at ``lower_bound``
+    (errors are never negative). ``values``: (n_images,) errors, or (n_images, n_seeds) for several
+    training runs (the statistic is the mean over seeds of the per-seed statistic; images resampled
+    jointly for all seeds; the seeds' own spread is the t interval of :func:`t_interval`).
     """
     _check_level(level)
     x = _as_columns(values)
-    (samples,) = _resampled([x], resolve_statistic(statistic), n_resamples, seed)
-    return _interval(samples, level)
+    stat = resolve_statistic(statistic)
+    (samples,) = _resampled([x], stat, n_resamples, seed)
+    low, high = _percentile_interval(samples, level)
+    est = point_statistic(x, stat)
+    if np.isfinite(est):
+        f = trajectory(np.mean(x, axis=1)).factor
+        low, high = est - f * (est - low), est + f * (high - est)
+    if lower_bound is not None:
+        low = max(low, lower_bound)
+    return float(low), float(high)
+
+
+def proportion_ci(ok, level: float = 0.95) -> tuple[float, float, float]:
+    """(percent, low, high) of a "% within" figure: Clopper-Pearson on the effective number of images.
+
+    ``ok``: (n_images,) or (n_images, n_seeds) booleans, rows in capture order. The share over all
+    seeds and images, its interval from the beta quantiles with ``n_eff = n / f**2`` images
+    (:func:`trajectory` of the per-image share); 0 of 60 independent images gives [0, 5.96] %.
+    """
+    _check_level(level)
+    x = np.asarray(ok, dtype=np.float64)
+    x = x[:, None] if x.ndim == 1 else x
+    share = float(np.mean(x))
+    n = trajectory(np.mean(x, axis=1)).n_eff
+    k = share * n
+    beta = _scipy_stats().beta
+    tail = (1.0 - level) / 2.0
+    low = 0.0 if k <= 0 else float(beta.ppf(tail, k, n - k + 1))
+    high = 1.0 if k >= n else float(beta.ppf(1.0 - tail, k + 1, n - k))
+    return 100.0 * share, 100.0 * low, 100.0 * high
 
 
 def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
@@ -180,103 +262,214 @@ def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
     return mean, mean - half, mean + half
 
 
-def _ranked_differences(d: np.ndarray) -> np.ndarray:
-    """Per-image differences with +-inf (one method failed the image) set to +-(2 * largest finite |d| + 1).
+# --- two methods on the same images -------------------------------------------------------------------------
 
-    The replacement ranks above every finite difference, and several such images tie at the top rank,
-    which is all the signed-rank test uses; the value itself is never reported.
+
+def paired_complete(a, b) -> tuple[np.ndarray, np.ndarray, int]:
+    """The rows (images) both methods scored in every seed, and how many were left out (a mean's pairs)."""
+    a, b = _as_columns(a), _as_columns(b)
+    keep = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
+    return a[keep], b[keep], int(np.sum(~keep))
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The difference of a statistic between two methods on the same images, with its uncertainty.
+
+    ``difference`` = stat(a) - stat(b) (each the mean over its seeds); ``se`` its standard error, the
+    images' part (bootstrap, widened by the trajectory factor) and the seeds' part (variance over seeds
+    / k) combined; ``df`` the t distribution's degrees of freedom (Satterthwaite; inf with one seed).
     """
-    finite = d[np.isfinite(d)]
-    big = 2.0 * (float(np.max(np.abs(finite))) if finite.size else 0.0) + 1.0
-    return np.where(np.isposinf(d), big, np.where(np.isneginf(d), -big, d))
+
+    difference: float
+    se: float
+    df: float
+    se_images: float
+    se_seeds: float  # 0 where neither side has several seeds
+    n: int  # images
+    seeds: tuple[int, int]  # runs of a and of b
+    trajectory: Trajectory
+
+    def interval(self, level: float = 0.95) -> tuple[float, float]:
+        _check_level(level)
+        if not np.isfinite(self.difference) or not np.isfinite(self.se):
+            return -math.inf, math.inf
+        half = self.quantile(0.5 + level / 2.0) * self.se
+        return self.difference - half, self.difference + half
+
+    def quantile(self, q: float) -> float:
+        return float(_scipy_stats().t.ppf(q, self.df)) if np.isfinite(self.df) else float(_scipy_stats().norm.ppf(q))
+
+    def p_above(self, value: float) -> float:
+        """One-sided p for "the true difference is above ``value``" (small when the estimate is well above)."""
+        if not np.isfinite(self.difference):
+            return 1.0
+        if self.se == 0 or not np.isfinite(self.se):
+            return 0.0 if self.se == 0 and self.difference > value else 1.0
+        z = (self.difference - value) / self.se
+        dist = _scipy_stats().t(self.df) if np.isfinite(self.df) else _scipy_stats().norm
+        return float(dist.sf(z))
+
+    def p_below(self, value: float) -> float:
+        """One-sided p for "the true difference is below ``value``"."""
+        flipped = Comparison(-self.difference, self.se, self.df, self.se_images, self.se_seeds, self.n, self.seeds,
+                             self.trajectory)
+        return flipped.p_above(-value)
+
+    def p_two_sided(self) -> float:
+        """p for "the true difference is not 0"; 1.0 where there is no difference at all."""
+        if self.difference == 0:
+            return 1.0
+        return min(1.0, 2.0 * min(self.p_above(0.0), self.p_below(0.0)))
+
+    def mde(self, alpha: float, power: float = 0.8) -> float:
+        """The smallest |difference| a two-sided test at ``alpha`` detects with probability ``power`` here."""
+        if not np.isfinite(self.se):
+            return math.inf
+        return (self.quantile(1.0 - alpha / 2.0) + self.quantile(power)) * self.se
 
 
-def wilcoxon_p(d) -> float:
-    """Two-sided Wilcoxon signed-rank p-value of per-image differences; 1.0 when every difference is 0.
+def _robust_se(samples: np.ndarray) -> float:
+    """The bootstrap distribution's spread as a standard error: its central 95 % half-width / 1.96.
 
-    Zero differences are dropped first (Wilcoxon's own treatment, scipy's default ``zero_method``), so that
-    scipy can use its exact distribution for small samples, which it does not once zeros are present.
+    Not its standard deviation: a median's resamples jump now and then across a gap in the errors
+    (a few failures, two clusters), and those rare jumps would dominate a variance.
     """
-    d = _ranked_differences(np.asarray(d, dtype=np.float64))
-    d = d[d != 0]
-    if d.size == 0:
-        return 1.0
-    return float(_scipy_stats().wilcoxon(d, alternative="two-sided").pvalue)
+    with np.errstate(invalid="ignore"):  # inf - inf between failed resamples: NaN, read as no bound
+        low, high = np.quantile(samples, [0.025, 0.975])
+    width = float(high - low)
+    return width / (2.0 * 1.959963984540054) if np.isfinite(width) else math.inf
 
 
-def paired_difference(
-    errors_a, errors_b, *, metric: str | Statistic = "median", n_resamples: int = 2000, seed: int = 0,
-    level: float = 0.95,
-) -> Paired:
-    """Compare two methods on the same test images (row i of both is the same image).
+def _satterthwaite(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
+    parts = [(v, d) for v, d in ((v_images, df_images), (v_seeds, df_seeds)) if v > 0]
+    if not parts or any(not np.isfinite(v) for v, _ in parts):
+        return math.inf
+    denom = sum(v * v / d for v, d in parts if np.isfinite(d))
+    return math.inf if denom == 0 else sum(v for v, _ in parts) ** 2 / denom
 
-    ``difference`` is stat(a) - stat(b) (see :func:`bootstrap_ci` for ``metric`` and for (n_images, n_seeds)
-    input); [low, high] is a paired percentile bootstrap interval (image indices resampled jointly);
-    ``p_value`` is the two-sided Wilcoxon signed-rank test of the per-image differences a_i - b_i, an
-    image's error being its mean over seeds. Both failed: difference 0 (dropped by the test, like any
-    tie); one failed: ranked as larger than every finite difference (:func:`_ranked_differences`).
-    The test is about per-image differences, the interval about the statistic: both must agree for a
-    verdict other than "inconclusive".
+
+def _seed_variance(per_seed: np.ndarray) -> float:
+    """Variance of the mean over seeds of a per-seed statistic (0 with one seed)."""
+    if per_seed.size < 2:
+        return 0.0
+    if not np.all(np.isfinite(per_seed)):
+        return math.inf
+    return float(np.var(per_seed, ddof=1) / per_seed.size)
+
+
+def compare(
+    errors_a, errors_b, statistic: str | Statistic = "median", *, n_resamples: int = RESAMPLES, seed: int = 0,
+    paired_seeds: bool = True, transform: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Comparison:
+    """Compare two methods on the same test images (row i of both is the same image, in capture order).
+
+    ``errors_a``, ``errors_b``: (n_images,) or (n_images, n_seeds). The estimand is
+    T(stat(a)) - T(stat(b)), each stat the mean over seeds of the per-seed statistic, T ``transform``
+    (identity, or e.g. ``np.log`` for a ratio). Its image part: the bootstrap spread of the
+    difference (images resampled jointly for both methods and all seeds; :func:`_robust_se`) times the
+    squared trajectory factor of the per-image differences of ranks; its seed part: with the same k >= 2 seeds on both
+    sides and ``paired_seeds`` (seed i of a with seed i of b), the variance of the per-seed differences
+    / k, else each side's variance over its seeds / k, summed (0 for a side with one run).
     """
-    _check_level(level)
     a, b = _as_columns(errors_a), _as_columns(errors_b)
     if a.shape[0] != b.shape[0]:
-        raise ValueError(f"paired_difference: {a.shape[0]} images for a but {b.shape[0]} for b")
-    statistic = resolve_statistic(metric)
-    diff = float(difference(point_statistic(a, statistic), point_statistic(b, statistic)))
-    sa, sb = _resampled([a, b], statistic, n_resamples, seed)
-    low, high = _interval(difference(sa, sb), level)
-    p = wilcoxon_p(difference(np.mean(a, axis=1), np.mean(b, axis=1)))
-    return Paired(diff, low, high, p, int(a.shape[0]), "wilcoxon over images")
+        raise ValueError(f"compare: {a.shape[0]} images for a but {b.shape[0]} for b")
+    stat = resolve_statistic(statistic)
+    tr = (lambda v: v) if transform is None else transform
 
+    def diff(x, y):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return difference(tr(np.asarray(x, dtype=np.float64)), tr(np.asarray(y, dtype=np.float64)))
 
-def paired_over_seeds(stat_a_per_seed, stat_b_per_seed, level: float = 0.95) -> Paired:
-    """Compare per-seed statistics of two methods trained with the same seeds (element i: seed i of both).
-
-    ``difference`` is the mean of a_i - b_i with its t interval (:func:`t_interval`); ``p_value`` is the
-    paired t-test (``ttest_rel``), since a Wilcoxon over fewer than 6 seeds cannot reach p < 0.05. With
-    identical differences the test is degenerate: p = 1 if they are all 0, else 0. A non-finite per-seed
-    statistic, or a single seed, gives NaN interval and p (an "inconclusive" verdict).
-    """
-    a = np.asarray(stat_a_per_seed, dtype=np.float64).ravel()
-    b = np.asarray(stat_b_per_seed, dtype=np.float64).ravel()
-    if a.size != b.size or a.size == 0:
-        raise ValueError(f"paired_over_seeds: {a.size} seeds for a but {b.size} for b")
-    d = difference(a, b)
-    mean, low, high = t_interval(d, level)
-    if a.size < 2 or not np.all(np.isfinite(d)):
-        p = math.nan
-    elif np.all(d == d[0]):
-        p = 1.0 if d[0] == 0 else 0.0
+    per_a = np.array([point_statistic(a[:, k], stat) for k in range(a.shape[1])])
+    per_b = np.array([point_statistic(b[:, k], stat) for k in range(b.shape[1])])
+    d = float(diff(np.mean(per_a), np.mean(per_b)))
+    sa, sb = _resampled([a, b], stat, n_resamples, seed)
+    boot = diff(sa, sb)
+    traj = trajectory(ranks(np.mean(a, axis=1)) - ranks(np.mean(b, axis=1)))
+    v_images = (_robust_se(boot) * traj.factor) ** 2
+    if paired_seeds and a.shape[1] == b.shape[1] >= 2:
+        v_seeds, df_seeds = _seed_variance(diff(per_a, per_b)), a.shape[1] - 1
     else:
-        p = float(_scipy_stats().ttest_rel(a, b).pvalue)
-    return Paired(mean, low, high, p, int(a.size), "paired t over seeds")
+        v_seeds = _seed_variance(tr(per_a)) + _seed_variance(tr(per_b))
+        several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
+        df_seeds = min(several) - 1 if several else 1
+    df = _satterthwaite(v_images, max(traj.n_eff - 1.0, 1.0), v_seeds, df_seeds)
+    se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
+    return Comparison(d, se, df, math.sqrt(v_images) if np.isfinite(v_images) else math.inf, math.sqrt(v_seeds)
+                      if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj)
 
 
+# --- a family of claims -------------------------------------------------------------------------------------
+
+
+def holm(p_values) -> list[float]:
+    """Holm's step-down adjusted p-values of a family (NaN entries are left out of it and stay NaN).
+
+    Holm rather than Benjamini-Hochberg: a reviewer signs each verdict, so the family-wise error (any
+    false verdict at all) is the rate to hold, and Holm holds it at alpha under any dependence between
+    claims (they share methods and images), uniformly more powerful than Bonferroni.
+    """
+    p = np.asarray(p_values, dtype=np.float64)
+    out = np.full(p.shape, np.nan)
+    idx = np.flatnonzero(np.isfinite(p))
+    m = idx.size
+    running = 0.0
+    for rank, i in enumerate(idx[np.argsort(p[idx], kind="stable")]):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        out[i] = running
+    return out.tolist()
+
+
+KINDS = ("better", "tie", "no_worse")
 VERDICTS = ("supported", "reversed", "not supported", "inconclusive")
 
 
-def verdict(
-    diff_low: float, diff_high: float, p: float, expected_sign: int, alpha: float = 0.05,
-    margin: float | None = None,
-) -> str:
-    """One of :data:`VERDICTS` for a claim "A is better than B", as defined in the module docstring.
+@dataclass(frozen=True)
+class Test:
+    """The claim's own test (``p``) and the secondary one that can contradict it (``p_secondary``)."""
 
-    ``expected_sign``: -1 when the claim expects stat(A) - stat(B) < 0 (errors), +1 when > 0 ("% within").
-    ``margin``: the equivalence margin, in the statistic's units; without one, "not supported" is never given.
+    p: float
+    p_secondary: float
+    secondary: str  # the verdict the secondary test gives when it passes
+
+
+def claim_test(c: Comparison, kind: str, margin: float, expected_sign: int = -1) -> Test:
+    """The p-values of a claim about ``c`` (d = stat(a) - stat(b)) with an equivalence ``margin`` (units of d).
+
+    ``expected_sign`` -1 when a lower statistic is better (errors), +1 when higher is better.
+    ``kind``: ``better`` (a better than b: two-sided test of d = 0; secondary: a tie inside +-margin,
+    TOST), ``tie`` (|d| < margin, TOST; secondary: |d| > margin, a real difference), ``no_worse``
+    (a not worse than b by more than margin, one-sided; secondary: worse by more than margin).
     """
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
     if expected_sign not in (-1, 1):
         raise ValueError(f"expected_sign: expected -1 or +1, got {expected_sign!r}")
-    if margin is not None and not margin > 0:
-        raise ValueError(f"margin: expected a positive number or None, got {margin!r}")
-    if any(math.isnan(v) for v in (diff_low, diff_high, p)):
+    if not margin >= 0:
+        raise ValueError(f"margin: expected a non-negative number, got {margin!r}")
+    tost = max(c.p_above(-margin), c.p_below(margin))
+    beyond = min(1.0, 2.0 * min(c.p_above(margin), c.p_below(-margin)))
+    if kind == "better":
+        return Test(c.p_two_sided(), tost, "not supported")
+    if kind == "tie":
+        return Test(tost, beyond, "not supported")
+    # no_worse: a's statistic not worse than b's by more than the margin (worse: above for errors)
+    if expected_sign < 0:
+        return Test(c.p_below(margin), c.p_above(margin), "reversed")
+    return Test(c.p_above(-margin), c.p_below(-margin), "reversed")
+
+
+def verdict(c: Comparison, kind: str, test: Test, p_adjusted: float, family: int, alpha: float = 0.05,
+            expected_sign: int = -1) -> str:
+    """One of :data:`VERDICTS` for a claim, from its Holm-adjusted p (module docstring)."""
+    if math.isnan(p_adjusted):
         return "inconclusive"
-    below, above = diff_high < 0, diff_low > 0
-    expected, opposite = (below, above) if expected_sign < 0 else (above, below)
-    if expected and p < alpha:
+    if p_adjusted < alpha:
+        if kind == "better":
+            return "supported" if c.difference * expected_sign > 0 else "reversed"
         return "supported"
-    if opposite and p < alpha:
-        return "reversed"
-    if margin is not None and diff_low <= 0 <= diff_high and -margin <= diff_low and diff_high <= margin:
-        return "not supported"
+    if test.p_secondary * max(family, 1) < alpha:
+        return test.secondary
     return "inconclusive"
