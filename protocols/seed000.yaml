@@ -8,6 +8,7 @@ summary: >-
   Tables 4.1 / 4.2 add -S capture.preset=phantom or -S capture.preset=forearm_1axis.
 tables: [Table 3.2, Chapter 3 text, Table 4.1, Table 4.2]
 set:
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - capture.source=synthetic_ultrasound
   - capture.preset=forearm
   - standardize.method=none                  # §2.3: raw cm

@@ -8,6 +8,7 @@ summary: >-
   per-axis and accumulated-error figures are the seed's Figs 5.3 and 5.4.
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - capture.trajectory=robot
   - sfm.labels=sfm
   - standardize.method=zscore

@@ -8,6 +8,7 @@ summary: >-
   scaled to the CPU's epochs.
 tables: [Table 4.4, Table 4.5, Table 4.6, Table A.3]
 set:
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - loss=posenet                             # §3.3's beta-loss for every variant
   - train.beta=1.0                           # positions z-scored: beta 1 weighs the two terms alike here
   - +models.posecap.random_crop=8            # loadSize 56 -> fineSize 48

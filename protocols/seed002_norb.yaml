@@ -8,6 +8,7 @@ summary: >-
   (Table A.3); the report's small-NORB tables get our MSE of the two angles beside the seed's.
 tables: [Table 4.1, Table 4.2, Table 4.3, Table A.3]
 set:
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - capture.source=synthetic_turntable
   - image.resize=square
   - image.size=96

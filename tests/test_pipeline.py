@@ -200,8 +200,10 @@ def test_report_numbers_match_the_metrics_files(repo):
         part = params["models"].get(row[0], {}).get("part")  # a part alone is judged on that part
         ratios = {"position": [ratios[0], None], "rotation": [None, ratios[1]]}.get(part, ratios)
         cells = {"position": [cells[0], fmt(None)], "rotation": [fmt(None), cells[1]]}.get(part, cells)
-        assert row[header.index("median pos / chance")] == cells[0], row[0]
-        assert row[header.index("median rot / chance")] == cells[1], row[0]
+        for cell, expected in zip((row[header.index("median pos / chance [95 %]")],
+                                   row[header.index("median rot / chance [95 %]")]), cells):
+            # the ratio, then its interval (inside the parentheses of a part not judged)
+            assert cell == expected or cell.startswith(expected.rstrip(")") + " ["), (row[0], cell, expected)
         counted = [r for r in ratios if r is not None]
         assert row[-1] == ("learned" if max(counted) <= 0.5 else "**not 2x better than chance**"), row[0]
 
@@ -232,4 +234,5 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     header, *rows = _table_after(text, "Across seeds")
     assert header[:2] == ["variant", "seeds"] and {r[0] for r in rows} == set(params["models"])
     claims = text[text.index("## Claims"):text.index("## Published")]
-    assert "posecap better than emposecap" in claims and "paired t over seeds" in claims
+    # three seeds of both: the NORB claim is outside the room's setting, but it is compared and listed
+    assert "posecap better than emposecap" in claims and "Outside the thesis's setting" in claims

@@ -54,6 +54,21 @@ def test_the_protocols_set_what_their_seeds_set():
     assert norb["models"]["posecap"]["output_scale"] == [360, 90, 1, 1, 1, 1, 1]
 
 
+@pytest.mark.parametrize("name, setting", [("seed000", "ultrasound"), ("seed001", "robot"), ("seed002", "handheld"),
+                                           ("seed002_norb", "turntable")])
+def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
+    from posereg.claims import parse_claims, read_claims, setting_of
+
+    params = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, name)))
+    assert len(params["seeds"]) >= 3  # a claim between trained methods needs seeds for a verdict
+    assert setting_of(params["capture"]) == setting
+    methods = set(params["models"]) | set(params["combine"]) | set(params["report"]["baselines"])
+    own = [c for c in parse_claims(read_claims("seeds"), methods | {
+        m for e in read_claims("seeds") for m in (e["a"], e["b"])}) if setting in c.settings]
+    judged_here = [c for c in own if {c.a, c.b} <= methods]
+    assert len(judged_here) >= 3, [c.name for c in own]
+
+
 def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
     before = (ROOT / "params.yaml").read_bytes()
     with pytest.raises(PoseregError, match=r"does not apply to .*params.yaml: Could not override 'train.lr_schedul'"):

@@ -198,7 +198,8 @@ def threshold_table(methods: list[Method], units: str, within: list[str]) -> str
     return markdown_table(header, rows)
 
 
-EXTRA = ["position_error_std", "rotation_error_deg_std", "position_error_p75", "position_error_p90",
+EXTRA = ["position_error_lag1", "rotation_error_deg_lag1", "position_error_std", "rotation_error_deg_std",
+         "position_error_p75", "position_error_p90",
          "rotation_error_deg_p75", "rotation_error_deg_p90",
          "euler_distance_deg_mean", "euler_distance_deg_median", "pose_mse",
          "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
@@ -398,11 +399,13 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, status:
                          "error, so the best variant there compares nothing (Learning audit).")
     if max(len(m.seeds) for m in methods) > 1:
         lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
-                  "in brackets the 95 % bootstrap interval over those images (seeds averaged in each resample), "
-                  "then the 95 % t-interval over seeds. Baselines have one run: their bootstrap interval only."]
+                  "in brackets the 95 % interval over those images (a bootstrap widened for the trajectory's "
+                  "correlation, seeds averaged in each resample), then the 95 % t-interval over seeds. Baselines have "
+                  "one run: their interval over images only."]
     else:
-        lines += ["", "Medians over the test images with 95 % bootstrap intervals over those images (one training "
-                  "seed: set `seeds` in params.yaml for intervals over seeds)."]
+        lines += ["", "Medians over the test images with 95 % intervals over those images (a bootstrap widened for the "
+                  "correlation of neighbouring frames; one training seed: set `seeds` in params.yaml for intervals over "
+                  "seeds)."]
     if verdicts:
         lines += ["", "The theses' claims on this run: " + ", ".join(
             f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
@@ -767,7 +770,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
                  "angle bounds on seed 000's Euler-angle distance (`_euler`; `evaluate.angle_error`), "
                  "the geodesic ones beside them in metrics.json."), "",
               threshold_table(methods, units, within), "", *_across_seeds_part(methods, units, within),
-              "Further metrics: percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
+              "Further metrics: the lag-1 autocorrelation of each error along the test sequence (`_lag1`, Claims), "
+              "percentiles, seed 000's Euler-angle distance (not a rotation metric; beside the "
               "geodesic error, never instead of it), seed 002's pose MSE, mean error per axis "
               f"({units}; yaw in degrees).", "", extra_table(methods), "",
               "## Claims", "",
