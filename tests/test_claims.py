@@ -201,3 +201,10 @@ def test_report_claims_is_seeds_or_a_list():
     assert len(read_claims("seeds")) == 31
     with pytest.raises(PoseregError, match=r"report\.claims: expected 'seeds' or a list of claims, got 3"):
         read_claims(3)
+
+
+def test_a_norb_claim_on_a_capture_without_a_viewing_sphere_is_not_compared():
+    (got,) = judge([claim(metric="azimuth_elevation_mse", settings=["turntable"])], planted(n_seeds=3), context())
+    assert got.status == "outside setting" and got.comparison is None
+    (got,) = judge([claim(metric="azimuth_elevation_mse")], planted(n_seeds=3), context())
+    assert got.status == "not judged" and "viewing-sphere" in got.reason

@@ -224,6 +224,8 @@ def compare_claim(claim: Claim, predictions: dict[str, list[pd.DataFrame]], marg
     for method in (claim.a, claim.b):
         if method not in predictions:
             raise PoseregError(f"claim {claim.name}: no predictions for {method!r}")
+    if metric.column == AZEL_SQUARED and AZEL_SQUARED not in predictions[claim.a][0].columns:
+        return Judged(claim, "not judged", "azimuth and elevation are only measured on a viewing-sphere capture")
     errors_a = error_matrix(claim, claim.a, predictions[claim.a], metric.column)
     errors_b = _paired_images(claim, errors_a, error_matrix(claim, claim.b, predictions[claim.b], metric.column))
     a, b, left_out = errors_a.to_numpy(np.float64), errors_b.to_numpy(np.float64), 0

@@ -59,7 +59,7 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
             with np.errstate(invalid="ignore"):  # inf - inf while interpolating between failures
                 value = np.percentile(err, p, axis=0)
             out[key] = float(np.mean(np.where(np.isnan(value), np.inf, value)))
-        _interval(out, f"{name}_median", err, "median")
+        _interval(out, f"{name}_median", err, "median", 180.0 if name == "rotation_error_deg" else None)
         out[f"{name}_lag1"] = stats.lag1(np.mean(err, axis=1))  # neighbouring test frames' likeness (stats)
     _within(out, pos_err, rot_err, thresholds)
     return out
@@ -121,9 +121,9 @@ def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray,
     return out
 
 
-def _interval(out: dict, key: str, values: np.ndarray, statistic) -> None:
+def _interval(out: dict, key: str, values: np.ndarray, statistic, upper_bound: float | None) -> None:
     if len(values):
-        out[f"{key}_ci_low"], out[f"{key}_ci_high"] = stats.bootstrap_ci(values, statistic)
+        out[f"{key}_ci_low"], out[f"{key}_ci_high"] = stats.bootstrap_ci(values, statistic, upper_bound=upper_bound)
 
 
 def pose_errors(pred_pos, pred_q, ref_pos, ref_q) -> tuple[np.ndarray, np.ndarray]:

@@ -202,13 +202,13 @@ def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, floa
 
 def bootstrap_ci(
     values, statistic: str | Statistic, *, n_resamples: int = RESAMPLES, level: float = 0.95, seed: int = 0,
-    lower_bound: float | None = 0.0,
+    lower_bound: float | None = 0.0, upper_bound: float | None = None,
 ) -> tuple[float, float]:
     """Interval of one method's ``statistic`` over the test images (rows of ``values``, in capture order).
 
     The percentile bootstrap interval, each end moved away from the estimate by the trajectory's factor
-    (:func:`trajectory` of the per-image errors, averaged over seeds), then clipped at ``lower_bound``
-    (errors are never negative). ``values``: (n_images,) errors, or (n_images, n_seeds) for several
+    (:func:`trajectory` of the per-image errors, averaged over seeds), then clipped to [``lower_bound``,
+    ``upper_bound``] (errors are never negative, a rotation error never above 180 degrees). ``values``: (n_images,) errors, or (n_images, n_seeds) for several
     training runs (the statistic is the mean over seeds of the per-seed statistic; images resampled
     jointly for all seeds; the seeds' own spread is the t interval of :func:`t_interval`).
     """
@@ -223,6 +223,8 @@ def bootstrap_ci(
         low, high = est - f * (est - low), est + f * (high - est)
     if lower_bound is not None:
         low = max(low, lower_bound)
+    if upper_bound is not None:
+        high = min(high, upper_bound)
     return float(low), float(high)
 
 
