@@ -208,9 +208,10 @@ def bootstrap_ci(
 
     The percentile bootstrap interval, each end moved away from the estimate by the trajectory's factor
     (:func:`trajectory` of the per-image errors, averaged over seeds), then clipped to [``lower_bound``,
-    ``upper_bound``] (errors are never negative, a rotation error never above 180 degrees). ``values``: (n_images,) errors, or (n_images, n_seeds) for several
-    training runs (the statistic is the mean over seeds of the per-seed statistic; images resampled
-    jointly for all seeds; the seeds' own spread is the t interval of :func:`t_interval`).
+    ``upper_bound``] (errors are never negative, a rotation error never above 180 degrees). ``values``:
+    (n_images,) errors, or (n_images, n_seeds) for several training runs (the statistic is the mean over
+    seeds of the per-seed statistic; images resampled jointly for all seeds; the seeds' own spread is the
+    t interval of :func:`t_interval`).
     """
     _check_level(level)
     x = _as_columns(values)
