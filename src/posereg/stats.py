@@ -281,7 +281,9 @@ class Comparison:
 
     ``difference`` = stat(a) - stat(b) (each the mean over its seeds); ``se`` its standard error, the
     images' part (bootstrap, widened by the trajectory factor) and the seeds' part (variance over seeds
-    / k) combined; ``df`` the t distribution's degrees of freedom (Satterthwaite; inf with one seed).
+    / k) combined; ``df`` the t distribution's degrees of freedom (Satterthwaite, the images' part counted
+    as normal: with n_eff - 1 degrees of freedom a strongly correlated capture, n_eff near 2, would get
+    t's 12.7 for 1.96; inf with one seed).
     """
 
     difference: float
@@ -398,7 +400,7 @@ def compare(
         v_seeds = _seed_variance(tr(per_a)) + _seed_variance(tr(per_b))
         several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
         df_seeds = min(several) - 1 if several else 1
-    df = _satterthwaite(v_images, max(traj.n_eff - 1.0, 1.0), v_seeds, df_seeds)
+    df = _satterthwaite(v_images, math.inf, v_seeds, df_seeds)  # the images' part: normal (its coverage, tests)
     se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
     return Comparison(d, se, df, math.sqrt(v_images) if np.isfinite(v_images) else math.inf, math.sqrt(v_seeds)
                       if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj)
