@@ -87,7 +87,7 @@ def test_the_command_line_checks_and_prints_the_experiment():
     proc = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "train.epochs=3"],
                           cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.startswith("dvc exp run -n seed000 -S capture.source=synthetic_ultrasound")
+    assert proc.stdout.startswith("dvc exp run -n seed000 -S 'seeds=[0,1,2]' -S capture.source=synthetic_ultrasound")
     assert proc.stdout.rstrip().endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]
     bad = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "nokey=1"],
@@ -120,3 +120,8 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     assert "our % within_1cm_10deg_euler" in table[0] or "our % within_1cm_10deg" in table[0], table[0]
     metrics = json.loads((repo / "reports/metrics.json").read_text())
     assert any(k.endswith("_euler") for k in metrics["posenet_bn"]), sorted(metrics["posenet_bn"])
+    assert metrics["posenet_bn"]["seeds"] == 3
+    # the thesis's claims are judged (or say why not) in its own setting, ultrasound; Sattler's are outside it
+    claims = report[report.index("## Claims"):report.index("## Published")]
+    own, outside = claims.split("**Outside the thesis's setting**")
+    assert "posenet_bn better than posenet" in own and "retrieve no worse than posenet_bn" in outside
