@@ -346,12 +346,11 @@ def _robust_se(samples: np.ndarray) -> float:
     return width / (2.0 * 1.959963984540054) if np.isfinite(width) else math.inf
 
 
-def _satterthwaite(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
-    parts = [(v, d) for v, d in ((v_images, df_images), (v_seeds, df_seeds)) if v > 0]
-    if not parts or any(not np.isfinite(v) for v, _ in parts):
+def _satterthwaite(v_images: float, v_seeds: float, df_seeds: float) -> float:
+    """Degrees of freedom of v_images + v_seeds, the images' part counted as normal (infinite df)."""
+    if not v_seeds > 0 or not np.isfinite(v_images + v_seeds):
         return math.inf
-    denom = sum(v * v / d for v, d in parts if np.isfinite(d))
-    return math.inf if denom == 0 else sum(v for v, _ in parts) ** 2 / denom
+    return (v_images + v_seeds) ** 2 / (v_seeds ** 2 / df_seeds)
 
 
 def _seed_variance(per_seed: np.ndarray) -> float:
@@ -373,9 +372,10 @@ def compare(
     T(stat(a)) - T(stat(b)), each stat the mean over seeds of the per-seed statistic, T ``transform``
     (identity, or e.g. ``np.log`` for a ratio). Its image part: the bootstrap spread of the
     difference (images resampled jointly for both methods and all seeds; :func:`_robust_se`) times the
-    squared trajectory factor of the per-image differences of ranks; its seed part: with the same k >= 2 seeds on both
-    sides and ``paired_seeds`` (seed i of a with seed i of b), the variance of the per-seed differences
-    / k, else each side's variance over its seeds / k, summed (0 for a side with one run).
+    squared trajectory factor of the per-image differences of ranks; its seed part: with the same
+    k >= 2 seeds on both sides and ``paired_seeds`` (seed i of a with seed i of b), the variance of the
+    per-seed differences / k, else each side's variance over its seeds / k, summed (0 for a side with
+    one run).
     """
     a, b = _as_columns(errors_a), _as_columns(errors_b)
     if a.shape[0] != b.shape[0]:
@@ -400,7 +400,7 @@ def compare(
         v_seeds = _seed_variance(tr(per_a)) + _seed_variance(tr(per_b))
         several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
         df_seeds = min(several) - 1 if several else 1
-    df = _satterthwaite(v_images, math.inf, v_seeds, df_seeds)  # the images' part: normal (its coverage, tests)
+    df = _satterthwaite(v_images, v_seeds, df_seeds)
     se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
     return Comparison(d, se, df, math.sqrt(v_images) if np.isfinite(v_images) else math.inf, math.sqrt(v_seeds)
                       if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj)
