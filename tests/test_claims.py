@@ -94,7 +94,8 @@ def test_default_claims_parse_name_their_thesis_and_setting():
 
 
 def context(**changes) -> Context:
-    return Context(**{"setting": "handheld", "trained": {"posenet_bn", "posenet"}, **changes})
+    return Context(**{"setting": "handheld", "trained": {"posenet_bn", "posenet"}, "margin": 0.1, "alpha": 0.05,
+                      **changes})
 
 
 def test_planted_difference_over_seeds_is_supported_and_its_swap_reversed():

@@ -15,7 +15,8 @@ def not_learned(status: dict[str, str]) -> list[str]:
 
 
 def run_claims(params: dict, methods: list[Method], trained: set[str] | None = None):
-    ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained)
+    ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained,
+                  margin=0.1, alpha=0.05)
     return claims_table(params, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
 
 

@@ -105,7 +105,7 @@ def test_coverage_on_a_correlated_trajectory():
 def test_failures_are_infinite_errors():
     errors = stats.as_errors([1.0, 2.0, 3.0, np.nan, np.inf])
     assert list(errors[3:]) == [np.inf, np.inf]
-    assert stats.within(2.5)(errors) == pytest.approx(40.0)  # a failure is outside every threshold
+    assert stats.proportion_ci(errors <= 2.5)[0] == pytest.approx(40.0)  # a failure is outside every threshold
     assert stats.point_statistic(errors, "median") == 3.0  # fewer than half failed: finite
     assert stats.point_statistic([1.0, np.inf, np.inf], "median") == np.inf
     assert stats.point_statistic(errors, "mean") == np.inf

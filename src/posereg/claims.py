@@ -175,10 +175,10 @@ class Context:
 
     setting: str  # :func:`setting_of` the run's capture
     trained: set[str]  # the methods that are trained variants (the rest are baselines, one run each)
+    margin: float  # report.claim_margin: the default margin, a fraction of b's statistic
+    alpha: float  # report.alpha: the family-wise error rate of the verdicts
     not_learned: dict[str, str] = field(default_factory=dict)  # method -> why its claims are not judged
     unjudged_parts: set[str] = field(default_factory=set)  # parts the learning audit does not judge here
-    margin: float = 0.1  # report.claim_margin: the default margin, a fraction of b's statistic
-    alpha: float = 0.05  # report.alpha: the family-wise error rate of the verdicts
 
 
 @dataclass

@@ -386,8 +386,8 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, status:
         rows.append([label, f"{best.name}: {_with_interval(best.metrics, key)}" if best else None,
                      *["not applicable" if name in skipped else
                        next((_with_interval(b.metrics, key) for b in methods if b.name == name), None)
-                       for name in (CHANCE, "retrieve", "localize")]])
-    lines.append(markdown_table(["headline", "best variant", "chance (mean)", "retrieve", "localize"], rows))
+                       for name in (CHANCE, RETRIEVAL, "localize")]])
+    lines.append(markdown_table(["headline", "best variant", "chance (mean)", RETRIEVAL, "localize"], rows))
     lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
     chance = next((m for m in methods if m.name == CHANCE), None)
     for part, key in PART_KEYS.items():
@@ -436,10 +436,10 @@ def claim_context(params: dict, methods: list[Method], capture: dict, status: di
                "not judged": "could not be judged on learning (Learning audit)"}
     return Context(
         setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
+        margin=cfg.number("claim_margin", min=0.0, exclusive=True),
+        alpha=cfg.number("alpha", min=0.0, max=1.0, exclusive=True),
         not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
-        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)},
-        margin=cfg.number("claim_margin", min=0.0, exclusive=True), alpha=cfg.number("alpha", min=0.0, max=1.0,
-                                                                                        exclusive=True))
+        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
 
 
 def _with_azimuth_elevation(methods: list[Method], capture: dict) -> dict[str, list[pd.DataFrame]]:

@@ -68,15 +68,6 @@ def as_errors(values) -> np.ndarray:
     return x
 
 
-def within(threshold: float) -> Statistic:
-    """The "% within threshold" statistic: percent of errors <= threshold; a failure (inf) is outside."""
-
-    def percent_within(x, axis=None):
-        return 100.0 * np.mean(np.asarray(x) <= threshold, axis=axis)
-
-    return percent_within
-
-
 def resolve_statistic(statistic: str | Statistic) -> Statistic:
     if callable(statistic):
         return statistic
