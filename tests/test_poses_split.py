@@ -56,6 +56,14 @@ def test_axis_noise_inverts_the_median_error_of_isotropic_gaussian_noise():
     assert axis_noise(None) is None and axis_noise({"rotation_median_deg": 1.0}) is None
 
 
+def test_the_median_norm_constant_is_the_root_of_chi2_3s_median():
+    from scipy.stats import chi2
+
+    from posereg.poses import MEDIAN_NORM_3D
+
+    assert MEDIAN_NORM_3D == float(np.sqrt(chi2.ppf(0.5, 3)))
+
+
 def test_a_rotation_only_sweep_has_every_axis_flagged_by_its_label_noise():
     # A fan sweep: the probe turns in place, so all three axes are the tracker's 1 mm noise. None is narrower
     # than the others (the relative rule flags none); against the labels' known error all three are noise.

@@ -21,7 +21,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.stats import chi2
 
 from posereg import io
 from posereg.errors import PoseregError
@@ -32,7 +31,8 @@ log = logging.getLogger("posereg.poses")
 AXES = ("x", "y", "z")
 METHODS = ("zscore", "none")
 # the median length of a 3-D error of independent N(0, sigma^2) axes, in sigmas: sqrt of chi2(3)'s median
-MEDIAN_NORM_3D = float(np.sqrt(chi2.ppf(0.5, 3)))
+# (tests/test_poses_split.py checks it against scipy.stats.chi2, whose import would cost every stage ~1 s)
+MEDIAN_NORM_3D = 1.5381722544550522
 
 
 def axis_noise(label_error: dict | None) -> float | None:

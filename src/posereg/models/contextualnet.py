@@ -25,6 +25,7 @@ import torch.nn as nn
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
+from posereg.models.layers import LSTMStack
 from posereg.models.posenet import PoseHead, PoseNetEncoder, googlenet_input_problem, validate_backbone
 
 
@@ -64,8 +65,7 @@ class ContextualNet(nn.Module):
         self.dropout = nn.Dropout(cfg.dropout)
         self.lstm_norm = nn.LayerNorm(cfg.feature_dim) if cfg.lstm_layer_norm else nn.Identity()
         sizes = (cfg.feature_dim, *cfg.lstm_sizes)
-        # Separate layers rather than nn.LSTM(num_layers=2): the seed's layers differ in width.
-        self.lstms = nn.ModuleList(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
+        self.lstms = LSTMStack(sizes)
         self.head = PoseHead(sizes[-1], small_init=False)  # see the module doc
 
     def forward(self, x: torch.Tensor) -> dict:
@@ -73,9 +73,7 @@ class ContextualNet(nn.Module):
             raise ValueError(f"ContextualNet expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
         features = self.encoder(x.flatten(0, 1))[0]  # (B*T, 2048)
-        h = self.dropout(self.lstm_norm(features)).unflatten(0, (b, t))  # (B, T, 2048)
-        for lstm in self.lstms:
-            h, _ = lstm(h)  # (B, T, 512) then (B, T, 50)
+        h = self.lstms(self.dropout(self.lstm_norm(features)).unflatten(0, (b, t)))  # (B, T, 2048) -> 512 -> 50
         pose = self.head(h.flatten(0, 1))  # (B*T, 7)
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)
 

@@ -74,6 +74,7 @@ from posereg.errors import PoseregError
 from posereg.losses import PoseLoss
 from posereg.models import register_model
 from posereg.models.posenet import INCEPTION_TABLE, ConvUnit, Inception, PoseHead, init_weights
+from posereg.models.layers import LSTMStack
 from posereg.params import Section
 
 SEED_BASE_WIDTH = 32  # half of U-Net's 64
@@ -178,15 +179,14 @@ class SpaceYNet(nn.Module):
         self.feature_dim = channels  # 832 at the seed's width
         self.dropout = nn.Dropout(cfg.dropout)
 
-        self.lstms = nn.ModuleList()
+        self.lstms = LSTMStack(())
         head_features = channels
         if isinstance(cfg, SpaceYNetV2Config):
             self.sequence_window = cfg.sequence_window
             self.lstm_steps = cfg.lstm_steps
             step_size = channels if self.temporal else math.ceil(channels / cfg.lstm_steps)
             sizes = (step_size, *cfg.lstm_hidden)
-            # Two layers rather than nn.LSTM(num_layers=2): ContextualNet's layers differ in width.
-            self.lstms.extend(nn.LSTM(cin, cout, batch_first=True) for cin, cout in zip(sizes, sizes[1:]))
+            self.lstms = LSTMStack(sizes)
             head_features = sizes[-1]
             self.lstm_norm = nn.LayerNorm(channels) if cfg.lstm_layer_norm else nn.Identity()
         # The LSTM's output is bounded by 1, so a near-zero head can only reach the targets by
@@ -210,9 +210,7 @@ class SpaceYNet(nn.Module):
             raise ValueError(f"temporal SpaceYNet v2 expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
         out = self.frame_outputs(x.flatten(0, 1))  # per frame: depth and the pooled features
-        h = out["features"].unflatten(0, (b, t))  # (B, T, 832)
-        for lstm in self.lstms:
-            h, _ = lstm(h)  # (B, T, 512) then (B, T, 50)
+        h = self.lstms(out["features"].unflatten(0, (b, t)))  # (B, T, 832) -> (B, T, 512) -> (B, T, 50)
         pose = self.head(h.flatten(0, 1)).unflatten(0, (b, t))  # (B, T, 7)
         return {"pose": pose, "depth": out["depth"].unflatten(0, (b, t))}  # (B, T, 7), (B, T, 1, H, W)
 
@@ -256,9 +254,7 @@ class SpaceYNet(nn.Module):
         b, n = features.shape
         step = math.ceil(n / self.lstm_steps)
         seq = F.pad(features, (self.lstm_steps * step - n, 0)).view(b, self.lstm_steps, step)  # (B, 32, 26)
-        for lstm in self.lstms:
-            seq, _ = lstm(seq)  # (B, 32, 512) then (B, 32, 50)
-        return seq[:, -1]  # (B, 50)
+        return self.lstms(seq)[:, -1]  # (B, 32, 512), (B, 32, 50), the last step (B, 50)
 
 
 def spaceynet_pose_loss(pred_pose: torch.Tensor, target_pose: torch.Tensor, beta: float) -> torch.Tensor:
