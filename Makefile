@@ -11,10 +11,9 @@ install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	# The CPU wheel of torch first: a bare `torch` requirement would pull a multi-GB CUDA build.
-	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	# torch pinned to 2.13.0 in the same resolve: its CPU wheel (2.13.0+cpu, on this disk) sorts above
+	# PyPI's 2.13.0, which is a multi-GB CUDA build. The venv's own pip suffices (no self-upgrade).
+	$(BIN)/python -m pip install --quiet torch==2.13.0 -e '.[test]'
 	touch $(STAMP)
 
 repro: $(STAMP)

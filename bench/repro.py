@@ -1,10 +1,13 @@
 """The full default `dvc repro` from a fresh clone, time per stage, then a no-op `dvc repro`.
 
     python bench/repro.py                 # clones this checkout into a temp folder; uses this interpreter's dvc
+    python bench/repro.py --make          # the same through `make repro` in the clone: its own install timed too
     python bench/repro.py --noop-only DIR # only the no-op timing, in a repository already reproduced
 
-The no-op is timed five times (median and fastest) beside DVC's own start-up (`dvc version`),
-measured the same way in the same run: the ratio is what the pipeline adds to DVC's floor.
+The machine's own speed is printed before and after (a fixed fp32 matmul's GFLOP/s), so that a
+slow hour on a shared machine can be told from a slow change. The no-op is timed five times
+(median and fastest) beside DVC's own start-up (`dvc version`), measured the same way in the same
+run: the ratio is what the pipeline adds to DVC's floor.
 """
 
 from __future__ import annotations
@@ -30,13 +33,25 @@ def timed(cmd: list[str], cwd: Path, env: dict, runs: int = 5) -> tuple[float, f
     return statistics.median(times), min(times), out
 
 
+def machine_speed() -> float:
+    """GFLOP/s of a 1024 x 1024 fp32 matmul on torch's default threads, the median of 30."""
+    import torch
+
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    times = []
+    for _ in range(31):
+        t = time.perf_counter()
+        torch.mm(a, b)
+        times.append(time.perf_counter() - t)
+    return 2 * 1024**3 / statistics.median(times[1:]) / 1e9
+
+
 def noop(dest: Path, env: dict) -> None:
     median, fastest, out = timed(["dvc", "repro"], dest, env)
     floor, floor_fastest, _ = timed(["dvc", "version"], dest, env)
-    print(f"no-op dvc repro: median {median:.2f} s, fastest {fastest:.2f} s (target <= 2 s); ran a stage: "
-          f"{'Running stage' in out}")
+    print(f"no-op dvc repro: median {median:.2f} s, fastest {fastest:.2f} s; ran a stage: {'Running stage' in out}")
     print(f"dvc version (DVC's start-up): median {floor:.2f} s, fastest {floor_fastest:.2f} s; "
-          f"no-op / start-up: {median / floor:.1f}x")
+          f"no-op / start-up: {median / floor:.2f}x (target <= 1.5x)")
 
 
 def main() -> None:
@@ -44,12 +59,24 @@ def main() -> None:
     if sys.argv[1:2] == ["--noop-only"]:
         noop(Path(sys.argv[2]), env)
         return
+    make = sys.argv[1:2] == ["--make"]
+    print(f"machine: fp32 matmul {machine_speed():.0f} GFLOP/s (before)", flush=True)
     dest = Path(tempfile.mkdtemp()) / "fresh"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True)
-    env["PYTHONPATH"] = str(dest / "src")  # the clone's own library, not whatever this interpreter has installed
+    if make:  # the clone's own virtual environment, installed as a new user's would be
+        env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
+        env["PATH"] = os.pathsep.join(p for p in env["PATH"].split(os.pathsep) if not p.startswith(str(ROOT)))
+        t = time.perf_counter()
+        subprocess.run(["make", "install"], cwd=dest, env=env, check=True, capture_output=True)
+        install = time.perf_counter() - t
+        print(f"make install: {install:.1f} s", flush=True)
+        env["PATH"] = f"{dest / '.venv' / 'bin'}{os.pathsep}{env['PATH']}"
+    else:
+        env["PYTHONPATH"] = str(dest / "src")  # the clone's own library, not whatever this interpreter has installed
     start = time.perf_counter()
     stages, last = [], None
-    proc = subprocess.Popen(["dvc", "repro"], cwd=dest, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cmd = ["make", "repro"] if make else ["dvc", "repro"]
+    proc = subprocess.Popen(cmd, cwd=dest, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:
         if line.startswith("Running stage"):
             now = time.perf_counter() - start
@@ -57,12 +84,15 @@ def main() -> None:
                 stages.append((last[0], now - last[1]))
             last = (line.split("'")[1], now)
     if proc.wait() != 0:
-        sys.exit(f"dvc repro failed in {dest}")
+        sys.exit(f"{' '.join(cmd)} failed in {dest}")
     total = time.perf_counter() - start
     stages.append((last[0], total - last[1]))
     for name, seconds in stages:
         print(f"{seconds:8.1f} s  {name}")
     print(f"full dvc repro from a fresh clone: {total:.1f} s")
+    if make:
+        print(f"make repro with the install: {install + total:.1f} s (target <= 720 s)")
+    print(f"machine: fp32 matmul {machine_speed():.0f} GFLOP/s (after)")
     noop(dest, env)
 
 
