@@ -4,11 +4,13 @@ written the obvious way (fp32, NCHW), same batch and input size, measured side b
 
 The two loops take turns, a few steps each, for several rounds; the ratio printed is the median of
 the per-round ratios, so a neighbour loading this shared machine slows both sides of a round alike.
+By default at params.yaml's input size and batch (train.image_size, train.batch_size). Beside it,
+the CPU's own ceiling for what bf16 can give: a large matmul's bf16 / fp32 speed ratio.
 
 With --accuracy it also trains posenet_bn on a small synthetic room under fp32 and bf16 for
 several seeds, the same seeds under both, and tests the paired differences of the final test errors.
 
-    python bench/train_throughput.py [--size 112] [--batch 8 32] [--rounds 6] [--steps 3] [--accuracy]
+    python bench/train_throughput.py [--size 64] [--batch 32] [--rounds 6] [--steps 3] [--accuracy]
 """
 
 from __future__ import annotations
@@ -146,10 +148,26 @@ def accuracy(seeds: int, epochs: int) -> None:
               + ("no difference at the 5 % level" if p >= 0.05 else "DIFFERENT at the 5 % level"))
 
 
+def matmul_ratio(n: int = 2048, runs: int = 10) -> tuple[float, float]:
+    """GFLOP/s of an n x n matmul in fp32 and in bf16 (the median of ``runs``)."""
+    out = []
+    for dtype in (torch.float32, torch.bfloat16):
+        a, b = torch.randn(n, n).to(dtype), torch.randn(n, n).to(dtype)
+        torch.mm(a, b)
+        times = []
+        for _ in range(runs):
+            t = time.perf_counter()
+            torch.mm(a, b)
+            times.append(time.perf_counter() - t)
+        out.append(2 * n**3 / float(np.median(times)) / 1e9)
+    return out[0], out[1]
+
+
 def main() -> None:
+    train = load_params(PARAMS)["train"]
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--size", type=int, nargs="+", default=[112])
-    ap.add_argument("--batch", type=int, nargs="+", default=[8, 32])
+    ap.add_argument("--size", type=int, nargs="+", default=[train["image_size"]])
+    ap.add_argument("--batch", type=int, nargs="+", default=[train["batch_size"]])
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--steps", type=int, default=3, help="steps of each loop per round")
     ap.add_argument("--accuracy", action="store_true")
@@ -159,11 +177,14 @@ def main() -> None:
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
           f"{args.rounds} rounds of {args.steps} steps per loop")
+    fp32, bf16 = matmul_ratio()
+    print(f"2048 x 2048 matmul: fp32 {fp32:.0f} GFLOP/s, bf16 {bf16:.0f} GFLOP/s "
+          f"({bf16 / fp32:.2f}x: the CPU's ceiling for bf16's gain)")
     for size in args.size:
         for batch in args.batch:
             plain, ours, ratio = compare(size, batch, args.rounds, args.steps)
             print(f"{size} px, batch {batch}: plain fp32 NCHW {plain:.1f} img/s, posereg {ours:.1f} img/s, "
-                  f"ratio {ratio:.2f}x (target >= 2.0x)", flush=True)
+                  f"ratio {ratio:.2f}x (target >= 2.5x)", flush=True)
     if args.accuracy:
         accuracy(args.seeds, args.epochs)
 
