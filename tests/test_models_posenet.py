@@ -7,6 +7,7 @@ import torch.nn.functional as F
 from posereg.errors import PoseregError
 from posereg.models import available_models, create_model
 from posereg.models.posenet import aux_pool
+from posereg.models.layers import LocalResponseNorm
 
 NORMS = ("lrn", "batch")
 
@@ -111,9 +112,9 @@ def test_trunk_parameter_count_matches_googlenet():
 def test_norm_layers():
     lrn = create_model("posenet", norm="lrn")
     assert _count(lrn, nn.BatchNorm2d) == 0
-    assert _count(lrn, nn.LocalResponseNorm) == 2
+    assert _count(lrn, LocalResponseNorm) == 2  # PyTorch's formula, computed faster (tests/test_models_layers.py)
     batch = create_model("posenet", norm="batch")
-    assert _count(batch, nn.LocalResponseNorm) == 0
+    assert _count(batch, LocalResponseNorm) == 0
     assert _count(batch, nn.BatchNorm2d) == _count(batch, nn.Conv2d) == 3 + 9 * 6 + 2  # stem, inceptions, aux
     assert all(m.bias is None for m in batch.modules() if isinstance(m, nn.Conv2d))
 

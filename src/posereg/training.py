@@ -326,7 +326,9 @@ class Trainer:
             log.warning("train %s: %s predicts depth but the capture has no depth maps; depth_weight %g ignored, "
                         "pose loss only", variant, arch, cfg.depth_weight)
             self.wants_depth = False
-        self.memory_format = torch.channels_last if self.window == 1 else torch.contiguous_format
+        # Channels-last convolutions (oneDNN's native layout); a sequence model flattens its (B, T, C, H, W)
+        # windows into frames and makes them channels-last itself.
+        self.memory_format = torch.channels_last
         self.model = self.model.to(memory_format=self.memory_format)
         self.forward = self.model
         if self.world > 1:  # DistributedDataParallel averages the gradients of the ranks' shards

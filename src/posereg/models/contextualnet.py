@@ -72,7 +72,8 @@ class ContextualNet(nn.Module):
         if x.dim() != 5:
             raise ValueError(f"ContextualNet expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
-        features = self.encoder(x.flatten(0, 1))[0]  # (B*T, 2048)
+        frames = x.flatten(0, 1).contiguous(memory_format=torch.channels_last)  # NCHW max pools: 7x the time on a CPU
+        features = self.encoder(frames)[0]  # (B*T, 2048)
         h = self.lstms(self.dropout(self.lstm_norm(features)).unflatten(0, (b, t)))  # (B, T, 2048) -> 512 -> 50
         pose = self.head(h.flatten(0, 1))  # (B*T, 7)
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)

@@ -21,6 +21,7 @@ import torch.nn.functional as F
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
+from posereg.models.layers import LocalResponseNorm
 
 NORMS = ("lrn", "batch")
 
@@ -119,7 +120,7 @@ class Inception(nn.Module):
 
 def _lrn(norm: str) -> nn.Module:
     # GoogLeNet's Caffe settings; PyTorch, like Caffe, divides alpha by the window size.
-    return nn.LocalResponseNorm(5, alpha=1e-4, beta=0.75, k=1.0) if norm == "lrn" else nn.Identity()
+    return LocalResponseNorm(5, alpha=1e-4, beta=0.75, k=1.0) if norm == "lrn" else nn.Identity()
 
 
 def _maxpool() -> nn.MaxPool2d:

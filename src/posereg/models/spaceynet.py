@@ -209,7 +209,7 @@ class SpaceYNet(nn.Module):
         if x.dim() != 5:
             raise ValueError(f"temporal SpaceYNet v2 expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
-        out = self.frame_outputs(x.flatten(0, 1))  # per frame: depth and the pooled features
+        out = self.frame_outputs(x.flatten(0, 1).contiguous(memory_format=torch.channels_last))  # per frame
         h = self.lstms(out["features"].unflatten(0, (b, t)))  # (B, T, 832) -> (B, T, 512) -> (B, T, 50)
         pose = self.head(h.flatten(0, 1)).unflatten(0, (b, t))  # (B, T, 7)
         return {"pose": pose, "depth": out["depth"].unflatten(0, (b, t))}  # (B, T, 7), (B, T, 1, H, W)
