@@ -15,6 +15,10 @@ from posereg.data import normalize_unit
 from posereg.errors import PoseregError
 
 
+class _Reached(Exception):
+    """Stops a forward pass once the visualised layer's output is captured."""
+
+
 def _activation(output, channel: int) -> torch.Tensor:
     if isinstance(output, (tuple, list)):
         output = output[0]
@@ -40,7 +44,12 @@ def maximize_activation(
         names = [n for n, _ in model.named_modules() if n][:12]
         raise PoseregError(f"report.visualize: model has no layer {layer!r}; some of its layers: {names}") from None
     captured = {}
-    handle = module.register_forward_hook(lambda _m, _i, out: captured.__setitem__("out", out))
+
+    def capture(_module, _inputs, out):
+        captured["out"] = out
+        raise _Reached  # the layers after this one cannot change its output: no need to run them
+
+    handle = module.register_forward_hook(capture)
     model.eval()
     g = torch.Generator().manual_seed(seed)
     x = (0.5 + 0.01 * torch.randn(1, in_channels, size, size, generator=g)).requires_grad_(True)
@@ -50,7 +59,10 @@ def maximize_activation(
     try:
         for step in range(steps):
             dx, dy = (int(v) for v in torch.randint(-2, 3, (2,), generator=g))
-            model(normalize_unit(torch.roll(x, shifts=(dy, dx), dims=(2, 3))))
+            try:
+                model(normalize_unit(torch.roll(x, shifts=(dy, dx), dims=(2, 3))))
+            except _Reached:
+                pass
             loss = -_activation(captured["out"], channel) + l2 * (x - 0.5).square().sum()
             opt.zero_grad()
             loss.backward()
