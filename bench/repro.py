@@ -4,9 +4,9 @@
     python bench/repro.py --make          # the same through `make repro` in the clone: its own install timed too
     python bench/repro.py --noop-only DIR # only the no-op timing, in a repository already reproduced
 
-The machine's own speed is sampled before, every 30 s during and after the run (a fixed fp32
-matmul's GFLOP/s, about 10 ms each), so that a slow hour on a shared machine can be told from a
-slow change. The no-op is timed five times
+The machine's own speed is printed before and after the run (a fixed fp32 matmul's GFLOP/s), and
+the share of CPU time the host took for other machines during it (steal, from /proc/stat), so that
+a slow hour on a shared machine can be told from a slow change. The no-op is timed five times
 (median and fastest) beside DVC's own start-up (`dvc version`), measured the same way in the same
 run: the ratio is what the pipeline adds to DVC's floor.
 """
@@ -18,7 +18,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -48,30 +47,15 @@ def machine_speed() -> float:
     return 2 * 1024**3 / statistics.median(times[1:]) / 1e9
 
 
-class SpeedSamples:
-    """machine_speed() every ``every`` seconds in a thread while the block runs."""
+def cpu_times() -> list[int]:
+    """The machine's cumulative CPU time in jiffies from /proc/stat: user nice system idle iowait irq softirq steal."""
+    return [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:9]]
 
-    def __init__(self, every: float = 30.0):
-        self.every, self.samples, self._stop = every, [], threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
 
-    def _run(self) -> None:
-        while not self._stop.wait(self.every):
-            self.samples.append(machine_speed())
-
-    def __enter__(self) -> "SpeedSamples":
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self._thread.join()
-
-    def summary(self) -> str:
-        if not self.samples:
-            return "no samples"
-        x = sorted(self.samples)
-        return f"median {statistics.median(x):.0f}, range {x[0]:.0f}-{x[-1]:.0f} GFLOP/s over {len(x)} samples"
+def steal_share(before: list[int], after: list[int]) -> float:
+    """The share of this VM's CPU time taken by the host for others (steal) between two cpu_times()."""
+    delta = [b - a for a, b in zip(before, after)]
+    return delta[7] / max(sum(delta), 1)
 
 
 def noop(dest: Path, env: dict) -> None:
@@ -105,23 +89,25 @@ def main() -> None:
     stages, last = [], None
     cmd = ["make", "repro"] if make else ["dvc", "repro"]
     proc = subprocess.Popen(cmd, cwd=dest, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    with SpeedSamples() as speed:
-        for line in proc.stdout:
-            if line.startswith("Running stage"):
-                now = time.perf_counter() - start
-                if last:
-                    stages.append((last[0], now - last[1]))
-                last = (line.split("'")[1], now)
+    cpu_before = cpu_times()
+    for line in proc.stdout:
+        if line.startswith("Running stage"):
+            now = time.perf_counter() - start
+            if last:
+                stages.append((last[0], now - last[1]))
+            last = (line.split("'")[1], now)
     if proc.wait() != 0:
         sys.exit(f"{' '.join(cmd)} failed in {dest}")
     total = time.perf_counter() - start
+    steal = steal_share(cpu_before, cpu_times())
     stages.append((last[0], total - last[1]))
     for name, seconds in stages:
         print(f"{seconds:8.1f} s  {name}")
     print(f"full dvc repro from a fresh clone: {total:.1f} s")
     if make:
         print(f"make repro with the install: {install + total:.1f} s (target <= 720 s)")
-    print(f"machine: fp32 matmul during the run {speed.summary()}; {machine_speed():.0f} GFLOP/s after")
+    print(f"machine: {steal:.1%} of CPU time stolen by the host during the run; fp32 matmul {machine_speed():.0f} "
+          "GFLOP/s (after)")
     noop(dest, env)
 
 
