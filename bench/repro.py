@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from machine import matmul_gflops
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -32,19 +34,6 @@ def timed(cmd: list[str], cwd: Path, env: dict, runs: int = 5) -> tuple[float, f
         out = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, check=True).stdout
         times.append(time.perf_counter() - t)
     return statistics.median(times), min(times), out
-
-
-def machine_speed() -> float:
-    """GFLOP/s of a 1024 x 1024 fp32 matmul on torch's default threads, the median of 30."""
-    import torch
-
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    times = []
-    for _ in range(31):
-        t = time.perf_counter()
-        torch.mm(a, b)
-        times.append(time.perf_counter() - t)
-    return 2 * 1024**3 / statistics.median(times[1:]) / 1e9
 
 
 def cpu_times() -> list[int]:
@@ -72,7 +61,7 @@ def main() -> None:
         noop(Path(sys.argv[2]), env)
         return
     make = sys.argv[1:2] == ["--make"]
-    print(f"machine: fp32 matmul {machine_speed():.0f} GFLOP/s (before)", flush=True)
+    print(f"machine: fp32 matmul {matmul_gflops():.0f} GFLOP/s (before)", flush=True)
     dest = Path(tempfile.mkdtemp()) / "fresh"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True)
     if make:  # the clone's own virtual environment, installed as a new user's would be
@@ -106,7 +95,7 @@ def main() -> None:
     print(f"full dvc repro from a fresh clone: {total:.1f} s")
     if make:
         print(f"make repro with the install: {install + total:.1f} s (target <= 720 s)")
-    print(f"machine: {steal:.1%} of CPU time stolen by the host during the run; fp32 matmul {machine_speed():.0f} "
+    print(f"machine: {steal:.1%} of CPU time stolen by the host during the run; fp32 matmul {matmul_gflops():.0f} "
           "GFLOP/s (after)")
     noop(dest, env)
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from machine import matmul_gflops
 from posereg.models import create_model
 from posereg.params import load_params
 from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype, resolve_variant
@@ -148,21 +149,6 @@ def accuracy(seeds: int, epochs: int) -> None:
               + ("no difference at the 5 % level" if p >= 0.05 else "DIFFERENT at the 5 % level"))
 
 
-def matmul_ratio(n: int = 2048, runs: int = 10) -> tuple[float, float]:
-    """GFLOP/s of an n x n matmul in fp32 and in bf16 (the median of ``runs``)."""
-    out = []
-    for dtype in (torch.float32, torch.bfloat16):
-        a, b = torch.randn(n, n).to(dtype), torch.randn(n, n).to(dtype)
-        torch.mm(a, b)
-        times = []
-        for _ in range(runs):
-            t = time.perf_counter()
-            torch.mm(a, b)
-            times.append(time.perf_counter() - t)
-        out.append(2 * n**3 / float(np.median(times)) / 1e9)
-    return out[0], out[1]
-
-
 def main() -> None:
     train = load_params(PARAMS)["train"]
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -177,7 +163,7 @@ def main() -> None:
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
           f"{args.rounds} rounds of {args.steps} steps per loop")
-    fp32, bf16 = matmul_ratio()
+    fp32, bf16 = (matmul_gflops(2048, dtype, runs=10) for dtype in (torch.float32, torch.bfloat16))
     print(f"2048 x 2048 matmul: fp32 {fp32:.0f} GFLOP/s, bf16 {bf16:.0f} GFLOP/s "
           f"({bf16 / fp32:.2f}x: the CPU's ceiling for bf16's gain)")
     for size in args.size:

@@ -326,10 +326,9 @@ class Trainer:
             log.warning("train %s: %s predicts depth but the capture has no depth maps; depth_weight %g ignored, "
                         "pose loss only", variant, arch, cfg.depth_weight)
             self.wants_depth = False
-        # Channels-last convolutions (oneDNN's native layout); a sequence model flattens its (B, T, C, H, W)
-        # windows into frames and makes them channels-last itself.
-        self.memory_format = torch.channels_last
-        self.model = self.model.to(memory_format=self.memory_format)
+        # Channels-last convolutions (oneDNN's native layout); a sequence model makes the frames of its
+        # (B, T, C, H, W) windows channels-last itself (models.layers.frames).
+        self.model = self.model.to(memory_format=torch.channels_last)
         self.forward = self.model
         if self.world > 1:  # DistributedDataParallel averages the gradients of the ranks' shards
             self.forward = torch.nn.parallel.DistributedDataParallel(
@@ -372,7 +371,7 @@ class Trainer:
             images, depth = centre_crop(images, size), None if depth is None else centre_crop(depth, size)
         x = to_input(images).to(self.device)
         if self.window == 1:
-            x = x[:, 0].contiguous(memory_format=self.memory_format)
+            x = x[:, 0].contiguous(memory_format=torch.channels_last)
         y = self.targets[idx].to(self.device)
         return idx, x, y, None if depth is None else depth.to(self.device)
 

@@ -25,7 +25,7 @@ import torch.nn as nn
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
-from posereg.models.layers import LSTMStack
+from posereg.models.layers import LSTMStack, frames
 from posereg.models.posenet import PoseHead, PoseNetEncoder, googlenet_input_problem, validate_backbone
 
 
@@ -72,8 +72,7 @@ class ContextualNet(nn.Module):
         if x.dim() != 5:
             raise ValueError(f"ContextualNet expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
-        frames = x.flatten(0, 1).contiguous(memory_format=torch.channels_last)  # NCHW max pools: 7x the time on a CPU
-        features = self.encoder(frames)[0]  # (B*T, 2048)
+        features = self.encoder(frames(x))[0]  # (B*T, 2048)
         h = self.lstms(self.dropout(self.lstm_norm(features)).unflatten(0, (b, t)))  # (B, T, 2048) -> 512 -> 50
         pose = self.head(h.flatten(0, 1))  # (B*T, 7)
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)

@@ -6,6 +6,12 @@ import torch
 import torch.nn as nn
 
 
+def frames(windows: torch.Tensor) -> torch.Tensor:
+    """(B, T, C, H, W) windows -> (B*T, C, H, W) frames, channels-last: a 5-D tensor cannot be, and in
+    NCHW a CPU's bf16 max pools took 7x as long (ContextualNet: 427 of a 2540 ms step)."""
+    return windows.flatten(0, 1).contiguous(memory_format=torch.channels_last)
+
+
 class LSTMStack(nn.ModuleList):
     """LSTM layers of the given widths read in turn (``sizes[0]`` in, ``sizes[-1]`` out), batch first.
 

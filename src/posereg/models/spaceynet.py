@@ -74,7 +74,7 @@ from posereg.errors import PoseregError
 from posereg.losses import PoseLoss
 from posereg.models import register_model
 from posereg.models.posenet import INCEPTION_TABLE, ConvUnit, Inception, PoseHead, init_weights
-from posereg.models.layers import LSTMStack
+from posereg.models.layers import LSTMStack, frames
 from posereg.params import Section
 
 SEED_BASE_WIDTH = 32  # half of U-Net's 64
@@ -209,7 +209,7 @@ class SpaceYNet(nn.Module):
         if x.dim() != 5:
             raise ValueError(f"temporal SpaceYNet v2 expects (B, T, C, H, W) frames, got shape {tuple(x.shape)}")
         b, t = x.shape[:2]
-        out = self.frame_outputs(x.flatten(0, 1).contiguous(memory_format=torch.channels_last))  # per frame
+        out = self.frame_outputs(frames(x))  # per frame: depth and the pooled features
         h = self.lstms(out["features"].unflatten(0, (b, t)))  # (B, T, 832) -> (B, T, 512) -> (B, T, 50)
         pose = self.head(h.flatten(0, 1)).unflatten(0, (b, t))  # (B, T, 7)
         return {"pose": pose, "depth": out["depth"].unflatten(0, (b, t))}  # (B, T, 7), (B, T, 1, H, W)
