@@ -191,9 +191,10 @@ stages:
   report:
     cmd: >-
       python stages/report.py --results results --live dvclive --models models --capture data/raw/capture.json
-      --sfm data/labels/sfm.json --split data/split/split.json --frames data/frames --out reports
+      --sfm data/labels/sfm.json --split data/split/split.json --frames data/frames --variants data/variants --out reports
     deps:
       - data/sources/report.json
+      - protocols
       - data/raw/capture.json
       - data/labels/sfm.json
       - data/split/split.json

@@ -212,3 +212,4 @@ report:
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
     - {variant: posecap, layer: net.primary, channels: [0, 5]}
   visualize_steps: 48
+  protocol: null           # the thesis protocol (protocols/<name>.yaml) whose settings table the report shows; set by python -m posereg protocol

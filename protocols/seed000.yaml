@@ -1,22 +1,29 @@
-# Seed 000 (000_61db34d65fb79272.txt): PoseNet/GoogLeNet regressing an ultrasound probe's pose.
-# Run: python -m posereg protocol seed000   (README "Seed protocols"; --paper for Table 3.1's scale)
-seed: 000_61db34d65fb79272.txt
+# The Ultrasound PoseNet thesis (shared/seeds/000_61db34d65fb79272.txt): PoseNet / GoogLeNet regressing a
+# hand-held ultrasound probe's pose from one B-mode frame. Citations: section or table, and the line
+# of the thesis's text file. Run: python -m posereg protocol seed000 (--dry-run prints the settings
+# table; --paper takes the thesis's own values wherever departures does not keep ours).
+thesis: 000_61db34d65fb79272.txt
 summary: >-
-  The eight PoseNet rows of Table 3.2 on the simulated forearm ultrasound, regressing the seed's 6-D
-  target (position in cm, raw, and the x, y, z Euler angles in degrees) with its losses, and scored as
-  the seed scored (% within 1 cm, 2 cm, 10 deg on the Euclidean distance of the Euler angles). For
+  The eight PoseNet rows of Table 3.2 on the simulated forearm ultrasound, regressing the thesis's 6-D
+  target (position in raw cm, x, y, z rotations in degrees) with its losses, and scored as the thesis
+  scored (% within 1 cm, 2 cm, 10 deg, the angle on the Euclidean distance of the Euler angles). For
   Tables 4.1 / 4.2 add -S capture.preset=phantom or -S capture.preset=forearm_1axis.
 tables: [Table 3.2, Chapter 3 text, Table 4.1, Table 4.2]
 set:
   - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - capture.source=synthetic_ultrasound
   - capture.preset=forearm
-  - standardize.method=none                  # §2.3: raw cm
-  - train.target=euler_xyz_deg               # §2.1: x, y, z rotations in degrees
-  - evaluate.angle_error=euler               # §3.1.1: "% within 10°" on the Euler distance
-  - train.lr_schedule=exponential            # Table 3.1: a = a0 k^(t/T), k 0.00316, T 210000
+  - standardize.method=none
+  - train.target=euler_xyz_deg
+  - evaluate.angle_error=euler
+  - train.lr_schedule=exponential
   - train.lr_decay=0.00316
-  - train.decay_steps=210000
+  - train.decay_steps=2341                   # the thesis's decay over this run's 294 steps (departures)
+  - models.posenet.lr=0.0003                 # the LRN baseline keeps its own rate (departures: train.lr)
+  - +models.posenet.beta=0.01                # the four plain-L2 rows (departures: train.beta)
+  - +models.posenet_bn.beta=0.01
+  - +models.posenet_bn_large.beta=0.01
+  - +models.posenet_bn_nodropout.beta=0.01
   - ~models.contextualnet
   - ~models.spaceynet_v1
   - ~models.spaceynet_v2
@@ -24,20 +31,79 @@ set:
   - ~models.posecap_split
   - ~models.emposecap
   - "report.visualize=[{variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}]"
-paper:                                       # Table 3.1 and §3: 256 px, batch 5, lr 0.00316, 20 epochs
-  - capture.ultrasound.frames=2000
-  - image.size=256
-  - train.image_size=256
-  - models.posenet_bn_large.image_size=512
-  - models.posenet_bn_l1_large.image_size=512
-  - train.batch_size=5
-  - train.lr=0.00316
-  - models.posenet.lr=0.00316
-  - train.lr_schedule=exponential
-  - train.epochs=20
-  - "seeds=[0,1,2,3,4]"
-departures: >-
-  Simulated forearm ultrasound instead of the GE LOGIQ 9 recordings (6592 / 2826 images); 64 px inputs
-  (80 for the "Size 512" rows), batch 32 and lr 1e-3 (3e-4 for the LRN baseline) so that 42 epochs fit
-  the CPU; the exponential decay then barely moves over a few hundred steps, as over the seed's
-  20 epochs of 1318 steps.
+thesis_settings:
+  capture.source: {value: "GE LOGIQ 9 recordings of a forearm, OptiTrack poses", cite: "§2.1, Fig 2-2 (l. 76, 94)"}
+  capture.ultrasound.frames: {value: 9418, cite: "§2.1 (l. 89): 6592 training + 2826 test, §3 (l. 215)"}
+  split.train_fraction: {value: 0.7, cite: "§2.1 (l. 89)"}
+  split.strategy: {value: null, cite: "§2.1 (l. 89): 70 % / 30 %, how not stated"}
+  crop.mode: {value: auto, cite: "§2.1.1 (l. 104): the 555 x 555 image region of the 850 x 649 screen"}
+  train.image_size: {value: 256, cite: "Table 3.1 (l. 230), §2.1.1 (l. 104)"}
+  models.posenet_bn_large.image_size: {value: 512, cite: "§3.5 (l. 336)"}
+  models.posenet_bn_l1_large.image_size: {value: 512, cite: "§3.5.2 (l. 346)"}
+  train.random_crop: {value: 0, cite: "§2.1.1 (l. 104): crop and subsample only"}
+  standardize.method: {value: none, cite: "§2.1 (l. 100): positions in cm, rotations in degrees"}
+  train.target: {value: euler_xyz_deg, cite: "§2.1 (l. 76): x, y, z position, x, y, z rotation"}
+  train.optimizer: {value: null, cite: "Table 3.1 (l. 227): no optimiser named"}
+  train.lr: {value: 0.00316, cite: "Table 3.1 (l. 233)"}
+  train.lr_schedule: {value: exponential, cite: "§3.1 (l. 221-225): a = a0 k^(t/T), t the global step"}
+  train.lr_decay: {value: 0.00316, cite: "Table 3.1 (l. 234)"}
+  train.decay_steps: {value: 210000, cite: "Table 3.1 (l. 235)"}
+  train.warmup_steps: {value: 0, cite: "§3.1 (l. 223): a = a0 k^(t/T) from the first step"}
+  train.batch_size: {value: 5, cite: "Table 3.1 (l. 231), §2.3.1 (l. 148)"}
+  train.epochs: {value: 20, cite: "Table 3.1 (l. 236), §3 (l. 215)"}
+  train.beta: {value: 1.0, cite: "§2.4.1 (l. 160): S = Σ (y_i − f(x_i))², every element alike"}
+  train.scaled_range_floor: {value: 0.0, cite: "§3.3 (l. 296): each element weighted by 1 / range(y_i)"}
+  models.posenet.norm: {value: lrn, cite: "§3.1 (l. 259)"}
+  models.posenet_bn.norm: {value: batch, cite: "§3.2 (l. 273): batch norm after each convolution"}
+  models.posenet.loss: {value: l2, cite: "§3.1 (l. 259)"}
+  models.posenet_bn.loss: {value: l2, cite: "§3.2.1 (l. 282)"}
+  models.posenet_bn_scaled_l2.loss: {value: scaled_l2, cite: "§3.3 (l. 292)"}
+  models.posenet_bn_l1.loss: {value: l1, cite: "§3.4 (l. 308)"}
+  models.posenet_bn_scaled_l1.loss: {value: scaled_l1, cite: "§3.4.2 (l. 326)"}
+  models.posenet_bn_large.loss: {value: l2, cite: "§3.5.1 (l. 338)"}
+  models.posenet_bn_l1_large.loss: {value: l1, cite: "§3.5.2 (l. 346)"}
+  models.posenet_bn_nodropout.dropout: {value: 0.0, cite: "Table 3.2 (l. 255): 'No Dropout', no text"}
+  models.*.dropout: {value: null, cite: "§2.2.1 (l. 162): the rate is never given"}
+  evaluate.angle_error: {value: euler, cite: "§3.1.1 (l. 263), Fig 3-1: the Euclidean angle distance"}
+  evaluate.thresholds.cm: {value: [[1, null], [2, null], [null, 10], [1, 10]], cite: "Table 3.2 caption (l. 245)"}
+departures:
+  capture.source:
+    why: the recordings are not public; the simulated forearm sweep (six degrees of freedom, 555 x 555 B-mode) stands in
+    keep: true
+  capture.ultrasound.frames: 300 frames (210 training) so that eight rows at three training seeds fit the CPU
+  train.image_size: 64 px inputs for the CPU budget
+  models.posenet_bn_large.image_size: 80 px, 1.25x the others' 64 (the thesis's 2x would cost 4x a step)
+  models.posenet_bn_l1_large.image_size: 80 px, as posenet_bn_large
+  train.lr: >-
+    the default run's rates, 1e-3 at batch 32 (the LRN baseline 3e-4: at 1e-3 most of its ReLUs die in
+    the first steps); the thesis's 0.00316 was for batch 5
+  train.decay_steps: >-
+    scaled with the run: the rate falls by 0.00316^(26368 / 210000) = 0.49 over the thesis's 26,368
+    steps and by the same over this run's 294 (210000 x 294 / 26368)
+  train.warmup_steps: the default run's 30-step linear warm-up, with which every row learns; not measured without it
+  train.batch_size: 32, so that an epoch is 7 steps of the CPU's fastest size
+  train.epochs: 42 epochs of 210 frames (294 steps); the thesis's 20 epochs were 26,368 steps
+  train.beta: >-
+    0.01 on the Euler angles of the four plain-L2 rows (10 degrees weigh as 1 cm): at 294 steps the
+    degrees' squares are 99 % of the loss and position stays at chance (posenet_bn: 2.12 cm against
+    the mean's 3.42 cm, 0.62x; with 0.01: 0.64 cm, 0.19x, rotation 7.8 -> 7.3 deg); the L1 and scaled
+    rows keep 1
+  train.scaled_range_floor: >-
+    no element's range counts as less than 0.05x the widest: on forearm_1axis the quaternion's jitter
+    (0.03) would weigh 100x the motion and the L1 rows learn the jitter (losses.py)
+fixed:
+  - what: rotation target
+    thesis: the tracker's x, y, z rotations
+    cite: "§2.1 (l. 76)"
+    ours: x, y, z Euler angles of the rotation relative to the training split's mean
+    why: the simulated probe sits at a pitch of -90 deg, the xyz singularity, where poses a degree apart have x and z angles 180 deg apart
+  - what: pixels
+    thesis: not stated (256 x 256 grey)
+    cite: "§2.1.1 (l. 104)"
+    ours: x / 255 - 0.5, over 0.25
+    why: one centring for every network (data.PIXEL_MEAN); the LRN baseline does not learn on [0, 1] pixels
+  - what: output
+    thesis: six numbers
+    cite: "§2.3 (l. 131)"
+    ours: seven, the seventh idle (weight 0 in every loss)
+    why: one head for every target

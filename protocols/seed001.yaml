@@ -1,11 +1,14 @@
-# Seed 001 (001_e209dc5d0f27c904.txt): SfM-labelled robot frames; SpaceYNet v1 / v2, PoseNet, ContextualNet.
-# Run: python -m posereg protocol seed001   (README "Seed protocols"; --paper for §5.1.1's 500 epochs)
-seed: 001_e209dc5d0f27c904.txt
+# The SpaceYNet thesis (shared/seeds/001_e209dc5d0f27c904.txt, OCR'd): SpaceYNet v1 / v2 (pose + depth, LSTMs),
+# PoseNet and ContextualNet on SfM-labelled robot frames. Citations: section or table, and the line of
+# the thesis's text file. Run: python -m posereg protocol seed001 (--dry-run prints the settings table;
+# --paper takes the thesis's own values wherever departures does not keep ours).
+thesis: 001_e209dc5d0f27c904.txt
 summary: >-
-  A robot's route through the rendered room, labelled by SfM (pycolmap in place of VisualSfM), poses
-  z-scored (§4.2, Eq 4.1); PoseNet, ContextualNet and SpaceYNet v1 / v2 (pose + depth) trained with
-  Keras' time-based decay lr / (1 + k t), lr 0.00146 and k = lr / epochs (§5.1.1); the report's
-  per-axis and accumulated-error figures are the seed's Figs 5.3 and 5.4.
+  A robot's route through the rendered room, labelled by SfM (pycolmap in place of VisualSfM), positions
+  z-scored (§4.2.2, Eq 4.1); PoseNet, ContextualNet and SpaceYNet v1 / v2 (pose + depth) trained with
+  Adam (AMSGrad) and Keras' time-based decay lr / (1 + k t), lr 0.00146, k = lr / 500 epochs (§5.1.1);
+  the report's per-axis and accumulated-error figures are the thesis's Figs 5.3 and 5.4. Table 5.1's
+  four optimisers are one -S each: train.optimizer=sgd | amsgrad | adadelta | rmsprop.
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
   - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
@@ -13,9 +16,11 @@ set:
   - sfm.labels=sfm
   - standardize.method=zscore
   - train.target=quaternion
-  - train.lr_schedule=time                   # §5.1.1
+  - train.optimizer=amsgrad
+  - train.lr_schedule=time
   - train.lr=0.00146
-  - train.lr_decay=0.00000695                # k = lr / epochs over 210 steps a run (42 epochs of 5 steps)
+  - train.lr_decay=0.00000292
+  - models.posenet.lr=0.0003                 # the LRN baseline keeps its own rate (departures: train.lr)
   - +models.spaceynet_v2.sequence_window=3   # v2's LSTMs over consecutive frames, as ContextualNet (§4.4, Figs 5.17-5.20)
   - models.spaceynet_v2.epochs=20            # three frames a sample; 20 epochs cost about 1.7x the single-image 60
   - ~models.posenet_bn_scaled_l2
@@ -28,24 +33,62 @@ set:
   - ~models.posecap_split
   - ~models.emposecap
   - "report.visualize=[{variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}]"
-paper:                                       # §5.1.1: 500 epochs, stop after 30 without validation gain
-  - capture.frames=1000
-  - image.size=256
-  - train.image_size=256
-  - train.epochs=500
-  - models.contextualnet.epochs=500
-  - models.spaceynet_v1.epochs=500
-  - models.spaceynet_v2.epochs=500
-  - models.spaceynet_v1.base_width=32
-  - models.spaceynet_v2.base_width=32
-  - train.lr_decay=0.00000292
-  - train.validation_fraction=0.1
-  - train.patience=30
-  - "seeds=[0,1,2,3,4]"
-departures: >-
-  The LaSER lab's robot tour (RGB-D, odometry) is a rendered room with a robot trajectory; SpaceYNet's
-  widths are a quarter of the seed's (base_width 8) and its partition dropout is 0 (README, Learning on
-  the default run: at the seed's 30 % the unnormalised encoder does not learn); posenet_bn stays beside
-  the LRN PoseNet as the normalised reference, and the LRN PoseNet keeps its lr of 3e-4 (at 1e-3 most of
-  its ReLUs die in the first steps; README, Learning on the default run). Table 5.1's four optimisers are one -S each
-  (train.optimizer=amsgrad | adam | sgd | rmsprop).
+thesis_settings:
+  capture.source: {value: "the LaSER robot tour (Turtlebot 2, Kinect RGB-D)", cite: "§4.2.2 (l. 1396-1404)"}
+  capture.trajectory: {value: robot, cite: "§4.2.2 (l. 1414-1416): the robot on a flat surface, z constant"}
+  capture.frames: {value: 17483, cite: "§4.2.2 (l. 1406): 17,483 RGB and 17,483 depth images"}
+  sfm.labels: {value: "wheel odometry and gyroscope through an EKF", cite: "§4.2.2 (l. 1404), §5.1.3 (l. 1898)"}
+  standardize.method: {value: zscore, cite: "§4.2.2, Eq 4.1 (l. 1416-1428), §5.1.1 (l. 1656)"}
+  split.train_fraction: {value: 0.7, cite: "§5.1.1 (l. 1657)"}
+  split.strategy: {value: null, cite: "§5.1.1 (l. 1657): 70 % / 30 %, how not stated"}
+  train.image_size: {value: 256, cite: "§4.2 (l. 1343)"}
+  train.target: {value: quaternion, cite: "§4.3.2 (l. 1546-1549): position and quaternion (W, P, Q, R)"}
+  loss: {value: l2, cite: "§4.3.2, Eq 4.3 (l. 1553-1557): the mean squares of position and quaternion"}
+  train.beta: {value: null, cite: "§4.3.2 (l. 1555): β of Eq 4.3, its value not given"}
+  train.optimizer: {value: amsgrad, cite: "§4.3 (l. 1473-1477), Table 5.1 note (l. 1629): Adam with AMSGrad"}
+  train.lr: {value: 0.00146, cite: "§5.1.1 (l. 1673)"}
+  train.lr_schedule: {value: time, cite: "§5.1.1 (l. 1675-1678) with Keras 2.0 (§4.1, l. 1291): lr / (1 + k t)"}
+  train.lr_decay: {value: 0.00000292, cite: "§5.1.1 (l. 1675-1678): k = learning_rate / epochs = 0.00146 / 500"}
+  train.batch_size: {value: null, cite: "§4.3 (l. 1477): mini-batches, no size"}
+  train.epochs: {value: 500, cite: "§5.1.1 (l. 1673)"}
+  train.patience: {value: 30, cite: "§5.1.1 (l. 1673): stops if the validation cost does not fall for 30 epochs"}
+  train.validation_fraction: {value: "a share of the 70 %, not sized", cite: "§5.1.1 (l. 1657-1661)"}
+  models.contextualnet.lstm_sizes: {value: [512, 50], cite: "§2.2.5.2 (l. 983-985)"}
+  models.*.sequence_window: {value: null, cite: "§2.2.5.2 (l. 981), §5.1.3.2 (l. 1940): no window length"}
+  models.spaceynet_v1.partition_dropout: {value: 0.3, cite: "§4.3 (l. 1481)"}
+  models.spaceynet_v2.partition_dropout: {value: 0.3, cite: "§4.3 (l. 1481)"}
+  models.*.base_width: {value: null, cite: "§4.3 (l. 1440): less than half U-Net's neurons, no count"}
+  models.spaceynet_v2.lstm_hidden: {value: null, cite: "§4.3, §4.4 (l. 1443, 1584): two LSTM layers, sizes not given"}
+  models.*.depth_weight: {value: null, cite: "§4.3.1, Eq 4.2 (l. 1519-1522): α not given"}
+departures:
+  capture.source:
+    why: the robot tour is not public; a rendered room on a robot's planar route (yaw only, constant height) stands in
+    keep: true
+  capture.frames:
+    why: 200 frames (140 training) so that five variants at three training seeds fit the CPU
+  sfm.labels:
+    why: >-
+      pycolmap SfM labels the route, in place of both the robot's odometry and the thesis's VisualSfM
+      labelling of RGB-D Scenes v2 (§5.1.1, l. 1651): odometry is not simulated, and the protocol keeps
+      the SfM labelling of §4.1.1 in the run
+    keep: true
+  train.image_size: 64 px inputs for the CPU budget
+  train.lr: the LRN PoseNet keeps its 3e-4 (at 1e-3 most of its ReLUs die in the first steps; README, Learning on the default run)
+  train.epochs: for the CPU budget (the default run's epochs; SpaceYNet v2 20 of three-frame windows)
+  train.patience: no early stopping at the CPU's epochs, which end before a plateau
+  train.validation_fraction:
+    why: no validation slice at the CPU scale (no early stopping); --paper holds out 10 % of the training 70 %
+    paper: 0.1
+  models.spaceynet_v1.partition_dropout: at the thesis's 30 % the unnormalised encoder does not learn within the CPU's epochs (README, Learning on the default run)
+  models.spaceynet_v2.partition_dropout: as SpaceYNet v1
+fixed:
+  - what: pixels
+    thesis: "[0, 1]"
+    cite: "§4.2 (l. 1344)"
+    ours: x / 255 - 0.5, over 0.25
+    why: one centring for every network (data.PIXEL_MEAN); the unnormalised SpaceYNet and the LRN PoseNet do not learn on [0, 1] pixels
+  - what: the robot's height
+    thesis: z not considered
+    cite: "§4.2.2 (l. 1415), §5.1.3.1 (l. 1869)"
+    ours: centred, not scaled, and not judged (standardize.min_relative_spread)
+    why: the same; SfM's z is label error on a planar route

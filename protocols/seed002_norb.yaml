@@ -1,22 +1,31 @@
-# Seed 002 (002_51661b95ac548bb7.txt), its small-NORB task: camera azimuth and elevation regressed by MSE.
-# Run: python -m posereg protocol seed002_norb   (README "Seed protocols"; --paper for the seed's sizes)
-seed: 002_51661b95ac548bb7.txt
+# The PoseCap thesis (shared/seeds/002_51661b95ac548bb7.txt), its small-NORB task: the camera's azimuth and
+# elevation regressed from one view of a toy on a turntable. Citations: section or table, and the line of
+# the thesis's text file. Run: python -m posereg protocol seed002_norb (--dry-run prints the settings
+# table; --paper takes the thesis's own values wherever departures does not keep ours).
+thesis: 002_51661b95ac548bb7.txt
 summary: >-
   The synthetic turntable (small NORB's 9 elevations x 18 azimuths of one object, 96 x 96 grey) with the
-  seed's 2-D target: the camera's azimuth and elevation in degrees (§3.4.1), an L2 (MSE) loss, PoseNet and
-  the dynamic-routing PoseCap with its outputs multiplied by 360 and 90 (Table 4.2's note), and EMPoseCap
-  (Table A.3); the report's small-NORB tables get our MSE of the two angles beside the seed's.
+  thesis's 2-D target, the camera's azimuth and elevation in degrees (§3.4.1), an L2 (MSE) loss; PoseNet,
+  the dynamic-routing PoseCap with its outputs multiplied by 360 and 90 (§4.1.1) and EMPoseCap with
+  Table A.2's schedule; the report's small-NORB tables get our MSE of the two angles beside the thesis's.
 tables: [Table 4.1, Table 4.2, Table 4.3, Table A.3]
 set:
   - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
   - capture.source=synthetic_turntable
   - image.resize=square
   - image.size=96
-  - train.target=azimuth_elevation_deg         # the 2-D regression; poses decoded on the fitted viewing sphere
-  - loss=l2                                    # MSE, as Tables 4.1-4.3 score it
-  - train.lr=0.0001                            # Table 4.1's best PoseNet lr
+  - train.target=azimuth_elevation_deg       # the 2-D regression; poses decoded on the fitted viewing sphere
+  - loss=l2
+  - train.batch_size=54
+  - split.train_fraction=0.6667
+  - models.posenet.lr=0.0003                 # departures: models.posenet.lr
+  - +models.posecap.random_crop=8            # loadSize 56 -> fineSize 48
   - "+models.posecap.output_scale=[360, 90, 1, 1, 1, 1, 1]"
-  - +models.posecap.lr=0.001                   # Table 4.2
+  - models.posecap.epochs=80                 # 160 steps at batch 54 (departures)
+  - "+models.emposecap.output_scale=[360, 90, 1, 1, 1, 1, 1]"   # departures: models.emposecap.output_scale
+  - +models.emposecap.batch_size=32         # departures: models.emposecap.batch_size
+  - +models.emposecap.lr_schedule=piecewise  # Table A.2's 250 / 100 / 100 epochs, scaled to the run's
+  - "+models.emposecap.lr_steps=[[14, 0.01], [6, 0.001], [4, 0.0005]]"
   - ~models.posenet_bn_scaled_l2
   - ~models.posenet_bn_l1
   - ~models.posenet_bn_scaled_l1
@@ -28,20 +37,82 @@ set:
   - ~models.spaceynet_v2
   - ~models.posecap_split
   - "report.visualize=[{variant: posecap, layer: net.primary, channels: [0, 5]}]"
-paper:                                         # Tables 3.1, 4.2, A.1
-  - capture.turntable.lightings=6
-  - models.posecap.conv_channels=256
-  - models.posecap.primary_types=32
-  - models.posecap.epochs=1490
-  - models.emposecap.primary_types=32
-  - models.emposecap.convcaps1_types=32
-  - models.emposecap.convcaps2_types=32
-  - models.emposecap.image_size=48
-  - models.emposecap.routing_iterations=3
-  - "seeds=[0,1,2,3,4]"
-departures: >-
-  A rendered toy in place of small NORB's hippopotamus (the same 9 x 18 grid of views, one lighting on the
-  CPU, six at paper scale). The seed regressed raw angles and scored a raw MSE; ours wraps the azimuth
-  difference (350 against 10 degrees is 20 apart), which the raw MSE would count as 340. The seven-output
-  heads keep five idle outputs (weight 0 in the loss) so that every architecture serves both tasks.
-  EMPoseCap keeps its lr of 0.01 (at 1e-3 it stays at chance in the CPU budget).
+thesis_settings:
+  capture.source: {value: "small NORB, the first instance (a hippopotamus), one camera", cite: "§3.4.1 (l. 305-317)"}
+  capture.turntable.lightings: {value: 6, cite: "§3.4.1 (l. 307): 6 lighting conditions"}
+  capture.turntable.width: {value: 96, cite: "Table 3.2 (l. 328)"}
+  capture.turntable.rgb: {value: false, cite: "§3.4.1 (l. 307): small NORB is grey"}
+  split.train_fraction: {value: 0.6667, cite: "Table 3.2 (l. 328): 648 training, 324 test"}
+  split.seed: {value: 420, cite: "§3.4.1 (l. 323): NumPy's shuffle with a seed of 420"}
+  train.target: {value: azimuth_elevation_deg, cite: "§3.4.1 (l. 305), §4.1.1 (l. 365)"}
+  loss: {value: l2, cite: "Tables 4.1-4.3 (l. 367, 395, 414): MSE"}
+  train.optimizer: {value: adam, cite: "§3.4.2 (l. 333), §4.1.1 (l. 363)"}
+  train.lr: {value: null, cite: "Table 3.3 (l. 342): 0.01 / 0.001 / 0.0001, per network in Tables 4.1, 4.2, A.2"}
+  train.batch_size: {value: 54, cite: "Table 3.3 (l. 339)"}
+  models.posenet.lr: {value: 0.0001, cite: "Table 4.1 (l. 370): the best of 1e-4, 5e-4, 1e-3"}
+  models.posenet.image_size: {value: 224, cite: "Table 3.3 (l. 341): fineSize 224 for PoseNet"}
+  models.posenet.random_crop: {value: 32, cite: "Table 3.3 (l. 340): loadSize 256"}
+  models.posenet.epochs: {value: null, cite: "§4.1.1 (l. 363): not given"}
+  models.posecap.lr: {value: 0.001, cite: "Table 4.2 (l. 398)"}
+  models.posecap.epochs: {value: 1490, cite: "Table 4.2 (l. 398)"}
+  models.posecap.image_size: {value: 48, cite: "Table 3.3 (l. 341): fineSize 48 for PoseCap"}
+  models.posecap.random_crop: {value: 8, cite: "Table 3.3 (l. 340): loadSize 56"}
+  models.posecap.output_scale: {value: [360, 90, 1, 1, 1, 1, 1], cite: "§4.1.1 (l. 393): outputs x 360 and x 90"}
+  models.posecap.conv_channels: {value: 256, cite: "Table 3.1 (l. 263)"}
+  models.posecap.primary_types: {value: 32, cite: "Table 3.1 (l. 264)"}
+  models.posecap.routing_iterations: {value: 3, cite: "§3.1 (l. 253)"}
+  models.emposecap.batch_size: {value: 3, cite: "Table A.2 (l. 737)"}
+  models.emposecap.image_size: {value: 48, cite: "Table A.2 (l. 738-739): load and fine size 48"}
+  models.emposecap.routing_iterations: {value: 3, cite: "§A.3 (l. 728), Table A.2 (l. 740)"}
+  models.emposecap.lr: {value: 0.001, cite: "Table A.2 (l. 741)"}
+  models.emposecap.lr_schedule: {value: piecewise, cite: "§A.3 (l. 728): a schedule of learning rates"}
+  models.emposecap.lr_steps: {value: [[250, 0.001], [100, 0.0001], [100, 0.00005]], cite: "Table A.2 (l. 741-743)"}
+  models.emposecap.epochs: {value: 450, cite: "Table A.2 (l. 741-744): 250 + 100 + 100, the least error at 445"}
+  models.emposecap.output_scale: {value: 1.0, cite: "§A.2 (l. 708): no constants; the problem overcome for EM-based PoseCap"}
+  models.emposecap.primary_types: {value: 32, cite: "Table A.1 (l. 718)"}
+  models.emposecap.convcaps1_types: {value: 32, cite: "Table A.1 (l. 719)"}
+  models.emposecap.convcaps2_types: {value: 32, cite: "Table A.1 (l. 720-721)"}
+departures:
+  capture.source:
+    why: a rendered toy in place of small NORB's hippopotamus, the same 9 x 18 grid of views
+    keep: true
+  capture.turntable.lightings: one lighting (162 views) for the CPU budget
+  split.seed:
+    why: our split's generator is not NumPy's shuffle of their file list, so 420 would not give their split; 0, as every protocol
+    keep: true
+  models.posenet.lr: >-
+    the LRN PoseNet at its 3e-4 (at 1e-3 most of its ReLUs die in the first steps); at 1e-4 the BN PoseNet
+    stayed at chance in the CPU's steps (1.03x in position, measured at 4682c90) and runs at the default 1e-3
+  models.posenet.image_size: 64 px inputs for the CPU budget
+  models.posenet.random_crop: no crop at 64 px (the 96 px frames are the views' own size)
+  models.posecap.epochs: >-
+    80 epochs (160 steps of 54) for the CPU budget: at 40 (80 steps) PoseCap reached 0.46x chance in
+    position, one training seed
+  models.posecap.conv_channels: 64 channels for the CPU budget
+  models.posecap.primary_types: 8 types for the CPU budget
+  models.emposecap.image_size: 24 px, 4.6x fewer routed votes than 48 px; EM routing dominates its step
+  models.emposecap.routing_iterations: 2, a third less routing (the thesis notes many implementations do best with 2, §A.3 l. 728)
+  models.emposecap.output_scale: >-
+    x 360 and x 90, PoseCap's constants (§4.1.1): without them EMPoseCap stayed at chance, 1.11x in position
+    (MSE 3567 deg² against the mean's 6411) at batch 3 and at 32: its regressor of 16 entries cannot move
+    ±100 deg under Adam's per-step bound in the CPU's steps; with them 0.43x (MSE 563)
+  models.emposecap.batch_size: >-
+    32 with 10x the rates: at Table A.2's batch 3 and 1e-3 (864 steps, 90 s) it reached 0.60x chance in
+    position (MSE 2023), at 32 and 1e-2 (96 steps, 44 s) 0.43x (MSE 563)
+  models.emposecap.lr: 10x Table A.2's rate, with the batch of 32 (models.emposecap.batch_size)
+  models.emposecap.lr_steps: 10x Table A.2's three rates over 14 / 6 / 4 of the run's 24 epochs (its 250 / 100 / 100 of 450)
+  models.emposecap.epochs: 24 epochs for the CPU budget
+  models.emposecap.primary_types: 8 capsule types for the CPU budget
+  models.emposecap.convcaps1_types: 8 capsule types for the CPU budget
+  models.emposecap.convcaps2_types: 8 capsule types for the CPU budget
+fixed:
+  - what: the azimuth error scored
+    thesis: the raw difference
+    cite: "Tables 4.1-4.3 (l. 367-416): an MSE of the raw angles"
+    ours: the difference wrapped to [-180, 180] in the report's MSE (the loss regresses the raw angles, as the thesis)
+    why: the raw MSE counts 350 against 10 degrees as 340 apart, not 20
+  - what: outputs
+    thesis: two numbers
+    cite: "§A.2 (l. 708): a 2-D output for elevation and azimuth"
+    ours: seven, five idle (weight 0 in the loss)
+    why: one head for every target

@@ -1,9 +1,11 @@
-"""Seed protocols (protocols/<name>.yaml): each applies to the shipped params, passes every params check,
-sets what its seed set, and one runs end to end through `dvc exp run` into the seed's table layout."""
+"""Thesis protocols (protocols/<name>.yaml): each applies to the shipped params, passes every params check,
+states the thesis's settings with citations, gives a reason for every one this run departs from, refuses
+a file that does not, and one runs end to end through `dvc exp run` into the thesis's table layout."""
 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -12,46 +14,63 @@ import yaml
 from conftest import ROOT, dvc_checkout, run
 
 from posereg.errors import PoseregError
-from posereg.protocols import available, check, experiment_command, load_protocol, overrides
+from posereg.protocols import (apply, available, experiment_command, load_protocol, plan, run_value, same,
+                               shadowed)
 from posereg.published import load_published
 
+NAMES = ["seed000", "seed001", "seed002", "seed002_norb"]
 POSENET_ROWS = {"posenet", "posenet_bn", "posenet_bn_scaled_l2", "posenet_bn_l1", "posenet_bn_scaled_l1",
                 "posenet_bn_large", "posenet_bn_l1_large", "posenet_bn_nodropout"}
+PARAMS = ROOT / "params.yaml"
 
 
-@pytest.mark.parametrize("name", ["seed000", "seed001", "seed002", "seed002_norb"])
+@pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("paper", [False, True])
-def test_each_protocol_applies_and_passes_the_params_checks(name, paper):
-    protocol = load_protocol(ROOT, name)
-    published = {t["table"] for t in load_published() if t["seed"] == protocol["seed"]}
-    assert protocol["tables"] and set(protocol["tables"]) <= published, set(protocol["tables"]) - published
-    params = check(ROOT / "params.yaml", overrides(protocol, paper))
-    assert params != yaml.safe_load((ROOT / "params.yaml").read_text())
+def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
+    ready = plan(ROOT, name, PARAMS, paper)
+    published = {t["table"] for t in load_published() if t["seed"] == ready.protocol["thesis"]}
+    assert ready.protocol["tables"] and set(ready.protocol["tables"]) <= published, set(ready.protocol["tables"]) - published
+    assert ready.params["report"]["protocol"] == name
+    assert [r.setting for r in ready.rows] == list(ready.protocol["thesis_settings"])
+    for row in ready.rows:
+        assert row.cite and (not row.departs or row.why), row
+        if paper:  # the thesis's scale takes every thesis value but those the departures keep or replace
+            departure = ready.protocol["departures"].get(row.setting, {})
+            wanted = departure.get("paper", row.thesis)
+            assert not row.departs or departure.get("keep") or same(wanted, row.run), row
+    if paper:  # frames stored at the largest input any variant takes, not upsampled to it
+        sides = [t["image_size"] + t["random_crop"] for t in _trains(ready.params)]
+        assert ready.params["image"]["size"] >= max(sides)
 
 
-def test_the_protocols_set_what_their_seeds_set():
-    seed000 = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, "seed000")))
+def _trains(params):
+    from posereg.training import resolve_variant
+    return [vars(resolve_variant(params, v)[2]) for v in params["models"]]
+
+
+def test_the_protocols_set_what_their_theses_set():
+    seed000 = plan(ROOT, "seed000", PARAMS).params
     assert set(seed000["models"]) == POSENET_ROWS
     assert (seed000["standardize"]["method"], seed000["train"]["target"], seed000["evaluate"]["angle_error"]) == (
         "none", "euler_xyz_deg", "euler")
     assert seed000["capture"]["source"] == "synthetic_ultrasound"
-    seed001 = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, "seed001")))
+    seed001 = plan(ROOT, "seed001", PARAMS).params
     assert set(seed001["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
-    assert (seed001["train"]["lr_schedule"], seed001["train"]["lr"], seed001["capture"]["trajectory"]) == (
-        "time", 0.00146, "robot")
-    seed002 = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, "seed002"), paper=True))
-    assert seed002["loss"] == "posenet" and seed002["models"]["emposecap"]["lr_steps"] == [
-        [250, 0.001], [100, 0.0001], [100, 0.00005]]  # 5e-05 as DVC writes it back is a float, not a string
+    assert (seed001["train"]["lr_schedule"], seed001["train"]["lr"], seed001["train"]["optimizer"],
+            seed001["capture"]["trajectory"]) == ("time", 0.00146, "amsgrad", "robot")
+    seed002 = plan(ROOT, "seed002", PARAMS, paper=True).params
+    assert seed002["loss"] == "posenet"
     assert seed002["models"]["posecap"]["random_crop"] == 8
     # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart with their own beta and best epochs, scored as one
     assert [(seed002["models"][v]["part"], seed002["models"][v]["beta"], seed002["models"][v]["epochs"])
             for v in ("caps_pos", "caps_ori")] == [("position", 0.0, 320), ("rotation", 500.0, 860)]
+    assert seed002["models"]["posecap"]["epochs"] == 1110  # Table 4.6, not Caps-Pos-Net's 320
     assert seed002["combine"] == {"posecap_split": {"position": "caps_pos", "rotation": "caps_ori"}}
-    assert seed001["models"]["spaceynet_v2"]["sequence_window"] == 3
-    norb = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, "seed002_norb")))
+    norb = plan(ROOT, "seed002_norb", PARAMS, paper=True).params
     assert (norb["capture"]["source"], norb["train"]["target"], norb["loss"]) == (
         "synthetic_turntable", "azimuth_elevation_deg", "l2")
     assert norb["models"]["posecap"]["output_scale"] == [360, 90, 1, 1, 1, 1, 1]
+    assert norb["models"]["emposecap"]["lr_steps"] == [[250, 0.001], [100, 0.0001], [100, 0.00005]]
 
 
 @pytest.mark.parametrize("name, setting", [("seed000", "ultrasound"), ("seed001", "robot"), ("seed002", "handheld"),
@@ -59,7 +78,7 @@ def test_the_protocols_set_what_their_seeds_set():
 def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     from posereg.claims import parse_claims, read_claims, setting_of
 
-    params = check(ROOT / "params.yaml", overrides(load_protocol(ROOT, name)))
+    params = plan(ROOT, name, PARAMS).params
     assert len(params["seeds"]) >= 3  # a claim between trained methods needs seeds for a verdict
     assert setting_of(params["capture"]) == setting
     methods = set(params["models"]) | set(params["combine"]) | set(params["report"]["baselines"])
@@ -69,30 +88,101 @@ def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     assert len(judged_here) >= 3, [c.name for c in own]
 
 
+def _planted(tmp_path, edit) -> str:
+    """The one-line refusal of seed002_norb's file after ``edit`` (a function of its data)."""
+    (tmp_path / "protocols").mkdir(parents=True)
+    data = yaml.safe_load((ROOT / "protocols/seed002_norb.yaml").read_text())
+    edit(data)
+    (tmp_path / "protocols/bad.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(PoseregError) as err:
+        plan(tmp_path, "bad", PARAMS)
+    message = str(err.value)
+    assert "\n" not in message
+    return message
+
+
+def test_a_shadowed_override_is_refused(tmp_path):
+    # the NORB PoseNet's rate: train.lr never reaches posenet, whose own lr wins in resolve_variant
+    def edit(data):
+        data["set"] = [s for s in data["set"] if s != "models.posenet.lr=0.0003"] + ["train.lr=0.0001"]
+
+    message = _planted(tmp_path, edit)
+    assert "train.lr=0.0001 does not reach models.posenet, whose own lr: 0.0003 wins" in message
+    params = yaml.safe_load(PARAMS.read_text())
+    assert shadowed(["train.lr=0.002", "models.posenet.lr=0.0003", "models.emposecap.lr=0.01"], params) is None
+    assert "loss=l1 does not reach models.posenet_bn_scaled_l2" in shadowed(["loss=l1"], params)
+
+
+def test_a_departure_without_its_reason_is_refused(tmp_path):
+    message = _planted(tmp_path, lambda d: d["departures"].pop("models.posecap.epochs"))
+    assert message.endswith("bad.yaml: thesis_settings.models.posecap.epochs: this run's 80 is not the thesis's 1490 "
+                            "(Table 4.2 (l. 398)) and departures gives no reason"), message
+
+
+def test_a_reason_for_a_setting_that_does_not_depart_is_refused(tmp_path):
+    message = _planted(tmp_path, lambda d: d["departures"].update({"loss": "stale"}))
+    assert "departures.loss: this run takes the thesis's l2; drop the reason" in message
+
+
+def test_a_setting_no_run_can_express_is_refused(tmp_path):
+    message = _planted(tmp_path, lambda d: d["thesis_settings"].update({"train.momentum": {"value": 0.9, "cite": "x"}}))
+    assert "thesis_settings.train.momentum: no such setting in params.yaml" in message
+    message = _planted(tmp_path / "b", lambda d: d["thesis_settings"].update(
+        {"models.posecap.kernels": {"value": 9, "cite": "x"}}))
+    assert "thesis_settings.models.posecap.kernels: not a setting of posecap (posecap); expected one of" in message
+    message = _planted(tmp_path / "c", lambda d: d["departures"].update({"train.momentum": "why"}))
+    assert "departures.train.momentum: not a thesis setting of this protocol" in message
+
+
+def test_run_values_are_the_resolved_settings():
+    params, variants = apply(PARAMS, [])
+    assert run_value("train.lr", params, variants) == {**{v: 0.001 for v in variants}, "posenet": 0.0003,
+                                                       "emposecap": 0.01}
+    assert run_value("train.lr", params, variants, {"models.posenet.lr", "models.emposecap.lr"}) == 0.001
+    assert run_value("models.emposecap.routing_iterations", params, variants) == 2
+    assert run_value("models.posecap.kernel", params, variants) == 9  # the architecture's default
+    assert run_value("split.train_fraction", params, variants) == 0.7
+    assert same(5e-05, 0.00005) and not same(1, [1]) and same(None, None) and not same(True, 1)
+
+
 def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
-    before = (ROOT / "params.yaml").read_bytes()
+    before = PARAMS.read_bytes()
     with pytest.raises(PoseregError, match=r"does not apply to .*params.yaml: Could not override 'train.lr_schedul'"):
-        check(ROOT / "params.yaml", ["train.lr_schedul=none"])
+        apply(PARAMS, ["train.lr_schedul=none"])
     with pytest.raises(PoseregError, match=r"models.posenet.lr_schedule: expected one of"):
-        check(ROOT / "params.yaml", ["train.lr_schedule=nonee"])
+        apply(PARAMS, ["train.lr_schedule=nonee"])
     with pytest.raises(PoseregError, match=r"report.visualize\[0\].variant: expected one of"):
-        check(ROOT / "params.yaml", ["~models.posenet_bn"])
+        apply(PARAMS, ["~models.posenet_bn"])
     with pytest.raises(PoseregError, match=r"protocol 'seed009': no .*seed009.yaml; expected one of \['seed000'"):
         load_protocol(ROOT, "seed009")
-    assert (ROOT / "params.yaml").read_bytes() == before
-    assert available(ROOT) == ["seed000", "seed001", "seed002", "seed002_norb"]
+    assert PARAMS.read_bytes() == before
+    assert available(ROOT) == NAMES
 
 
-def test_the_command_line_checks_and_prints_the_experiment():
+def test_the_command_line_prints_the_settings_table_and_the_experiment():
     proc = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "train.epochs=3"],
                           cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.startswith("dvc exp run -n seed000 -S 'seeds=[0,1,2]' -S capture.source=synthetic_ultrasound")
-    assert proc.stdout.rstrip().endswith("-S train.epochs=3")
+    table, command = proc.stdout.rstrip().rsplit("\n\n", 1)
+    assert "| `train.batch_size` | 5 | Table 3.1 (l. 231), §2.3.1 (l. 148) | 32 | 32, so that" in table
+    # the user's own override departs too, and the table says it is not the protocol's
+    assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215) | 3 | 42 epochs" in table
+    assert command.startswith("dvc exp run -n seed000 -S report.protocol=seed000 -S 'seeds=[0,1,2]'")
+    assert command.endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]
     bad = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "nokey=1"],
                          cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nokey" in bad.stderr
+
+
+def test_the_readme_lists_each_protocols_departures():
+    """README "Thesis protocols": one row per protocol whose departing settings are the file's, computed."""
+    readme = (ROOT / "README.md").read_text()
+    for name in NAMES:
+        ready = plan(ROOT, name, PARAMS)
+        row = next(line for line in readme.splitlines() if line.startswith(f"| `{name}` |"))
+        listed = set(re.findall(r"`([a-z_.*0-9]+)`", row.split("|")[-2]))
+        assert listed == {r.setting for r in ready.rows if r.departs}, (name, listed)
 
 
 def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
@@ -122,6 +212,9 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     assert any(k.endswith("_euler") for k in metrics["posenet_bn"]), sorted(metrics["posenet_bn"])
     assert metrics["posenet_bn"]["seeds"] == 3
     # the thesis's claims are judged (or say why not) in its own setting, ultrasound; Sattler's are outside it
+    section = report[report.index("## Protocol"):report.index("## Learning audit")]
+    assert "protocol `seed000` (`protocols/seed000.yaml`)" in section
+    assert "| `models.posenet_bn_large.image_size` | 512 | §3.5 (l. 336) | 32 | 80 px" in section
     claims = report[report.index("## Claims"):report.index("## Published")]
     own, outside = claims.split("**Outside the thesis's setting**")
     assert "posenet_bn better than posenet" in own and "retrieve no worse than posenet_bn" in outside

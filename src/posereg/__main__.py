@@ -1,7 +1,7 @@
 """Command line.
 
 ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``: poses of new images.
-``python -m posereg protocol seed000 [--paper] [-S key=value ...]``: a seed's protocol as a DVC experiment.
+``python -m posereg protocol seed000 [--paper] [--dry-run] [-S key=value ...]``: a thesis protocol as a DVC experiment.
 """
 
 from __future__ import annotations
@@ -28,13 +28,13 @@ def _protocol(args: argparse.Namespace) -> None:
     import subprocess
     from pathlib import Path
 
-    from posereg.protocols import check, experiment_command, load_protocol, overrides
+    from posereg.protocols import experiment_command, plan, settings_table
 
     root = Path(args.params).resolve().parent
-    protocol = load_protocol(root, args.name)
-    sets = overrides(protocol, args.paper, args.set)
-    check(Path(args.params), sets)
-    cmd = experiment_command(args.name + ("-paper" if args.paper else ""), sets)
+    ready = plan(root, args.name, Path(args.params), args.paper, args.set)
+    print(f"{args.name}{' --paper' if args.paper else ''}: {ready.protocol['thesis']}, {ready.protocol['path']}\n")
+    print(settings_table(ready.protocol, ready.rows) + "\n")
+    cmd = experiment_command(args.name + ("-paper" if args.paper else ""), ready.sets)
     print(" ".join(shlex.quote(c) for c in cmd), flush=True)
     if not args.dry_run:
         sys.exit(subprocess.run(cmd, cwd=root).returncode)
@@ -47,12 +47,13 @@ def main(argv: list[str] | None = None) -> None:
     predict.add_argument("--model", required=True, help="a models/<variant>/seed<seed>/model.pt")
     predict.add_argument("--out", help="write a CSV here instead of printing it")
     predict.add_argument("images", nargs="+")
-    protocol = sub.add_parser("protocol", help="run a seed's protocol (protocols/<name>.yaml) as a DVC experiment")
-    protocol.add_argument("name", help="seed000, seed001 or seed002")
-    protocol.add_argument("--paper", action="store_true", help="add the seed's own scale (a GPU's work)")
+    protocol = sub.add_parser("protocol", help="run a thesis protocol (protocols/<name>.yaml) as a DVC experiment")
+    protocol.add_argument("name", help="seed000, seed001, seed002 or seed002_norb (protocols/<name>.yaml)")
+    protocol.add_argument("--paper", action="store_true", help="the thesis's own scale (a GPU's work)")
     protocol.add_argument("-S", "--set", action="append", default=[], help="a further override, as dvc exp run -S")
     protocol.add_argument("--params", default="params.yaml")
-    protocol.add_argument("--dry-run", action="store_true", help="check and print the dvc exp run command only")
+    protocol.add_argument("--dry-run", action="store_true",
+                          help="check, print the settings table and the dvc exp run command, run nothing")
     args = ap.parse_args(argv)
     run_stage(lambda: (_protocol if args.command == "protocol" else _predict)(args))
 

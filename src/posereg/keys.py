@@ -39,7 +39,7 @@ SECTIONS: dict[str, frozenset] = {
     "retrieve": frozenset({"descriptor", "k", "weighting", "vocabulary_size", "dense_step", "max_features", "seed"}),
     "evaluate": frozenset({"thresholds", "relative", "angle_error"}),
     "report": frozenset({"baselines", "chance_factor", "chance_min_rotation_deg", "chance_min_position", "claims",
-                         "claim_margin", "alpha", "visualize", "visualize_steps"}),
+                         "claim_margin", "alpha", "visualize", "visualize_steps", "protocol"}),
 }
 USER_KEYED = frozenset({"models", "combine", "capture.options", "evaluate.thresholds"})
 

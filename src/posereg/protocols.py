@@ -1,26 +1,62 @@
-"""Seed protocols: each seed's experiment as one named set of params overrides, ``protocols/<name>.yaml``.
+"""Thesis protocols: each thesis's experiment as one file, ``protocols/<name>.yaml``, that a reviewer can audit.
 
-A protocol file holds ``seed`` (the seed's file), ``summary``, ``tables`` (the seed tables of
-``published.yaml`` its report's Published section fills with our numbers), ``set`` (Hydra overrides
-as ``dvc exp run -S`` takes them, ``~key`` deleting a key, sized for a CPU), ``paper`` (the further
-overrides of the seed's own scale, for a GPU) and ``departures`` (where it differs from the seed and
-why). :func:`experiment_command` is the ``dvc exp run`` that runs it; :func:`check` applies the
-overrides to a copy of params.yaml and runs the params checks every stage would, so a protocol
-that cannot run is refused before anything starts.
+A protocol file holds
+
+- ``thesis``: the thesis's text in ``shared/seeds/``; ``summary``; ``tables``: the thesis tables of
+  ``published.yaml`` whose rows the report's Published section fills with our numbers;
+- ``set``: the overrides of the CPU-scale run (Hydra's grammar, as ``dvc exp run -S`` takes them);
+- ``thesis_settings``: every setting the thesis states for the experiment, ``key: {value, cite}``. A key
+  is a params.yaml path (``capture.ultrasound.frames``), ``train.<key>`` (every variant's resolved
+  training setting), ``models.<variant>.<key>`` (one variant's, training or architecture, defaults
+  included) or ``models.*.<key>`` (every variant that has the key); ``value: null`` where the thesis
+  does not say (the table shows what this run does);
+- ``departures``: ``key: why`` for every thesis setting this run does not take; ``key: {why, keep:
+  true}`` where the thesis's own scale (``--paper``) cannot take it either, ``key: {why, paper: value}``
+  where the thesis's value is no setting's (a rule in words) and ``--paper`` takes ``value``;
+- ``fixed``: what the code does where the thesis says otherwise or nothing, and no setting changes it
+  (``{what, thesis, cite, ours, why}``).
+
+Nothing here is prose about the overrides: :func:`settings_rows` computes this run's value of every
+thesis setting from the params the overrides make, :func:`audit` refuses a departure without a reason,
+a reason for a setting that does not depart, a key no run can express and an override that a
+variant's own key shadows, and :func:`paper_overrides` derives the thesis's scale from
+``thesis_settings`` (frames stored at the largest input any variant then takes).
 """
 
 from __future__ import annotations
 
+import math
+import re
 import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 from posereg.errors import PoseregError
+from posereg.keys import TRAIN
 from posereg.params import Section, load_params
 
-FIELDS = {"seed", "summary", "tables", "set", "paper", "departures"}
+FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
+FIXED_FIELDS = {"what", "thesis", "cite", "ours", "why"}
+EVERY_VARIANT = "*"
+OVERRIDE = re.compile(r"^(?P<op>\+{0,2}|~)(?P<key>[A-Za-z0-9_.*]+)(?:=(?P<value>.*))?$")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One thesis setting: the thesis's value and citation, this run's value, and why they differ."""
+
+    setting: str
+    thesis: object
+    cite: str
+    run: object  # a dict {variant: value} where the run's variants differ
+    why: str | None
+
+    @property
+    def departs(self) -> bool:
+        return self.thesis is not None and not same(self.thesis, self.run)  # None: the thesis does not say
 
 
 def available(root: Path) -> list[str]:
@@ -36,23 +72,210 @@ def load_protocol(root: Path, name: str) -> dict:
     if not isinstance(data, dict) or set(data) != FIELDS:
         got = sorted(data) if isinstance(data, dict) else data
         raise PoseregError(f"{path}: expected the fields {sorted(FIELDS)}, got {got}")
-    for key in ("set", "paper", "tables"):
+    for key in ("set", "tables"):
         if not isinstance(data[key], list) or not all(isinstance(v, str) for v in data[key]):
             raise PoseregError(f"{path}: {key}: expected a list of strings, got {data[key]!r}")
+    for key, entry in _mapping(data, "thesis_settings", path).items():
+        if not isinstance(entry, dict) or set(entry) != {"value", "cite"} or not str(entry["cite"]).strip():
+            raise PoseregError(f"{path}: thesis_settings.{key}: expected {{value, cite}} with a citation, got {entry!r}")
+    for key, entry in _mapping(data, "departures", path).items():
+        if isinstance(entry, str):
+            entry = data["departures"][key] = {"why": entry}
+        if (not isinstance(entry, dict) or not set(entry) <= {"why", "keep", "paper"} or {"keep", "paper"} <= set(entry)
+                or not str(entry.get("why") or "").strip()):
+            raise PoseregError(f"{path}: departures.{key}: expected a reason: a string, or {{why}} with keep: true "
+                               f"or paper: <value>, got {entry!r}")
+        if key not in data["thesis_settings"]:
+            raise PoseregError(f"{path}: departures.{key}: not a thesis setting of this protocol "
+                               f"(thesis_settings has {sorted(data['thesis_settings'])})")
+    if not isinstance(data["fixed"], list):
+        raise PoseregError(f"{path}: fixed: expected a list of {sorted(FIXED_FIELDS)}, got {data['fixed']!r}")
+    for i, entry in enumerate(data["fixed"]):
+        if not isinstance(entry, dict) or set(entry) != FIXED_FIELDS:
+            raise PoseregError(f"{path}: fixed[{i}]: expected the fields {sorted(FIXED_FIELDS)}, got {entry!r}")
+    data["path"] = path
     return data
 
 
-def overrides(protocol: dict, paper: bool = False, extra: list[str] | None = None) -> list[str]:
-    """The -S overrides in order: the protocol's, then its paper scale if asked, then the user's own."""
-    return [*protocol["set"], *(protocol["paper"] if paper else []), *(extra or [])]
+def _mapping(data: dict, key: str, path: Path) -> dict:
+    if not isinstance(data[key], dict):
+        raise PoseregError(f"{path}: {key}: expected a mapping, got {data[key]!r}")
+    return data[key]
 
 
-def check(params_path: Path, sets: list[str]) -> dict:
-    """The params that ``sets`` make of ``params_path`` (on a copy), through the checks every stage runs."""
+def same(a, b) -> bool:
+    """The thesis's value ``a`` and this run's ``b`` (a {variant: value} dict where the variants differ)."""
+    if isinstance(b, dict) and not isinstance(a, dict):
+        return all(same(a, v) for v in b.values())
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0)
+    return a == b
+
+
+def _collapse(values: dict):
+    """One value where every variant has it, else the dict."""
+    distinct = [v for i, v in enumerate(values.values()) if not any(same(v, w) for w in list(values.values())[:i])]
+    return distinct[0] if len(distinct) == 1 else dict(values)
+
+
+def _variant_value(settings: dict, field: str):
+    if field in settings["train"]:
+        return True, settings["train"][field]
+    if field in settings["options"]:
+        return True, settings["options"][field]
+    return False, None
+
+
+def _covered(key: str, variants: dict[str, dict], own: set[str]) -> dict[str, dict]:
+    """The variants a ``train.<key>`` or ``models.*.<key>`` setting speaks for: all but those with their own row."""
+    field = key.split(".")[-1]
+    return {n: s for n, s in variants.items() if f"models.{n}.{field}" not in own}
+
+
+def run_value(key: str, params: dict, variants: dict[str, dict], own: set[str] = frozenset()):
+    """This run's value of the thesis setting ``key``; ``variants`` are the resolved settings
+    (:func:`resolved_variants`), ``own`` the settings with a row of their own (``models.<v>.<key>``,
+    which ``train.<key>`` and ``models.*.<key>`` then leave out). A key that names nothing of the run
+    is refused."""
+    head, _, rest = key.partition(".")
+    if head == "train" and rest in TRAIN:
+        return _collapse({name: s["train"][rest] for name, s in _covered(key, variants, own).items()})
+    if head == "models":
+        name, _, field = rest.partition(".")
+        if name == EVERY_VARIANT:
+            found = {n: value for n, s in _covered(key, variants, own).items()
+                     for ok, value in [_variant_value(s, field)] if ok}
+            if found:
+                return _collapse(found)
+            raise PoseregError(f"{key}: no variant of this run has a setting {field!r}")
+        if name not in variants:
+            raise PoseregError(f"{key}: {name!r} is not a variant of this run (expected one of {sorted(variants)})")
+        ok, value = _variant_value(variants[name], field)
+        if not ok:
+            raise PoseregError(f"{key}: not a setting of {name} ({variants[name]['arch']}); expected one of "
+                               f"{sorted({*variants[name]['train'], *variants[name]['options']})}")
+        return value
+    node = params
+    for i, part in enumerate(key.split(".")):
+        if not isinstance(node, dict) or part not in node:
+            raise PoseregError(f"{key}: no such setting in params.yaml (expected a params key, train.<key>, "
+                               "models.<variant>.<key> or models.*.<key>)")
+        node = node[part]
+    return node
+
+
+def resolved_variants(params: dict) -> dict[str, dict]:
+    """Every variant's settings as the variants stage writes them, the architecture's defaults filled in."""
+    from posereg.models import architecture_settings
+    from posereg.training import resolve_variant, variant_settings
+
+    out = {}
+    for name in Section.of(params, "models").data:
+        arch, options, cfg = resolve_variant(params, name)
+        out[name] = variant_settings(arch, architecture_settings(arch, options), cfg)
+    return out
+
+
+def settings_rows(protocol: dict, params: dict, variants: dict[str, dict]) -> list[Row]:
+    """Every thesis setting beside this run's value and the protocol's reason where they differ."""
+    rows, own = [], set(protocol["thesis_settings"])
+    for key, entry in protocol["thesis_settings"].items():
+        try:
+            run = run_value(key, params, variants, own)
+        except PoseregError as exc:
+            raise PoseregError(f"{protocol['path']}: thesis_settings.{exc}") from None
+        reason = protocol["departures"].get(key)
+        rows.append(Row(key, entry["value"], str(entry["cite"]), run, reason["why"] if reason else None))
+    return rows
+
+
+def hydra_value(value) -> str:
+    """``value`` in Hydra's override grammar."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(hydra_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{hydra_value(v)}" for k, v in value.items()) + "}"
+    text = str(value)
+    return text if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*", text) else "'" + text.replace("'", "\\'") + "'"
+
+
+def setting_overrides(key: str, value, params: dict, variants: dict[str, dict], own: set[str]) -> list[str]:
+    """The overrides that give the thesis setting ``key`` the value ``value`` in this run."""
+    head, _, rest = key.partition(".")
+    v = hydra_value(value)
+    covered = _covered(key, variants, own)
+    if head == "train" and rest in TRAIN:
+        shadowing = [n for n in covered if rest in params["models"][n]]
+        return [f"train.{rest}={v}", *[f"models.{n}.{rest}={v}" for n in shadowing]]
+    if head == "models":
+        name, _, field = rest.partition(".")
+        names = [n for n, s in covered.items() if _variant_value(s, field)[0]] if name == EVERY_VARIANT else [name]
+        return [f"++models.{n}.{field}={v}" for n in names]
+    return [f"{key}={v}"]
+
+
+def paper_overrides(protocol: dict, params: dict, variants: dict[str, dict]) -> list[str]:
+    """The thesis's own scale: every thesis setting at the thesis's value but those the departures keep."""
+    out = []
+    for row in settings_rows(protocol, params, variants):
+        departure = protocol["departures"].get(row.setting, {})
+        if row.departs and not departure.get("keep"):
+            out += setting_overrides(row.setting, departure.get("paper", row.thesis), params, variants,
+                                     set(protocol["thesis_settings"]))
+    return out
+
+
+def largest_input(variants: dict[str, dict]) -> int:
+    """The largest image side any variant decodes (its input plus its random-crop margin)."""
+    return max(s["train"]["image_size"] + s["train"]["random_crop"] for s in variants.values())
+
+
+def shadowed(sets: list[str], params: dict) -> str | None:
+    """The first ``train.<key>`` (or top-level ``loss``) override that a variant's own key hides from it."""
+    targeted = {m["key"] for s in sets if (m := OVERRIDE.match(s))}
+    for s in sets:
+        m = OVERRIDE.match(s)
+        if not m or m["op"] == "~" or m["value"] is None:
+            continue
+        key = m["key"]
+        field = "loss" if key == "loss" else key[len("train."):] if key.startswith("train.") else None
+        if field is None:
+            continue
+        for name, entry in params["models"].items():
+            if isinstance(entry, dict) and field in entry and not {f"models.{name}", f"models.{name}.{field}"} & targeted:
+                return (f"{s} does not reach models.{name}, whose own {field}: {entry[field]!r} wins; set "
+                        f"models.{name}.{field} as well (the thesis's value, or its own with a departure)")
+    return None
+
+
+def audit(protocol: dict, rows: list[Row]) -> None:
+    """Refuse a departing setting without a reason and a reason for a setting that does not depart."""
+    where = protocol["path"]
+    for row in rows:
+        if row.departs and row.why is None:
+            raise PoseregError(f"{where}: thesis_settings.{row.setting}: this run's {show(row.run)} is not the "
+                               f"thesis's {show(row.thesis)} ({row.cite}) and departures gives no reason")
+        if not row.departs and row.why is not None:
+            raise PoseregError(f"{where}: departures.{row.setting}: this run takes the thesis's "
+                               f"{show(row.thesis)}; drop the reason")
+
+
+def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
+    """The params that ``sets`` make of ``params_path`` (on a copy), through the checks every stage runs,
+    and the variants resolved from them."""
     from dvc.utils.hydra import apply_overrides
 
     from posereg.evaluation import read_combinations
-    from posereg.training import resolve_variant
 
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "params.yaml"
@@ -65,16 +288,111 @@ def check(params_path: Path, sets: list[str]) -> dict:
                                "has, or +key=value to add one a variant may set)") from None
         try:
             params = load_params(copy)
-            models = Section.of(params, "models").data
-            for name in models:
-                resolve_variant(params, name)
+            variants = resolved_variants(params)
             read_combinations(params)
             for i, entry in enumerate(Section.of(params, "report").get("visualize")):
-                Section(entry, f"report.visualize[{i}]").choice("variant", list(models))
+                Section(entry, f"report.visualize[{i}]").choice("variant", list(variants))
         except PoseregError as exc:
             raise PoseregError(str(exc).replace(str(copy), f"{params_path} with the protocol")) from None
-    return params
+    return params, variants
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A protocol made ready to run: its overrides, the params they make and the settings table."""
+
+    protocol: dict
+    sets: list[str]
+    params: dict
+    rows: list[Row]
+
+
+def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: list[str] | None = None) -> Plan:
+    """Check protocol ``name`` against ``params_path`` and return what it runs; refuses, in one line, an
+    override that does not apply or that a variant shadows, and a departure the file does not give a
+    reason for (the user's own ``-S`` overrides may depart: the table says so)."""
+    protocol = load_protocol(root, name)
+    sets = [f"report.protocol={name}", *protocol["set"]]
+    params, variants = apply(params_path, sets)
+    _refuse_shadowed(name, sets, params)
+    audit(protocol, settings_rows(protocol, params, variants))
+    if paper:
+        sets = sets + paper_overrides(protocol, params, variants)
+        params, variants = _applied(params_path, sets, f"protocol {name} --paper")
+        size = largest_input(variants)
+        if size > params["image"]["size"]:
+            sets.append(f"image.size={size}")
+            params, variants = _applied(params_path, sets, f"protocol {name} --paper")
+    sets += extra or []
+    params, variants = _applied(params_path, sets, f"protocol {name}")
+    _refuse_shadowed(name, sets, params)
+    return Plan(protocol, sets, params, settings_rows(protocol, params, variants))
+
+
+def _refuse_shadowed(name: str, sets: list[str], params: dict) -> None:
+    problem = shadowed(sets, params)
+    if problem:
+        raise PoseregError(f"protocol {name}: {problem}")
+
+
+def _applied(params_path: Path, sets: list[str], what: str) -> tuple[dict, dict]:
+    try:
+        return apply(params_path, sets)
+    except PoseregError as exc:
+        raise PoseregError(f"{what}: {exc}") from None
+
+
+def show(value) -> str:
+    if isinstance(value, dict):
+        counts: dict[str, list[str]] = {}
+        for name, v in value.items():
+            counts.setdefault(show(v), []).append(name)
+        common = max(counts, key=lambda k: len(counts[k]))
+        rest = [f"{', '.join(names)}: {v}" for v, names in counts.items() if v != common]
+        return f"{common} ({'; '.join(rest)})"
+    if value is None:
+        return "null"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(show(v) for v in value) + "]"
+    return str(value)
+
+
+def settings_table(protocol: dict, rows: list[Row]) -> str:
+    """The settings table (markdown): every thesis setting, its citation, this run's value and the reason."""
+    from posereg.report import markdown_table
+
+    body = [[f"`{r.setting}`", "not stated" if r.thesis is None else show(r.thesis), r.cite, show(r.run),
+             ("" if not r.departs else r.why or "not in the protocol: an override of this run")] for r in rows]
+    table = markdown_table(["setting", "the thesis", "cite", "this run", "why this run departs"], body)
+    fixed = [[f["what"], f["thesis"], f["cite"], f["ours"], f["why"]] for f in protocol["fixed"]]
+    if fixed:
+        table += "\n\nWhat no setting changes:\n\n" + markdown_table(
+            ["what", "the thesis", "cite", "posereg", "why"], fixed)
+    return table
 
 
 def experiment_command(name: str, sets: list[str]) -> list[str]:
     return ["dvc", "exp", "run", "-n", name, *[arg for s in sets for arg in ("-S", s)]]
+
+
+def report_section(root: Path, name: str, params: dict, variants_dir: Path) -> list[str]:
+    """The report's Protocol section: the protocol this run is and its settings table, computed from the
+    params the run used and the variants stage's resolved settings (data/variants/<variant>.json)."""
+    from posereg import io
+    from posereg.models import architecture_settings
+
+    protocol = load_protocol(root, name)
+    variants = {}
+    for variant in Section.of(params, "models").data:
+        entry = io.read_json(Path(variants_dir) / f"{variant}.json")
+        variants[variant] = {**entry, "options": architecture_settings(entry["arch"], entry["options"])}
+    rows = settings_rows(protocol, params, variants)
+    departing = sum(r.departs for r in rows)
+    return ["## Protocol", "",
+            f"This run is the protocol `{name}` (`protocols/{name}.yaml`) of the thesis `{protocol['thesis']}`: "
+            f"{protocol['summary']}", "",
+            f"Every setting the thesis states, with its citation (section or table, and the line of the thesis's text), "
+            f"beside this run's value, computed from the params it ran with: {departing} of {len(rows)} depart, each "
+            "with the protocol's reason.", "", settings_table(protocol, rows), ""]

@@ -701,8 +701,10 @@ def _html_table(lines: list[str]) -> str:
 
 
 def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict, methods: list[Method],
-                 figures: list[tuple[str, str]], skipped: dict[str, str] | None = None) -> str:
-    """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`)."""
+                 figures: list[tuple[str, str]], skipped: dict[str, str] | None = None,
+                 protocol: list[str] | None = None) -> str:
+    """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`),
+    ``protocol`` is the Protocol section of a thesis protocol's run (protocols.report_section)."""
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
     evaluate = Section.of(params, "evaluate")
@@ -713,7 +715,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     ctx = claim_context(params, methods, capture, status, rule)
     claims, verdicts = claims_table(params, methods, capture, ctx)
     summary = summary_section(methods, units, rule, status, verdicts, skipped)
-    lines = ["# posereg report", "", "## Summary", "", *summary, "",
+    lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol or []),
              "## Learning audit", "",
              "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
              f"loss (where a validation slice is carved), and the median errors over the chance baseline's "

@@ -15,6 +15,7 @@ Class attributes tell the training loop what a model needs: ``predicts_depth`` (
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable
 
 import torch.nn as nn
@@ -25,22 +26,36 @@ _REGISTRY: dict[str, Callable[..., nn.Module]] = {}
 # (architecture options, square input side in px) -> why the architecture cannot take it, or None
 InputRule = Callable[[dict, int], "str | None"]
 _INPUT_RULES: dict[str, InputRule] = {}
+_CONFIGS: dict[str, type] = {}
 
 
-def register_model(fn: Callable[..., nn.Module] | None = None, *, input_rule: InputRule | None = None):
+def register_model(fn: Callable[..., nn.Module] | None = None, *, input_rule: InputRule | None = None,
+                   config: type | None = None):
     """Decorator: make ``fn`` buildable by its ``__name__`` through :func:`create_model`.
 
     ``input_rule`` says which input sizes the architecture can take (its strides and kernels), so that
-    a bad ``image_size`` is refused before training instead of deep inside a forward pass.
+    a bad ``image_size`` is refused before training instead of deep inside a forward pass. ``config`` is
+    the dataclass of its keywords, whose defaults :func:`architecture_settings` reports.
     """
 
     def add(f: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
         _REGISTRY[f.__name__] = f
         if input_rule is not None:
             _INPUT_RULES[f.__name__] = input_rule
+        if config is not None:
+            _CONFIGS[f.__name__] = config
         return f
 
     return add(fn) if fn is not None else add
+
+
+def architecture_settings(name: str, options: dict) -> dict:
+    """Every keyword architecture ``name`` is built with: its config's defaults, then ``options``; not
+    ``in_channels``, which the frames decide."""
+    _import_families()
+    config = _CONFIGS.get(name)
+    defaults = {f.name: f.default for f in dataclasses.fields(config) if f.name != "in_channels"} if config else {}
+    return {**defaults, **options}
 
 
 def input_size_problem(name: str, options: dict, size: int) -> str | None:

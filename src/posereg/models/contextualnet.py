@@ -78,7 +78,7 @@ class ContextualNet(nn.Module):
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)
 
 
-@register_model(input_rule=googlenet_input_problem)
+@register_model(input_rule=googlenet_input_problem, config=ContextualNetConfig)
 def contextualnet(**cfg) -> ContextualNet:
     """ContextualNet; keys of :class:`ContextualNetConfig`."""
     return ContextualNet(ContextualNetConfig(**cfg))

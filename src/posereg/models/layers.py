@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
+from posereg.params import Section
+
 
 def frames(windows: torch.Tensor) -> torch.Tensor:
     """(B, T, C, H, W) windows -> (B*T, C, H, W) frames, channels-last: a 5-D tensor cannot be, and in
@@ -62,3 +64,13 @@ class LocalResponseNorm(nn.Module):
 
     def extra_repr(self) -> str:
         return f"{self.size}, alpha={self.alpha}, beta={self.beta}, k={self.k}"
+
+
+def output_scales(section: Section, key: str = "output_scale") -> tuple[float, ...]:
+    """A capsule head's output multipliers: a number > 0 or a list of 7, as 7 floats."""
+    value = section.get(key)
+    scales = value if isinstance(value, (list, tuple)) else [value] * 7
+    bad = lambda v: isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0  # noqa: E731
+    if len(scales) != 7 or any(map(bad, scales)):
+        raise section.fail(key, value, "a number > 0 or a list of 7 numbers > 0")
+    return tuple(float(v) for v in scales)

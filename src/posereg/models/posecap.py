@@ -46,6 +46,7 @@ import torch.nn.functional as F
 
 from posereg.errors import PoseregError
 from posereg.models import register_model
+from posereg.models.layers import output_scales
 from posereg.models.posenet import init_weights
 from posereg.params import Section
 
@@ -122,12 +123,7 @@ class PoseCapConfig(CapsuleNetConfig):
         super().__post_init__()
         s = Section(vars(self), self.arch)
         s.integer("capsule_dim", min=1)
-        value = self.output_scale
-        scales = value if isinstance(value, (list, tuple)) else [value] * 7
-        bad = lambda v: isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0  # noqa: E731
-        if len(scales) != 7 or any(map(bad, scales)):
-            raise s.fail("output_scale", value, "a number > 0 or a list of 7 numbers > 0")
-        self.output_scale = tuple(float(v) for v in scales)
+        self.output_scale = output_scales(s)
 
 
 @dataclass
@@ -239,13 +235,13 @@ def capsule_input_problem(options: dict, size: int) -> str | None:
         "set both to the same value")
 
 
-@register_model(input_rule=capsule_input_problem)
+@register_model(input_rule=capsule_input_problem, config=PoseCapConfig)
 def posecap(**cfg) -> PoseCap:
     """PoseCap (seed 002 Table 3.1); keys of :class:`PoseCapConfig`."""
     return PoseCap(PoseCapConfig(**cfg))
 
 
-@register_model(input_rule=capsule_input_problem)
+@register_model(input_rule=capsule_input_problem, config=PoseCapSplitConfig)
 def posecap_split(**cfg) -> PoseCapSplit:
     """Caps-Pos-Net beside Caps-Ori-Net (seed 002 Table 4.5); keys of :class:`PoseCapSplitConfig`."""
     return PoseCapSplit(PoseCapSplitConfig(**cfg))

@@ -309,7 +309,7 @@ def googlenet_input_problem(options: dict, size: int) -> str | None:
     return None if size >= MIN_INPUT else f"at least {MIN_INPUT} px (GoogLeNet halves its input five times)"
 
 
-@register_model(input_rule=googlenet_input_problem)
+@register_model(input_rule=googlenet_input_problem, config=PoseNetConfig)
 def posenet(**cfg) -> PoseNet:
     """PoseNet on GoogLeNet; keys of :class:`PoseNetConfig` (e.g. ``norm: batch`` for seed 000's variant)."""
     return PoseNet(PoseNetConfig(**cfg))

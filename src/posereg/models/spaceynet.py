@@ -272,13 +272,13 @@ def spaceynet_input_problem(options: dict, size: int) -> str | None:
         f"a multiple of {DOWNSAMPLING} px (four 2x2 poolings and their up-sampling)")
 
 
-@register_model(input_rule=spaceynet_input_problem)
+@register_model(input_rule=spaceynet_input_problem, config=SpaceYNetConfig)
 def spaceynet_v1(**cfg) -> SpaceYNet:
     """SpaceYNet v.1 (seed 001 Fig 4.6); keys of :class:`SpaceYNetConfig`."""
     return SpaceYNet(SpaceYNetConfig(**cfg))
 
 
-@register_model(input_rule=spaceynet_input_problem)
+@register_model(input_rule=spaceynet_input_problem, config=SpaceYNetV2Config)
 def spaceynet_v2(**cfg) -> SpaceYNet:
     """SpaceYNet v.2 (seed 001 Fig 4.7), v.1 with two LSTM layers; keys of :class:`SpaceYNetV2Config`."""
     return SpaceYNet(SpaceYNetV2Config(**cfg))
