@@ -6,7 +6,7 @@ thesis: 001_e209dc5d0f27c904.txt
 summary: >-
   A robot's route through the rendered room, labelled by SfM (pycolmap in place of VisualSfM), positions
   z-scored (§4.2.2, Eq 4.1); PoseNet, ContextualNet and SpaceYNet v1 / v2 (pose + depth) trained with
-  Adam (AMSGrad) and Keras' time-based decay lr / (1 + k t), lr 0.00146, k = lr / 500 epochs (§5.1.1);
+  Adam (AMSGrad) at lr 0.00146 (Keras' time-based decay lr / (1 + k t), k = lr / 500 epochs, at --paper; §5.1.1);
   the report's per-axis and accumulated-error figures are the thesis's Figs 5.3 and 5.4. Table 5.1's
   four optimisers are one -S each: train.optimizer=sgd | amsgrad | adadelta | rmsprop.
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
@@ -17,7 +17,7 @@ set:
   - standardize.method=zscore
   - train.target=quaternion
   - train.optimizer=amsgrad
-  - train.lr_schedule=time
+  - train.lr_schedule=cosine                 # departures: train.lr_schedule (--paper: the thesis's time decay)
   - train.lr=0.00146
   - train.lr_decay=0.00000292
   - models.posenet.lr=0.0003                 # the LRN baseline keeps its own rate (departures: train.lr)
@@ -49,6 +49,7 @@ thesis_settings:
   train.lr: {value: 0.00146, cite: "§5.1.1 (l. 1673)"}
   train.lr_schedule: {value: time, cite: "§5.1.1 (l. 1675-1678) with Keras 2.0 (§4.1, l. 1291): lr / (1 + k t)"}
   train.lr_decay: {value: 0.00000292, cite: "§5.1.1 (l. 1675-1678): k = learning_rate / epochs = 0.00146 / 500"}
+  train.warmup_steps: {value: 0, cite: "§5.1.1 (l. 1675-1678): lr / (1 + k t) from the first step"}
   train.batch_size: {value: null, cite: "§4.3 (l. 1477): mini-batches, no size"}
   train.epochs: {value: 500, cite: "§5.1.1 (l. 1673)"}
   train.patience: {value: 30, cite: "§5.1.1 (l. 1673): stops if the validation cost does not fall for 30 epochs"}
@@ -74,6 +75,11 @@ departures:
     keep: true
   train.image_size: 64 px inputs for the CPU budget
   train.lr: the LRN PoseNet keeps its 3e-4 (at 1e-3 most of its ReLUs die in the first steps; README, Learning on the default run)
+  train.lr_schedule: >-
+    cosine to 0 over the CPU's epochs: at a near-constant rate (k t is 0.0006 at the end) the last
+    iterate lands where the noise puts it; ContextualNet reached 0.23x chance in position at 10 epochs and
+    0.56x at 20 (one training seed; 0.38x with plain Adam), 0.20x / 0.09x in rotation under cosine
+  train.warmup_steps: the default run's 30-step warm-up, with the cosine schedule
   train.epochs: for the CPU budget (the default run's epochs; SpaceYNet v2 20 of three-frame windows)
   train.patience: no early stopping at the CPU's epochs, which end before a plateau
   train.validation_fraction:

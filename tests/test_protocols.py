@@ -56,8 +56,12 @@ def test_the_protocols_set_what_their_theses_set():
     assert seed000["capture"]["source"] == "synthetic_ultrasound"
     seed001 = plan(ROOT, "seed001", PARAMS).params
     assert set(seed001["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
-    assert (seed001["train"]["lr_schedule"], seed001["train"]["lr"], seed001["train"]["optimizer"],
-            seed001["capture"]["trajectory"]) == ("time", 0.00146, "amsgrad", "robot")
+    assert (seed001["train"]["lr"], seed001["train"]["optimizer"], seed001["capture"]["trajectory"]) == (
+        0.00146, "amsgrad", "robot")
+    paper001 = plan(ROOT, "seed001", PARAMS, paper=True).params  # the thesis's own schedule and dropout at its scale
+    assert (paper001["train"]["lr_schedule"], paper001["train"]["lr_decay"], paper001["train"]["patience"]) == (
+        "time", 0.00000292, 30)
+    assert paper001["models"]["spaceynet_v2"]["partition_dropout"] == 0.3
     seed002 = plan(ROOT, "seed002", PARAMS, paper=True).params
     assert seed002["loss"] == "posenet"
     assert seed002["models"]["posecap"]["random_crop"] == 8
