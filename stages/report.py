@@ -10,7 +10,7 @@ from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_g
 from posereg.inference import load_checkpoint
 from posereg.metrics import headline_keys, read_angle_error, read_thresholds
 from posereg.params import Section, load_params, read_seeds, run_dir
-from posereg.protocols import report_section
+from posereg.protocols import report_part
 from posereg.report import (build_report, depth_examples, load_methods, method_axis_errors, not_applicable, to_html,
                             write_metrics_csv, write_metrics_json)
 from posereg.stage import atomic_dir, atomic_file, run_stage
@@ -86,7 +86,7 @@ def main() -> None:
         protocol = cfg.get("protocol")
         text = build_report(Path("."), params, capture, io.read_json(args.sfm),
                             split, methods, figures, not_applicable(Path(args.results), baselines),
-                            report_section(Path("."), protocol, params, Path(args.variants)) if protocol else None)
+                            report_part(Path("."), protocol, params, Path(args.variants)) if protocol else None)
         page = to_html(text, figs)
     with atomic_file(out / "report.md") as tmp:
         tmp.write_text(text)

@@ -216,6 +216,9 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     assert any(k.endswith("_euler") for k in metrics["posenet_bn"]), sorted(metrics["posenet_bn"])
     assert metrics["posenet_bn"]["seeds"] == 3
     # the thesis's claims are judged (or say why not) in its own setting, ultrasound; Sattler's are outside it
+    published = report[report.index("## Published"):report.index("## Head to head")]
+    shown = re.findall(r"\*\*Seed (\d+), ([^*]+)\*\*", published)
+    assert shown == [("000", t) for t in load_protocol(ROOT, "seed000")["tables"]], shown  # its own tables only
     section = report[report.index("## Protocol"):report.index("## Learning audit")]
     assert "protocol `seed000` (`protocols/seed000.yaml`)" in section
     assert "| `models.posenet_bn_large.image_size` | 512 | §3.5 (l. 336) | 32 | 80 px" in section

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -138,6 +140,10 @@ def test_published_tables_print_with_our_numbers_beside_matching_rows():
     assert "**Seed 000, Table 3.2**" in text and "**Seed 002, Table 4.5**" in text
     row = next(line for line in text.splitlines() if line.startswith("| Batch Norm | posenet_bn |"))
     assert row.rstrip(" |").endswith(f"{methods[0].metrics['rotation_error_deg_median']:.4g}")
+    # a protocol's run shows its own thesis's tables only
+    own = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [],
+                            [("002_51661b95ac548bb7.txt", "Table 4.5")])
+    assert re.findall(r"\*\*Seed (\d+), ([^*]+)\*\*", own) == [("002", "Table 4.5")]
 
 
 def write_run(folder, pos_err: np.ndarray, rot_err: np.ndarray) -> dict:

@@ -17,10 +17,10 @@ A protocol file holds
   (``{what, thesis, cite, ours, why}``).
 
 Nothing here is prose about the overrides: :func:`settings_rows` computes this run's value of every
-thesis setting from the params the overrides make, :func:`audit` refuses a departure without a reason,
-a reason for a setting that does not depart, a key no run can express and an override that a
-variant's own key shadows, and :func:`paper_overrides` derives the thesis's scale from
-``thesis_settings`` (frames stored at the largest input any variant then takes).
+thesis setting from the params the overrides make (refusing a key no run can express), :func:`audit`
+refuses a departure without a reason and a reason for a setting that does not depart, :func:`shadowed`
+finds an override that a variant's own key hides, and :func:`paper_overrides` derives the thesis's
+scale from ``thesis_settings`` (:func:`plan` then stores frames at the largest input any variant takes).
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def run_value(key: str, params: dict, variants: dict[str, dict], own: set[str] =
                                f"{sorted({*variants[name]['train'], *variants[name]['options']})}")
         return value
     node = params
-    for i, part in enumerate(key.split(".")):
+    for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             raise PoseregError(f"{key}: no such setting in params.yaml (expected a params key, train.<key>, "
                                "models.<variant>.<key> or models.*.<key>)")
@@ -377,13 +377,21 @@ def experiment_command(name: str, sets: list[str]) -> list[str]:
     return ["dvc", "exp", "run", "-n", name, *[arg for s in sets for arg in ("-S", s)]]
 
 
-def report_section(root: Path, name: str, params: dict, variants_dir: Path) -> list[str]:
+def report_part(root: Path, name: str, params: dict, variants_dir: Path) -> dict:
+    """What the report of protocol ``name``'s run shows (report.build_report's ``protocol``): ``section``, the
+    Protocol section, and ``tables``, the thesis tables of its Published section."""
+    protocol = load_protocol(root, name)
+    return {"section": report_section(protocol, params, variants_dir),
+            "tables": [(protocol["thesis"], table) for table in protocol["tables"]]}
+
+
+def report_section(protocol: dict, params: dict, variants_dir: Path) -> list[str]:
     """The report's Protocol section: the protocol this run is and its settings table, computed from the
     params the run used and the variants stage's resolved settings (data/variants/<variant>.json)."""
     from posereg import io
     from posereg.models import architecture_settings
 
-    protocol = load_protocol(root, name)
+    name = protocol["path"].stem
     variants = {}
     for variant in Section.of(params, "models").data:
         entry = io.read_json(Path(variants_dir) / f"{variant}.json")
@@ -395,4 +403,4 @@ def report_section(root: Path, name: str, params: dict, variants_dir: Path) -> l
             f"{protocol['summary']}", "",
             f"Every setting the thesis states, with its citation (section or table, and the line of the thesis's text), "
             f"beside this run's value, computed from the params it ran with: {departing} of {len(rows)} depart, each "
-            "with the protocol's reason.", "", settings_table(protocol, rows), ""]
+            "with its reason.", "", settings_table(protocol, rows), ""]

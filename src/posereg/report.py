@@ -523,8 +523,10 @@ def claims_table(params: dict, methods: list[Method], capture: dict, ctx: Contex
     return ("\n".join(parts) if parts else "No claims in `report.claims`."), verdict_counts(results)
 
 
-def published_section(methods: list[Method], capture: dict, within: list[str]) -> str:
-    """Each result table of the seeds (``published.yaml``) with this run's numbers beside its rows.
+def published_section(methods: list[Method], capture: dict, within: list[str],
+                      tables: list[tuple[str, str]] | None = None) -> str:
+    """Each result table of the seeds (``published.yaml``), or only ``tables`` ((thesis file, table) pairs:
+    a protocol's own), with this run's numbers beside its rows.
 
     A row whose ``variant`` is in this run gets our median errors and our % within figures (this run's
     thresholds, in this run's units, not the seed's); the seed's data and ours are named side by side.
@@ -535,6 +537,8 @@ def published_section(methods: list[Method], capture: dict, within: list[str]) -
              f"{seed_count_text(methods)}, sized for a CPU. Theirs: the real captures named under each table. The numbers "
              "are set side by side to compare orderings, not values.", ""]
     for table in load_published():
+        if tables is not None and (table["seed"], table["table"]) not in tables:
+            continue
         keys = ["position_error_median", "rotation_error_deg_median", *within]
         own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
         if any(c.startswith("MSE loss (azimuth") for c in table["columns"]):  # seed 002's small-NORB tables
@@ -702,9 +706,10 @@ def _html_table(lines: list[str]) -> str:
 
 def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict, methods: list[Method],
                  figures: list[tuple[str, str]], skipped: dict[str, str] | None = None,
-                 protocol: list[str] | None = None) -> str:
-    """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`),
-    ``protocol`` is the Protocol section of a thesis protocol's run (protocols.report_section)."""
+                 protocol: dict | None = None) -> str:
+    """The report's markdown; ``skipped`` names the baselines that do not apply (:func:`not_applicable`).
+    A thesis protocol's run passes ``protocol``: ``section``, its Protocol section (protocols.report_section),
+    and ``tables``, the (thesis file, table) pairs its Published section shows."""
     units = capture["units"]
     # the threshold columns in the order params.yaml lists them
     evaluate = Section.of(params, "evaluate")
@@ -715,7 +720,7 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
     ctx = claim_context(params, methods, capture, status, rule)
     claims, verdicts = claims_table(params, methods, capture, ctx)
     summary = summary_section(methods, units, rule, status, verdicts, skipped)
-    lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol or []),
+    lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
              "## Learning audit", "",
              "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
              f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
@@ -790,7 +795,8 @@ def build_report(root: Path, params: dict, capture: dict, sfm: dict, split: dict
               "at Bonferroni's alpha / m), else **inconclusive**; *detectable* is the smallest difference the run "
               "finds with 80 % power at alpha / m. "
               "Our data are simulated, not the theses' captures: a verdict says what holds here.", "", claims, "",
-              "## Published numbers beside ours", "", published_section(methods, capture, within),
+              "## Published numbers beside ours", "",
+              published_section(methods, capture, within, protocol["tables"] if protocol else None),
               "## Head to head", "", head_to_head_tables(methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
     lines += ["## Lineage", "", lineage(root, params, methods)]
