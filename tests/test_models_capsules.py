@@ -105,7 +105,8 @@ def test_posecap_scales_the_squashed_capsule():
 
 
 def test_emposecap_scales_its_move_from_the_start():
-    """output_scale multiplies what the regressor adds to its start (the training mean), as PoseCap's x 360 / x 90."""
+    """output_scale multiplies what the regressor's weights add to its bias (started at the training mean), as
+    PoseCap's x 360 / x 90."""
     from posereg.models.posenet import start_at
 
     x, start, scales = _images(size=24), torch.arange(7.0), torch.tensor([360.0, 90, 1, 1, 1, 1, 1])

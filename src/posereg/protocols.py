@@ -170,14 +170,17 @@ def run_value(key: str, params: dict, variants: dict[str, dict], own: set[str] =
 
 def resolved_variants(params: dict) -> dict[str, dict]:
     """Every variant's settings as the variants stage writes them, the architecture's defaults filled in."""
-    from posereg.models import architecture_settings
     from posereg.training import resolve_variant, variant_settings
 
-    out = {}
-    for name in Section.of(params, "models").data:
-        arch, options, cfg = resolve_variant(params, name)
-        out[name] = variant_settings(arch, architecture_settings(arch, options), cfg)
-    return out
+    return {name: with_defaults(variant_settings(*resolve_variant(params, name)))
+            for name in Section.of(params, "models").data}
+
+
+def with_defaults(settings: dict) -> dict:
+    """A variant's settings (training.variant_settings) with its architecture's defaults filled in."""
+    from posereg.models import architecture_settings
+
+    return {**settings, "options": architecture_settings(settings["arch"], settings["options"])}
 
 
 def settings_rows(protocol: dict, params: dict, variants: dict[str, dict]) -> list[Row]:
@@ -323,8 +326,9 @@ def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: l
         if size > params["image"]["size"]:
             sets.append(f"image.size={size}")
             params, variants = _applied(params_path, sets, f"protocol {name} --paper")
-    sets += extra or []
-    params, variants = _applied(params_path, sets, f"protocol {name}")
+    if extra:  # the user's own -S overrides
+        sets += extra
+        params, variants = _applied(params_path, sets, f"protocol {name}")
     _refuse_shadowed(name, sets, params)
     return Plan(protocol, sets, params, settings_rows(protocol, params, variants))
 
@@ -389,13 +393,9 @@ def report_section(protocol: dict, params: dict, variants_dir: Path) -> list[str
     """The report's Protocol section: the protocol this run is and its settings table, computed from the
     params the run used and the variants stage's resolved settings (data/variants/<variant>.json)."""
     from posereg import io
-    from posereg.models import architecture_settings
 
     name = protocol["path"].stem
-    variants = {}
-    for variant in Section.of(params, "models").data:
-        entry = io.read_json(Path(variants_dir) / f"{variant}.json")
-        variants[variant] = {**entry, "options": architecture_settings(entry["arch"], entry["options"])}
+    variants = {v: with_defaults(io.read_json(Path(variants_dir) / f"{v}.json")) for v in Section.of(params, "models").data}
     rows = settings_rows(protocol, params, variants)
     departing = sum(r.departs for r in rows)
     return ["## Protocol", "",

@@ -67,7 +67,7 @@ class EMPoseCapConfig:
     coordinate_addition: bool = True
     head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the seed)
     relative_cost: bool = True  # activation costs centred and scaled across parents (false: Eq A.5 as written)
-    output_scale: float | tuple[float, ...] = 1.0  # the regressor's output about its start, multiplied (PoseCap's x 360, x 90)
+    output_scale: float | tuple[float, ...] = 1.0  # W x of the regressor multiplied, not its bias (PoseCap's x 360, x 90)
 
     def __post_init__(self):
         s = Section(vars(self), "emposecap")
@@ -254,9 +254,9 @@ class EMPoseCap(nn.Module):
             pose, act = self.convcaps2(pose, act)  # (B, D*16, 9, 9), (B, D, 9, 9)
             capsule = self.pose_capsule(pose, act)  # (B, 16): the final capsule's pose matrix
             out = self.head(self.head_norm(capsule))  # (B, 7)
-            if self.output_scale is not None:  # the head's move from its start (the mean pose), scaled
-                start = torch.cat([self.head.position.bias, self.head.orientation.bias])
-                out = start + (out - start) * self.output_scale
+            if self.output_scale is not None:  # W x multiplied; the bias, started at the training mean, is not
+                bias = torch.cat([self.head.position.bias, self.head.orientation.bias])
+                out = bias + (out - bias) * self.output_scale
             return {"pose": out}
 
 
