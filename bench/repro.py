@@ -3,6 +3,8 @@
     python bench/repro.py                 # clones this checkout into a temp folder; uses this interpreter's dvc
     python bench/repro.py --make          # the same through `make repro` in the clone: its own install timed too
     python bench/repro.py --noop-only DIR # only the no-op timing, in a repository already reproduced
+    python bench/repro.py --make --json bench/results/repro.json   # also record the figures (README Performance)
+    python bench/repro.py --table bench/results/repro.json         # the README's Performance table from a record
 
 The machine's own speed is printed before and after the run (a fixed fp32 matmul's GFLOP/s), and
 the share of CPU time the host took for other machines during it (steal, from /proc/stat), so that
@@ -13,7 +15,10 @@ run: the ratio is what the pipeline adds to DVC's floor.
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -41,27 +46,66 @@ def cpu_times() -> list[int]:
     return [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:9]]
 
 
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (the architecture where there is none)."""
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return platform.machine()
+
+
 def steal_share(before: list[int], after: list[int]) -> float:
     """The share of this VM's CPU time taken by the host for others (steal) between two cpu_times()."""
     delta = [b - a for a, b in zip(before, after)]
     return delta[7] / max(sum(delta), 1)
 
 
-def noop(dest: Path, env: dict) -> None:
+def noop(dest: Path, env: dict) -> dict:
     median, fastest, out = timed(["dvc", "repro"], dest, env)
     floor, floor_fastest, _ = timed(["dvc", "version"], dest, env)
     print(f"no-op dvc repro: median {median:.2f} s, fastest {fastest:.2f} s; ran a stage: {'Running stage' in out}")
     print(f"dvc version (DVC's start-up): median {floor:.2f} s, fastest {floor_fastest:.2f} s; "
           f"no-op / start-up: {median / floor:.2f}x (target <= 1.5x)")
+    return {"noop_s": round(median, 2), "dvc_version_s": round(floor, 2)}
+
+
+def table(record: dict) -> str:
+    """The README's Performance table: every figure read from one record that --json wrote."""
+    train = sum(s for name, s in record["stages"].items() if name.startswith("train@"))
+    slowest = max(record["stages"].items(), key=lambda item: item[1])
+    rows = [
+        ("when, where", f"{record['date']}, commit {record['commit']}, {record['machine']}"),
+        ("machine speed (fp32 1024² matmul)", f"{record['matmul_gflops_before']:.0f} GFLOP/s before, "
+                                              f"{record['matmul_gflops_after']:.0f} after; steal {record['steal']:.1%}"),
+        ("fresh-clone `make repro`", f"{record['install_s'] + record['repro_s']:.0f} s (install {record['install_s']:.0f} s, "
+                                     f"`dvc repro` {record['repro_s']:.0f} s)"),
+        ("of which training", f"{train:.0f} s over {sum(n.startswith('train@') for n in record['stages'])} train stages; "
+                              f"slowest stage `{slowest[0]}` {slowest[1]:.0f} s"),
+        ("no-op `dvc repro`", f"{record['noop_s']:.2f} s against `dvc version`'s {record['dvc_version_s']:.2f} s "
+                              f"({record['noop_s'] / record['dvc_version_s']:.2f}×)"),
+    ]
+    return "\n".join(["| what | measured |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)])
 
 
 def main() -> None:
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-    if sys.argv[1:2] == ["--noop-only"]:
-        noop(Path(sys.argv[2]), env)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--make", action="store_true", help="make repro in the clone, its install timed too")
+    ap.add_argument("--noop-only", type=Path, metavar="DIR", help="only the no-op timing, in DIR")
+    ap.add_argument("--json", type=Path, help="write the figures here (with --make)")
+    ap.add_argument("--table", type=Path, metavar="RECORD", help="print the README table of a --json record")
+    args = ap.parse_args()
+    if args.table:
+        print(table(json.loads(args.table.read_text())))
         return
-    make = sys.argv[1:2] == ["--make"]
-    print(f"machine: fp32 matmul {matmul_gflops():.0f} GFLOP/s (before)", flush=True)
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    if args.noop_only:
+        noop(args.noop_only, env)
+        return
+    make = args.make
+    if args.json and not make:
+        sys.exit("--json records a make repro: add --make")
+    before = matmul_gflops()
+    print(f"machine: fp32 matmul {before:.0f} GFLOP/s (before)", flush=True)
     dest = Path(tempfile.mkdtemp()) / "fresh"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True)
     if make:  # the clone's own virtual environment, installed as a new user's would be
@@ -95,9 +139,19 @@ def main() -> None:
     print(f"full dvc repro from a fresh clone: {total:.1f} s")
     if make:
         print(f"make repro with the install: {install + total:.1f} s (target <= 720 s)")
-    print(f"machine: {steal:.1%} of CPU time stolen by the host during the run; fp32 matmul {matmul_gflops():.0f} "
-          "GFLOP/s (after)")
-    noop(dest, env)
+    after = matmul_gflops()
+    print(f"machine: {steal:.1%} of CPU time stolen by the host during the run; fp32 matmul {after:.0f} GFLOP/s (after)")
+    record = noop(dest, env)
+    if args.json:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=dest, capture_output=True, text=True).stdout
+        record |= {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": commit.strip(),
+                   "machine": f"{os.cpu_count()} cores, {cpu_model()}",
+                   "matmul_gflops_before": round(before, 1), "matmul_gflops_after": round(after, 1),
+                   "steal": round(steal, 4), "install_s": round(install, 1), "repro_s": round(total, 1),
+                   "stages": {name: round(seconds, 1) for name, seconds in stages}}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(record, indent=1) + "\n")
+        print(f"recorded: {args.json}")
 
 
 if __name__ == "__main__":
