@@ -1,12 +1,12 @@
-# Every hyper-parameter of the pipeline. Sized so that the whole default `dvc repro` runs in
-# 10 to 14 minutes on a 2-core CPU (594 s on 2026-12-16 with the PoseNet rows at 42 epochs, about 690 s with the install) and every variant learns (README "Learning on the default");
-# README "Paper-scale settings" lists the seed-scale overrides.
+# Every hyper-parameter of the pipeline (docs/params.md describes each key). Sized so that a fresh
+# `make repro` fits about 15 minutes on a 2-core CPU and every variant learns (docs/learning.md: why each
+# value); each thesis's own scale is its protocol's --paper (README "Thesis protocols").
 seeds: [0]         # training seeds: every variant is trained and scored once per seed (train@<variant>-<seed>);
-                   # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Several seeds")
+                   # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Claims and several seeds")
 loss: l2           # default loss of every variant that sets none: l2 | l1 | scaled_l2 | scaled_l1 | posenet | homoscedastic | reprojection
 
 capture:
-  source: synthetic_room   # synthetic_room | synthetic_ultrasound | synthetic_turntable | folder | video (README: Sources)
+  source: synthetic_room   # synthetic_room | synthetic_ultrasound | synthetic_turntable | folder | video (README "Sources")
   seed: 0
   # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
@@ -14,12 +14,12 @@ capture:
   width: 160
   height: 120
   fov_deg: 70.0
-  # synthetic_ultrasound (seed 000): B-mode in an 850x649 machine screen, tracker poses in cm
+  # synthetic_ultrasound (the ultrasound PoseNet thesis): B-mode in an 850x649 machine screen, tracker poses in cm
   preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | forearm_fan (rotation only) | phantom (CIRS-like)
   ultrasound:
-    frames: 300            # 210 training frames: at 150 (105) no variant learned rotation within the default epochs
+    frames: 300            # 210 training frames: with 105 no variant learned rotation within the default epochs
     noise_mm: 1.0          # tracker position noise
-  # synthetic_turntable (seed 002, small NORB): 9 elevations x 18 azimuths x lightings
+  # synthetic_turntable (the PoseCap thesis, small NORB): 9 elevations x 18 azimuths x lightings
   turntable:
     frames: null           # null = the full grid; a number picks views evenly
     width: 96
@@ -53,7 +53,7 @@ sfm:
   seed: 0
 
 standardize:
-  method: zscore           # zscore (seed 001: per axis, positions) | none (seed 000: raw positions in the data's units)
+  method: zscore           # zscore (the SpaceYNet thesis: per axis, positions) | none (the ultrasound PoseNet thesis: raw positions in the data's units)
   min_relative_spread: 0.05  # an axis spread less than this x the widest axis's (label error: an SfM robot's height) is centred, not scaled
   min_spread_over_noise: 2.0  # so is one spread less than this x the labels' own error per axis, where known (sfm.json label_error)
 
@@ -64,17 +64,17 @@ split:
   seed: 0
 
 train:
-  target: quaternion       # what is regressed: quaternion (signed towards the training mean) | euler_xyz_deg (seed 000 §2.1; element-wise losses only) | azimuth_elevation_deg (seed 002 small NORB)
+  target: quaternion       # what is regressed: quaternion (signed towards the training mean) | euler_xyz_deg (the ultrasound PoseNet thesis §2.1; element-wise losses only) | azimuth_elevation_deg (the PoseCap thesis small NORB)
   optimizer: adam          # adam | amsgrad | sgd | adadelta | rmsprop
   lr: 0.001
   weight_decay: 0.0
-  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run) | time (lr / (1 + lr_decay * step), Keras' decay; seed 001) | piecewise (lr_steps)
+  lr_schedule: cosine      # none | exponential (a = lr * lr_decay^(step / decay_steps)) | step (x lr_decay every step_epochs) | cosine (lr to 0 over the run) | time (lr / (1 + lr_decay * step), Keras' decay; the SpaceYNet thesis) | piecewise (lr_steps)
   lr_decay: 0.96
   decay_steps: 1000
   step_epochs: 10
-  lr_steps: []             # piecewise: [[epochs, lr], ...] in turn, the last lr after them (seed 002 Table A.2: [[250, 0.001], [100, 0.0001], [100, 0.00005]])
+  lr_steps: []             # piecewise: [[epochs, lr], ...] in turn, the last lr after them (the PoseCap thesis Table A.2: [[250, 0.001], [100, 0.0001], [100, 0.00005]])
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
-  epochs: 42               # PoseNet rows: at 28 the best position on capture.seed=1 was 1.63x retrieval's, at 42 1.20x (README)
+  epochs: 42               # the PoseNet rows (the other families set their own); fewer underfit (docs/learning.md)
   batch_size: 32
   image_size: 64           # network input, square
   random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop
@@ -83,7 +83,7 @@ train:
   depth_weight: 0.0        # weight of the depth loss (depth-predicting models)
   depth_max_mm: 10000.0    # depth scaled to [0, 1] by this
   beta: 1.0                # weight of the quaternion elements in the loss
-  scaled_range_floor: 0.05 # scaled_l2 / scaled_l1: each element's range at least this x the widest one's (no weight above 20x another; README)
+  scaled_range_floor: 0.05 # scaled_l2 / scaled_l1: each element's range at least this x the widest one's (no weight above 20x another)
   device: auto             # auto (CUDA when present) | cpu | cuda
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 0               # torch CPU threads; 0 = torch's default
@@ -91,11 +91,11 @@ train:
   resume_every_s: 60       # the resume state (.resume/<variant>.pt) is written after an epoch once this many seconds have passed; 0 = every epoch
 
 models:
-  # Seed 000 Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)
+  # The ultrasound PoseNet thesis Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)
   posenet:                 # baseline: LRN, L2 (the top-level loss)
     arch: posenet
     norm: lrn
-    lr: 0.0003             # no batch norm: at 1e-3 most ReLUs die in the first steps (README)
+    lr: 0.0003             # no batch norm: at 1e-3 most ReLUs die in the first steps (docs/learning.md)
   posenet_bn:              # batch norm after every conv, no LRN (§3.2)
     arch: posenet
     norm: batch
@@ -103,7 +103,7 @@ models:
     arch: posenet
     norm: batch
     loss: scaled_l2
-  posenet_bn_l1:           # the seed's best (§3.4)
+  posenet_bn_l1:           # the thesis's best (§3.4)
     arch: posenet
     norm: batch
     loss: l1
@@ -111,7 +111,7 @@ models:
     arch: posenet
     norm: batch
     loss: scaled_l1
-  posenet_bn_large:        # the larger input (seed: 512 vs 256, 2x the side; here 1.25x, 80 vs 64 px, for the CPU budget)
+  posenet_bn_large:        # the larger input (the thesis: 512 vs 256, 2x the side; here 80 vs 64 px, for the CPU budget)
     arch: posenet
     norm: batch
     image_size: 80
@@ -125,33 +125,33 @@ models:
     norm: batch
     dropout: 0.0
     aux_dropout: 0.0       # "No Dropout" means none in the two auxiliary heads either (they keep 0.7 otherwise)
-  # Seed 001
+  # The SpaceYNet thesis
   contextualnet:           # PoseNet features -> LSTM 512 -> LSTM 50, windows of consecutive frames (§2.2.5.2)
     arch: contextualnet
     norm: batch
     sequence_window: 3
-    epochs: 10             # three frames a sample; at 6 epochs its rotation stayed at 0.61x chance
+    epochs: 10             # three frames a sample; fewer leave its rotation unlearned
   spaceynet_v1:            # U-Net depth path + inception pose path, loss = Eq 4.3 + alpha Eq 4.2 (§4.3)
     arch: spaceynet_v1
-    base_width: 8          # the seed's widths are base_width 32
-    partition_dropout: 0.0 # the seed's 30% in every partition stops the unnormalised encoder learning (README)
+    base_width: 8          # the thesis's widths are base_width 32
+    partition_dropout: 0.0 # the thesis's 30% in every partition stops the unnormalised encoder learning (docs/learning.md)
     depth_weight: 1.0
-    epochs: 40             # about 3x cheaper a step than PoseNet; at 20 the cosine ends before x is learned (0.67x chance)
+    epochs: 40             # about 3x cheaper a step than PoseNet; at 20 the cosine ends before x is learned
   spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
     arch: spaceynet_v2
     base_width: 8
     lstm_hidden: [128, 50]
     partition_dropout: 0.0
     depth_weight: 1.0
-    epochs: 60             # at 40 still 0.35x chance in position, at 60 0.23x
-  # Seed 002
+    epochs: 60             # at 40 its position is not yet learned
+  # The PoseCap thesis
   posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
     arch: posecap
     conv_channels: 64      # Table 3.1: 256
     primary_types: 8       # Table 3.1: 32
     image_size: 48
     input_size: 48
-    epochs: 40             # fast (about 25 s); 20 epochs left 0.43x chance in position, 40 give 0.33x
+    epochs: 40             # fast a step; at 20 its position is not yet learned
   posecap_split:           # Caps-Pos-Net + Caps-Ori-Net, evaluated together (Table 4.5)
     arch: posecap_split
     conv_channels: 64
@@ -165,12 +165,12 @@ models:
     convcaps1_types: 8
     convcaps2_types: 8
     image_size: 24         # 4.6x fewer routed votes than 48 px; EM routing dominates its step
-    routing_iterations: 2  # the seed ran 3 and notes many implementations do best with 2 (§A.3); a third of the cost
-    lr: 0.01               # Table A.2: 0.001; at 1e-3 it stays at chance for the CPU budget (README)
+    routing_iterations: 2  # the thesis ran 3 and notes many implementations do best with 2 (§A.3); a third of the cost
+    lr: 0.01               # Table A.2: 0.001, at which it stays at chance within the CPU budget (docs/learning.md)
     epochs: 24
 
-combine: {}                # variants joined at evaluation: name: {position: <variant>, rotation: <variant>}, e.g. seed 002's
-                           # Caps-Pos-Net and Caps-Ori-Net trained apart (posecap_split with part: position / rotation; the seed002 protocol)
+combine: {}                # variants joined at evaluation: name: {position: <variant>, rotation: <variant>}, e.g. the PoseCap thesis's
+                           # Caps-Pos-Net and Caps-Ori-Net trained apart (posecap_split with part: position / rotation; the posecap protocol)
 
 localize:                  # structure-based baseline (hloc-like): map from training images only
   min_tri_angle_deg: 1.5   # map points: triangulation angle (COLMAP default)
@@ -198,17 +198,17 @@ evaluate:
     - [0.05, null]
     - [0.1, null]
     - [0.05, 10]
-  angle_error: geodesic    # geodesic | euler (seed 000's distance of xyz Euler angles, §3.1.1; what the report's % within shows)
+  angle_error: geodesic    # geodesic | euler (the ultrasound PoseNet thesis's distance of xyz Euler angles, §3.1.1; what the report's % within shows)
 
 report:
   baselines: [mean, localize, retrieve]   # baseline stages whose results/<name>/ the report includes; mean is chance
   chance_factor: 0.5       # a variant learned if each median error is at most this x the mean baseline's
   chance_min_rotation_deg: 2.0   # chance rotation error below this: rotation not judged (translation-only capture)
   chance_min_position: 0.0       # the same for position, in data units (rotation-only capture)
-  claims: seeds            # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (README "Claims")
+  claims: seeds            # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (docs/claims.md)
   claim_margin: 0.1        # a tie / no-worse claim's margin, and a better claim's "no difference that matters": this x b's statistic
   alpha: 0.05              # family-wise error rate of the claims' verdicts (Holm over the claims judged in one run)
-  visualize:               # seed 002 §5.1.1: inputs that maximally activate chosen units
+  visualize:               # the PoseCap thesis §5.1.1: inputs that maximally activate chosen units
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}
     - {variant: posecap, layer: net.primary, channels: [0, 5]}
   visualize_steps: 48
