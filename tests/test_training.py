@@ -63,7 +63,7 @@ def test_schedules():
     cos = replace(cfg, lr_schedule="cosine", lr=0.2)
     assert [learning_rate(cos, t, 0, 100) for t in (0, 25, 50, 100)] == pytest.approx(
         [0.2, 0.1 * (1 + 2**-0.5), 0.1, 0.0])
-    # Keras' time-based decay, per step: seed 001's lr 0.00146 and decay lr / 500 epochs
+    # Keras' time-based decay, per step: the SpaceYNet thesis's lr 0.00146 and decay lr / 500 epochs
     time = replace(cfg, lr_schedule="time", lr=0.00146, lr_decay=0.00146 / 500)
     assert [learning_rate(time, t, 0) for t in (0, 1000, 100_000)] == pytest.approx(
         [0.00146, 0.00146 / 1.00292, 0.00146 / 1.292])
@@ -90,7 +90,7 @@ def test_every_optimizer_takes_real_steps(optimizer):
     before = [p.detach().clone() for p in trainer.model.parameters()]
     trainer.fit()
     assert any(not torch.equal(a, b) for a, b in zip(before, trainer.model.parameters()))
-    assert np.isfinite(trainer.history[-1]["train/loss"])
+    assert np.isfinite(trainer.progress.history[-1]["train/loss"])
 
 
 def test_early_stopping_judges_a_validation_slice_of_the_training_split():
@@ -99,11 +99,11 @@ def test_early_stopping_judges_a_validation_slice_of_the_training_split():
     assert len(trainer.val_samples) == 3 and len(trainer.train_samples) == 9
     assert set(trainer.val_samples.ravel()).isdisjoint(trainer.train_samples.ravel())
     trainer.fit()
-    vals = [r["val/loss"] for r in trainer.history]
+    vals = [r["val/loss"] for r in trainer.progress.history]
     best = int(np.argmin(vals)) + 1
     assert trainer.summary()["best_epoch"] == best
     # stopped `patience` epochs after the best one, or ran out of epochs
-    assert trainer.epoch == min(6, best + 1)
+    assert trainer.progress.epoch == min(6, best + 1)
 
 
 def test_resume_ends_with_the_same_weights(tmp_path):
@@ -114,13 +114,13 @@ def test_resume_ends_with_the_same_weights(tmp_path):
     Trainer("posenet", {"norm": "batch"}, replace(cfg, epochs=1), tiny_data(), seed=0, variant="a").fit(resume_path=state)
     second = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")
     resumed = second.fit(resume_path=state)
-    assert second.epoch == 3 and len(second.history) == 3
+    assert second.progress.epoch == 3 and len(second.progress.history) == 3
     for (k, a), b in zip(full.state_dict().items(), resumed.state_dict().values()):
         assert torch.equal(a, b), k
     # a state from other settings is not resumed
     other = Trainer("posenet", {"norm": "batch"}, replace(cfg, lr=0.01), tiny_data(), seed=0, variant="a")
     other.fit(resume_path=state)
-    assert len(other.history) == 3 and other.history[0] != second.history[0]
+    assert len(other.progress.history) == 3 and other.progress.history[0] != second.progress.history[0]
 
 
 def test_fp16_scales_the_loss_and_resumes_the_scale():
@@ -171,8 +171,8 @@ def test_random_crops_train_and_centre_crops_test():
     cfg = replace(resolve_variant(PARAMS, "a")[2], image_size=24, random_crop=8)
     trainer = Trainer("posenet", {"norm": "batch"}, cfg, data, seed=0, variant="a")
     rows = trainer.train_samples[:6]
-    _, x, _, _ = trainer.batch(rows, train=True)
-    _, x_test, _, _ = trainer.batch(rows, train=False)
+    _, x, _, _ = trainer.batches.tensors(rows, train=True)
+    _, x_test, _, _ = trainer.batches.tensors(rows, train=False)
     assert x.shape[-2:] == x_test.shape[-2:] == (24, 24)
     full = to_input(data.images[rows[:, 0]])
     assert torch.equal(x_test, full[..., 4:28, 4:28])

@@ -18,7 +18,7 @@ import logging
 import math
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -230,7 +230,7 @@ def seed_everything(seed: int, threads: int = 0) -> None:
 
 
 def build_optimizer(params: list[dict], cfg: TrainConfig) -> torch.optim.Optimizer:
-    """Seed 001 Table 5.1's optimisers; ``params`` are groups, those with ``no_decay`` skip weight decay."""
+    """The optimisers of the SpaceYNet thesis's Table 5.1; ``params`` are groups, those with ``no_decay`` skip weight decay."""
     groups = [{"params": g["params"], "weight_decay": 0.0 if g.get("no_decay") else cfg.weight_decay} for g in params]
     # One fused kernel over all parameters (CPU and CUDA) where torch has one, else the multi-tensor path.
     if cfg.optimizer in ("adam", "amsgrad"):
@@ -245,12 +245,13 @@ def build_optimizer(params: list[dict], cfg: TrainConfig) -> torch.optim.Optimiz
 def learning_rate(cfg: TrainConfig, step: int, epoch: int, total_steps: int = 1) -> float:
     """The learning rate of optimiser step ``step`` (0-based) in ``epoch`` of a run of ``total_steps``.
 
-    ``exponential``: seed 000 Table 3.1's a = a0 * k^(t/T) per step; ``step``: x k every
-    step_epochs; ``cosine``: half a cosine from lr to 0 over the run; ``time``: Keras' time-based
-    decay lr / (1 + k * t) per step, seed 001 §5.1.1 (its k = lr / epochs); ``piecewise``: each
-    [epochs, lr] of lr_steps in turn, the last lr after them (seed 002 Table A.2; lr itself unused). A linear warm-up over the
-    first ``warmup_steps`` multiplies any schedule: an unnormalised deep net (PoseNet with LRN)
-    trained from scratch at full rate kills most of its ReLUs in the first steps.
+    ``exponential``: a = a0 * k^(t/T) per step (the ultrasound PoseNet thesis, Table 3.1); ``step``:
+    x k every step_epochs; ``cosine``: half a cosine from lr to 0 over the run; ``time``: Keras'
+    time-based decay lr / (1 + k * t) per step (the SpaceYNet thesis, §5.1.1; its k = lr / epochs);
+    ``piecewise``: each [epochs, lr] of lr_steps in turn, the last lr after them (the PoseCap thesis,
+    Table A.2; lr itself unused). A linear warm-up over the first ``warmup_steps`` multiplies any
+    schedule: an unnormalised deep net (PoseNet with LRN) trained from scratch at full rate kills
+    most of its ReLUs in the first steps.
     """
     warm = min(1.0, (step + 1) / cfg.warmup_steps) if cfg.warmup_steps else 1.0
     if cfg.lr_schedule == "exponential":
@@ -305,65 +306,107 @@ def fingerprint(cfg: TrainConfig, arch: str, options: dict, data: TrainData, see
     return h.hexdigest()
 
 
-class Trainer:
-    def __init__(self, arch: str, options: dict, cfg: TrainConfig, data: TrainData, seed: int, variant: str = ""):
-        seed_everything(seed, cfg.threads)
-        self.arch, self.options, self.cfg, self.data, self.seed, self.variant = arch, options, cfg, data, seed, variant
-        self.rank, self.world = distributed_rank()
-        self.device = pick_device(cfg.device, self.world > 1)
-        self.dtype = pick_dtype(cfg.precision, self.device)
-        # fp16 (CUDA without bf16) needs its loss scaled against gradient underflow; bf16 does not.
-        self.scaler = torch.amp.GradScaler(self.device.type, enabled=self.dtype == torch.float16)
-        if self.device.type == "cuda":
-            # Autotuning times the deterministic cuDNN algorithms and keeps the fastest; which one wins
-            # can differ between runs, so it is off unless asked for (results then vary in the last bits).
-            torch.backends.cudnn.benchmark = cfg.cudnn_benchmark
-        self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
-        self.window = int(getattr(self.model, "sequence_window", 1))
-        self.wants_depth = bool(getattr(self.model, "predicts_depth", False)) and cfg.depth_weight > 0
-        self.depth_skipped = self.wants_depth and data.depth is None
-        if self.depth_skipped:  # e.g. an ultrasound or tracked capture: pose loss only, said once and recorded
-            log.warning("train %s: %s predicts depth but the capture has no depth maps; depth_weight %g ignored, "
-                        "pose loss only", variant, arch, cfg.depth_weight)
-            self.wants_depth = False
-        # Channels-last convolutions (oneDNN's native layout); a sequence model makes the frames of its
-        # (B, T, C, H, W) windows channels-last itself (models.layers.frames).
-        self.model = self.model.to(memory_format=torch.channels_last)
-        self.forward = self.model
-        if self.world > 1:  # DistributedDataParallel averages the gradients of the ranks' shards
-            self.forward = torch.nn.parallel.DistributedDataParallel(
-                self.model, device_ids=[self.device.index] if self.device.type == "cuda" else None)
-        rows = np.arange(len(data.images))
-        samples = windows(data.groups, rows, self.window)
-        train_s, val_s = split_validation(len(samples), cfg.validation_fraction, seed)
-        self.train_samples, self.val_samples = samples[train_s], samples[val_s]
-        train_rows = np.unique(self.train_samples)
-        # The rotation as the network regresses it (posereg.targets: the quaternion signed towards the
-        # training split's mean, or seed 000's Euler angles); every pose head starts at the training
-        # split's mean pose (the chance prediction).
-        positions, quats = data.targets[:, :3].double().numpy(), data.targets[:, 3:].double().numpy()
-        self.pose_target = PoseTarget.fit(cfg.target, quats[train_rows], positions[train_rows], data.stats)
-        self.targets = torch.from_numpy(self.pose_target.encode(positions, quats, data.stats)).to(data.targets.dtype)
-        train_targets = self.targets[train_rows]
-        start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())
-        self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
-                             mask=self.pose_target.element_mask(data.stats).tolist(),
-                             range_floor=cfg.scaled_range_floor).to(self.device)
-        loss_params = list(self.loss.parameters())
-        self.optimizer = build_optimizer(
-            [{"params": list(self.model.parameters())}] + ([{"params": loss_params, "no_decay": True}] if loss_params else []),
-            cfg,
-        )
-        self.generator = torch.Generator().manual_seed(seed)
-        self.total_steps = cfg.epochs * len(self.batches(np.arange(len(self.train_samples))))  # the cosine's length
-        self.epoch, self.step, self.history = 0, 0, []
-        self.best = (math.inf, None, 0)  # (validation loss, weights, epoch)
+def device_and_precision(cfg: TrainConfig, distributed: bool) -> tuple[torch.device, torch.dtype | None, torch.amp.GradScaler]:
+    """Where and in what precision a run computes: (device, autocast dtype or None for fp32, loss scaler)."""
+    device = pick_device(cfg.device, distributed)
+    dtype = pick_dtype(cfg.precision, device)
+    # fp16 (CUDA without bf16) needs its loss scaled against gradient underflow; bf16 does not.
+    scaler = torch.amp.GradScaler(device.type, enabled=dtype == torch.float16)
+    if device.type == "cuda":
+        # Autotuning times the deterministic cuDNN algorithms and keeps the fastest; which one wins
+        # can differ between runs, so it is off unless asked for (results then vary in the last bits).
+        torch.backends.cudnn.benchmark = cfg.cudnn_benchmark
+    return device, dtype, scaler
 
-    def batch(self, samples: np.ndarray, train: bool = True):
-        """Inputs, targets and depth of ``samples``; random crops for training, centre crops otherwise."""
+
+def log_row(logger, row: dict) -> None:
+    """One epoch's row of metrics to a dvclive ``logger``; nothing without one (ranks other than 0 get none)."""
+    if logger is None:
+        return
+    for k, v in row.items():
+        if k != "epoch":
+            logger.log_metric(k, v)
+    logger.next_step()
+
+
+def encode_targets(target: str, data: TrainData, train_rows: np.ndarray) -> tuple[PoseTarget, torch.Tensor]:
+    """The pose target ``target`` as the network regresses it, fitted on ``train_rows``, and every row so encoded.
+
+    The rotation is e.g. the quaternion signed towards the training split's mean, or the ultrasound
+    PoseNet thesis's Euler angles (:mod:`posereg.targets`).
+    """
+    positions, quats = data.targets[:, :3].double().numpy(), data.targets[:, 3:].double().numpy()
+    fitted = PoseTarget.fit(target, quats[train_rows], positions[train_rows], data.stats)
+    return fitted, torch.from_numpy(fitted.encode(positions, quats, data.stats)).to(data.targets.dtype)
+
+
+def parameter_groups(model: torch.nn.Module, loss: torch.nn.Module) -> list[dict]:
+    """The model's parameters, then the loss's own learnt weights (if any), which take no weight decay."""
+    loss_params = list(loss.parameters())
+    extra = [{"params": loss_params, "no_decay": True}] if loss_params else []
+    return [{"params": list(model.parameters())}] + extra
+
+
+@dataclass
+class Progress:
+    """How far a run has come: epochs and optimiser steps done, each epoch's row, the best validated weights."""
+
+    epoch: int = 0
+    step: int = 0
+    history: list = field(default_factory=list)
+    best_loss: float = math.inf
+    best_model: dict | None = None  # a copy of the weights of the best validated epoch
+    best_epoch: int = 0
+
+    def record(self, row: dict, model: torch.nn.Module) -> None:
+        """The row of the epoch just counted; ``model``'s weights kept if its validation loss is the best yet."""
+        if "val/loss" in row and row["val/loss"] < self.best_loss:
+            self.best_loss, self.best_model, self.best_epoch = row["val/loss"], copy.deepcopy(model.state_dict()), self.epoch
+        row["epoch"] = self.epoch
+        self.history.append(row)
+
+    def state(self) -> dict:
+        """As the resume state holds it (the history as JSON text)."""
+        return {"epoch": self.epoch, "step": self.step, "history": json.dumps(self.history),
+                "best_loss": self.best_loss, "best_model": self.best_model, "best_epoch": self.best_epoch}
+
+    @classmethod
+    def from_state(cls, state: dict) -> Progress:
+        return cls(state["epoch"], state["step"], json.loads(state["history"]),
+                   state["best_loss"], state["best_model"], state["best_epoch"])
+
+
+def wrap_distributed(model: torch.nn.Module, device: torch.device, world: int) -> torch.nn.Module:
+    """``model``, or under torchrun ``model`` in DistributedDataParallel, which averages the ranks' gradients."""
+    if world == 1:
+        return model
+    return torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+
+
+@dataclass
+class Batches:
+    """How a run's samples become batches: an epoch's batches of sample positions, a batch's tensors on the device."""
+
+    data: TrainData
+    targets: torch.Tensor  # (N, D) every row's target as the network regresses it
+    window: int  # data rows a sample (consecutive frames of a sequence)
+    with_depth: bool
+    cfg: TrainConfig
+    device: torch.device
+    generator: torch.Generator  # the random crops' (the trainer's epoch order draws from it too)
+
+    def of_epoch(self, order: np.ndarray) -> list[np.ndarray]:
+        """One epoch's batches of sample positions; BatchNorm cannot train on a batch of one, so such a remainder is dropped."""
+        batches = [order[s : s + self.cfg.batch_size] for s in range(0, len(order), self.cfg.batch_size)]
+        if len(batches) > 1 and len(batches[-1]) == 1:
+            batches.pop()
+        return batches
+
+    def tensors(self, samples: np.ndarray, train: bool = True):
+        """Rows, inputs, targets and depth of ``samples``; random crops for training, centre crops otherwise."""
         idx = torch.from_numpy(samples)
         images = self.data.images[idx]  # (B, T, C, H, W) uint8
-        depth = self.data.depth[idx if self.window > 1 else idx[:, 0]] if self.wants_depth else None  # windows: (B, T, 1, H, W)
+        depth = self.data.depth[idx if self.window > 1 else idx[:, 0]] if self.with_depth else None  # windows: (B, T, 1, H, W)
         size = self.cfg.image_size
         if self.cfg.random_crop and train:
             images, depth = random_crops(images, size, self.generator, depth)
@@ -375,18 +418,112 @@ class Trainer:
         y = self.targets[idx].to(self.device)
         return idx, x, y, None if depth is None else depth.to(self.device)
 
+
+class Trainer:
+    """Fits one variant on preloaded :class:`TrainData` with one training seed.
+
+    It is built in a fixed order, as the seeded random draws need it (the model's initial weights
+    come from torch's global generator): device and precision, the model, the training and
+    validation samples, the encoded targets with every pose head started at their mean, the loss,
+    the optimiser. :meth:`fit` then runs :meth:`run_epoch` (a :meth:`train_step` per batch) until
+    ``epochs`` or early stopping, writing the resume state (:meth:`state`) as it goes.
+    """
+
+    def __init__(self, arch: str, options: dict, cfg: TrainConfig, data: TrainData, seed: int, variant: str = ""):
+        seed_everything(seed, cfg.threads)
+        self.arch, self.options, self.cfg, self.data, self.seed, self.variant = arch, options, cfg, data, seed, variant
+        self.rank, self.world = distributed_rank()
+        self.device, self.dtype, self.scaler = device_and_precision(cfg, self.world > 1)
+        self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
+        self.window = int(getattr(self.model, "sequence_window", 1))
+        self.wants_depth, self.depth_skipped = self._depth_use()
+        # Channels-last convolutions (oneDNN's native layout); a sequence model makes the frames of its
+        # (B, T, C, H, W) windows channels-last itself (models.layers.frames).
+        self.model = self.model.to(memory_format=torch.channels_last)
+        self.forward = wrap_distributed(self.model, self.device, self.world)
+        self.train_samples, self.val_samples = self._samples()
+        train_rows = np.unique(self.train_samples)
+        self.pose_target, self.targets = encode_targets(cfg.target, data, train_rows)
+        train_targets = self.targets[train_rows]
+        # every pose head starts at the training split's mean pose (the chance prediction)
+        start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())
+        self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
+                             mask=self.pose_target.element_mask(data.stats).tolist(),
+                             range_floor=cfg.scaled_range_floor).to(self.device)
+        self.optimizer = build_optimizer(parameter_groups(self.model, self.loss), cfg)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.batches = Batches(data, self.targets, self.window, self.wants_depth, cfg, self.device, self.generator)
+        self.total_steps = cfg.epochs * len(self.batches.of_epoch(np.arange(len(self.train_samples))))  # the cosine's length
+        self.progress = Progress()
+
+    # --- building ---------------------------------------------------------------------------------------------
+
+    def _depth_use(self) -> tuple[bool, bool]:
+        """(whether the depth loss is trained, whether it was asked for but the capture has no depth maps)."""
+        wants = bool(getattr(self.model, "predicts_depth", False)) and self.cfg.depth_weight > 0
+        if wants and self.data.depth is None:  # e.g. an ultrasound or tracked capture: pose loss only, said once and recorded
+            log.warning("train %s: %s predicts depth but the capture has no depth maps; depth_weight %g ignored, "
+                        "pose loss only", self.variant, self.arch, self.cfg.depth_weight)
+            return False, True
+        return wants, False
+
+    def _samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """(training, validation) samples: rows of ``window`` data rows, one frame or consecutive frames of a sequence."""
+        samples = windows(self.data.groups, np.arange(len(self.data.images)), self.window)
+        train, val = split_validation(len(samples), self.cfg.validation_fraction, self.seed)
+        return samples[train], samples[val]
+
+    # --- one step ---------------------------------------------------------------------------------------------
+
     def losses(self, samples: np.ndarray, train: bool = True) -> tuple[torch.Tensor, dict]:
-        idx, x, y, depth = self.batch(samples, train)
+        idx, x, y, depth = self.batches.tensors(samples, train)
         with torch.autocast(self.device.type, dtype=self.dtype or torch.float32, enabled=self.dtype is not None):
             out = self.forward(x)
         total, parts = self.loss(out["pose"], y, idx.to(self.device))
         for weight, aux in out.get("aux", []):
             total = total + weight * self.loss(aux, y, idx.to(self.device))[0]
         if self.wants_depth:
-            d = depth_loss(out["depth"], depth, depth > 0)  # seed 001 Eq. 4.2 over pixels with depth
+            d = depth_loss(out["depth"], depth, depth > 0)  # the SpaceYNet thesis's Eq. 4.2 over pixels with depth
             parts["depth"] = d.item()
             total = total + self.cfg.depth_weight * d
         return total, parts
+
+    def train_step(self, batch: np.ndarray) -> tuple[float, dict]:
+        """One optimiser step on ``batch`` (positions in the training samples): (loss, mean over ranks; its parts)."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = learning_rate(self.cfg, self.progress.step, self.progress.epoch, self.total_steps)
+        # Every rank draws the same global batch and trains on its own shard of it.
+        loss, parts = self.losses(self.train_samples[batch[self.rank :: self.world]])
+        if not torch.isfinite(loss):
+            raise PoseregError(
+                f"train@{self.variant}: loss became {loss.item()} at epoch {self.progress.epoch + 1} step {self.progress.step}; "
+                "expected a finite loss (try a lower lr); the last good checkpoint is kept"
+            )
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(loss).backward()
+        self.scaler.step(self.optimizer)
+        self.scaler.update()
+        self.progress.step += 1
+        return mean_over_ranks(loss.detach(), self.world), parts
+
+    # --- one epoch --------------------------------------------------------------------------------------------
+
+    def run_epoch(self) -> dict:
+        """One pass over the training samples in a seeded random order; the epoch's row of metrics."""
+        self.model.train()
+        order = torch.randperm(len(self.train_samples), generator=self.generator).numpy()
+        totals, parts_sum = [], {}
+        for b in self.batches.of_epoch(order):
+            total, parts = self.train_step(b)
+            totals.append(total)
+            for k, v in parts.items():
+                parts_sum.setdefault(k, []).append(v)
+        row = {"train/loss": float(np.mean(totals)),
+               "train/lr": learning_rate(self.cfg, self.progress.step - 1, self.progress.epoch, self.total_steps)}
+        row.update({f"train/{k}": float(np.mean(v)) for k, v in parts_sum.items()})
+        if len(self.val_samples):
+            row["val/loss"] = self.validate()
+        return row
 
     @torch.no_grad()
     def validate(self) -> float:
@@ -395,50 +532,57 @@ class Trainer:
                 for s in range(0, len(self.val_samples), self.cfg.batch_size)]
         return float(np.mean(vals))
 
-    def batches(self, order: np.ndarray) -> list[np.ndarray]:
-        """One epoch's batches of sample positions; BatchNorm cannot train on a batch of one, so such a remainder is dropped."""
-        batches = [order[s : s + self.cfg.batch_size] for s in range(0, len(order), self.cfg.batch_size)]
-        if len(batches) > 1 and len(batches[-1]) == 1:
-            batches.pop()
-        return batches
+    # --- the run ----------------------------------------------------------------------------------------------
 
-    def run_epoch(self) -> dict:
-        self.model.train()
-        n = len(self.train_samples)
-        order = torch.randperm(n, generator=self.generator).numpy()
-        batches = self.batches(order)
-        totals, parts_sum = [], {}
-        for b in batches:
-            for group in self.optimizer.param_groups:
-                group["lr"] = learning_rate(self.cfg, self.step, self.epoch, self.total_steps)
-            # Every rank draws the same global batch and trains on its own shard of it.
-            loss, parts = self.losses(self.train_samples[b[self.rank :: self.world]])
-            if not torch.isfinite(loss):
-                raise PoseregError(
-                    f"train@{self.variant}: loss became {loss.item()} at epoch {self.epoch + 1} step {self.step}; "
-                    "expected a finite loss (try a lower lr); the last good checkpoint is kept"
-                )
-            self.optimizer.zero_grad(set_to_none=True)
-            self.scaler.scale(loss).backward()
-            self.scaler.step(self.optimizer)
-            self.scaler.update()
-            totals.append(mean_over_ranks(loss.detach(), self.world))
-            for k, v in parts.items():
-                parts_sum.setdefault(k, []).append(v)
-            self.step += 1
-        row = {"train/loss": float(np.mean(totals)),
-               "train/lr": learning_rate(self.cfg, self.step - 1, self.epoch, self.total_steps)}
-        row.update({f"train/{k}": float(np.mean(v)) for k, v in parts_sum.items()})
-        if len(self.val_samples):
-            row["val/loss"] = self.validate()
-        return row
+    def fit(self, logger=None, resume_path: Path | None = None) -> torch.nn.Module:
+        """Train to ``epochs`` or early stopping; the model, with the best validated weights where it was validated.
+
+        ``logger`` (a dvclive Live) gets each epoch's row; the run resumes from ``resume_path`` and writes it.
+        """
+        key = fingerprint(self.cfg, self.arch, self.options, self.data, self.seed)
+        self._resume(resume_path, key)
+        progress = self.progress
+        for row in progress.history:  # replay what was logged before a resume
+            log_row(logger, row)
+        log.info("train %s: %s on %d samples (%d validation), %d epochs, %s, autocast %s", self.variant, self.arch,
+                 len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
+        saved = time.monotonic()
+        while progress.epoch < self.cfg.epochs:
+            row = self.run_epoch()
+            progress.epoch += 1
+            progress.record(row, self.model)
+            log_row(logger, row)
+            log.info("train %s: epoch %d/%d %s", self.variant, progress.epoch, self.cfg.epochs,
+                     " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
+            # The full state is written after an epoch once resume_every_s have passed since the last
+            # write (150 MB for PoseNet: 0.7 s, a sixth of a short epoch on a CPU); a kill loses at most that.
+            due = time.monotonic() - saved >= self.cfg.resume_every_s
+            if resume_path is not None and self.rank == 0 and due:
+                with atomic_file(resume_path) as tmp:
+                    torch.save({**self.state(), "fingerprint": key}, tmp)
+                saved = time.monotonic()
+            if self.cfg.patience and progress.epoch - progress.best_epoch >= self.cfg.patience:
+                break  # early stopping: `patience` epochs without a better validation loss
+        if progress.best_model is not None:  # keep the best validated weights
+            self.model.load_state_dict(progress.best_model)
+        return self.model
+
+    def summary(self) -> dict:
+        out = {"epochs_run": self.progress.epoch, "steps": self.progress.step}
+        if self.depth_skipped:
+            out["depth_loss"] = "skipped: no depth maps"
+        if self.progress.best_model is not None:
+            out.update(best_epoch=self.progress.best_epoch, best_val_loss=self.progress.best_loss)
+        return out
+
+    # --- resume -----------------------------------------------------------------------------------------------
 
     def state(self) -> dict:
+        """Everything a resumed run needs to end with the weights of an uninterrupted one."""
         return {
             "model": self.model.state_dict(), "loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict(),
             "scaler": self.scaler.state_dict(), "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
-            "epoch": self.epoch, "step": self.step, "history": json.dumps(self.history),
-            "best_loss": self.best[0], "best_model": self.best[1], "best_epoch": self.best[2],
+            **self.progress.state(),
         }
 
     def load_state(self, state: dict) -> None:
@@ -449,60 +593,16 @@ class Trainer:
             self.scaler.load_state_dict(state["scaler"])
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
-        self.epoch, self.step, self.history = state["epoch"], state["step"], json.loads(state["history"])
-        self.best = (state["best_loss"], state["best_model"], state["best_epoch"])
+        self.progress = Progress.from_state(state)
 
-    def fit(self, logger=None, resume_path: Path | None = None) -> torch.nn.Module:
-        key = fingerprint(self.cfg, self.arch, self.options, self.data, self.seed)
-        if resume_path is not None and resume_path.exists():
-            state = torch.load(resume_path, map_location=self.device, weights_only=True)
-            if state.get("fingerprint") == key and state["epoch"] <= self.cfg.epochs:
-                self.load_state(state)
-                log.info("train %s: resuming after epoch %d", self.variant, self.epoch)
-        for row in self.history:  # replay what was logged before a resume
-            self._log(logger, row)
-        log.info("train %s: %s on %d samples (%d validation), %d epochs, %s, autocast %s", self.variant, self.arch,
-                 len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
-        stopped = False
-        saved = time.monotonic()
-        while self.epoch < self.cfg.epochs and not stopped:
-            row = self.run_epoch()
-            self.epoch += 1
-            if "val/loss" in row and row["val/loss"] < self.best[0]:
-                self.best = (row["val/loss"], copy.deepcopy(self.model.state_dict()), self.epoch)
-            stopped = bool(self.cfg.patience) and self.epoch - self.best[2] >= self.cfg.patience
-            row["epoch"] = self.epoch
-            self.history.append(row)
-            self._log(logger, row)
-            log.info("train %s: epoch %d/%d %s", self.variant, self.epoch, self.cfg.epochs,
-                     " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
-            # The full state is written after an epoch once resume_every_s have passed since the last
-            # write (150 MB for PoseNet: 0.7 s, a sixth of a short epoch on a CPU); a kill loses at most that.
-            due = time.monotonic() - saved >= self.cfg.resume_every_s
-            if resume_path is not None and self.rank == 0 and due:
-                with atomic_file(resume_path) as tmp:
-                    torch.save({**self.state(), "fingerprint": key}, tmp)
-                saved = time.monotonic()
-        if self.best[1] is not None:  # early stopping: keep the best validated weights
-            self.model.load_state_dict(self.best[1])
-        return self.model
-
-    @staticmethod
-    def _log(logger, row: dict) -> None:
-        if logger is None:  # also on ranks other than 0, which get no logger
+    def _resume(self, path: Path | None, key: str) -> None:
+        """Continue from the state at ``path`` if it is of this run (fingerprint ``key``) and not past its epochs."""
+        if path is None or not path.exists():
             return
-        for k, v in row.items():
-            if k != "epoch":
-                logger.log_metric(k, v)
-        logger.next_step()
-
-    def summary(self) -> dict:
-        out = {"epochs_run": self.epoch, "steps": self.step}
-        if self.depth_skipped:
-            out["depth_loss"] = "skipped: no depth maps"
-        if self.best[1] is not None:
-            out.update(best_epoch=self.best[2], best_val_loss=self.best[0])
-        return out
+        state = torch.load(path, map_location=self.device, weights_only=True)
+        if state.get("fingerprint") == key and state["epoch"] <= self.cfg.epochs:
+            self.load_state(state)
+            log.info("train %s: resuming after epoch %d", self.variant, self.progress.epoch)
 
 
 def checkpoint(model: torch.nn.Module, variant: str, arch: str, options: dict, cfg: TrainConfig, extra: dict) -> dict:
