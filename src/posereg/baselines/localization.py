@@ -138,67 +138,17 @@ def build_map(
     map_db = work_dir / "map.db"
     map_db.unlink(missing_ok=True)
     pose = {n: (c, q) for n, c, q in zip(names, np.asarray(centres), np.asarray(quats))}
-
     with pycolmap.Database.open(database) as src:
         old_ids = _image_ids(src, names, database)
-        sizes = {(c.width, c.height) for c in src.read_all_cameras()}
-        if sizes != {(expected.width, expected.height)}:
-            shown = ", ".join(f"{w}x{h}" for w, h in sorted(sizes))
-            raise PoseregError(f"{database}: its images are {shown} but camera.json says "
-                               f"{expected.width}x{expected.height}")
-        # each image keeps the camera the database gives it (one for all, or its own intrinsics)
-        camera_of = {n: src.read_image(old_ids[n]).camera_id for n in names}
-        # New ids keep the order of the old ones, so every pair keeps its (id1 < id2) order and
-        # its matches and two-view geometry copy over unswapped.
-        order = sorted(names, key=old_ids.get)
-        new_id = {old_ids[n]: k + 1 for k, n in enumerate(order)}
-
-        rec = pycolmap.Reconstruction()
-        for camera_id in sorted(set(camera_of.values())):
-            rec.add_camera_with_trivial_rig(src.read_camera(camera_id))
-        for name in order:
-            R_cw, t_cw = world_to_camera_from_pose(*pose[name])
-            image = pycolmap.Image(name=name, camera_id=camera_of[name], image_id=new_id[old_ids[name]])
-            rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), t_cw))
-
-        pair_ids, geometries = src.read_two_view_geometries()
-        pairs = 0
-        with pycolmap.Database.open(map_db) as dst, pycolmap.DatabaseTransaction(dst):
-            for rig in rec.rigs.values():
-                dst.write_rig(rig, use_rig_id=True)
-            for cam in rec.cameras.values():
-                dst.write_camera(cam, use_camera_id=True)
-            for frame in rec.frames.values():
-                dst.write_frame(frame, use_frame_id=True)
-            for name in order:
-                old, new = old_ids[name], new_id[old_ids[name]]
-                dst.write_image(rec.image(new), use_image_id=True)
-                dst.write_keypoints(new, src.read_keypoints(old))
-                dst.write_descriptors(new, src.read_descriptors(old))
-            for pair_id, geometry in zip(pair_ids, geometries):
-                a, b = pycolmap.pair_id_to_image_pair(pair_id)
-                if a in new_id and b in new_id and len(geometry.inlier_matches):
-                    dst.write_matches(new_id[a], new_id[b], src.read_matches(a, b))
-                    dst.write_two_view_geometry(new_id[a], new_id[b], geometry)
-                    pairs += 1
+        _check_image_size(src, expected, database)
+        rec, new_id = _posed_images(src, names, old_ids, pose)
+        pairs = _copy_training_rows(src, map_db, rec, new_id)
     if pairs == 0:
         raise PoseregError(
             f"localize: no pair of the {len(names)} training images has verified matches in "
             f"{database}; expected training images that overlap"
         )
-
-    options = fixed_intrinsics_options(seed, num_threads=1)
-    options.mapper.filter_min_tri_angle = min_tri_angle_deg
-    options.mapper.filter_max_reproj_error = max_reprojection_error_px
-    options.triangulation.min_angle = min_tri_angle_deg
-    options.triangulation.complete_max_reproj_error = max_reprojection_error_px
-    options.triangulation.merge_max_reproj_error = max_reprojection_error_px
-    pycolmap.set_random_seed(seed)
-    model_dir = work_dir / "model"
-    model_dir.mkdir(exist_ok=True)
-    # ERROR: the triangulator warns for every image it has no file of, and it needs none
-    with glog_level(pycolmap.logging.ERROR if quiet else pycolmap.logging.minloglevel):
-        rec = pycolmap.triangulate_points(rec, map_db, work_dir, model_dir, clear_points=True, options=options)
+    rec = _triangulate(rec, map_db, work_dir, min_tri_angle_deg, max_reprojection_error_px, seed, quiet)
     if rec.num_points3D() == 0:
         raise PoseregError(
             f"localize: triangulated no 3-D point from {len(names)} training images ({pairs} verified "
@@ -210,6 +160,83 @@ def build_map(
         scene.num_points, scene.num_observations, len(names), pairs,
     )
     return scene
+
+
+def _check_image_size(db: pycolmap.Database, expected: pycolmap.Camera, database: Path) -> None:
+    sizes = {(c.width, c.height) for c in db.read_all_cameras()}
+    if sizes != {(expected.width, expected.height)}:
+        shown = ", ".join(f"{w}x{h}" for w, h in sorted(sizes))
+        raise PoseregError(f"{database}: its images are {shown} but camera.json says "
+                           f"{expected.width}x{expected.height}")
+
+
+def _posed_images(
+    db: pycolmap.Database, names: list[str], old_ids: dict[str, int], pose: dict[str, tuple[np.ndarray, np.ndarray]],
+) -> tuple[pycolmap.Reconstruction, dict[int, int]]:
+    """A reconstruction of the images ``names`` at their ``pose`` (centre, quaternion), no points yet,
+    and each image's new id by its id ``old_ids`` in ``db``.
+
+    Each image keeps the camera ``db`` gives it (one for all, or its own intrinsics). New ids keep
+    the order of the old ones, so every pair keeps its (id1 < id2) order and its matches and
+    two-view geometry copy over unswapped.
+    """
+    camera_of = {n: db.read_image(old_ids[n]).camera_id for n in names}
+    order = sorted(names, key=old_ids.get)
+    new_id = {old_ids[n]: k + 1 for k, n in enumerate(order)}
+    rec = pycolmap.Reconstruction()
+    for camera_id in sorted(set(camera_of.values())):
+        rec.add_camera_with_trivial_rig(db.read_camera(camera_id))
+    for name in order:
+        R_cw, t_cw = world_to_camera_from_pose(*pose[name])
+        image = pycolmap.Image(name=name, camera_id=camera_of[name], image_id=new_id[old_ids[name]])
+        rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R_cw), t_cw))
+    return rec, new_id
+
+
+def _copy_training_rows(src: pycolmap.Database, map_db: Path, rec: pycolmap.Reconstruction,
+                        new_id: dict[int, int]) -> int:
+    """Write ``rec``'s rigs, cameras, frames and images into the new ``map_db``, with their keypoints and
+    descriptors from ``src`` and the verified pairs among them; the number of those pairs.
+
+    ``new_id`` maps each image's id in ``src`` to its id in ``rec``, in the order of both.
+    """
+    pair_ids, geometries = src.read_two_view_geometries()
+    pairs = 0
+    with pycolmap.Database.open(map_db) as dst, pycolmap.DatabaseTransaction(dst):
+        for rig in rec.rigs.values():
+            dst.write_rig(rig, use_rig_id=True)
+        for cam in rec.cameras.values():
+            dst.write_camera(cam, use_camera_id=True)
+        for frame in rec.frames.values():
+            dst.write_frame(frame, use_frame_id=True)
+        for old, new in new_id.items():
+            dst.write_image(rec.image(new), use_image_id=True)
+            dst.write_keypoints(new, src.read_keypoints(old))
+            dst.write_descriptors(new, src.read_descriptors(old))
+        for pair_id, geometry in zip(pair_ids, geometries):
+            a, b = pycolmap.pair_id_to_image_pair(pair_id)
+            if a in new_id and b in new_id and len(geometry.inlier_matches):
+                dst.write_matches(new_id[a], new_id[b], src.read_matches(a, b))
+                dst.write_two_view_geometry(new_id[a], new_id[b], geometry)
+                pairs += 1
+    return pairs
+
+
+def _triangulate(rec: pycolmap.Reconstruction, map_db: Path, work_dir: Path, min_tri_angle_deg: float,
+                 max_reprojection_error_px: float, seed: int, quiet: bool) -> pycolmap.Reconstruction:
+    """``rec``'s points triangulated from the matches in ``map_db``, poses and cameras held fixed, into ``work_dir/model``."""
+    options = fixed_intrinsics_options(seed, num_threads=1)
+    options.mapper.filter_min_tri_angle = min_tri_angle_deg
+    options.mapper.filter_max_reproj_error = max_reprojection_error_px
+    options.triangulation.min_angle = min_tri_angle_deg
+    options.triangulation.complete_max_reproj_error = max_reprojection_error_px
+    options.triangulation.merge_max_reproj_error = max_reprojection_error_px
+    pycolmap.set_random_seed(seed)
+    model_dir = work_dir / "model"
+    model_dir.mkdir(exist_ok=True)
+    # ERROR: the triangulator warns for every image it has no file of, and it needs none
+    with glog_level(pycolmap.logging.ERROR if quiet else pycolmap.logging.minloglevel):
+        return pycolmap.triangulate_points(rec, map_db, work_dir, model_dir, clear_points=True, options=options)
 
 
 def _with_descriptors(rec: pycolmap.Reconstruction, map_db: Path, names: list[str], pairs: int) -> SceneMap:
