@@ -57,7 +57,7 @@ def _orbit(az_deg, el_deg, point=(0.1, -0.2, 0.05), radius=0.6):
 
 
 def test_the_orbit_target_by_hand():
-    """Seed 002's small-NORB target: azimuth and elevation in degrees about the point the cameras look at."""
+    """The PoseCap thesis's small-NORB target: azimuth and elevation in degrees about the point the cameras look at."""
     az, el = np.array([0.0, 20.0, 90.0, 200.0, 340.0]), np.array([30.0, 45.0, 70.0, 35.0, 60.0])
     centres, quats = _orbit(az, el)
     stats = PoseStats([0.1, 0.0, 0.2], [0.5, 0.25, 2.0], [False] * 3, "m")

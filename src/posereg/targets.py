@@ -7,19 +7,20 @@ stage left it (z-scored, or raw under ``standardize.method: none``). The other f
   mean (geometry.align_hemisphere). Under the stored ``qw >= 0`` a capture turned ~180 degrees
   from the identity (the ultrasound presets) has neighbouring frames at +q and -q, which a
   regressor averages to nothing.
-- ``euler_xyz_deg``: seed 000 §2.1's target, x, y, z Euler angles in degrees (scipy's extrinsic
-  ``xyz``) of the rotation relative to the training split's mean, ``mean^-1 q``: the probe's turns
-  about its usual pose. Of the tracker's own axes they would be degenerate here: the simulated
-  forearm probe sits at a pitch of -90 deg, the xyz singularity, where two poses a degree apart can
-  have x and z angles 180 deg apart. The seventh output is idle (weight 0 in every loss), so the
-  head is the seed's six-output regressor plus one unit that nothing trains.
-
-- ``azimuth_elevation_deg``: seed 002's small-NORB task (§3.4.1, Tables 4.1–4.3), for a capture whose
-  cameras orbit one point and look at it (the turntable): the first two outputs are the camera's
-  azimuth and elevation in degrees (:func:`posereg.geometry.azimuth_elevation`) about the point, the
-  other five idle. The point is the one nearest every training camera's optical axis (least squares)
-  and the radius the training cameras' mean distance from it, so no capture metadata is needed; the
-  pose decodes to the camera on that sphere looking at the point, image up towards +z.
+- ``euler_xyz_deg``: the target of the ultrasound PoseNet thesis (§2.1), x, y, z Euler angles in
+  degrees (scipy's extrinsic ``xyz``) of the rotation relative to the training split's mean,
+  ``mean^-1 q``: the probe's turns about its usual pose. Of the tracker's own axes they would be
+  degenerate here: the simulated forearm probe sits at a pitch of -90 deg, the xyz singularity,
+  where two poses a degree apart can have x and z angles 180 deg apart. The seventh output is idle
+  (weight 0 in every loss), so the head is the thesis's six-output regressor plus one unit that
+  nothing trains.
+- ``azimuth_elevation_deg``: the PoseCap thesis's small-NORB task (§3.4.1, Tables 4.1–4.3), for a
+  capture whose cameras orbit one point and look at it (the turntable): the first two outputs are
+  the camera's azimuth and elevation in degrees (:func:`posereg.geometry.azimuth_elevation`) about
+  the point, the other five idle. The point is the one nearest every training camera's optical axis
+  (least squares) and the radius the training cameras' mean distance from it (:func:`fit_orbit`),
+  so no capture metadata is needed; the pose decodes to the camera on that sphere looking at the
+  point, image up towards +z (:func:`orbit_poses`).
 
 Evaluation always decodes to our pose convention first (:meth:`PoseTarget.decode`).
 """
@@ -60,9 +61,7 @@ class PoseTarget:
             if stats is None or train_positions is None:
                 raise PoseregError(f"train.target {ORBIT}: needs the training positions and their statistics "
                                    "(the standardize stage's stats.json)")
-            centres = stats.destandardize(train_positions)
-            point = orbit_point(centres, train_quats)
-            orbit = [*point.tolist(), float(np.linalg.norm(centres - point, axis=1).mean())]
+            orbit = fit_orbit(stats.destandardize(train_positions), train_quats)
         return cls(kind, chordal_mean_quaternion(train_quats).tolist(), orbit)
 
     @classmethod
@@ -86,10 +85,7 @@ class PoseTarget:
             # an axis of zero or noise-level spread is not learned (element_mask): the training mean
             standardized = np.where(np.asarray(stats.zero_spread, dtype=bool), 0.0, raw[:, :3])
             return stats.destandardize(standardized), self.decode_rotation(raw[:, 3:7])
-        point, radius = np.asarray(self.orbit[:3]), self.orbit[3]
-        centres = point + radius * sphere_direction(raw[:, 0], raw[:, 1])
-        quats = rotmat_to_quat(np.stack([look_at_rotation(point - c) for c in centres]))
-        return centres, normalize_quat(quats)
+        return orbit_poses(self.orbit, raw[:, 0], raw[:, 1])
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -125,6 +121,21 @@ class PoseTarget:
         if stats is not None and self.kind != ORBIT:
             mask[:3] *= ~np.asarray(stats.zero_spread, dtype=bool)
         return mask
+
+
+def fit_orbit(centres: np.ndarray, quats: np.ndarray) -> list[float]:
+    """[x, y, z, radius] of cameras that look at one point: the point (:func:`orbit_point`), their mean distance from it."""
+    point = orbit_point(centres, quats)
+    return [*point.tolist(), float(np.linalg.norm(centres - point, axis=1).mean())]
+
+
+def orbit_poses(orbit: list[float], azimuth: np.ndarray, elevation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (n, 3) and unit quaternions (n, 4) of cameras on the sphere of ``orbit`` ([x, y, z, radius]) at
+    ``azimuth`` and ``elevation`` (degrees), each looking at the point, image up towards +z."""
+    point, radius = np.asarray(orbit[:3]), orbit[3]
+    centres = point + radius * sphere_direction(azimuth, elevation)
+    quats = rotmat_to_quat(np.stack([look_at_rotation(point - c) for c in centres]))
+    return centres, normalize_quat(quats)
 
 
 def orbit_point(centres: np.ndarray, quats: np.ndarray) -> np.ndarray:
