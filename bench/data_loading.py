@@ -44,15 +44,15 @@ def main() -> None:
                      np.zeros(args.frames, int))
     trainer = Trainer("posenet", {"norm": "batch"}, config(args.size, args.batch, "auto"), data, seed=0)
     waited = []
-    real_batch = trainer.batch
+    real_batch = trainer.batches.tensors
 
-    def timed_batch(samples):
+    def timed_batch(samples, train=True):
         t0 = time.perf_counter()
-        out = real_batch(samples)
+        out = real_batch(samples, train)
         waited.append(time.perf_counter() - t0)
         return out
 
-    trainer.batch = timed_batch
+    trainer.batches.tensors = timed_batch
     trainer.run_epoch()  # warm-up
     waited.clear()
     t = time.perf_counter()
