@@ -107,7 +107,7 @@ def test_posecap_scales_the_squashed_capsule():
 def test_emposecap_scales_its_move_from_the_start():
     """output_scale multiplies what the regressor's weights add to its bias (started at the training mean), as
     PoseCap's x 360 / x 90."""
-    from posereg.models.posenet import start_at
+    from posereg.models.layers import start_at
 
     x, start, scales = _images(size=24), torch.arange(7.0), torch.tensor([360.0, 90, 1, 1, 1, 1, 1])
     plain, scaled = _small("emposecap"), _small("emposecap", output_scale=scales.tolist())
@@ -136,7 +136,7 @@ def test_posecap_split_runs_two_capsule_nets():
 @pytest.mark.parametrize("part, trained, fixed", [("position", slice(0, 3), slice(3, 7)), ("rotation", slice(3, 7), slice(0, 3))])
 def test_posecap_split_one_part_trains_alone(part, trained, fixed):
     """Table 4.5: Caps-Pos-Net or Caps-Ori-Net alone; the other outputs stay at the start pose, untouched by training."""
-    from posereg.models.posenet import start_at
+    from posereg.models.layers import start_at
 
     torch.manual_seed(0)
     model = _small("posecap_split", part=part)

@@ -21,64 +21,15 @@ from typing import Callable
 import torch.nn as nn
 
 from posereg.errors import PoseregError
+from posereg.registry import Registry
 
-_REGISTRY: dict[str, Callable[..., nn.Module]] = {}
+# The theses' families of architectures, each the title of its column in the report's figures.
+POSENET_FAMILY = "PoseNet (the ultrasound PoseNet thesis)"
+SPACEYNET_FAMILY = "ContextualNet, SpaceYNet (the SpaceYNet thesis)"
+CAPSULE_FAMILY = "capsules (the PoseCap thesis)"
+
 # (architecture options, square input side in px) -> why the architecture cannot take it, or None
 InputRule = Callable[[dict, int], "str | None"]
-_INPUT_RULES: dict[str, InputRule] = {}
-_CONFIGS: dict[str, type] = {}
-
-
-def register_model(fn: Callable[..., nn.Module] | None = None, *, input_rule: InputRule | None = None,
-                   config: type | None = None):
-    """Decorator: make ``fn`` buildable by its ``__name__`` through :func:`create_model`.
-
-    ``input_rule`` says which input sizes the architecture can take (its strides and kernels), so that
-    a bad ``image_size`` is refused before training instead of deep inside a forward pass. ``config`` is
-    the dataclass of its keywords, whose defaults :func:`architecture_settings` reports.
-    """
-
-    def add(f: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
-        _REGISTRY[f.__name__] = f
-        if input_rule is not None:
-            _INPUT_RULES[f.__name__] = input_rule
-        if config is not None:
-            _CONFIGS[f.__name__] = config
-        return f
-
-    return add(fn) if fn is not None else add
-
-
-def architecture_settings(name: str, options: dict) -> dict:
-    """Every keyword architecture ``name`` is built with: its config's defaults, then ``options``; not
-    ``in_channels``, which the frames decide."""
-    _import_families()
-    config = _CONFIGS.get(name)
-    defaults = {f.name: f.default for f in dataclasses.fields(config) if f.name != "in_channels"} if config else {}
-    return {**defaults, **options}
-
-
-def input_size_problem(name: str, options: dict, size: int) -> str | None:
-    """Why architecture ``name`` with ``options`` cannot take ``size`` x ``size`` images, or None."""
-    _import_families()
-    rule = _INPUT_RULES.get(name)
-    return rule(options, size) if rule else None
-
-
-def available_models() -> list[str]:
-    _import_families()
-    return sorted(_REGISTRY)
-
-
-def create_model(name: str, **cfg) -> nn.Module:
-    """Build the architecture ``name`` with its config keywords."""
-    _import_families()
-    if name not in _REGISTRY:
-        raise PoseregError(f"unknown architecture {name!r}; expected one of {sorted(_REGISTRY)}")
-    try:
-        return _REGISTRY[name](**cfg)
-    except TypeError as exc:
-        raise PoseregError(f"bad settings for architecture {name!r}: {exc}") from None
 
 
 def _import_families() -> None:
@@ -88,3 +39,50 @@ def _import_families() -> None:
 
     for info in pkgutil.iter_modules(__path__):
         importlib.import_module(f"{__name__}.{info.name}")
+
+
+# Each entry: the builder, and ``family`` (one of the *_FAMILY titles), ``order`` (where the architecture
+# comes in the figures: a family comes at the smallest order of its architectures), ``predicts_depth``,
+# ``input_rule`` (InputRule or None) and ``config`` (the dataclass of its keywords, or None).
+MODELS = Registry("architecture", load=_import_families)
+
+
+def register_model(*, family: str, order: int, predicts_depth: bool, input_rule: InputRule | None = None,
+                   config: type | None = None) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
+    """Decorator: make the builder buildable by its ``__name__`` through :func:`create_model`.
+
+    ``family`` and ``order`` place the architecture in the report's figures; ``predicts_depth`` says
+    whether it has a depth output (its class's ``predicts_depth``, which the trainer reads).
+    ``input_rule`` says which input sizes the architecture can take (its strides and kernels), so that
+    a bad ``image_size`` is refused before training instead of deep inside a forward pass. ``config`` is
+    the dataclass of its keywords, whose defaults :func:`architecture_settings` reports.
+    """
+    return MODELS.register(family=family, order=order, predicts_depth=predicts_depth, input_rule=input_rule,
+                           config=config)
+
+
+def architecture_settings(name: str, options: dict) -> dict:
+    """Every keyword architecture ``name`` is built with: its config's defaults, then ``options``; not
+    ``in_channels``, which the frames decide."""
+    config = MODELS.entry(name).config if name in MODELS else None
+    defaults = {f.name: f.default for f in dataclasses.fields(config) if f.name != "in_channels"} if config else {}
+    return {**defaults, **options}
+
+
+def input_size_problem(name: str, options: dict, size: int) -> str | None:
+    """Why architecture ``name`` with ``options`` cannot take ``size`` x ``size`` images, or None."""
+    rule = MODELS.entry(name).input_rule if name in MODELS else None
+    return rule(options, size) if rule else None
+
+
+def available_models() -> list[str]:
+    return sorted(MODELS.names())
+
+
+def create_model(name: str, **cfg) -> nn.Module:
+    """Build the architecture ``name`` with its config keywords."""
+    build = MODELS.get(name)
+    try:
+        return build(**cfg)
+    except TypeError as exc:
+        raise PoseregError(f"bad settings for architecture {name!r}: {exc}") from None

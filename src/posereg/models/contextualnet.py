@@ -1,6 +1,6 @@
 """ContextualNet: PoseNet features of each frame fed through two LSTM layers (Kendall and Cipolla 2017).
 
-Seed ``001_e209dc5d0f27c904.txt`` §2.2.5.2: the final regressor of PoseNet is replaced by two
+The SpaceYNet thesis (``001_e209dc5d0f27c904.txt``) §2.2.5.2: the final regressor of PoseNet is replaced by two
 LSTM layers for temporal analysis; LSTM₁ (512 cells) reads the 2048-vector of PoseNet's dense
 layer after the last inception module, LSTM₂ (50 cells) reads LSTM₁, and a linear layer
 regresses the pose of every frame. The PoseNet encoder is shared with
@@ -8,7 +8,7 @@ regresses the pose of every frame. The PoseNet encoder is shared with
 auxiliary heads are not used. Each window of ``sequence_window`` frames starts from a zero
 LSTM state.
 
-Two additions the seed does not have, the same two SpaceYNet v2 needs (see
+Two additions the thesis does not have, the same two SpaceYNet v2 needs (see
 :mod:`posereg.models.spaceynet`): a LayerNorm on the feature vectors before LSTM₁
 (``lstm_layer_norm``), and PyTorch's default init for the pose layer instead of PoseNet's
 near-zero one. Measured without them (300-frame room, 64 px, 10 epochs): the unnormalised ReLU
@@ -24,9 +24,9 @@ import torch
 import torch.nn as nn
 
 from posereg.errors import PoseregError
-from posereg.models import register_model
-from posereg.models.layers import LSTMStack, frames
-from posereg.models.posenet import PoseHead, PoseNetEncoder, googlenet_input_problem, validate_backbone
+from posereg.models import SPACEYNET_FAMILY, register_model
+from posereg.models.layers import LSTMStack, PoseHead, frames
+from posereg.models.posenet import PoseNetEncoder, googlenet_input_problem, validate_backbone
 
 
 @dataclass
@@ -78,7 +78,8 @@ class ContextualNet(nn.Module):
         return {"pose": pose.unflatten(0, (b, t))}  # (B, T, 7)
 
 
-@register_model(input_rule=googlenet_input_problem, config=ContextualNetConfig)
+@register_model(family=SPACEYNET_FAMILY, order=1, predicts_depth=ContextualNet.predicts_depth,
+                input_rule=googlenet_input_problem, config=ContextualNetConfig)
 def contextualnet(**cfg) -> ContextualNet:
     """ContextualNet; keys of :class:`ContextualNetConfig`."""
     return ContextualNet(ContextualNetConfig(**cfg))

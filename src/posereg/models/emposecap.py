@@ -1,6 +1,6 @@
 """EMPoseCap: matrix capsules with EM routing (Hinton et al. 2018) that regress the camera pose.
 
-Seed ``002_51661b95ac548bb7.txt`` Appendix A, Table A.1 (and §2.3.2, Fig. 2.7 for the routing):
+The PoseCap thesis (``002_51661b95ac548bb7.txt``) Appendix A, Table A.1 (and §2.3.2, Fig. 2.7 for the routing):
 ReLU Conv1 (5x5, stride 2, padded, A = 32 channels) → PrimaryCaps (1x1, B = 32 capsule types,
 each a 4x4 pose matrix and a logistic activation: 32 x 32 x (16 + 1) weights) → ConvCaps1 (3x3,
 stride 2, unpadded, C = 32 types: 3 x 3 x 32 x 32 x 4 x 4 weights) → ConvCaps2 (3x3, stride 1,
@@ -17,9 +17,9 @@ and each parent's activation cost is taken relative to the other parents' at tha
 (centred and scaled to unit spread, as in Suofei Zhang's implementation), since the raw cost
 grows with the number of children and with ``-log σ`` and would otherwise drive the logistic
 to exactly 0 or 1, where it has no gradient. ``relative_cost: false`` is Eq A.5 exactly,
-a_j = logistic(λ(β_a − Σ_h cost_j^h)), as the seed wrote it.
+a_j = logistic(λ(β_a − Σ_h cost_j^h)), as the thesis wrote it.
 
-Guesses where the seed is silent: each 3x3 patch is routed on its own (the common
+Guesses where the thesis is silent: each 3x3 patch is routed on its own (the common
 simplification; a child shared by overlapping patches is normalised per patch), the final
 capsule adds the scaled coordinates of each child's position to its vote (Hinton's
 coordinate addition, ``coordinate_addition``), and, having one parent, its assignments are
@@ -38,9 +38,8 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from posereg.errors import PoseregError
-from posereg.models import register_model
-from posereg.models.layers import output_scales
-from posereg.models.posenet import PoseHead, init_weights
+from posereg.models import CAPSULE_FAMILY, register_model
+from posereg.models.layers import PoseHead, init_weights, output_scales
 from posereg.params import Section
 
 POSE = 16  # entries of a 4x4 pose matrix
@@ -65,7 +64,7 @@ class EMPoseCapConfig:
     lambda_start: float = 1.0  # inverse temperature of the first iteration
     lambda_step: float = 1.0  # added after each iteration (§A.1)
     coordinate_addition: bool = True
-    head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the seed)
+    head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the thesis)
     relative_cost: bool = True  # activation costs centred and scaled across parents (false: Eq A.5 as written)
     output_scale: float | tuple[float, ...] = 1.0  # W x of the regressor multiplied, not its bias (PoseCap's x 360, x 90)
 
@@ -103,7 +102,7 @@ def m_step(moments: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, 
 def em_routing(votes: torch.Tensor, a_in: torch.Tensor, beta_u: torch.Tensor, beta_a: torch.Tensor,
                iterations: int, lambda_start: float, lambda_step: float,
                relative_cost: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
-    """EM routing (seed Fig. 2.7) of votes (..., J, N, 16) from children with activations (..., N).
+    """EM routing (the thesis's Fig. 2.7) of votes (..., J, N, 16) from children with activations (..., N).
 
     Returns the parents' poses μ (..., J, 16) and activations (..., J). ``beta_u`` and ``beta_a``
     are (J,); leading dimensions (batch, positions) are routed independently. ``relative_cost``:
@@ -260,8 +259,9 @@ class EMPoseCap(nn.Module):
             return {"pose": out}
 
 
-@register_model(input_rule=lambda options, size: None if size >= MIN_INPUT else f"at least {MIN_INPUT} px",
+@register_model(family=CAPSULE_FAMILY, order=6, predicts_depth=EMPoseCap.predicts_depth,
+                input_rule=lambda options, size: None if size >= MIN_INPUT else f"at least {MIN_INPUT} px",
                 config=EMPoseCapConfig)
 def emposecap(**cfg) -> EMPoseCap:
-    """EMPoseCap (seed 002 Appendix A, Table A.1); keys of :class:`EMPoseCapConfig`."""
+    """EMPoseCap (the PoseCap thesis, Appendix A, Table A.1); keys of :class:`EMPoseCapConfig`."""
     return EMPoseCap(EMPoseCapConfig(**cfg))

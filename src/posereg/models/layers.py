@@ -1,4 +1,5 @@
-"""Blocks shared by several model families."""
+"""Blocks shared by several model families: GoogLeNet's inception block (PoseNet, SpaceYNet), the pose
+head and weight init of every family, LSTM stacks, local response norm, capsule output scales."""
 
 from __future__ import annotations
 
@@ -6,6 +7,113 @@ import torch
 import torch.nn as nn
 
 from posereg.params import Section
+
+# GoogLeNet Table 1: #1x1, #3x3 reduce, #3x3, #5x5 reduce, #5x5, pool proj.
+INCEPTION_TABLE: dict[str, tuple[int, int, int, int, int, int]] = {
+    "3a": (64, 96, 128, 16, 32, 32),
+    "3b": (128, 128, 192, 32, 96, 64),
+    "4a": (192, 96, 208, 16, 48, 64),
+    "4b": (160, 112, 224, 24, 64, 64),
+    "4c": (128, 128, 256, 24, 64, 64),
+    "4d": (112, 144, 288, 32, 64, 64),
+    "4e": (256, 160, 320, 32, 128, 128),
+    "5a": (256, 160, 320, 32, 128, 128),
+    "5b": (384, 192, 384, 48, 128, 128),
+}
+POSE_INIT_STD = 1e-3  # keeps initial predictions near 0 (standardised targets are ~N(0, 1))
+
+
+class ConvUnit(nn.Sequential):
+    """Conv → [BatchNorm] → ReLU; with batch norm the conv bias is redundant and left out."""
+
+    def __init__(self, cin: int, cout: int, kernel: int, norm: str, stride: int = 1):
+        batch = norm == "batch"
+        layers: list[nn.Module] = [nn.Conv2d(cin, cout, kernel, stride, kernel // 2, bias=not batch)]
+        if batch:
+            layers.append(nn.BatchNorm2d(cout))
+        layers.append(nn.ReLU(inplace=True))
+        super().__init__(*layers)
+
+
+class Inception(nn.Module):
+    """Four parallel branches (1x1; 1x1 → 3x3; 1x1 → 5x5; maxpool 3x3 → 1x1), concatenated."""
+
+    def __init__(self, cin: int, row: tuple[int, int, int, int, int, int], norm: str):
+        super().__init__()
+        c1, r3, c3, r5, c5, cp = row
+        self.branch1 = ConvUnit(cin, c1, 1, norm)
+        self.branch3 = nn.Sequential(ConvUnit(cin, r3, 1, norm), ConvUnit(r3, c3, 3, norm))
+        self.branch5 = nn.Sequential(ConvUnit(cin, r5, 1, norm), ConvUnit(r5, c5, 5, norm))
+        self.branch_pool = nn.Sequential(
+            nn.MaxPool2d(3, stride=1, padding=1, ceil_mode=True), ConvUnit(cin, cp, 1, norm)
+        )
+        self.out_channels = c1 + c3 + c5 + cp
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        branches = (self.branch1, self.branch3, self.branch5, self.branch_pool)
+        return torch.cat([branch(x) for branch in branches], dim=1)
+
+
+class PoseHead(nn.Module):
+    """Linear position (3) and quaternion (4) regressors, concatenated to a (B, 7) pose.
+
+    ``small_init``: weights ~ N(0, POSE_INIT_STD) (PoseNet's heads, fed 1024-2048 large ReLU
+    features); otherwise PyTorch's default init, which heads on few or bounded features (an LSTM's
+    50 outputs, a capsule's 16 entries) need to pass any gradient back. Biases start at zero; the
+    trainer moves them to the training split's mean pose (:meth:`start_at`).
+    """
+
+    def __init__(self, in_features: int, small_init: bool = True):
+        super().__init__()
+        self.small_init = small_init
+        self.position = nn.Linear(in_features, 3)
+        self.orientation = nn.Linear(in_features, 4)
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        for fc in (self.position, self.orientation):
+            if self.small_init:
+                nn.init.normal_(fc.weight, std=POSE_INIT_STD)
+            else:
+                fc.reset_parameters()
+            nn.init.zeros_(fc.bias)
+
+    @torch.no_grad()
+    def start_at(self, pose: torch.Tensor) -> None:
+        """Make the head's output, before any training, ``pose`` (7,) plus what the weights add.
+
+        A zero quaternion output has no rotation at all (its error is arbitrary), and a head
+        whose bias must travel to the mean quaternion under Adam's per-step bound takes hundreds
+        of steps to get there; starting at the mean pose, the network learns the residual.
+        """
+        self.position.bias.copy_(pose[:3].to(self.position.bias))
+        self.orientation.bias.copy_(pose[3:].to(self.orientation.bias))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.position(x), self.orientation(x)], dim=1)
+
+
+def init_weights(module: nn.Module) -> None:
+    """He init for convs and hidden FCs (ReLU everywhere); pose heads get their small init back."""
+    for m in module.modules():
+        if isinstance(m, (nn.Conv2d, nn.Linear)):
+            nn.init.kaiming_normal_(m.weight, mode="fan_in", nonlinearity="relu")
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)
+        elif isinstance(m, nn.BatchNorm2d):
+            nn.init.ones_(m.weight)
+            nn.init.zeros_(m.bias)
+    for m in module.modules():
+        if isinstance(m, PoseHead):
+            m.reset_parameters()
+
+
+def start_at(model: nn.Module, pose: torch.Tensor) -> None:
+    """``start_at(pose)`` on every part of ``model`` that has one: each :class:`PoseHead`, and a capsule
+    net's fixed outputs (``posecap_split`` with one ``part``)."""
+    for part in model.modules():
+        if callable(getattr(part, "start_at", None)):
+            part.start_at(pose.float())
 
 
 def frames(windows: torch.Tensor) -> torch.Tensor:

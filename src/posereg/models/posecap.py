@@ -1,16 +1,16 @@
 """PoseCap: dynamic-routing capsules (Sabour et al. 2017) that regress the camera pose.
 
-Seed ``002_51661b95ac548bb7.txt`` §3.1, Table 3.1: a 9x9 convolution of 256 filters (ReLU),
+The PoseCap thesis (``002_51661b95ac548bb7.txt``) §3.1, Table 3.1: a 9x9 convolution of 256 filters (ReLU),
 then primary capsules, "seven structurally similar convolutional layers" (32 filters, 9x9,
-stride 2) whose outputs stack into 7-D capsules (8192 of them for the seed's 48 px input:
+stride 2) whose outputs stack into 7-D capsules (8192 of them for the thesis's 48 px input:
 16 x 16 x 32), then one 7-D pose capsule, "FC with dynamic routing: 8192 x 7", after three
 routing iterations; its first three entries are the position, the last four the quaternion.
-Routing follows the seed's Fig. 2.5 (Sabour's procedure); squash (§2.3.1) keeps every capsule
+Routing follows the thesis's Fig. 2.5 (Sabour's procedure); squash (§2.3.1) keeps every capsule
 shorter than 1, so, as in §4.1, the pose capsule is multiplied by a constant, ``output_scale``.
-The seed used 360 and 90 (azimuth, elevation on small NORB) and 100 for positions in metres
+The thesis used 360 and 90 (azimuth, elevation on small NORB) and 100 for positions in metres
 ("greater than the maximum output expected"); positions here are standardised (about ±2), so the
 default is ``[3, 3, 3, 2, 2, 2, 2]``: the capsule then has length 0.5 to 0.8, where squash responds,
-and a unit quaternion stays inside its reach. A single number scales all seven (the seed's joint
+and a unit quaternion stays inside its reach. A single number scales all seven (the thesis's joint
 Shop Facade net scaled only the position: ``[100, 100, 100, 1, 1, 1, 1]``). Measured on the
 200-frame room, 40 epochs: all seven at 10 (the capsule under 0.25 long, in squash's flat region),
 the default run gave median errors of 0.28x / 0.37x the chance baseline's; ``[3, 3, 3, 2, 2, 2, 2]``
@@ -20,8 +20,8 @@ gave 0.16x / 0.16x on the same frames with their ground-truth labels.
 with a 3-D pose capsule for the position and one with a 4-D capsule for the quaternion, each
 with its own output scale, run side by side and concatenated to the (B, 7) pose. By default the
 two train together with one loss; ``part: position`` or ``part: rotation`` builds one of them, so
-that each trains in its own stage with its own beta and epochs, as the seed did, and params.yaml's
-``combine`` joins the two at evaluation. The seed
+that each trains in its own stage with its own beta and epochs, as the thesis did, and params.yaml's
+``combine`` joins the two at evaluation. The thesis
 multiplied Caps-Pos-Net by 100 and names no constant for Caps-Ori-Net (so 1); at 1 a unit
 quaternion lies on squash's unreachable bound, hence the default 2 here. Caps-Pos-Net's default is 3:
 standardised positions within about ±2 then need capsules of length 0.2 to 0.7, where squash is
@@ -30,9 +30,9 @@ worse (200-frame room, 40 epochs: median position error 0.63x the chance baselin
 
 With one pose capsule, Sabour's softmax over parent capsules makes every coupling
 coefficient 1, so the routing iterations all give the same capsule; the routing is kept as
-the seed describes it (and works for any number of parents, see :func:`dynamic_routing`).
+the thesis describes it (and works for any number of parents, see :func:`dynamic_routing`).
 The pose capsule has one transformation matrix per primary capsule, so the network is built
-for one input size (``input_size``, the seed's 48 px "fineSize" by default).
+for one input size (``input_size``, the thesis's 48 px "fineSize" by default).
 """
 
 from __future__ import annotations
@@ -45,16 +45,15 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from posereg.errors import PoseregError
-from posereg.models import register_model
-from posereg.models.layers import output_scales
-from posereg.models.posenet import init_weights
+from posereg.models import CAPSULE_FAMILY, register_model
+from posereg.models.layers import init_weights, output_scales
 from posereg.params import Section
 
 SQUASH_EPS = 1e-8  # keeps the capsule length differentiable at s = 0
 # With He-initialised convolutions the primary capsules start long, and votes scaled by this
 # gain over sqrt(N) put the pose capsule's |s| near 0.5: predictions of the order of
 # standardised targets, and outside squash's flat region near 0 (v ≈ |s| s), where a capsule
-# that has shrunk gets almost no gradient (the seed's "position error did not decrease").
+# that has shrunk gets almost no gradient (the thesis's "position error did not decrease").
 TRANSFORM_INIT_GAIN = 0.25
 
 
@@ -65,7 +64,7 @@ def squash(s: torch.Tensor, dim: int = -1) -> torch.Tensor:
 
 
 def dynamic_routing(votes: torch.Tensor, iterations: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Routing by agreement (seed Fig. 2.5): votes û_j|i (B, N, J, D) → parents v_j (B, J, D) and c_ij (B, N, J).
+    """Routing by agreement (the thesis's Fig. 2.5): votes û_j|i (B, N, J, D) → parents v_j (B, J, D) and c_ij (B, N, J).
 
     The coupling coefficients of each child are a softmax of its logits over the J parents.
     """
@@ -155,11 +154,11 @@ class CapsuleRegressor(nn.Module):
         self.cfg, self.capsule_dim, self.pose_dim = cfg, capsule_dim, pose_dim
         k = cfg.kernel
         self.conv = nn.Conv2d(cfg.in_channels, cfg.conv_channels, k)
-        # The seed's seven convolutions as one: output channel d * types + t is component d of type t.
+        # The thesis's seven convolutions as one: output channel d * types + t is component d of type t.
         self.primary = nn.Conv2d(cfg.conv_channels, capsule_dim * cfg.primary_types, k, stride=2)
         gh, gw = cfg.primary_grid()
         n_primary = cfg.primary_types * gh * gw
-        # One pose_dim x capsule_dim part-whole matrix per primary capsule (8192 x 7 x 7 at seed size).
+        # One pose_dim x capsule_dim part-whole matrix per primary capsule (8192 x 7 x 7 at the thesis's size).
         transforms = torch.randn(n_primary, pose_dim, capsule_dim) * TRANSFORM_INIT_GAIN / math.sqrt(n_primary)
         self.transforms = nn.Parameter(transforms)
         self.register_buffer("output_scale", torch.tensor(output_scale), persistent=False)
@@ -206,7 +205,7 @@ class PoseCapSplit(nn.Module):
     def __init__(self, cfg: PoseCapSplitConfig):
         super().__init__()
         self.cfg = cfg
-        # Each net's primary capsules have its pose capsule's dimension (the seed does not say).
+        # Each net's primary capsules have its pose capsule's dimension (the thesis does not say).
         # ``part`` builds one of the two, trained on its own (Table 4.5: its own beta and epochs) and joined
         # with the other at evaluation (``combine`` in params.yaml); the missing net's outputs stay at
         # ``rest``, the training split's mean pose (:meth:`start_at`), which no gradient moves.
@@ -235,13 +234,15 @@ def capsule_input_problem(options: dict, size: int) -> str | None:
         "set both to the same value")
 
 
-@register_model(input_rule=capsule_input_problem, config=PoseCapConfig)
+@register_model(family=CAPSULE_FAMILY, order=4, predicts_depth=PoseCap.predicts_depth, input_rule=capsule_input_problem,
+                config=PoseCapConfig)
 def posecap(**cfg) -> PoseCap:
-    """PoseCap (seed 002 Table 3.1); keys of :class:`PoseCapConfig`."""
+    """PoseCap (the PoseCap thesis, Table 3.1); keys of :class:`PoseCapConfig`."""
     return PoseCap(PoseCapConfig(**cfg))
 
 
-@register_model(input_rule=capsule_input_problem, config=PoseCapSplitConfig)
+@register_model(family=CAPSULE_FAMILY, order=5, predicts_depth=PoseCapSplit.predicts_depth,
+                input_rule=capsule_input_problem, config=PoseCapSplitConfig)
 def posecap_split(**cfg) -> PoseCapSplit:
-    """Caps-Pos-Net beside Caps-Ori-Net (seed 002 Table 4.5); keys of :class:`PoseCapSplitConfig`."""
+    """Caps-Pos-Net beside Caps-Ori-Net (the PoseCap thesis, Table 4.5); keys of :class:`PoseCapSplitConfig`."""
     return PoseCapSplit(PoseCapSplitConfig(**cfg))

@@ -1,6 +1,6 @@
 """SpaceYNet: a U-Net depth path and an inception pose path on one shared encoder.
 
-Seed ``001_e209dc5d0f27c904.txt`` §4.3 (Figs 4.6–4.11, Eqs 4.2 and 4.3), with U-Net as the seed
+The SpaceYNet thesis (``001_e209dc5d0f27c904.txt``) §4.3 (Figs 4.6–4.11, Eqs 4.2 and 4.3), with U-Net as the thesis
 describes it in §2.2.6.1:
 
 - encoder (shared, ten convolutions): four partitions conv 3x3 → dropout → conv 3x3 → max pool
@@ -16,31 +16,31 @@ describes it in §2.2.6.1:
 Every convolution is "same"-padded with a ReLU and no normalisation (§4.3: "43 convolutions with
 the same paddings and ReLU activation").
 
-Where the seed is silent or cannot be followed literally, we chose:
+Where the thesis is silent or cannot be followed literally, we chose:
 
 - widths: "U-Net with less than half neurons number"; ``base_width`` 32 halves U-Net's
   64..1024 to 32..512 (half the filters and a quarter of U-Net's parameters in the depth path).
-- dropout inside the encoder and decoder partitions: the seed gives one rate, 30% (§4.3), so
+- dropout inside the encoder and decoder partitions: the thesis gives one rate, 30% (§4.3), so
   ``dropout`` serves every dropout layer unless ``partition_dropout`` sets the partitions' own.
   Measured (240-frame room, 64 px, 120 Adam steps): with 30% after every partition's first conv
   the 48 unnormalised layers pass almost no signal (median position error 0.94x the chance
   baseline's, rotation 0.98x); with ``partition_dropout: 0`` and the head's 30% kept, 0.30x and
-  0.16x. The CPU default in params.yaml sets 0; the seed's protocol keeps 0.3.
+  0.16x. The CPU default in params.yaml sets 0; the thesis's protocol keeps 0.3.
 - the transposed convolutions halve the channels and have no activation (U-Net's up-convolution);
-  the seed's 43 convolutions do not count them.
+  the thesis's 43 convolutions do not count them.
 - the pose path branches off the fifth encoder partition (after all ten shared convolutions),
   at H/16 with 16·``base_width`` channels; its five modules are GoogLeNet's inception 4a–4e, the
-  five modules GoogLeNet runs at H/16 (widths scaled by ``base_width``/32). The seed counts 25
-  pose convolutions, five per module, but GoogLeNet's module (which the seed names) has six:
+  five modules GoogLeNet runs at H/16 (widths scaled by ``base_width``/32). The thesis counts 25
+  pose convolutions, five per module, but GoogLeNet's module (which the thesis names) has six:
   ours has 30, so the network has 48 convolutions (besides the 1x1 depth output), not 43.
 - Fig 4.11's "AveragePool 7x7 s:1" is PoseNet's pool, which covers PoseNet's whole 7x7 map; our
-  map is H/16 (16x16 for the seed's 256 px input, 4x4 for 64 px), so we pool globally, which is
+  map is H/16 (16x16 for the thesis's 256 px input, 4x4 for 64 px), so we pool globally, which is
   what PoseNet's pool does and keeps the dense layers independent of the image size.
-- v2's LSTMs: the seed says that two LSTM layers are inserted before the pose regression, calls
+- v2's LSTMs: the thesis says that two LSTM layers are inserted before the pose regression, calls
   v2 "similar to ContextualNet" (§4.4) and credits it with smoothing the route (Figs 5.17–5.20);
   it also calls the input "monocular image RGB" (§5.1.3.2). Both readings are built:
 
-  - ``sequence_window`` > 1 (the seed-001 protocol): as ContextualNet, the LSTMs run over the
+  - ``sequence_window`` > 1 (the SpaceYNet thesis's protocol): as ContextualNet, the LSTMs run over the
     feature vectors of that many consecutive frames (B, T, C, H, W), one pose (and depth map)
     per frame, each window from a zero state. A (B, C, H, W) input is a window of one frame
     (what the depth figure feeds).
@@ -50,7 +50,7 @@ Where the seed is silent or cannot be followed literally, we chose:
     divide), the LSTMs run over the chunks, and the last output of the second regresses the pose.
 
   The sizes default to ContextualNet's 512 and 50 (§2.2.5.2).
-- v2 additions the seed does not have, both needed to train it: a LayerNorm on the feature vector
+- v2 additions the thesis does not have, both needed to train it: a LayerNorm on the feature vector
   before the LSTMs (``lstm_layer_norm``; the unnormalised ReLU features grow during training and
   saturate the LSTM gates, after which every image gets the same output), and PyTorch's default
   init for the dense outputs instead of PoseNet's near-zero one (see ``SpaceYNet.__init__``).
@@ -72,15 +72,14 @@ import torch.nn.functional as F
 
 from posereg.errors import PoseregError
 from posereg.losses import PoseLoss
-from posereg.models import register_model
-from posereg.models.posenet import INCEPTION_TABLE, ConvUnit, Inception, PoseHead, init_weights
-from posereg.models.layers import LSTMStack, frames
+from posereg.models import SPACEYNET_FAMILY, register_model
+from posereg.models.layers import INCEPTION_TABLE, ConvUnit, Inception, LSTMStack, PoseHead, frames, init_weights
 from posereg.params import Section
 
-SEED_BASE_WIDTH = 32  # half of U-Net's 64
+THESIS_BASE_WIDTH = 32  # half of U-Net's 64
 DOWNSAMPLING = 16  # four 2x2 max pools
 POSE_INCEPTIONS = ("4a", "4b", "4c", "4d", "4e")
-PLAIN = "none"  # posenet's ConvUnit adds batch norm only for "batch": conv → ReLU, as in the seed
+PLAIN = "none"  # ConvUnit adds batch norm only for "batch": conv → ReLU, as in the thesis
 
 
 @dataclass
@@ -89,9 +88,9 @@ class SpaceYNetConfig:
 
     arch: ClassVar[str] = "spaceynet_v1"  # names the model in error messages
     in_channels: int = 3
-    base_width: int = SEED_BASE_WIDTH
+    base_width: int = THESIS_BASE_WIDTH
     dropout: float = 0.3
-    partition_dropout: float | None = None  # None: ``dropout``, as the seed gives one rate for all
+    partition_dropout: float | None = None  # None: ``dropout``, as the thesis gives one rate for all
 
     def __post_init__(self):
         keys = Section(asdict(self), self.arch)
@@ -149,7 +148,7 @@ class UpPartition(nn.Module):
 
 def scaled_row(name: str, base_width: int) -> tuple[int, ...]:
     """GoogLeNet's inception ``name`` with every width scaled by ``base_width``/32."""
-    return tuple(max(1, round(c * base_width / SEED_BASE_WIDTH)) for c in INCEPTION_TABLE[name])
+    return tuple(max(1, round(c * base_width / THESIS_BASE_WIDTH)) for c in INCEPTION_TABLE[name])
 
 
 class SpaceYNet(nn.Module):
@@ -159,7 +158,7 @@ class SpaceYNet(nn.Module):
     def __init__(self, cfg: SpaceYNetConfig):
         super().__init__()
         self.cfg = cfg
-        w = [cfg.base_width * 2**k for k in range(5)]  # 32, 64, 128, 256, 512 at the seed's width
+        w = [cfg.base_width * 2**k for k in range(5)]  # 32, 64, 128, 256, 512 at the thesis's width
         self.down1 = Partition(cfg.in_channels, w[0], cfg.partition_dropout)
         self.down2 = Partition(w[0], w[1], cfg.partition_dropout)
         self.down3 = Partition(w[1], w[2], cfg.partition_dropout)
@@ -176,7 +175,7 @@ class SpaceYNet(nn.Module):
             modules.append(Inception(channels, scaled_row(name, cfg.base_width), PLAIN))
             channels = modules[-1].out_channels
         self.inception = nn.Sequential(*modules)
-        self.feature_dim = channels  # 832 at the seed's width
+        self.feature_dim = channels  # 832 at the thesis's width
         self.dropout = nn.Dropout(cfg.dropout)
 
         self.lstms = LSTMStack(())
@@ -224,7 +223,7 @@ class SpaceYNet(nn.Module):
                 f"expected both sides to be multiples of {DOWNSAMPLING} (four 2x2 poolings and their "
                 "up-sampling); resize the images (image.size and image.resize in params.yaml)"
             )
-        # Shared encoder; shapes at the seed's widths (base_width 32).
+        # Shared encoder; shapes at the thesis's widths (base_width 32).
         s1 = self.down1(x)  # (B, 32, H, W)
         s2 = self.down2(F.max_pool2d(s1, 2))  # (B, 64, H/2, W/2)
         s3 = self.down3(F.max_pool2d(s2, 2))  # (B, 128, H/4, W/4)
@@ -272,13 +271,15 @@ def spaceynet_input_problem(options: dict, size: int) -> str | None:
         f"a multiple of {DOWNSAMPLING} px (four 2x2 poolings and their up-sampling)")
 
 
-@register_model(input_rule=spaceynet_input_problem, config=SpaceYNetConfig)
+@register_model(family=SPACEYNET_FAMILY, order=2, predicts_depth=SpaceYNet.predicts_depth,
+                input_rule=spaceynet_input_problem, config=SpaceYNetConfig)
 def spaceynet_v1(**cfg) -> SpaceYNet:
-    """SpaceYNet v.1 (seed 001 Fig 4.6); keys of :class:`SpaceYNetConfig`."""
+    """SpaceYNet v.1 (the SpaceYNet thesis, Fig 4.6); keys of :class:`SpaceYNetConfig`."""
     return SpaceYNet(SpaceYNetConfig(**cfg))
 
 
-@register_model(input_rule=spaceynet_input_problem, config=SpaceYNetV2Config)
+@register_model(family=SPACEYNET_FAMILY, order=3, predicts_depth=SpaceYNet.predicts_depth,
+                input_rule=spaceynet_input_problem, config=SpaceYNetV2Config)
 def spaceynet_v2(**cfg) -> SpaceYNet:
-    """SpaceYNet v.2 (seed 001 Fig 4.7), v.1 with two LSTM layers; keys of :class:`SpaceYNetV2Config`."""
+    """SpaceYNet v.2 (the SpaceYNet thesis, Fig 4.7), v.1 with two LSTM layers; keys of :class:`SpaceYNetV2Config`."""
     return SpaceYNet(SpaceYNetV2Config(**cfg))
