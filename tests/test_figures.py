@@ -13,7 +13,9 @@ import pytest
 from matplotlib.colors import to_hex
 
 from posereg import figures
+from posereg.baselines import BASELINES as BASELINE_REGISTRY
 from posereg.metrics import AXES
+from posereg.models import MODELS
 
 VARIANTS = [  # (name, arch) as in params.yaml
     ("posenet", "posenet"), ("posenet_bn", "posenet"), ("posenet_bn_scaled_l2", "posenet"), ("posenet_bn_l1", "posenet"),
@@ -23,7 +25,8 @@ VARIANTS = [  # (name, arch) as in params.yaml
     ("emposecap", "emposecap"),
 ]
 BASELINES = ["mean", "retrieve", "localize"]
-POSENET, SEED001, CAPSULES = "PoseNet (seed 000)", "seed 001: ContextualNet, SpaceYNet", "capsules (seed 002)"
+POSENET, SPACEYNET, CAPSULES = ("PoseNet (the ultrasound PoseNet thesis)", "ContextualNet, SpaceYNet (the SpaceYNet thesis)",
+                                "capsules (the PoseCap thesis)")
 N = 40  # test images
 
 
@@ -110,14 +113,20 @@ def labels(ax) -> set[str]:
     return set(ax.get_legend_handles_labels()[1])
 
 
-def test_family_maps_each_arch_to_its_seed_and_an_unknown_arch_to_itself():
-    expect = {"posenet": POSENET, "contextualnet": SEED001, "spaceynet_v1": SEED001, "spaceynet_v2": SEED001,
+def test_family_maps_each_arch_to_its_thesis_and_an_unknown_arch_to_itself():
+    expect = {"posenet": POSENET, "contextualnet": SPACEYNET, "spaceynet_v1": SPACEYNET, "spaceynet_v2": SPACEYNET,
               "posecap": CAPSULES, "posecap_split": CAPSULES, "emposecap": CAPSULES, "mapnet": "mapnet"}
     for arch, title in expect.items():
         assert figures.family(types.SimpleNamespace(name="v", kind="variant", arch=arch)) == title
     assert figures.family(types.SimpleNamespace(name="mean", kind="baseline", arch=None)) is None
     assert figures.family(types.SimpleNamespace(name="v", kind="variant")) == figures.UNKNOWN_FAMILY  # no arch yet
-    assert set(figures.FAMILIES) == set(expect) - {"mapnet"}
+    assert set(MODELS) == set(expect) - {"mapnet"}
+    assert [title for title, _ in figures.families(run())] == [POSENET, SPACEYNET, CAPSULES]  # the theses' order
+
+
+def test_baseline_styles_come_from_the_baselines_registry():
+    assert list(figures.BASELINE_STYLES) == BASELINE_REGISTRY.names() == ["mean", "localize", "retrieve"]
+    assert figures.BASELINE_STYLES["mean"] == figures.Style("#000000", "--", 1.4, "X")  # chance: black dashed
 
 
 def test_every_variant_has_its_own_colour_and_the_baselines_theirs_in_any_run():
@@ -164,7 +173,7 @@ def test_a_method_has_the_same_colour_in_every_figure(written):
 
 def test_one_column_per_family_with_the_baselines_drawn_in_each(written):
     _, figs = written
-    families = [POSENET, SEED001, CAPSULES]
+    families = [POSENET, SPACEYNET, CAPSULES]
     posenets = {n for n, a in VARIANTS if a == "posenet"}
     assert column_titles(figs["error_cdf"]) == families
     assert column_titles(figs["accumulated_error"]) == families

@@ -13,7 +13,7 @@ import numpy as np
 
 from posereg.geometry import normalize_quat
 
-CHANCE = "mean"  # the chance baseline's method name: stages/mean.py writes results/mean/
+CHANCE = "mean"  # the chance baseline's name in posereg.baselines.BASELINES: stages/mean.py writes results/mean/
 
 
 def chordal_mean_quaternion(quats: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The report's figures, one function each, written as PNG with matplotlib's Agg backend.
 
 With 14 variants and three baselines in a run, the method comparisons are small multiples: one
-panel (grid column) per family of variants (``FAMILIES``, from each variant's ``arch``), every
+panel (grid column) per family of variants (the model registry's ``family`` of each variant's ``arch``), every
 family read against the baselines, each method in one colour and line style in every figure
 (``method_styles``), and each column's legend in its own row under the data, never over it.
 A ``*_figure`` function builds a figure; the function without the suffix writes it.
@@ -23,24 +23,16 @@ from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from posereg import io  # noqa: E402
-from posereg.metrics import AXES, yaw_deg  # noqa: E402
+from posereg.baselines import BASELINES  # noqa: E402
 from posereg.chance import CHANCE  # noqa: E402
+from posereg.metrics import AXES, yaw_deg  # noqa: E402
+from posereg.models import MODELS  # noqa: E402
 
 DPI = 90
 MAX_WIDTH_IN = 14.0  # 1260 px at DPI: fits the report's 1400 px page without scaling
 MIN_WIDTH_IN = 6.0
 MAIN_CURVES = ("train/loss", "val/loss")  # first rows of the training curves; the loss's parts follow
 
-# The seeds' families of variants, keyed by a variant's ``arch`` (params.yaml models.<name>.arch).
-FAMILIES = {
-    "posenet": "PoseNet (seed 000)",
-    "contextualnet": "seed 001: ContextualNet, SpaceYNet",
-    "spaceynet_v1": "seed 001: ContextualNet, SpaceYNet",
-    "spaceynet_v2": "seed 001: ContextualNet, SpaceYNet",
-    "posecap": "capsules (seed 002)",
-    "posecap_split": "capsules (seed 002)",
-    "emposecap": "capsules (seed 002)",
-}
 UNKNOWN_FAMILY = "variants"  # a variant that names no arch
 BASELINES_PANEL = "baselines"
 
@@ -56,11 +48,7 @@ class Style:
         return {"color": self.color, "linestyle": self.linestyle, "linewidth": self.linewidth}
 
 
-BASELINE_STYLES = {
-    CHANCE: Style("#000000", "--", 1.4, "X"),
-    "retrieve": Style("#7f7f7f", "-.", 1.3, "^"),
-    "localize": Style("#000080", ":", 1.8, "s"),
-}
+BASELINE_STYLES = {entry.name: Style(**entry.style) for entry in BASELINES.entries()}
 # Any other baseline, in the order the run lists them (cycled past the third).
 OTHER_BASELINE_STYLES = (
     Style("#a9a9a9", (0, (5, 1, 1, 1, 1, 1)), 1.3, "v"),
@@ -110,20 +98,22 @@ def method_colours(methods) -> dict[str, str]:
 
 
 def family(method) -> str | None:
-    """The panel title of a variant's family (``FAMILIES`` by its arch, else the arch); None for a baseline."""
+    """The panel title of a variant's family (its arch's ``family`` in the model registry, else the arch);
+    None for a baseline."""
     if not _is_variant(method):
         return None
     arch = getattr(method, "arch", None)
-    return FAMILIES.get(arch, arch or UNKNOWN_FAMILY)
+    return MODELS.entry(arch).family if arch in MODELS else arch or UNKNOWN_FAMILY
 
 
 def families(methods) -> list[tuple[str, list]]:
-    """(family, its variants in run order) for each family with a variant: seeds' order first, then unknown archs."""
+    """(family, its variants in run order) for each family with a variant: the registry's families by the
+    smallest ``order`` of their architectures, then unknown archs."""
     groups: dict[str, list] = {}
     for m in methods:
         if _is_variant(m):
             groups.setdefault(family(m), []).append(m)
-    known = list(dict.fromkeys(FAMILIES.values()))
+    known = list(dict.fromkeys(e.family for e in sorted(MODELS.entries(), key=lambda e: e.order)))
     return sorted(groups.items(), key=lambda kv: known.index(kv[0]) if kv[0] in known else len(known))
 
 
@@ -265,7 +255,7 @@ def _axis_label(a: str, units: str) -> str:
 
 
 def per_axis_figure(methods, units: str) -> Figure:
-    """Seed 001 Fig 5.3: each axis (row) along the test sequence, one column per family.
+    """The SpaceYNet thesis's Fig 5.3: each axis (row) along the test sequence, one column per family.
 
     A family's column draws the reference (thick black), its variants and chance; retrieval,
     localization and any other baseline are drawn once, in a last "baselines" column, rather than in
@@ -304,7 +294,7 @@ def _view_limits(ref: np.ndarray, preds: list[np.ndarray]) -> tuple[tuple[float,
 
 
 def top_view_figure(methods, units: str) -> Figure:
-    """Seed 001 Fig 5.13: the trajectory seen from above, one panel per family, all on the same axes.
+    """The SpaceYNet thesis's Fig 5.13: the trajectory seen from above, one panel per family, all on the same axes.
 
     As in ``per_axis_figure``, a family's panel draws the reference, its variants and chance (one
     point, the mean pose); the other baselines are in a last "baselines" panel.
@@ -332,7 +322,7 @@ def top_view(methods, units: str, path: Path) -> None:
 
 
 def accumulated_error_figure(methods, errors: dict, units: str) -> Figure:
-    """Seed 001 Fig 5.4: absolute error per axis (row) summed along the test sequence, one column per
+    """The SpaceYNet thesis's Fig 5.4: absolute error per axis (row) summed along the test sequence, one column per
     family with every baseline; a failed image adds nothing (its error is not known)."""
     styles, cols = method_styles(methods), panels(methods)
     grid = _grid(len(AXES), len(cols), (3.6, 1.6), _most_entries(cols), sharex="all", sharey="row")
@@ -396,7 +386,7 @@ def training_curves(methods, path: Path) -> bool:
 
 
 def depth_pairs(rows: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], path: Path) -> None:
-    """Seed 001 Fig 5.5: input, ground-truth depth and predicted depth, one row per image."""
+    """The SpaceYNet thesis's Fig 5.5: input, ground-truth depth and predicted depth, one row per image."""
     fig, axes = plt.subplots(len(rows), 3, figsize=(9, 2.8 * len(rows)), squeeze=False)
     for (title, img, ref, pred), ax in zip(rows, axes):
         vmax = float(max(np.percentile(ref[ref > 0], 99) if (ref > 0).any() else 1.0, 1.0))

@@ -1,12 +1,17 @@
 """The classical baselines the pose regressors are compared with, and what they share.
 
-- :mod:`posereg.baselines.localization`: **localize**, structure-based localisation in a map
-  triangulated at the training poses (what hloc does).
-- :mod:`posereg.baselines.retrieval`: **retrieve**, the pose of the most similar training
-  images (Sattler et al., CVPR 2019).
-- The chance baseline **mean** (the training split's mean pose) is :func:`posereg.chance.mean_pose`.
+:data:`BASELINES` is their registry, in the order the report lists them, each with its ``label`` (a
+table's column), ``needs`` (what it needs from the data to apply) and ``style`` (its line in every
+figure: matplotlib colour, line style, width, marker); the entry's object is the module that holds it.
+Each runs in the stage of its name (dvc.yaml), which writes ``results/<name>/``:
 
-Here: the split every baseline reads (:func:`read_split`) and the scoring of its predictions
+- **mean**, the chance baseline (the training split's mean pose): :mod:`posereg.chance`.
+- **localize**, structure-based localisation in a map triangulated at the training poses (what
+  hloc does): :mod:`posereg.baselines.localization`.
+- **retrieve**, the pose of the most similar training images (Sattler et al., CVPR 2019):
+  :mod:`posereg.baselines.retrieval`.
+
+Here also: the split every baseline reads (:func:`read_split`) and the scoring of its predictions
 (:func:`score`). An image that a method cannot place gets a NaN pose: it stays in the
 predictions and counts as a failure in :func:`posereg.metrics.summarize`.
 """
@@ -20,9 +25,20 @@ import numpy as np
 import pandas as pd
 
 from posereg import io
+from posereg.chance import CHANCE
 from posereg.errors import PoseregError
 from posereg.metrics import predictions_table, score as metrics_score
 from posereg.poses import PoseStats
+from posereg.registry import Registry
+
+BASELINES = Registry("baseline")
+BASELINES.add(CHANCE, "posereg.chance", label="chance (mean)", needs="the training split's poses",
+              style={"color": "#000000", "linestyle": "--", "linewidth": 1.4, "marker": "X"})
+BASELINES.add("localize", "posereg.baselines.localization", label="localize",
+              needs="perspective images of one pinhole camera (camera.json)",
+              style={"color": "#000080", "linestyle": ":", "linewidth": 1.8, "marker": "s"})
+BASELINES.add("retrieve", "posereg.baselines.retrieval", label="retrieve", needs="the images",
+              style={"color": "#7f7f7f", "linestyle": "-.", "linewidth": 1.3, "marker": "^"})
 
 
 @dataclass
