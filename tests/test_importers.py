@@ -568,7 +568,7 @@ def test_video_every(tmp_path):
 
 
 def test_bad_arguments(tmp_path):
-    with pytest.raises(PoseregError, match="unknown; expected one of plus, cambridge, 7scenes"):
+    with pytest.raises(PoseregError, match="format: unknown import format 'kitti'; expected one of plus, cambridge, 7scenes"):
         import_dataset(tmp_path, "kitti")
     with pytest.raises(PoseregError, match="units 'inch'"):
         import_dataset(tmp_path, "images", units="inch")
@@ -620,10 +620,10 @@ def test_each_format_is_registered_once_with_the_options_its_reader_reads(tmp_pa
                        "video")
     assert tuple(IMPORTERS) == FORMATS and tuple(OPTIONS) == FORMATS
     for name in FORMATS:
-        importer = IMPORTERS[name]
-        assert importer.name == name and callable(importer.reader) and OPTIONS[name] == importer.options
+        importer = IMPORTERS.entry(name)
+        assert importer.name == name and callable(importer.obj) and OPTIONS[name] == importer.options
         assert len(set(importer.options)) == len(importer.options), name
-        assert set(importer.options) == _options_read(importer.reader), name  # declared == read
+        assert set(importer.options) == _options_read(importer.obj), name  # declared == read
         allowed = ", ".join(importer.options) or "none"
         with pytest.raises(PoseregError, match=re.escape(f"unknown key(s) ['typo'] for format {name!r}; "
                                                          f"allowed: {allowed}")):

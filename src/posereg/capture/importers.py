@@ -80,6 +80,7 @@ from posereg import io
 from posereg.capture import Capture
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, pose_from_world_to_camera, quat_to_rotmat, rotmat_to_quat
+from posereg.registry import Registry
 
 log = logging.getLogger(__name__)
 
@@ -124,9 +125,9 @@ class _Options:
     def __init__(self, options: dict | None, fmt: str):
         self.data = dict(options or {})
         self.fmt = fmt
-        unknown = sorted(set(self.data) - set(IMPORTERS[fmt].options))
+        unknown = sorted(set(self.data) - set(IMPORTERS.entry(fmt).options))
         if unknown:
-            allowed = ", ".join(IMPORTERS[fmt].options) or "none"
+            allowed = ", ".join(IMPORTERS.entry(fmt).options) or "none"
             raise PoseregError(f"options: unknown key(s) {unknown} for format {fmt!r}; allowed: {allowed}")
 
     def get(self, key: str, default: Any = None) -> Any:
@@ -152,31 +153,16 @@ class _Options:
 _Reader = Callable[[Path, _Options, int], _Source]
 
 
-@dataclass(frozen=True)
-class Importer:
-    """One import format: its name, the options its reader reads (anything else is refused, so typos do
-    not pass silently), the reader, ``reader(path, options, every) -> _Source``, and where the data
-    set's poses come from (capture.json's ``pose_origin``, in the report's Labels section)."""
-
-    name: str
-    options: tuple[str, ...]
-    reader: _Reader
-    poses: str | None
-
-
-IMPORTERS: dict[str, Importer] = {}  # the one registry, filled by @_register on each reader, in FORMATS order
+# The one registry of import formats, filled by @_register on each reader, in FORMATS order: each entry's
+# object is the reader, ``reader(path, options, every) -> _Source``, with its ``options`` (the keys it reads;
+# anything else is refused, so typos do not pass silently) and ``poses``, where the data set's poses come
+# from (capture.json's ``pose_origin``, in the report's Labels section), None for a format without poses.
+IMPORTERS = Registry("import format")
 
 
 def _register(name: str, options: tuple[str, ...] = (), *, poses: str | None) -> Callable[[_Reader], _Reader]:
     """Register the decorated reader as format ``name``, reading ``options``, its poses from ``poses``."""
-
-    def add(reader: _Reader) -> _Reader:
-        if name in IMPORTERS:
-            raise ValueError(f"import format {name!r} registered twice")
-        IMPORTERS[name] = Importer(name, tuple(options), reader, poses)
-        return reader
-
-    return add
+    return IMPORTERS.register(name, options=tuple(options), poses=poses)
 
 
 def import_dataset(
@@ -189,8 +175,7 @@ def import_dataset(
     options: dict | None = None,
 ) -> Capture:
     """Read the data set at ``path`` in format ``fmt`` (one of FORMATS) into a :class:`Capture`."""
-    if fmt not in FORMATS:
-        raise PoseregError(f"import format {fmt!r} is unknown; expected one of {', '.join(FORMATS)}")
+    importer = IMPORTERS.entry(fmt, "format")
     if units is not None and units not in UNITS:
         raise PoseregError(f"units {units!r} is unknown; expected one of {', '.join(UNITS)}")
     if fmt == "csv" and units is None:
@@ -201,7 +186,7 @@ def import_dataset(
     if not path.exists():
         raise PoseregError(f"{path}: not found")
     opts = _Options(options, fmt)
-    src = IMPORTERS[fmt].reader(path, opts, every)
+    src = importer.obj(path, opts, every)
     return _assemble(src, fmt, units, every, keep_split, path)
 
 
@@ -264,7 +249,7 @@ def _assemble(src: _Source, fmt: str, units: str | None, every: int, keep_split:
     info = {"source": src.source, "format": fmt, "units": out_units,
             "labels": "known" if has_pose else "sfm", "imported": len(frames), **src.counts}
     if has_pose:
-        info["pose_origin"] = IMPORTERS[fmt].poses
+        info["pose_origin"] = IMPORTERS.entry(fmt).poses
     if sequence_names != [""]:
         info["sequence_names"] = sequence_names
     if split is not None:
@@ -891,5 +876,5 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     return src
 
 
-FORMATS = tuple(IMPORTERS)  # plus, cambridge, 7scenes, tum, middlebury, colmap, nerf, csv, images, video
-OPTIONS = {name: imp.options for name, imp in IMPORTERS.items()}  # derived: change the @_register lines
+FORMATS = tuple(IMPORTERS.names())  # plus, cambridge, 7scenes, tum, middlebury, colmap, nerf, csv, images, video
+OPTIONS = {imp.name: imp.options for imp in IMPORTERS.entries()}  # derived: change the @_register lines
