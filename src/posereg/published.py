@@ -1,7 +1,7 @@
-"""The seeds' published result tables (``published.yaml`` beside this module), for the report to set ours beside.
+"""The theses' published result tables (``published.yaml`` beside this module), for the report to set ours beside.
 
 The numbers live in a data file rather than in code so that a transcription can be checked against the
-seed text line by line; this module only reads the file and checks its shape.
+thesis text line by line; this module only reads the file and checks its shape.
 """
 
 from __future__ import annotations
