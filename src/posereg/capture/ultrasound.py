@@ -1,9 +1,9 @@
-"""The ``synthetic_ultrasound`` source: tracked freehand B-mode frames of a seeded tissue volume.
+"""The ``synthetic_ultrasound`` source: tracked freehand B-mode frames of a tissue volume drawn from a random seed.
 
-Seed 000 (§2.1, Figs 2-1 to 2-3; §4.1, §4.2) collected B-mode frames of a forearm and of a
-CIRS 054GS phantom with a GE LOGIQ 9 and a linear probe tracked by an OptiTrack: 850x649
-machine screens whose 555x555 image region is cropped and resized to 256, poses in cm. This
-module makes such data with known geometry.
+The ultrasound PoseNet thesis (``000_61db34d65fb79272.txt`` §2.1, Figs 2-1 to 2-3; §4.1, §4.2) collected
+B-mode frames of a forearm and of a CIRS 054GS phantom with a GE LOGIQ 9 and a linear probe tracked
+by an OptiTrack: 850x649 machine screens whose 555x555 image region is cropped and resized to 256,
+poses in cm. This module makes such data with known geometry.
 
 Frames (all right-handed, lengths in cm):
 
@@ -39,13 +39,13 @@ and a little electronic noise, log-compressed to the preset's dynamic range and 
 555 x 555.
 
 Presets (:data:`PRESETS`): ``forearm`` is hand-held 6-DoF scanning on the skin, cross-section
-and longitudinal sweeps, rotations, fanning and rocking, little motion along y (seed 000
+and longitudinal sweeps, rotations, fanning and rocking, little motion along y (the thesis's
 §2.1); ``forearm_1axis`` slides a cross-section probe along the arm's x axis at constant
 orientation with hand jitter (§4.2); ``forearm_fan`` holds the probe face at one point of the
 skin and only turns it (fanning, rocking, a turn about its axis: a rotation-only tracked sweep,
-as for a 3-D fan acquisition; not in the seeds); ``phantom`` rasters a flat phantom with wires and cysts,
+as for a 3-D fan acquisition; not in the theses); ``phantom`` rasters a flat phantom with wires and cysts,
 probe kept upright and turned about its axis (§4.1). Each path is a fixed list of keyframes for a
-seed, sampled at ``frames`` evenly spaced times, so any frame count covers the same motion.
+random seed, sampled at ``frames`` evenly spaced times, so any frame count covers the same motion.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ log = logging.getLogger(__name__)
 
 PRESETS = ("forearm", "forearm_1axis", "forearm_fan", "phantom")
 
-SCREEN_SIZE = (850, 649)  # width, height of the machine screen (seed 000 §2.1.1)
+SCREEN_SIZE = (850, 649)  # width, height of the machine screen (the thesis's §2.1.1)
 CROP_BOX = (150, 62, 555, 555)  # x, y, width, height of the image region in the screen
 FOV_CM = 4.0  # lateral width and depth of the image region
 PIXEL_CM = FOV_CM / CROP_BOX[2]
@@ -199,7 +199,7 @@ _X, _Z, _YAW, _FAN, _ROCK, _PRESS = range(6)
 
 
 def _freehand(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """6-DoF forearm scanning (seed 000 §2.1): three cycles of six moves, 19 keyframes.
+    """6-DoF forearm scanning (the thesis's §2.1): three cycles of six moves, 19 keyframes.
 
     Each move sets a few of (x, z, yaw, fan, rock, press) and keeps the rest: a sweep along
     the arm in cross-section (yaw ~ 0; oblique in the last cycle), fanning (tilt about the
@@ -240,7 +240,7 @@ def _freehand(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
 
 
 def _one_axis(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """Seed 000 §4.2: a cross-section probe slid along x and back, orientation held, jitter only."""
+    """The thesis's §4.2: a cross-section probe slid along x and back, orientation held, jitter only."""
     z0 = rng.uniform(-0.3, 0.3)
     x0, x1 = rng.uniform(3.0, 4.0), rng.uniform(14.0, 15.0)
     keys = np.array([[x0, z0, 0, 0, 0, 1.0], [x1, z0, 0, 0, 0, 1.0], [x0, z0, 0, 0, 0, 1.0]])
@@ -263,7 +263,7 @@ def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
 
 
 def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """Seed 000 §4.1: lanes across the phantom along x, stepped in z, the probe kept perpendicular
+    """The thesis's §4.1: lanes across the phantom along x, stepped in z, the probe kept perpendicular
     to the surface with "minimal variation in rotation" and "minimal fanning": turned about its
     axis by up to 2 degrees either way, fanned and rocked by up to 1.5. A wider turn cannot be
     seen in the image: every wire and cyst runs within 7 degrees of z, so a plane turned by +15
@@ -386,82 +386,26 @@ def _assign(props: list[np.ndarray], mask: np.ndarray, value: tuple) -> None:
         arr[mask] = v
 
 
-class _Forearm(_Tissue):
-    """A seeded forearm: skin, fat with septa, fascia, muscle bellies with fibres and septa,
-    tendons, two arteries and two veins, radius and ulna. Structures run along x and wander."""
+_CROSS = ((-5.0, -6.0), (5.0, 1.0))  # (z, y) box of the forearm's cross-section fields, cm
 
-    def __init__(self, seed: int):
-        rng = np.random.default_rng((seed, 0))
+
+class _Layers:
+    """Skin and subcutaneous fat over the muscle, their thickness undulating over the skin."""
+
+    def __init__(self, rng: np.random.Generator):
         self.waves = rng.uniform(0, 2 * np.pi, (2, 3))  # phases of the layer undulations
         self.freqs = rng.uniform(0.15, 0.6, (2, 2))  # rad/cm along x and z
-        # Bones, radius then ulna: (z at the wrist, z slope, top depth at the wrist, depth
-        # slope, half-height, half-width, wobble phase)
-        self.bones = [
-            (sgn * rng.uniform(1.0, 1.4), -sgn * rng.uniform(0.0, 0.02), rng.uniform(1.5, 1.9),
-             rng.uniform(0.02, 0.05), rng.uniform(0.5, 0.65), rng.uniform(0.6, 0.8), rng.uniform(0, 2 * np.pi))
-            for sgn in (1.0, -1.0)
-        ]
-        # Vessels: (z, depth below the skin, radius, z wobble, depth wobble)
-        self.vessels = [
-            (rng.uniform(0.9, 1.4), rng.uniform(0.5, 0.8), rng.uniform(0.10, 0.13), 0.2, 0.1),  # radial artery
-            (rng.uniform(-1.4, -0.9), rng.uniform(0.8, 1.1), rng.uniform(0.10, 0.13), 0.2, 0.1),  # ulnar artery
-            (rng.uniform(-0.3, 0.5), rng.uniform(0.25, 0.35), rng.uniform(0.10, 0.16), 0.5, 0.04),  # vein in fat
-            (rng.uniform(-2.0, -1.5), rng.uniform(0.25, 0.4), rng.uniform(0.08, 0.12), 0.4, 0.04),  # vein in fat
-        ]
-        self.vessel_phase = rng.uniform(0, 2 * np.pi, (len(self.vessels), 2))
-        self.vessel_freq = rng.uniform(0.2, 0.5, (len(self.vessels), 2))
-        # Tendons of the distal third: (z, depth, half-height, half-width)
-        self.tendons = [(rng.uniform(-1.2, 1.2), rng.uniform(0.8, 1.3), rng.uniform(0.08, 0.12),
-                         rng.uniform(0.15, 0.3)) for _ in range(3)]
-        # Muscle bellies: seeds (z, depth) in the cross-section, drifting along x
-        k = 7
-        self.bellies = np.column_stack([rng.uniform(-3.0, 3.0, k), rng.uniform(0.6, 3.2, k)])
-        self.belly_phase = rng.uniform(0, 2 * np.pi, (k, 2))
-        self.belly_echo = rng.uniform(0.6, 1.6, k)
-        # Fibres run along x: two cross-section fields blended slowly along the arm.
-        cross = ((-5.0, -6.0), (5.0, 1.0))  # (z, y) box
-        self.fibres = [_Texture(rng, *cross, (0.04, 0.03), (2.0, 2.0)) for _ in range(2)]
-        # Mottle, the sum of three orthogonal 2-D fields: (x, z), (x, y), (z, y).
-        self.mottle = [_Texture(rng, (-1.0, -5.0), (19.0, 5.0), (0.1, 0.1), (1.5, 1.5)),
-                       _Texture(rng, (-1.0, -6.0), (19.0, 1.0), (0.1, 0.1), (1.5, 1.5)),
-                       _Texture(rng, *cross, (0.1, 0.1), (1.5, 1.5))]
 
     def _wave(self, k: int, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Smooth undulation in [-1, 1] number ``k`` over the skin."""
         (fx, fz), (p0, p1, p2) = self.freqs[k], self.waves[k]
         return 0.6 * np.sin(fx * x + p0) * np.cos(fz * z + p1) + 0.4 * np.sin(0.5 * fx * x - 1.3 * fz * z + p2)
 
-    def properties(self, plane):
-        x, y, z = plane.points
-        xc, yc, zc = plane.coarse
-        up = plane.up
-        skin_c = _forearm_skin(xc, zc)
-        d = up(np.where(np.isfinite(skin_c), skin_c, -10.0) - yc)  # depth below the skin, vertically
-        echo, alpha, imp = (np.full(x.shape, v, np.float32) for v in _MUSCLE)
-        props = [echo, alpha, imp]
-        mottle = (self.mottle[0](x, z) + self.mottle[1](x, y) + self.mottle[2](z, y)) / np.float32(math.sqrt(3))
-        turn = up(0.6 * xc)
-        fibre = np.cos(turn) * self.fibres[0](z, y) + np.sin(turn) * self.fibres[1](z, y)
-
-        # Muscle: bellies of their own brightness, fibres (perimysium) and septa between them.
-        dc = np.where(np.isfinite(skin_c), skin_c, -10.0) - yc
-        seed_z, seed_d = self.bellies.T[:, :, None, None]
-        phase_z, phase_d = self.belly_phase.T[:, :, None, None]
-        dz = zc[None] - (seed_z + 0.3 * np.sin(0.25 * xc[None] + phase_z))
-        dd = dc[None] - (seed_d + 0.2 * np.sin(0.3 * xc[None] + phase_d))
-        dist = np.sqrt(dz**2 + (1.6 * dd) ** 2)  # (bellies, coarse depth, coarse lateral)
-        belly = up(self.belly_echo[np.argmin(dist, axis=0)])
-        dist = np.sort(dist, axis=0)
-        gap = up(dist[1] - dist[0])
-        echo *= belly * (1.0 + 9.0 * np.exp(-((fibre / 0.3) ** 2))) * np.exp(0.3 * mottle)
-        _assign(props, gap < 0.05, _SEPTUM)
-
-        for zt, dt, hy, hz in self.tendons:
-            cz = up(zt + 0.1 * np.sin(0.3 * xc))
-            _assign(props, (((d - dt) / hy) ** 2 + ((z - cz) / hz) ** 2 < 1.0) & (x < 7.0), _TENDON)
-
-        t_skin = up(0.15 + 0.03 * self._wave(0, xc, zc))
-        t_fat = t_skin + up(0.38 + 0.15 * self._wave(1, xc, zc))
+    def draw(self, props: list[np.ndarray], plane: _Plane, d: np.ndarray, mottle: np.ndarray) -> np.ndarray:
+        """Fascia, fat with its septa and skin at depth ``d`` below the skin; returns the skin's thickness."""
+        xc, _, zc = plane.coarse
+        t_skin = plane.up(0.15 + 0.03 * self._wave(0, xc, zc))
+        t_fat = t_skin + plane.up(0.38 + 0.15 * self._wave(1, xc, zc))
         _assign(props, d < t_fat + 0.05, _FASCIA)
         fat = d < t_fat
         _assign(props, fat, _FAT)
@@ -469,28 +413,136 @@ class _Forearm(_Tissue):
         _assign(props, fat & lamellae, _SEPTUM)
         skin = d < t_skin
         _assign(props, skin, _SKIN)
-        echo[skin] *= np.exp(0.4 * mottle[skin])
+        props[0][skin] *= np.exp(0.4 * mottle[skin])
+        return t_skin
 
-        below_skin = d > t_skin
-        for (zv, dv, r, az, ad), (p0, p1), (f0, f1) in zip(self.vessels, self.vessel_phase, self.vessel_freq):
+
+class _Bones:
+    """Radius and ulna, thickening towards the elbow."""
+
+    def __init__(self, rng: np.random.Generator):
+        # radius then ulna: (z at the wrist, z slope, top depth at the wrist, depth slope, half-height,
+        # half-width, wobble phase)
+        self.bones = [
+            (sgn * rng.uniform(1.0, 1.4), -sgn * rng.uniform(0.0, 0.02), rng.uniform(1.5, 1.9),
+             rng.uniform(0.02, 0.05), rng.uniform(0.5, 0.65), rng.uniform(0.6, 0.8), rng.uniform(0, 2 * np.pi))
+            for sgn in (1.0, -1.0)
+        ]
+
+    def draw(self, props: list[np.ndarray], plane: _Plane, d: np.ndarray) -> None:
+        xc, z = plane.coarse[0], plane.points[2]
+        for z0, zs, top0, tops, ry, rz, phase in self.bones:
+            grow = 1.0 + 0.012 * xc  # bones thicken towards the elbow
+            cz = plane.up(z0 + zs * xc + 0.1 * np.sin(0.35 * xc + phase))
+            cd = plane.up(top0 + tops * xc + ry * grow + 0.08 * np.sin(0.4 * xc + phase))
+            grow = plane.up(grow)
+            _assign(props, ((d - cd) / (ry * grow)) ** 2 + ((z - cz) / (rz * grow)) ** 2 < 1.0, _BONE)
+
+
+class _Vessels:
+    """Two arteries and two veins in the fat, wandering along the arm."""
+
+    def __init__(self, rng: np.random.Generator):
+        # (z, depth below the skin, radius, z wobble, depth wobble)
+        self.vessels = [
+            (rng.uniform(0.9, 1.4), rng.uniform(0.5, 0.8), rng.uniform(0.10, 0.13), 0.2, 0.1),  # radial artery
+            (rng.uniform(-1.4, -0.9), rng.uniform(0.8, 1.1), rng.uniform(0.10, 0.13), 0.2, 0.1),  # ulnar artery
+            (rng.uniform(-0.3, 0.5), rng.uniform(0.25, 0.35), rng.uniform(0.10, 0.16), 0.5, 0.04),  # vein in fat
+            (rng.uniform(-2.0, -1.5), rng.uniform(0.25, 0.4), rng.uniform(0.08, 0.12), 0.4, 0.04),  # vein in fat
+        ]
+        self.phase = rng.uniform(0, 2 * np.pi, (len(self.vessels), 2))
+        self.freq = rng.uniform(0.2, 0.5, (len(self.vessels), 2))
+
+    def draw(self, props: list[np.ndarray], plane: _Plane, d: np.ndarray, below_skin: np.ndarray) -> None:
+        xc, z, up = plane.coarse[0], plane.points[2], plane.up
+        for (zv, dv, r, az, ad), (p0, p1), (f0, f1) in zip(self.vessels, self.phase, self.freq):
             rr = (z - up(zv + az * np.sin(f0 * xc + p0))) ** 2 + (d - up(dv + ad * np.sin(f1 * xc + p1))) ** 2
             _assign(props, (rr < (r + 0.025) ** 2) & below_skin, _WALL)
             _assign(props, (rr < r * r) & below_skin, _BLOOD)
 
-        for z0, zs, top0, tops, ry, rz, phase in self.bones:
-            grow = 1.0 + 0.012 * xc  # bones thicken towards the elbow
-            cz = up(z0 + zs * xc + 0.1 * np.sin(0.35 * xc + phase))
-            cd = up(top0 + tops * xc + ry * grow + 0.08 * np.sin(0.4 * xc + phase))
-            grow = up(grow)
-            _assign(props, ((d - cd) / (ry * grow)) ** 2 + ((z - cz) / (rz * grow)) ** 2 < 1.0, _BONE)
 
+class _Tendons:
+    """The tendons of the distal third."""
+
+    def __init__(self, rng: np.random.Generator):
+        # (z, depth, half-height, half-width)
+        self.tendons = [(rng.uniform(-1.2, 1.2), rng.uniform(0.8, 1.3), rng.uniform(0.08, 0.12),
+                         rng.uniform(0.15, 0.3)) for _ in range(3)]
+
+    def draw(self, props: list[np.ndarray], plane: _Plane, d: np.ndarray) -> None:
+        x, _, z = plane.points
+        for zt, dt, hy, hz in self.tendons:
+            cz = plane.up(zt + 0.1 * np.sin(0.3 * plane.coarse[0]))
+            _assign(props, (((d - dt) / hy) ** 2 + ((z - cz) / hz) ** 2 < 1.0) & (x < 7.0), _TENDON)
+
+
+class _Muscle:
+    """Muscle bellies of their own brightness, with fibres (perimysium) and septa between them."""
+
+    def __init__(self, rng: np.random.Generator):
+        # Bellies: seeds (z, depth) in the cross-section, drifting along x
+        k = 7
+        self.bellies = np.column_stack([rng.uniform(-3.0, 3.0, k), rng.uniform(0.6, 3.2, k)])
+        self.belly_phase = rng.uniform(0, 2 * np.pi, (k, 2))
+        self.belly_echo = rng.uniform(0.6, 1.6, k)
+        # Fibres run along x: two cross-section fields blended slowly along the arm.
+        self.fibres = [_Texture(rng, *_CROSS, (0.04, 0.03), (2.0, 2.0)) for _ in range(2)]
+
+    def draw(self, props: list[np.ndarray], plane: _Plane, dc: np.ndarray, mottle: np.ndarray) -> None:
+        """Bellies, fibres and septa from ``dc``, the depth below the skin on the coarse grid."""
+        _, y, z = plane.points
+        xc, _, zc = plane.coarse
+        turn = plane.up(0.6 * xc)
+        fibre = np.cos(turn) * self.fibres[0](z, y) + np.sin(turn) * self.fibres[1](z, y)
+        seed_z, seed_d = self.bellies.T[:, :, None, None]
+        phase_z, phase_d = self.belly_phase.T[:, :, None, None]
+        dz = zc[None] - (seed_z + 0.3 * np.sin(0.25 * xc[None] + phase_z))
+        dd = dc[None] - (seed_d + 0.2 * np.sin(0.3 * xc[None] + phase_d))
+        dist = np.sqrt(dz**2 + (1.6 * dd) ** 2)  # (bellies, coarse depth, coarse lateral)
+        belly = plane.up(self.belly_echo[np.argmin(dist, axis=0)])
+        dist = np.sort(dist, axis=0)
+        gap = plane.up(dist[1] - dist[0])
+        props[0] *= belly * (1.0 + 9.0 * np.exp(-((fibre / 0.3) ** 2))) * np.exp(0.3 * mottle)
+        _assign(props, gap < 0.05, _SEPTUM)
+
+
+class _Forearm(_Tissue):
+    """A forearm drawn from a random seed: skin, fat with septa, fascia, muscle bellies with fibres and
+    septa, tendons, two arteries and two veins, radius and ulna. Structures run along x and wander."""
+
+    def __init__(self, seed: int):
+        rng = np.random.default_rng((seed, 0))  # the parts draw from it in this order
+        self.layers = _Layers(rng)
+        self.bones = _Bones(rng)
+        self.vessels = _Vessels(rng)
+        self.tendons = _Tendons(rng)
+        self.muscle = _Muscle(rng)
+        # Mottle, the sum of three orthogonal 2-D fields: (x, z), (x, y), (z, y).
+        self.mottle = [_Texture(rng, (-1.0, -5.0), (19.0, 5.0), (0.1, 0.1), (1.5, 1.5)),
+                       _Texture(rng, (-1.0, -6.0), (19.0, 1.0), (0.1, 0.1), (1.5, 1.5)),
+                       _Texture(rng, *_CROSS, (0.1, 0.1), (1.5, 1.5))]
+
+    def properties(self, plane):
+        x, y, z = plane.points
+        xc, yc, zc = plane.coarse
+        skin_c = _forearm_skin(xc, zc)
+        dc = np.where(np.isfinite(skin_c), skin_c, -10.0) - yc  # depth below the skin, vertically (coarse)
+        d = plane.up(dc)
+        props = [np.full(x.shape, v, np.float32) for v in _MUSCLE]  # echo, alpha, impedance
+        mottle = (self.mottle[0](x, z) + self.mottle[1](x, y) + self.mottle[2](z, y)) / np.float32(math.sqrt(3))
+        # Each structure paints over the ones before it.
+        self.muscle.draw(props, plane, dc, mottle)
+        self.tendons.draw(props, plane, d)
+        t_skin = self.layers.draw(props, plane, d, mottle)
+        self.vessels.draw(props, plane, d, d > t_skin)
+        self.bones.draw(props, plane, d)
         _assign(props, d < 0, _GEL)
         _assign(props, d < -_GEL_CM, _AIR)
-        return echo, alpha, imp
+        return tuple(props)
 
 
 class _Phantom(_Tissue):
-    """A CIRS 054GS-like phantom (seed 000 §4.1): uniform speckle with nylon wires (bright
+    """A CIRS 054GS-like phantom (the thesis's §4.1): uniform speckle with nylon wires (bright
     dots) and anechoic and grey-scale targets, in a fixed layout. Unlike the real phantom,
     whose targets run straight through it, wires here run slightly obliquely and the
     cylinders are capsules of finite length, so the image changes as the probe moves along
