@@ -1,4 +1,4 @@
-"""Capsule pose regressors of seed 002: PoseCap and Caps-Pos/Ori-Net (dynamic routing), EMPoseCap (EM routing)."""
+"""Capsule pose regressors of the PoseCap thesis: PoseCap and Caps-Pos/Ori-Net (dynamic routing), EMPoseCap (EM routing)."""
 
 import math
 
@@ -12,7 +12,7 @@ from posereg.models import available_models, create_model
 from posereg.models.emposecap import EPS, VARIANCE_FLOOR, em_routing
 from posereg.models.posecap import dynamic_routing, squash
 
-# Narrow versions for a 2-core CPU; the seed's sizes are checked by parameter count only.
+# Narrow versions for a 2-core CPU; the thesis's sizes are checked by parameter count only.
 SMALL = {
     "posecap": dict(conv_channels=16, primary_types=4, input_size=32),
     "posecap_split": dict(conv_channels=16, primary_types=4, input_size=32),
@@ -288,7 +288,7 @@ def _numel(module):
 
 
 def test_posecap_at_table_3_1_sizes():
-    model = create_model("posecap")  # conv 256 k9, 7 x 32 primary k9 s2, 48 px: the seed's defaults
+    model = create_model("posecap")  # conv 256 k9, 7 x 32 primary k9 s2, 48 px: the thesis's defaults
     net = model.net
     assert net.transforms.shape == (8192, 7, 7)  # "8192 - 7D capsule outputs", "FC ... 8192 x 7"
     assert _numel(net.conv) == 256 * 3 * 9 * 9 + 256

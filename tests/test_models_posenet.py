@@ -91,7 +91,7 @@ def test_dropout_zero_disables_main_head_dropout():
 
 @pytest.mark.parametrize("norm, max_steps", [("batch", 60), ("lrn", 250)])
 def test_overfits_eight_images(norm, max_steps):
-    # norm=batch gets there in ~10 steps, the LRN baseline (seed 000's first row) in ~80-150:
+    # norm=batch gets there in ~10 steps, the LRN baseline (the ultrasound PoseNet thesis's first row) in ~80-150:
     # why the default 70-step run leaves that row near chance while the BN rows learn.
     torch.manual_seed(0)
     model = create_model("posenet", norm=norm, dropout=0.0, aux_dropout=0.0)

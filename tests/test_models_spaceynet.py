@@ -17,7 +17,7 @@ SMALL = {"spaceynet_v1": {"base_width": 4}, "spaceynet_v2": {"base_width": 4, "l
 # Keras U-Net, less that model's extra 3x3 64→2 and 1x1 2→1 convolutions, plus our 1x1 64→1).
 UNET_PARAMS = 31_030_528 + 65
 
-# At the seed's widths (base_width 32). The seed gives no parameter count to check them against.
+# At the thesis's widths (base_width 32). The thesis gives no parameter count to check them against.
 DEFAULT_PARAMS = {"spaceynet_v1": 10_586_872, "spaceynet_v2": 11_801_782}
 
 
