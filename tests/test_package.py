@@ -68,6 +68,11 @@ def test_the_wheel_carries_the_data_files_and_reads_them(installed, tmp_path):
     assert Path(out["file"]).is_relative_to(venv), out["file"]  # the install, not a source tree
     assert out["data"] == {"claims.yaml": True, "published.yaml": True}
     assert out["claims"] > 0 and out["published"] > 0
+    package = Path(out["file"]).parent
+    tracked = subprocess.run(["git", "ls-files", "src/posereg"], cwd=ROOT, capture_output=True, text=True,
+                             check=True).stdout.split()
+    data = [Path(f).relative_to("src/posereg") for f in tracked if not f.endswith(".py")]
+    assert data and [f for f in data if not (package / f).is_file()] == []  # every data file is package data
     assert "posenet" in out["models"] and out["baselines"] == ["mean", "localize", "retrieve"]
 
 
