@@ -1,5 +1,8 @@
 """Model registry: the one way a model is built from its name in params.yaml.
 
+A family module registers each architecture with :func:`register_model`, stating its family (the report's
+figure column), display order and whether it predicts depth; :data:`MODELS` is the registry they fill.
+
 Every model maps images to a dict:
 
 - ``"pose"``: (B, 7) raw pose, position (3, standardised units) then quaternion (4, w x y z,
