@@ -1,4 +1,4 @@
-"""Capsule pose regressors of seed 002: PoseCap and Caps-Pos/Ori-Net (dynamic routing), EMPoseCap (EM routing)."""
+"""Capsule pose regressors of the PoseCap thesis: PoseCap and Caps-Pos/Ori-Net (dynamic routing), EMPoseCap (EM routing)."""
 
 import math
 
@@ -12,7 +12,7 @@ from posereg.models import available_models, create_model
 from posereg.models.emposecap import EPS, VARIANCE_FLOOR, em_routing
 from posereg.models.posecap import dynamic_routing, squash
 
-# Narrow versions for a 2-core CPU; the seed's sizes are checked by parameter count only.
+# Narrow versions for a 2-core CPU; the thesis's sizes are checked by parameter count only.
 SMALL = {
     "posecap": dict(conv_channels=16, primary_types=4, input_size=32),
     "posecap_split": dict(conv_channels=16, primary_types=4, input_size=32),
@@ -107,7 +107,7 @@ def test_posecap_scales_the_squashed_capsule():
 def test_emposecap_scales_its_move_from_the_start():
     """output_scale multiplies what the regressor's weights add to its bias (started at the training mean), as
     PoseCap's x 360 / x 90."""
-    from posereg.models.posenet import start_at
+    from posereg.models.layers import start_at
 
     x, start, scales = _images(size=24), torch.arange(7.0), torch.tensor([360.0, 90, 1, 1, 1, 1, 1])
     plain, scaled = _small("emposecap"), _small("emposecap", output_scale=scales.tolist())
@@ -136,7 +136,7 @@ def test_posecap_split_runs_two_capsule_nets():
 @pytest.mark.parametrize("part, trained, fixed", [("position", slice(0, 3), slice(3, 7)), ("rotation", slice(3, 7), slice(0, 3))])
 def test_posecap_split_one_part_trains_alone(part, trained, fixed):
     """Table 4.5: Caps-Pos-Net or Caps-Ori-Net alone; the other outputs stay at the start pose, untouched by training."""
-    from posereg.models.posenet import start_at
+    from posereg.models.layers import start_at
 
     torch.manual_seed(0)
     model = _small("posecap_split", part=part)
@@ -288,7 +288,7 @@ def _numel(module):
 
 
 def test_posecap_at_table_3_1_sizes():
-    model = create_model("posecap")  # conv 256 k9, 7 x 32 primary k9 s2, 48 px: the seed's defaults
+    model = create_model("posecap")  # conv 256 k9, 7 x 32 primary k9 s2, 48 px: the thesis's defaults
     net = model.net
     assert net.transforms.shape == (8192, 7, 7)  # "8192 - 7D capsule outputs", "FC ... 8192 x 7"
     assert _numel(net.conv) == 256 * 3 * 9 * 9 + 256
