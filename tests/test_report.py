@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -10,6 +11,8 @@ import pytest
 
 from posereg.claims import Context
 from posereg.report import ChanceRule, Method, claims_table, fmt, learning_audit, summary_section
+
+BASELINES = ["mean", "localize", "retrieve"]  # params.yaml's report.baselines
 
 
 def not_learned(status: dict[str, str]) -> list[str]:
@@ -38,7 +41,7 @@ def test_a_variant_above_half_of_chance_is_flagged():
     table, status = learning_audit(methods, rule)
     assert not_learned(status) == ["rot_only"] and status["good"] == "learned"
     assert "**not 2x better than chance**" in table and table.count("| learned |") == 1
-    lines = summary_section(methods, "m", rule, status, {})
+    lines = summary_section(methods, "m", rule, status, {}, BASELINES)
     assert any("1 of 2 variants did not learn" in line and "rot_only" in line for line in lines)
 
 
@@ -54,11 +57,22 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     ratio, rotation = row.split(" | ")[6:8]
     assert ratio.startswith(fmt(rule.ratios(methods[0], methods[1])[0]) + " [") and rotation.startswith("(")
     assert row.endswith("| learned |")
-    lines = summary_section(methods, "m", rule, status, {})
+    lines = summary_section(methods, "m", rule, status, {}, BASELINES)
     median = fmt(methods[1].metrics["rotation_error_deg_median"])
     assert any(line.startswith(f"- Rotation is not judged on this capture: chance's median ({median} deg) is at or "
                                "under the audit's floor (2 deg)") for line in lines)
     assert not any(line.startswith("- Position is not judged") for line in lines)
+
+
+def test_the_summary_sets_the_listed_baselines_beside_the_best_variant():
+    from posereg.report import summary_columns
+
+    assert summary_columns(["mean", "localize", "retrieve"]) == ["mean", "retrieve", "localize"]
+    methods = [method("v", 0.2, 3.0), method("mean", 1.0, 30.0, "baseline"), method("pnp", 0.1, 1.0, "baseline")]
+    lines = summary_section(methods, "m", ChanceRule(), {}, {}, ["pnp", "mean"])
+    header = lines[0].splitlines()[0]
+    assert header == "| headline | best variant | chance (mean) | pnp |"
+    assert lines[0].splitlines()[2].endswith(f"| {fmt(methods[2].metrics['position_error_median'])} |")
 
 
 def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy_labels():
@@ -82,7 +96,7 @@ def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
     rule = ChanceRule(factor=0.5, min_rotation_deg=2.0, min_position=0.5)
     table, status = learning_audit([awful, chance], rule)
     assert status == {"awful": "not judged"} and "| learned |" not in table
-    lines = summary_section([awful, chance], "m", rule, status, {})
+    lines = summary_section([awful, chance], "m", rule, status, {}, BASELINES)
     assert any("Learning not judged for awful" in line for line in lines)
     assert not any(line.startswith("All ") for line in lines)
 
@@ -137,13 +151,13 @@ def test_published_tables_print_with_our_numbers_beside_matching_rows():
 
     methods = [method("posenet_bn", 0.2, 5.0), method("mean", 1.0, 30.0, "baseline")]
     text = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [])
-    assert "**Seed 000, Table 3.2**" in text and "**Seed 002, Table 4.5**" in text
+    assert "**Ultrasound PoseNet thesis, Table 3.2**" in text and "**PoseCap thesis, Table 4.5**" in text
     row = next(line for line in text.splitlines() if line.startswith("| Batch Norm | posenet_bn |"))
     assert row.rstrip(" |").endswith(f"{methods[0].metrics['rotation_error_deg_median']:.4g}")
     # a protocol's run shows its own thesis's tables only
     own = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [],
                             [("002_51661b95ac548bb7.txt", "Table 4.5")])
-    assert re.findall(r"\*\*Seed (\d+), ([^*]+)\*\*", own) == [("002", "Table 4.5")]
+    assert re.findall(r"\*\*([^*]+) thesis, ([^*]+)\*\*", own) == [("PoseCap", "Table 4.5")]
 
 
 def write_run(folder, pos_err: np.ndarray, rot_err: np.ndarray) -> dict:
@@ -186,7 +200,7 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
         pytest.approx(low), pytest.approx(high))
     table = seeds_table(methods, ["position_error_median"])
     assert f"| good | 3 | {fmt(m.mean())} [{fmt(low)}, {fmt(high)}] |" in table and "| mean |" not in table
-    lines = summary_section(methods, "m", ChanceRule(), {}, {})
+    lines = summary_section(methods, "m", ChanceRule(), {}, {}, BASELINES)
     assert any("3 training seeds" in line for line in lines)
     params = {"report": {"claims": [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x",
                                      "statement": "good wins"}]}}
@@ -208,7 +222,7 @@ def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
     assert [m.name for m in methods] == ["v", "mean"]
     skipped = not_applicable(tmp_path / "results", baselines)
     assert skipped == {"localize": "no pinhole camera"}
-    lines = summary_section(methods, "m", ChanceRule(), {}, {}, skipped)
+    lines = summary_section(methods, "m", ChanceRule(), {}, {}, baselines, skipped)
     rows = lines[0].splitlines()[2:]  # the headline table: its localize column
     assert len(rows) == 2 and all(row.endswith("| not applicable |") for row in rows)
     assert "- `localize` is not applicable here: no pinhole camera." in lines
@@ -224,17 +238,41 @@ def test_seeds_of_one_variant_must_share_the_test_images(tmp_path):
         load_methods(tmp_path / "results", {"v": "posenet"}, [], tmp_path / "dvclive", [0, 1], [])
 
 
-def test_the_dag_expands_every_variant_and_seed():
-    from pathlib import Path
+def pipeline_at(tmp_path, params: dict):
+    """This repository's dvc.yaml under other params: what DVC would run with them."""
+    import shutil
 
-    from posereg.report import mermaid_dag
+    import yaml
 
-    root = Path(__file__).resolve().parents[1]
-    dag = mermaid_dag(root, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]})
+    shutil.copy(Path(__file__).resolve().parents[1] / "dvc.yaml", tmp_path / "dvc.yaml")
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    return tmp_path
+
+
+def test_the_dag_expands_every_variant_and_seed(tmp_path):
+    from posereg.report import dag_stages, mermaid_dag
+
+    stages = dag_stages(pipeline_at(tmp_path, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]}))
+    # DVC's matrix order (variant, then seed) and its substitution of ${item.*} in the paths
+    assert [n for n in stages if n.startswith("train@")] == ["train@posenet-0", "train@posenet-4", "train@posecap-0",
+                                                             "train@posecap-4"]
+    deps, outs = stages["train@posecap-4"]
+    assert "data/variants/posecap.json" in deps and "models/posecap/seed4" in outs
+    assert "dvclive/posecap/seed4/metrics.json" in outs  # metrics and plots are outputs too
+    dag = mermaid_dag(stages)
     ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in dag.splitlines() if "[" in line}
-    assert {"train@posenet-0", "train@posenet-4", "train@posecap-4", "evaluate", "report"} <= set(ids)
+    assert {"evaluate", "report"} <= set(ids) and list(ids) == list(stages)
     assert f"{ids['train@posecap-4']} --> {ids['evaluate']}" in dag and f"{ids['evaluate']} --> {ids['report']}" in dag
     assert f"{ids['train@posecap-4']} --> {ids['train@posecap-0']}" not in dag
+
+
+def test_a_pipeline_dvc_cannot_resolve_is_one_clear_error(tmp_path):
+    from posereg.errors import PoseregError
+    from posereg.report import dag_stages
+
+    root = pipeline_at(tmp_path, {"seeds": [0]})  # no models: the train matrix has nothing to expand
+    with pytest.raises(PoseregError, match=r"dvc.yaml: DVC cannot read the pipeline .*models"):
+        dag_stages(root)
 
 
 @pytest.mark.parametrize("seeds", [None, [], [0, 0], [-1], ["0"], 3, [True]])
@@ -249,16 +287,16 @@ def test_bad_seeds_are_refused_with_the_param_named(seeds):
 
 
 def test_lineage_lists_only_the_stages_of_this_runs_dag(tmp_path):
-    import shutil
-    from pathlib import Path
+    import yaml
 
     from posereg.report import lineage
 
-    root = Path(__file__).resolve().parents[1]
-    shutil.copy(root / "dvc.yaml", tmp_path / "dvc.yaml")
-    dep = {"path": "data/split/train.csv", "md5": "abc"}
-    lock = {"schema": "2.0", "stages": {"train@kept-0": {"deps": [dep]}, "train@removed-0": {"deps": [dep]},
-                                        "train@kept-7": {"deps": [dep]}}}
-    (tmp_path / "dvc.lock").write_text(__import__("yaml").safe_dump(lock))
-    text = lineage(tmp_path, {"models": {"kept": {}}, "seeds": [0]}, [])
-    assert "train@kept-0" in text and "train@removed-0" not in text and "train@kept-7" not in text
+    root = pipeline_at(tmp_path, {"models": {"kept": {}}, "seeds": [0]})
+    entry = {"cmd": "python stages/train.py", "deps": [{"path": "data/split/train.csv", "hash": "md5", "md5": "abc",
+                                                        "size": 1}]}
+    lock = {"schema": "2.0", "stages": {name: entry for name in ("train@kept-0", "train@removed-0", "train@kept-7")}}
+    (root / "dvc.lock").write_text(yaml.safe_dump(lock))
+    text = lineage(root, [])
+    assert "| train@kept-0 | `data/split/train.csv` | `abc` |" in text
+    assert "train@removed-0" not in text and "train@kept-7" not in text
+    assert '["train@kept-0"]' in text.split("```mermaid")[1]

@@ -1,0 +1,360 @@
+"""The report's markdown, section by section: Summary, (Protocol,) Learning audit, Dataset, Labels, Results,
+Claims, Published numbers beside ours, Head to head, Figures, Lineage."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from posereg import io
+from posereg.chance import CHANCE
+from posereg.claims import (AZEL_SQUARED, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims, setting_of,
+                            verdict_counts)
+from posereg.metrics import (AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, read_angle_error,
+                             shown_within, sphere_target)
+from posereg.params import Section
+from posereg.published import load_published
+from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
+from posereg.report.lineage import lineage
+from posereg.report.load import Method, Run
+from posereg.report.tables import (budget_differences, budget_text, extra_table, fmt, head_to_head_tables,
+                                   markdown_table, seed_count_text, seeds_table, thesis_title, threshold_table,
+                                   with_interval, THESES)
+
+def summary_columns(baselines: list[str]) -> list[str]:
+    """The baselines the Summary sets beside the best variant, for scale: chance first, retrieval (the audit's
+    reference) next, then the others in ``report.baselines``'s order."""
+    return sorted(baselines, key=lambda name: (name != CHANCE, name != RETRIEVAL))
+
+
+def _headline_table(methods: list[Method], units: str, baselines: list[str], skipped: dict[str, str]) -> str:
+    variants = [m for m in methods if m.kind == "variant"]
+    rows = []
+    for key, label in (("position_error_median", f"median position error ({units})"),
+                       ("rotation_error_deg_median", "median rotation error (deg)")):
+        finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
+        best = min(finite, key=lambda m: m.metrics[key], default=None)
+        rows.append([label, f"{best.name}: {with_interval(best.metrics, key)}" if best else None,
+                     *["not applicable" if name in skipped else
+                       next((with_interval(b.metrics, key) for b in methods if b.name == name), None)
+                       for name in baselines]])
+    header = [f"chance ({name})" if name == CHANCE else name for name in baselines]
+    return markdown_table(["headline", "best variant", *header], rows)
+
+
+def summary_section(methods: list[Method], units: str, rule: ChanceRule, status: dict[str, str],
+                    verdicts: dict[str, int], baselines: list[str], skipped: dict[str, str] | None = None) -> list[str]:
+    """The report's first screen: the best variant per headline metric, the baselines for scale
+    (``baselines``: ``report.baselines``), what did not learn."""
+    skipped = skipped or {}
+    lines = [_headline_table(methods, units, summary_columns(baselines), skipped)]
+    lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
+    chance = find(methods, CHANCE)
+    for part, key in PART_KEYS.items():
+        if chance is not None and key in chance.metrics and not rule.counts(part, chance):
+            unit = "deg" if part == "rotation" else units
+            lines.append(f"- {part.capitalize()} is not judged on this capture: chance's median "
+                         f"({fmt(chance.metrics[key])} {unit}) is at or under the audit's floor "
+                         f"({fmt(rule.floor(part))} {unit}): the part barely moves, or no more than the labels' own "
+                         "error, so the best variant there compares nothing (Learning audit).")
+    if max(len(m.seeds) for m in methods) > 1:
+        lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
+                  "in brackets the 95 % interval over those images (a bootstrap widened for the trajectory's "
+                  "correlation, seeds averaged in each resample), then the 95 % t-interval over seeds. Baselines have "
+                  "one run: their interval over images only."]
+    else:
+        lines += ["", "Medians over the test images with 95 % intervals over those images (a bootstrap widened for the "
+                  "correlation of neighbouring frames; one training seed: set `seeds` in params.yaml for intervals over "
+                  "seeds)."]
+    if verdicts:
+        lines += ["", "The theses' claims on this run: " + ", ".join(
+            f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
+    return [*lines, "", *_learning_lines(methods, rule, status)]
+
+
+def _learning_lines(methods: list[Method], rule: ChanceRule, status: dict[str, str]) -> list[str]:
+    """The Summary's word on learning: who did not learn, or that all did, and who could not be judged."""
+    lines = []
+    n = sum(m.kind == "variant" for m in methods)
+    flagged = [name for name, s in status.items() if s == "not learned"]
+    unjudged = [name for name, s in status.items() if s == "not judged"]
+    if find(methods, CHANCE) is None:
+        lines.append("Learning not judged: the chance baseline `mean` is not in `report.baselines`.")
+    elif flagged:
+        lines.append(f"**{len(flagged)} of {n} variants did not learn** (a median error above {rule.factor:g}x "
+                     f"the chance baseline's): {', '.join(flagged)}. Their numbers below compare nothing.")
+    elif not unjudged:
+        lines.append(f"All {n} variants learned: every median error counted is at most {rule.factor:g}x the "
+                     "chance baseline's (Learning audit).")
+    if unjudged:
+        lines.append(f"**Learning not judged for {', '.join(unjudged)}**: no part of the pose they predict is judged "
+                     "on this capture (Learning audit).")
+    return lines
+
+
+def claim_context(params: dict, methods: list[Method], capture: dict, status: dict[str, str],
+                  rule: ChanceRule) -> Context:
+    """What the claims need to know of this run: its setting, the trained methods, who did not learn."""
+    cfg = Section.of(params, "report")
+    chance = find(methods, CHANCE)
+    reasons = {"not learned": "did not learn (Learning audit)",
+               "not judged": "could not be judged on learning (Learning audit)"}
+    return Context(
+        setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
+        margin=cfg.number("claim_margin", min=0.0, exclusive=True),
+        alpha=cfg.number("alpha", min=0.0, max=1.0, exclusive=True),
+        not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
+        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
+
+
+def _with_azimuth_elevation(methods: list[Method], capture: dict) -> dict[str, list[pd.DataFrame]]:
+    """Each method's runs, with the per-image azimuth / elevation loss on a viewing-sphere capture."""
+    target = sphere_target(capture)
+    if target is None:
+        return {m.name: m.runs for m in methods}
+    out = {}
+    for m in methods:
+        out[m.name] = [t.assign(**{AZEL_SQUARED: azimuth_elevation_squared(azimuth_elevation_errors(
+            t[io.PRED_POSITION].to_numpy(float), t[io.REF_POSITION].to_numpy(float), target))}) for t in m.runs]
+    return out
+
+
+def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> list:
+    c, claim = j.comparison, j.claim
+    low, high = j.interval
+    differs = budget_differences(budgets.get(claim.a, {}), budgets.get(claim.b, {}))
+    row = [i, f"{claim.name}" + (f" (**budgets differ**: {'; '.join(differs)})" if differs else ""), claim.metric,
+           claim.source, budget_text(budgets.get(claim.a, {})), budget_text(budgets.get(claim.b, {})),
+           f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}]", f"±{fmt(j.margin)}",
+           f"{fmt(c.trajectory.lag1)}, {fmt(c.trajectory.factor ** 2)}", j.test.p]
+    mde = j.mde()
+    power = f"{fmt(mde)} ({fmt(100 * mde / abs(j.stat_b))} % of b)" if j.stat_b else fmt(mde)
+    if judged:
+        return [*row, j.p_adjusted, power, f"**{j.verdict}**"]
+    return [*row, power, j.reason]
+
+
+CLAIM_HEADER = ["#", "claim", "metric", "source", "budget a", "budget b", "a − b [95 %]", "margin",
+                "lag 1, frames per independent image", "p"]
+
+
+def _judged_part(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], ctx: Context) -> list[str]:
+    judged = [(i, j) for i, j in numbered if j.status == "judged"]
+    if not judged:
+        return []
+    parts = [f"**Judged** ({len(judged)} claims, one family: Holm-adjusted p, verdicts at alpha {fmt(ctx.alpha)}):", "",
+             markdown_table([*CLAIM_HEADER, "p (Holm)", "detectable (80 % power)", "verdict"],
+                            [_claim_row(i, j, budgets, True) for i, j in judged]), ""]
+    weak = [(i, j) for i, j in judged if j.verdict == "inconclusive"]
+    if weak:
+        parts += ["Inconclusive, and what would help: " + "; ".join(
+            f"#{i} detects {fmt(j.mde())} ({fmt(100 * j.mde() / abs(j.stat_b))} % of b); "
+            + ("training seeds are most of its error: more seeds would help" if j.seed_share > 0.5 else
+               "the test images are most of its error: more seeds alone would help little")
+            for i, j in weak) + ".", ""]
+    return parts
+
+
+def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], ctx: Context) -> list[str]:
+    """The claims without a verdict: descriptive (one training seed), not judged, outside their setting."""
+    parts = []
+    described = [(i, j) for i, j in numbered if j.status == "descriptive"]
+    if described:
+        parts += [f"**Descriptive only** ({len(described)} claims): a trained method has one training seed, so "
+                  f"its training variation is unmeasured and no verdict is given; with {MIN_SEEDS} or more seeds "
+                  "(`seeds: [0, 1, 2]`) every claim here would be judged. The interval counts the test images only.", "",
+                  markdown_table([*CLAIM_HEADER, "detectable (images only)", "why no verdict"],
+                                 [_claim_row(i, j, budgets, False) for i, j in described]), ""]
+    unjudged = [(i, j) for i, j in numbered if j.status == "not judged"]
+    if unjudged:
+        parts += ["**Not judged**:", "", *[f"- #{i} {j.claim.name} ({j.claim.metric}, {j.claim.source}): {j.reason}."
+                                             for i, j in unjudged], ""]
+    outside = [(i, j) for i, j in numbered if j.status == "outside setting"]
+    if outside:
+        rows = [[i, j.claim.name, j.claim.metric, j.claim.source, " / ".join(j.claim.settings),
+                 f"{fmt(j.comparison.difference)} [{fmt(j.interval[0])}, {fmt(j.interval[1])}]"
+                 if j.comparison else "–"] for i, j in outside]
+        parts += [f"**Outside the thesis's setting** ({len(outside)} claims, made on other captures than this "
+                  f"run's {ctx.setting}): shown for reference, never judged.", "",
+                  markdown_table(["#", "claim", "metric", "source", "made on", "a − b [95 %, images only]"], rows), ""]
+    return parts
+
+
+def claims_table(params: dict, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
+    """``report.claims`` on this run (:func:`posereg.claims.judge`): the judged family with raw and Holm p and
+    verdicts, the descriptive ones (one training seed), those not judged and those outside their setting.
+
+    Returns the markdown and the count of each verdict (and of each status that is not a verdict).
+    """
+    entries = read_claims(Section.of(params, "report").get("claims"))
+    present = {m.name for m in methods}
+    run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
+    skipped = [e for e in entries if e not in run]
+    results = judge(parse_claims(run, present), _with_azimuth_elevation(methods, capture), ctx)
+    budgets = {m.name: m.budget for m in methods}
+    numbered = list(enumerate(results, start=1))
+    parts = [*_judged_part(numbered, budgets, ctx), *_unjudged_parts(numbered, budgets, ctx)]
+    if skipped:
+        names = ", ".join(f"{e.get('a')} vs {e.get('b')}" if isinstance(e, dict) else repr(e) for e in skipped)
+        parts += [f"Skipped (a method is not in this run): {names}.", ""]
+    return ("\n".join(parts) if parts else "No claims in `report.claims`."), verdict_counts(results)
+
+
+def published_section(methods: list[Method], capture: dict, within: list[str],
+                      tables: list[tuple[str, str]] | None = None) -> str:
+    """Each result table of the theses (``published.yaml``), or only ``tables`` ((thesis file, table) pairs:
+    a protocol's own), with this run's numbers beside its rows.
+
+    A row whose ``variant`` is in this run gets our median errors and our % within figures (this run's
+    thresholds, in this run's units, not the thesis's); the thesis's data and ours are named side by side.
+    """
+    ours = {m.name: m for m in methods}
+    units = capture["units"]
+    parts = [f"Ours: the simulated `{capture['source']}` capture of this run ({capture['frames']} frames, {units}), "
+             f"{seed_count_text(methods)}, sized for a CPU. Theirs: the real captures named under each table. The numbers "
+             "are set side by side to compare orderings, not values.", ""]
+    for table in load_published():
+        if tables is not None and (table["seed"], table["table"]) not in tables:
+            continue
+        keys = ["position_error_median", "rotation_error_deg_median", *within]
+        own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
+        if any(c.startswith("MSE loss (azimuth") for c in table["columns"]):  # the PoseCap thesis's small-NORB tables
+            keys.append(AZEL_MSE)
+            own.append("our MSE (azimuth, elevation) (deg²)")
+        rows = []
+        for row in table["rows"]:
+            m = ours.get(row["variant"]) if row["variant"] else None
+            mine = [m.metrics.get(k) for k in keys] if m else [None] * len(own)
+            rows.append([row["label"], row["variant"] or "–", *row["values"], *mine])
+        with_ours = any(r["variant"] in ours for r in table["rows"])
+        parts += [f"**{thesis_title(table['seed'])}, {table['table']}**: {table['caption']}. Their data: {table['data']}",
+                  "", markdown_table(["row", "posereg variant", *table["columns"], *(own if with_ours else [])],
+                                     [r if with_ours else r[: 2 + len(table["columns"])] for r in rows]), ""]
+    return "\n".join(parts)
+
+
+def _audit_section(run: Run, rule: ChanceRule, audit: str) -> list[str]:
+    return ["## Learning audit", "",
+            "Per variant: optimiser steps, the training loss of the first and last epoch, the best validation "
+            f"loss (where a validation slice is carved), and the median errors over the chance baseline's "
+            f"(`mean`: the training split's mean pose for every test image). A ratio above {rule.factor:g} "
+            "flags the variant; a part chance cannot be beaten on "
+            f"(chance median rotation under {fmt(rule.floor('rotation'))} deg, position under "
+            f"{fmt(rule.floor('position'))} {run.units}) does not count (its ratio is shown in parentheses)"
+            + (f": {rule.factor:g}x chance would have to beat the labels' own error against the truth"
+               if rule.label_error else "") + ".", "", audit, ""]
+
+
+def _dataset_section(run: Run) -> list[str]:
+    capture, sfm, split, units = run.capture, run.sfm, run.split, run.units
+    lines = ["## Dataset", "", markdown_table(
+        ["source", "frames", "image size", "units", "labels", "train", "test", "split", f"extent ({units})",
+         f"test to nearest train, median ({units})", "test to nearest train, median (deg)"],
+        [[capture["source"], capture["frames"], f"{capture['width']}x{capture['height']}", units,
+          sfm["source"], split["train"], split["test"], split["strategy"], split.get("extent"),
+          split.get("nearest_train_position_median"), split.get("nearest_train_rotation_deg_median")]],
+    )]
+    lines += ["", "Extent: the diagonal of the box around every frame's position. Nearest train: per test frame the "
+              "distance to the closest training position and the angle to the closest training rotation; what a "
+              "split lets a method interpolate from (a random split of a continuous sweep puts a training frame "
+              "beside nearly every test frame; `split.strategy: blocks` keeps runs of frames apart)."]
+    constant = split.get("constant_position_axes") or []
+    if constant:
+        what = "the position does not vary (a rotation-only sweep)" if len(constant) == 3 else \
+            f"the position does not vary along {', '.join(constant)} beyond a noise-level spread " \
+            "(`standardize.min_relative_spread`, `min_spread_over_noise`), which the networks do not regress"
+        lines += ["", f"In this capture {what}: positions are centred, not scaled, and a position error "
+                  "is not judged against chance where chance cannot be beaten (Learning audit)."]
+    if split.get("excluded_unregistered"):
+        lines += ["", f"Excluded from the split (not registered by SfM): {', '.join(split['excluded_unregistered'])}"]
+    return lines
+
+
+def _labels_section(run: Run) -> list[str]:
+    sfm, units = run.sfm, run.units
+    err = sfm.get("label_error")
+    if sfm["source"] != "sfm":
+        text = (f"Labels are the capture's own poses, from {sfm.get('origin') or 'the data set'} "
+                f"({sfm['registered']} of {sfm['total']} frames with a pose), not from SfM.")
+        if err:
+            text += (f" They are off the true poses by a median {fmt(err['position_median'])} {units} and "
+                     f"{fmt(err['rotation_median_deg'])} deg (the tracker's noise).")
+        return ["", "## Labels", "", text]
+    rows = [["registered", f"{sfm['registered']} / {sfm['total']}"],
+            ["unregistered images", ", ".join(sfm["unregistered"]) or "none"],
+            ["3-D points", sfm["points"]],
+            ["mean reprojection error (px)", sfm["mean_reprojection_error"]]]
+    if err:
+        rows += [[f"position RMSE vs ground truth ({units})", err["position_rmse"]],
+                 [f"median position error ({units})", err["position_median"]],
+                 ["median rotation error (deg)", err["rotation_median_deg"]],
+                 ["max rotation error (deg)", err["rotation_max_deg"]]]
+    return ["", "## Labels", "", markdown_table(["SfM label quality", "value"], rows)]
+
+
+def _across_seeds_part(methods: list[Method], units: str, within: list[str]) -> list[str]:
+    if max(len(m.seeds) for m in methods) < 2:
+        return []
+    keys = ["position_error_median", "rotation_error_deg_median", *within]
+    return [f"Each variant's numbers above are means over its {seed_count_text(methods)}. Across seeds: the mean "
+            "with its 95 % Student t interval over seeds (training variation, where the bootstrap intervals give "
+            f"the test images' variation); positions in {units}.", "", seeds_table(methods, keys), ""]
+
+
+def _results_section(run: Run, within: list[str], angle_error: str) -> list[str]:
+    units = run.units
+    return ["", "## Results", "",
+            f"Errors on the test split in {units} and degrees (geodesic rotation error `2·acos(|⟨q̂,q⟩|)`). "
+            "`% within_*` columns: share of test images inside both bounds; a failed image counts as outside; "
+            + ("angle bounds on the geodesic error." if angle_error == "geodesic" else
+               f"angle bounds on {THESES['000']}'s Euler-angle distance (`_euler`; `evaluate.angle_error`), "
+               "the geodesic ones beside them in metrics.json."), "",
+            threshold_table(run.methods, units, within), "", *_across_seeds_part(run.methods, units, within),
+            "Further metrics: the lag-1 autocorrelation of each error along the test sequence (`_lag1`, Claims), "
+            f"percentiles, {THESES['000']}'s Euler-angle distance (not a rotation metric; beside the "
+            f"geodesic error, never instead of it), {THESES['002']}'s pose MSE, mean error per axis "
+            f"({units}; yaw in degrees).", "", extra_table(run.methods), ""]
+
+
+def _claims_section(ctx: Context, claims: str) -> list[str]:
+    return ["## Claims", "",
+            "Each claim of the three theses (`report.claims`; README \"Claims\") compares methods a and b on the "
+            "same test images. The estimand is the difference of the metric, a − b (each side's statistic the mean "
+            "over its training seeds; negative: a has the lower error). Its standard error counts the test images "
+            "(a paired bootstrap, widened by the trajectory's factor: test frames in capture order are correlated, "
+            "so an image counts as 1 / (frames per independent image)) and, with several seeds, the training "
+            "seeds; the 95 % interval and p are both from it. Kinds: *better than* (two-sided test of 0), "
+            "*ties with* (inside ± margin, TOST), *no worse than* (not worse by more than the margin, one-sided); "
+            f"the margin is {fmt(100 * ctx.margin)} % of b's statistic unless the claim sets its own. The verdicts "
+            f"of one run are one family, Holm-adjusted at alpha {fmt(ctx.alpha)}: **supported**, **reversed** (b "
+            "better), **not supported** (a tie where a difference was claimed, or a difference where a tie was; "
+            "at Bonferroni's alpha / m), else **inconclusive**; *detectable* is the smallest difference the run "
+            "finds with 80 % power at alpha / m. "
+            "Our data are simulated, not the theses' captures: a verdict says what holds here.", "", claims, ""]
+
+
+def build_report(root: Path, run: Run, figures: list[tuple[str, str]]) -> str:
+    """The report's markdown (``figures``: (caption, path) pairs; ``root``: the repository, for the lineage).
+    A thesis protocol's run (``run.protocol``) adds its Protocol section, and its Published section shows
+    the thesis's own tables only."""
+    cfg, evaluate = Section.of(run.params, "report"), Section.of(run.params, "evaluate")
+    angle_error = read_angle_error(evaluate)
+    within = shown_within(run.thresholds, angle_error)  # the threshold columns in the order params.yaml lists them
+    rule = replace(ChanceRule.of(cfg), label_error=run.sfm.get("label_error"))
+    audit, status = learning_audit(run.methods, rule)
+    ctx = claim_context(run.params, run.methods, run.capture, status, rule)
+    claims, verdicts = claims_table(run.params, run.methods, run.capture, ctx)
+    summary = summary_section(run.methods, run.units, rule, status, verdicts, list(cfg.get("baselines")), run.skipped)
+    protocol = run.protocol
+    lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
+             *_audit_section(run, rule, audit), *_dataset_section(run), *_labels_section(run),
+             *_results_section(run, within, angle_error), *_claims_section(ctx, claims),
+             "## Published numbers beside ours", "",
+             published_section(run.methods, run.capture, within, protocol["tables"] if protocol else None),
+             "## Head to head", "", head_to_head_tables(run.methods), "## Figures", ""]
+    lines += [f"![{caption}]({path})\n" for caption, path in figures]
+    lines += ["## Lineage", "", lineage(root, run.methods)]
+    return "\n".join(lines) + "\n"
