@@ -250,29 +250,27 @@ def pipeline_at(tmp_path, params: dict):
 
 
 def test_the_dag_expands_every_variant_and_seed(tmp_path):
-    from posereg.report import dag_stages, mermaid_dag
+    from posereg.report import mermaid_dag, read_dag
 
-    stages = dag_stages(pipeline_at(tmp_path, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]}))
-    # DVC's matrix order (variant, then seed) and its substitution of ${item.*} in the paths
-    assert [n for n in stages if n.startswith("train@")] == ["train@posenet-0", "train@posenet-4", "train@posecap-0",
-                                                             "train@posecap-4"]
-    deps, outs = stages["train@posecap-4"]
-    assert "data/variants/posecap.json" in deps and "models/posecap/seed4" in outs
-    assert "dvclive/posecap/seed4/metrics.json" in outs  # metrics and plots are outputs too
-    dag = mermaid_dag(stages)
-    ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in dag.splitlines() if "[" in line}
-    assert {"evaluate", "report"} <= set(ids) and list(ids) == list(stages)
-    assert f"{ids['train@posecap-4']} --> {ids['evaluate']}" in dag and f"{ids['evaluate']} --> {ids['report']}" in dag
-    assert f"{ids['train@posecap-4']} --> {ids['train@posecap-0']}" not in dag
+    dag = read_dag(pipeline_at(tmp_path, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]}))
+    # DVC's matrix order (variant, then seed), its names as in dvc.lock
+    assert [n for n in dag.stages if n.startswith("train@")] == ["train@posenet-0", "train@posenet-4", "train@posecap-0",
+                                                                 "train@posecap-4"]
+    assert {("variants", "train@posecap-4"), ("train@posecap-4", "evaluate"), ("evaluate", "report")} <= set(dag.edges)
+    assert ("train@posecap-4", "train@posecap-0") not in dag.edges and ("sources", "sources") not in dag.edges
+    text = mermaid_dag(dag)
+    ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in text.splitlines() if "[" in line}
+    assert list(ids) == dag.stages and text.splitlines()[0] == "flowchart TD"
+    assert f"  {ids['train@posecap-4']} --> {ids['evaluate']}" in text.splitlines()
 
 
 def test_a_pipeline_dvc_cannot_resolve_is_one_clear_error(tmp_path):
     from posereg.errors import PoseregError
-    from posereg.report import dag_stages
+    from posereg.report import read_dag
 
     root = pipeline_at(tmp_path, {"seeds": [0]})  # no models: the train matrix has nothing to expand
     with pytest.raises(PoseregError, match=r"dvc.yaml: DVC cannot read the pipeline .*models"):
-        dag_stages(root)
+        read_dag(root)
 
 
 @pytest.mark.parametrize("seeds", [None, [], [0, 0], [-1], ["0"], 3, [True]])

@@ -17,7 +17,7 @@ from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, learning_audi
 from posereg.report.export import write_metrics_csv, write_metrics_json
 from posereg.report.figure_list import FIGURES, FigureSpec, draw_figures, feature_images
 from posereg.report.html import to_html
-from posereg.report.lineage import dag_stages, lineage, mermaid_dag
+from posereg.report.lineage import Dag, lineage, mermaid_dag, read_dag
 from posereg.report.load import (Inputs, Method, Run, depth_examples, load_methods, load_run, method_axis_errors,
                                  not_applicable)
 from posereg.report.sections import (build_report, claim_context, claims_table, published_section, summary_section,
@@ -25,7 +25,7 @@ from posereg.report.sections import (build_report, claim_context, claims_table, 
 from posereg.report.tables import THESES, fmt, markdown_table, seeds_table, thesis_title
 
 __all__ = ["PART_KEYS", "RETRIEVAL", "ChanceRule", "learning_audit", "write_metrics_csv", "write_metrics_json",
-           "FIGURES", "FigureSpec", "draw_figures", "feature_images", "to_html", "dag_stages", "lineage",
+           "FIGURES", "FigureSpec", "draw_figures", "feature_images", "to_html", "Dag", "read_dag", "lineage",
            "mermaid_dag", "Inputs", "Method", "Run", "depth_examples", "load_methods", "load_run",
            "method_axis_errors", "not_applicable", "build_report", "claim_context", "claims_table",
            "published_section", "summary_section", "summary_columns", "THESES", "fmt", "markdown_table",

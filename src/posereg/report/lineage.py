@@ -4,6 +4,7 @@ each method, and the DAG, read from DVC's own view of dvc.yaml (matrix stages as
 from __future__ import annotations
 
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -14,34 +15,39 @@ from posereg.report.load import Method
 from posereg.report.tables import markdown_table
 
 
-def dag_stages(root: Path) -> dict[str, tuple[list[str], list[str]]]:
-    """Every stage of ``root``/dvc.yaml as DVC resolves it against ``root``/params.yaml, in dvc.yaml's order:
-    name (as in dvc.lock: ``train@posenet_bn-0`` per matrix entry) -> (dependency paths, output paths)."""
-    from dvc.dependency import ParamsDependency
+@dataclass(frozen=True)
+class Dag:
+    """The pipeline as DVC sees it: its stages in dvc.yaml's order, named as in dvc.lock (``train@posenet_bn-0``
+    per matrix entry), and each (upstream, downstream) pair where one stage's output feeds the other."""
+
+    stages: list[str]
+    edges: list[tuple[str, str]]
+
+
+def read_dag(root: Path) -> Dag:
+    """``root``/dvc.yaml resolved by DVC against ``root``/params.yaml, with DVC's own stage graph."""
     from dvc.exceptions import DvcException
     from dvc.repo import Repo
     from dvc.repo.index import Index
 
     try:
         with Repo(str(root), uninitialized=True) as repo:
-            stages = Index.from_file(repo, str(Path(repo.root_dir) / "dvc.yaml")).stages
+            index = Index.from_file(repo, str(Path(repo.root_dir) / "dvc.yaml"))
+            graph = index.graph  # an edge (stage, a stage it depends on)
     except DvcException as e:
         raise PoseregError(f"{root / 'dvc.yaml'}: DVC cannot read the pipeline ({e}); expected one that "
                            "`dvc dag` shows") from None
-    return {s.name: ([d.def_path for d in s.deps if not isinstance(d, ParamsDependency)], [o.def_path for o in s.outs])
-            for s in stages}
+    stages = index.stages
+    return Dag([s.name for s in stages], [(a.name, b.name) for b in stages for a in stages
+                                          if a is not b and graph.has_edge(b, a)])
 
 
-def mermaid_dag(stages: dict[str, tuple[list[str], list[str]]]) -> str:
-    """The stage graph (:func:`dag_stages`) as a Mermaid flowchart, as `dvc dag --mermaid`: a stage feeds
-    another where one of its outputs is, holds or lies in one of the other's dependencies."""
-    ids = {name: f"s{i}" for i, name in enumerate(stages)}
-    lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in stages]
-    for b, (deps, _) in stages.items():
-        for a, (_, outs) in stages.items():
-            if a != b and any(d == o or d.startswith(o + "/") or o.startswith(d + "/") for d in deps for o in outs):
-                lines.append(f"  {ids[a]} --> {ids[b]}")
-    return "\n".join(dict.fromkeys(lines))
+def mermaid_dag(dag: Dag) -> str:
+    """The stage graph as a Mermaid flowchart, as `dvc dag --mermaid` (node ids by dvc.yaml's order)."""
+    ids = {name: f"s{i}" for i, name in enumerate(dag.stages)}
+    lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in dag.stages]
+    lines += [f"  {ids[a]} --> {ids[b]}" for a, b in dag.edges]
+    return "\n".join(lines)
 
 
 def _commit_line(root: Path) -> str:
@@ -55,13 +61,13 @@ def _commit_line(root: Path) -> str:
     return f"- git commit: `{sha}`" + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
 
 
-def _lock_lines(root: Path, lock: dict, methods: list[Method], current: dict) -> list[str]:
-    """The inputs of every stage of this run's DAG (``current``) from dvc.lock, then each method's settings."""
+def _lock_lines(root: Path, lock: dict, methods: list[Method], dag: Dag | None) -> list[str]:
+    """The inputs of every stage of this run's DAG from dvc.lock, then each method's settings."""
     lines = ["", "Inputs of every stage of this run's DAG, from `dvc.lock` (md5 of each dependency):", ""]
     rows = []
     stages = lock.get("stages") or {}
     for stage, entry in sorted(stages.items()):
-        if current and stage not in current:  # a variant or seed removed from params since: not this run
+        if dag is not None and stage not in dag.stages:  # a variant or seed removed from params since: not this run
             continue
         rows += [[stage, f"`{dep['path']}`", f"`{dep.get('md5', '')}`"] for dep in entry.get("deps", [])]
     lines.append(markdown_table(["stage", "input", "md5"], rows))
@@ -81,13 +87,12 @@ def _lock_lines(root: Path, lock: dict, methods: list[Method], current: dict) ->
 def lineage(root: Path, methods: list[Method]) -> str:
     """The Lineage section of the repository at ``root``: what the reported numbers were computed from."""
     lines = [_commit_line(root)]
-    has_dag = (root / "dvc.yaml").exists()
-    current = dag_stages(root) if has_dag else {}
+    dag = read_dag(root) if (root / "dvc.yaml").exists() else None
     lock_path = root / "dvc.lock"
     if lock_path.exists():
-        lines += _lock_lines(root, yaml.safe_load(lock_path.read_text()) or {}, methods, current)
+        lines += _lock_lines(root, yaml.safe_load(lock_path.read_text()) or {}, methods, dag)
     else:
         lines.append("- dvc.lock: not yet written (run through `dvc repro` for the full lineage)")
-    if has_dag:
-        lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(current), "```"]
+    if dag is not None:
+        lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(dag), "```"]
     return "\n".join(lines)
