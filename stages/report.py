@@ -12,7 +12,7 @@ from posereg.stage import atomic_dir, atomic_file, run_stage
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--params", default="params.yaml", help="DVC's params file, which the lineage's DAG resolves too")
+    ap.add_argument("--params", default="params.yaml", help="DVC's own file (not passed by dvc.yaml); the DAG resolves it too")
     ap.add_argument("--results", required=True, help="results/variants/<variant>/seed<s>/ and results/<baseline>/")
     ap.add_argument("--live", required=True, help="dvclive/<variant>/seed<s>/ (training curves)")
     ap.add_argument("--models", required=True, help="models/<variant>/seed<s>/model.pt (feature visualisations)")
