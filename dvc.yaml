@@ -111,7 +111,8 @@ stages:
 
   evaluate:                # every variant x every training seed in one process: the start-up (torch) paid once
     cmd: >-
-      python stages/evaluate.py --models models --scoring data/scoring.json
+      python stages/evaluate.py --models models --test data/split/test.csv --scoring data/scoring.json
+      --frames data/frames --stats data/standardized/stats.json --capture data/raw/capture.json
       --out results/variants --summary results/variants.json
     deps:
       - data/sources/evaluate.json

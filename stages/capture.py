@@ -3,8 +3,9 @@
 import argparse
 
 from posereg import io
-from posereg.capture import run_capture
-from posereg.params import Section, load_params
+from posereg.capture import capture_source
+from posereg.params import load_params
+from posereg.settings import CaptureSettings
 from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 
@@ -12,12 +13,11 @@ from posereg.stage import atomic_dir, run_stage
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--out", default="data/raw")
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    capture = Section.of(load_params(args.params), "capture")
-    seed = capture.integer("seed", min=0)
+    settings = CaptureSettings.of(load_params(args.params))
     with atomic_dir(args.out) as tmp:
-        info = run_capture(capture, seed, tmp)
+        info = capture_source(settings, tmp)
         io.write_json(folder_manifest(tmp), tmp / MANIFEST)  # what DVC tracks in place of the folder
     print(f"capture: {info['frames']} frames of {info['width']}x{info['height']} from {info['source']}")
 

@@ -16,8 +16,8 @@ from posereg.stage import atomic_dir, run_stage
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--raw", default="data/raw")
-    ap.add_argument("--out", default="data/frames")
+    ap.add_argument("--raw", required=True)
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
     params = load_params(args.params)
     with atomic_dir(args.out) as tmp:

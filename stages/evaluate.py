@@ -3,31 +3,31 @@
 import argparse
 
 from posereg import io
-from posereg.evaluation import TestSplit, combine_runs, evaluate_run, read_combinations, write_run
-from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
+from posereg.evaluation import TestSplit, combine_runs, evaluate_run, write_run
+from posereg.metrics import Scoring
 from posereg.params import Section, load_params, read_seeds, run_dir
 from posereg.poses import PoseStats
 from posereg.stage import atomic_dir, atomic_file, run_stage
+from posereg.variants import read_combinations
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml", help="its models (the variants), combine and seeds")
-    ap.add_argument("--models", default="models", help="models/<variant>/seed<s>/model.pt (the train stages)")
-    ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
-    ap.add_argument("--frames", default="data/frames")
-    ap.add_argument("--stats", default="data/standardized/stats.json")
-    ap.add_argument("--capture", default="data/raw/capture.json")
-    ap.add_argument("--out", default="results/variants", help="<out>/<variant>/seed<s>/")
-    ap.add_argument("--summary", default="results/variants.json",
+    ap.add_argument("--models", required=True, help="models/<variant>/seed<s>/model.pt (the train stages)")
+    ap.add_argument("--test", required=True)
+    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
+    ap.add_argument("--frames", required=True)
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--capture", required=True)
+    ap.add_argument("--out", required=True, help="<out>/<variant>/seed<s>/")
+    ap.add_argument("--summary", required=True,
                     help="every run's metrics in one file, {variant: {seed<s>: metrics}} (the DVC metrics file)")
     args = ap.parse_args()
     params = load_params(args.params)
     variants, seeds = list(Section.of(params, "models").data), read_seeds(params)
     stats = PoseStats.from_dict(io.read_json(args.stats))
-    split = TestSplit.read(args.test, args.frames, stats, read_resolved_thresholds(args.scoring),
-                           sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring))
+    split = TestSplit.read(args.test, args.frames, stats, Scoring.read(args.scoring, args.capture))
     combinations = read_combinations(params)
     summary = {}
     with atomic_dir(args.out) as tmp:

@@ -7,45 +7,43 @@ import numpy as np
 
 from posereg import io
 from posereg.baselines import read_split, score
-from posereg.baselines.localization import NOT_APPLICABLE, read_settings, run_localize
-from posereg.metrics import read_euler_frame, read_resolved_thresholds, sphere_target
-from posereg.params import Section, load_params
-from posereg.sfm import read_feature_settings
+from posereg.baselines.localization import NOT_APPLICABLE, run_localize
+from posereg.metrics import Scoring
+from posereg.params import load_params
+from posereg.settings import Localize, Sfm
 from posereg.stage import atomic_dir, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--frames", default="data/frames", help="frames/ and camera.json (no camera.json: not applicable)")
-    ap.add_argument("--labels", default="data/labels", help="the sfm stage's output: its database.db, where SfM ran")
-    ap.add_argument("--train", default="data/split/train.csv")
-    ap.add_argument("--test", default="data/split/test.csv")
-    ap.add_argument("--scoring", default="data/scoring.json", help="the thresholds (the scoring stage)")
-    ap.add_argument("--stats", default="data/standardized/stats.json")
-    ap.add_argument("--capture", default="data/raw/capture.json")
-    ap.add_argument("--out", default="results/localize")
+    ap.add_argument("--frames", required=True, help="frames/ and camera.json (no camera.json: not applicable)")
+    ap.add_argument("--labels", required=True, help="the sfm stage's output: its database.db, where SfM ran")
+    ap.add_argument("--train", required=True)
+    ap.add_argument("--test", required=True)
+    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--capture", required=True)
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
     params = load_params(args.params)
-    options = read_settings(Section.of(params, "localize"))
-    features = read_feature_settings(Section.of(params, "sfm"))
+    settings, features = Localize.of(params), Sfm.of(params).features
     split = read_split(args.train, args.test, args.stats)
-    thresholds = read_resolved_thresholds(args.scoring)
-    target, frame = sphere_target(io.read_json(args.capture)), read_euler_frame(args.scoring)
+    scoring = Scoring.read(args.scoring, args.capture)
     frames, database = Path(args.frames), Path(args.labels) / "database.db"
     if not (frames / "camera.json").exists():
         # No map can be built: the method is reported as not applicable, not as failing every image.
         nan = np.full((len(split.test_names), 4), np.nan)
-        table, metrics = score(split, nan[:, :3], nan, thresholds, target, frame)
+        table, metrics = score(split, nan[:, :3], nan, scoring)
         metrics.update(applicable=False, note=NOT_APPLICABLE)
         message = f"localize: not applicable ({NOT_APPLICABLE})"
     else:
         camera = io.read_camera(frames / "camera.json")
         intrinsics = io.frame_cameras(io.read_table(frames / "frames.csv"), camera)
         from_sfm = database.exists()
-        found, scene = run_localize(database if from_sfm else None, camera, split, image_dir=frames / "frames",
-                                    features=features, intrinsics=intrinsics, **options)
-        table, metrics = score(split, found.centres, found.quats, thresholds, target, frame)
+        found, scene = run_localize(database if from_sfm else None, camera, split, settings, image_dir=frames / "frames",
+                                    features=features, intrinsics=intrinsics)
+        table, metrics = score(split, found.centres, found.quats, scoring)
         metrics.update(applicable=True, map_points=scene.num_points, map_images=len(scene.names),
                        map_features="sfm stage" if from_sfm else "extracted here (labels not from SfM)",
                        inliers_median=float(np.median(found.num_inliers)))

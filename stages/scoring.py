@@ -18,10 +18,10 @@ from posereg.stage import atomic_file, run_stage
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--stats", default="data/standardized/stats.json", help="the data's units")
-    ap.add_argument("--split-info", default="data/split/split.json", help="the split's summary: the scene's extent")
-    ap.add_argument("--train", default="data/split/train.csv", help="the training rotations: the Euler distance's frame")
-    ap.add_argument("--out", default="data/scoring.json")
+    ap.add_argument("--stats", required=True, help="the data's units")
+    ap.add_argument("--split-info", required=True, help="the split's summary: the scene's extent")
+    ap.add_argument("--train", required=True, help="the training rotations: the Euler distance's frame")
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
     train = io.read_table(args.train, ["image", *io.QUATERNION])
     resolved = resolve_thresholds(Section.of(load_params(args.params), "evaluate"), io.read_json(args.stats)["units"],

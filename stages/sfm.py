@@ -7,17 +7,17 @@ import numpy as np
 
 from posereg import io
 from posereg.errors import PoseregError
-from posereg.params import Section, load_params
-from posereg.sfm import LABELS, align_to_reference, read_feature_settings, run_sfm
+from posereg.params import load_params
+from posereg.settings import Sfm
+from posereg.sfm import align_to_reference, run_sfm
 from posereg.stage import atomic_dir, run_stage
 
 
-def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) -> dict:
+def label_with_sfm(cfg: Sfm, frames: Path, capture: dict, table, out: Path) -> dict:
     names = table["image"].tolist()
     camera = io.read_camera(frames / "camera.json")
-    result = run_sfm(frames / "frames", names, camera, out, intrinsics=io.frame_cameras(table, camera),
-                     **read_feature_settings(cfg))
-    min_fraction = cfg.number("min_registered_fraction", min=0.0, max=1.0)
+    result = run_sfm(frames / "frames", names, camera, out, cfg.features, intrinsics=io.frame_cameras(table, camera))
+    min_fraction = cfg.min_registered_fraction
     if result.num_registered < min_fraction * result.num_images:
         raise PoseregError(
             f"sfm: registered {result.num_registered} of {result.num_images} images "
@@ -26,7 +26,7 @@ def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) 
         )
     centres, quats = result.centres, result.quats
     info = {"source": "sfm", "units": "sfm", "label_error": None}
-    if cfg.boolean("align_to_ground_truth") and capture.get("has_ground_truth"):
+    if cfg.align_to_ground_truth and capture.get("has_ground_truth"):
         ref_c = dict(zip(names, table[io.POSITION].to_numpy()))
         ref_q = dict(zip(names, table[io.QUATERNION].to_numpy()))
         aligned = align_to_reference(result, ref_c, ref_q)
@@ -42,7 +42,7 @@ def label_with_sfm(cfg: Section, frames: Path, capture: dict, table, out: Path) 
         total=result.num_images, registered=result.num_registered,
         unregistered=[n for n, r in zip(names, result.registered) if not r],
         points=result.num_points3d, mean_reprojection_error=result.mean_reprojection_error,
-        models=result.num_models, matching=cfg.get("matching"),
+        models=result.num_models, matching=cfg.matching,
     )
     return info
 
@@ -62,16 +62,16 @@ def pass_through_known(capture: dict, table, path: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--frames", default="data/frames")
-    ap.add_argument("--capture", default="data/raw/capture.json")
-    ap.add_argument("--out", default="data/labels")
+    ap.add_argument("--frames", required=True)
+    ap.add_argument("--capture", required=True)
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    cfg = Section.of(load_params(args.params), "sfm")
+    cfg = Sfm.of(load_params(args.params))
     frames = Path(args.frames)
     capture = io.read_json(args.capture)
     table = io.read_table(frames / "frames.csv", ["image", "sequence", "t", *io.POSE_COLUMNS])
     with atomic_dir(args.out) as tmp:
-        use_sfm = cfg.choice("labels", LABELS) == "sfm"
+        use_sfm = cfg.labels == "sfm"
         if capture.get("labels") == "known" and not use_sfm:
             info = pass_through_known(capture, table, frames / "frames.csv")
         else:

@@ -14,8 +14,8 @@ from posereg.stage import atomic_dir, run_stage
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--root", default=".", help="the repository: stages/*.py and src/posereg")
-    ap.add_argument("--out", default="data/sources")
+    ap.add_argument("--root", required=True, help="the repository: stages/*.py and src/posereg")
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
     root = Path(args.root).resolve()
     scripts = sorted((root / "stages").glob("*.py"))

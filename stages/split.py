@@ -4,22 +4,23 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.data import read_split_settings, split_table
-from posereg.params import Section, load_params
+from posereg.data import split_table
+from posereg.params import load_params
 from posereg.poses import PoseStats, split_closeness
+from posereg.settings import Split
 from posereg.stage import atomic_dir, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--poses", default="data/standardized/poses.csv")
-    ap.add_argument("--stats", default="data/standardized/stats.json")
-    ap.add_argument("--out", default="data/split")
+    ap.add_argument("--poses", required=True)
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    cfg = Section.of(load_params(args.params), "split")
+    settings = Split.of(load_params(args.params))
     table = io.read_table(Path(args.poses), ["image", "sequence", "t", "registered", *io.POSE_COLUMNS])
-    train, test, summary = split_table(table, **read_split_settings(cfg))
+    train, test, summary = split_table(table, settings)
     stats = PoseStats.from_dict(io.read_json(args.stats))
     summary["units"] = stats.units
     summary["constant_position_axes"] = stats.constant_axes

@@ -10,13 +10,14 @@ import argparse
 from posereg import io
 from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
-from posereg.training import resolve_variant, variant_settings
+from posereg.training import resolve_variant
+from posereg.variants import variant_settings
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--out", default="data/variants")
+    ap.add_argument("--out", required=True)
     args = ap.parse_args()
     params = load_params(args.params)
     names = list(Section.of(params, "models").data)

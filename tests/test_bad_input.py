@@ -19,10 +19,21 @@ from conftest import ROOT, digest, tiny_params, write_split
 from posereg import io
 
 
+def dvc_flags(script: str, args: list[str]) -> list[str]:
+    """The flags dvc.yaml's cmd gives ``script`` (its paths are declared there only), ``args`` replacing some."""
+    flags = {}
+    for stage in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].values():
+        words = stage["cmd"].split()
+        if words[1] == f"stages/{script}" and "${" not in stage["cmd"]:
+            flags = dict(zip(words[2::2], words[3::2]))
+    flags.update(zip(args[::2], args[1::2]))
+    return [word for pair in flags.items() for word in pair]
+
+
 def run_stage(workdir: Path, script: str, args: list[str], params: dict, capsys) -> tuple[int, str]:
     (workdir / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     argv, cwd = sys.argv, Path.cwd()
-    sys.argv = [script, *args]  # the stage reads params.yaml from its working folder, as under dvc
+    sys.argv = [script, *dvc_flags(script, args)]  # the stage reads params.yaml from its working folder, as under dvc
     try:
         os.chdir(workdir)
         capsys.readouterr()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -10,12 +10,11 @@ import pandas as pd
 import pycolmap
 import pytest
 
-from conftest import BASE, sfm_settings
+from conftest import BASE
 
 from posereg import io
 from posereg.baselines import SplitPoses, read_split, score
 from posereg.baselines.localization import SceneMap, build_map, localize
-from posereg.baselines.localization import read_settings as localize_settings
 from posereg.baselines.retrieval import (
     average_poses,
     average_quaternions,
@@ -24,24 +23,24 @@ from posereg.baselines.retrieval import (
     retrieve,
     run_retrieve,
 )
-from posereg.baselines.retrieval import read_settings as retrieve_settings
 from posereg.capture.room import render_room
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, normalize_quat, quat_multiply, rotation_error_deg
+from posereg.metrics import Scoring
 from posereg.poses import PoseStats
-from posereg.params import Section
+from posereg.settings import Localize, Retrieve, Sfm
 from posereg.sfm import run_sfm
 
 FRAMES = 24
 TEST = list(range(1, FRAMES, 3))  # every third frame: 8 test, 16 training images
 BLANK = 10  # a test frame replaced by a flat grey image: no features, so no pose
-THRESHOLDS = [(0.05, 5.0, "within_0.05m_5deg")]
+SCORING = Scoring([(0.05, 5.0, "within_0.05m_5deg")], None, None)
 # the shipped params.yaml's settings: a test changes only what it is about
-LOCALIZE = localize_settings(Section.of(BASE, "localize"))
+LOCALIZE = vars(Localize.of(BASE))
 MAP = {k: LOCALIZE[k] for k in ("min_tri_angle_deg", "max_reprojection_error_px", "seed")}
 QUERY = {k: LOCALIZE[k] for k in ("ratio", "max_error_px", "min_inliers", "seed")}
-RETRIEVE = retrieve_settings(Section.of(BASE, "retrieve"))
-DESCRIBE = {k: RETRIEVE[k] for k in ("vocabulary_size", "dense_step", "max_features", "seed")}
+RETRIEVE = Retrieve.of(BASE)
+DESCRIBE = {k: vars(RETRIEVE)[k] for k in ("vocabulary_size", "dense_step", "max_features", "seed")}
 
 
 @dataclass
@@ -67,7 +66,7 @@ def room(tmp_path_factory) -> Room:
     camera = dict(model="PINHOLE", width=160, height=120, fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     # Only for its database.db (features and verified matches of every frame, as the sfm stage
     # leaves them); the labels are the ground truth, not the SfM poses.
-    run_sfm(root / "frames", names, camera, root / "sfm", **sfm_settings())
+    run_sfm(root / "frames", names, camera, root / "sfm", Sfm.of(BASE).features)
     train = [i for i in range(FRAMES) if i not in TEST]
     split = SplitPoses(
         [names[i] for i in train], capture.centres[train], capture.quats[train],
@@ -85,12 +84,12 @@ def localized(room):
 
 @pytest.fixture(scope="module")
 def retrieved(room):
-    return run_retrieve(room.image_dir, room.split, **{**RETRIEVE, "descriptor": "dense_vlad", "k": 1,
-                                                          "vocabulary_size": 32, "dense_step": 8})
+    return run_retrieve(room.image_dir, room.split, replace(RETRIEVE, descriptor="dense_vlad", k=1, vocabulary_size=32,
+                                                            dense_step=8))
 
 
 def _median_position_error(split: SplitPoses, centres, quats) -> float:
-    table, _ = score(split, centres, quats, THRESHOLDS)
+    table, _ = score(split, centres, quats, SCORING)
     return float(np.median(table["position_error"]))
 
 
@@ -112,7 +111,7 @@ def test_the_map_holds_no_observation_of_a_test_image(room):
 
 def test_localize_recovers_test_poses_to_centimetres(room, localized):
     ok = [n != room.blank for n in room.split.test_names]
-    table, metrics = score(room.split, localized.centres, localized.quats, THRESHOLDS)
+    table, metrics = score(room.split, localized.centres, localized.quats, SCORING)
     assert np.all(np.isfinite(localized.centres[ok]))
     assert np.median(table["position_error"][ok]) < 0.05
     assert np.median(table["rotation_error_deg"][ok]) < 1.0
@@ -143,7 +142,7 @@ def test_retrieve_with_k1_returns_a_training_pose_exactly(room, retrieved):
 @pytest.mark.parametrize("method", ["localize", "retrieve"])
 def test_a_featureless_image_is_a_failure_with_infinite_error(room, localized, retrieved, method, tmp_path):
     found = localized if method == "localize" else retrieved
-    table, metrics = score(room.split, found.centres, found.quats, THRESHOLDS)
+    table, metrics = score(room.split, found.centres, found.quats, SCORING)
     assert table["image"].tolist() == room.split.test_names
     row = table[table["image"] == room.blank].iloc[0]
     assert np.isnan(row[["pred_tx", "pred_qw"]].to_numpy(float)).all()

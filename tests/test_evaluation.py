@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from posereg.errors import PoseregError
-from posereg.evaluation import RunResult, combine_runs, read_combinations
+from posereg.evaluation import RunResult, combine_runs
 from posereg.evaluation import TestSplit as Split  # not a pytest class
 from posereg.geometry import axis_angle_quat, quat_multiply
-from posereg.metrics import predictions_table, score
+from posereg.metrics import Scoring, predictions_table, score
 from posereg.poses import PoseStats
+from posereg.variants import read_combinations
 
-THRESHOLDS = [(0.25, 2.0, "0.25m_2deg"), (0.5, None, "0.5m")]
+SCORING = Scoring([(0.25, 2.0, "0.25m_2deg"), (0.5, None, "0.5m")], None, None)
 
 
 def split_of(n: int = 5) -> Split:
@@ -20,7 +21,7 @@ def split_of(n: int = 5) -> Split:
     ref_q = np.stack([axis_angle_quat([0, 0, 1], a) for a in rng.uniform(-1, 1, n)])
     stats = PoseStats([0.0] * 3, [1.0] * 3, [False] * 3, "m")
     return Split([f"{i}.png" for i in range(n)], np.zeros(n, int), rng.normal(size=(n, 3)), ref_q, None, stats,
-                     THRESHOLDS)
+                     SCORING)
 
 
 def run_of(split: Split, dp: float, angle_deg: float) -> RunResult:
@@ -28,7 +29,7 @@ def run_of(split: Split, dp: float, angle_deg: float) -> RunResult:
     pos = split.ref_pos + [dp, 0, 0]
     q = quat_multiply(split.ref_quat, axis_angle_quat([0, 1, 0], np.radians(angle_deg)))
     table = predictions_table(split.names, pos, q, split.ref_pos, split.ref_quat)
-    return RunResult(table, score(table, THRESHOLDS, "m"), [])
+    return RunResult(table, score(table, SCORING, "m"), [])
 
 
 def test_the_combination_takes_position_and_rotation_from_its_parts():

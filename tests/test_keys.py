@@ -1,4 +1,5 @@
-"""Typos in params.yaml are refused with the nearest key; the key lists follow params.yaml and the code."""
+"""Typos in params.yaml are refused with the nearest key; the keys are the settings dataclasses' fields,
+which are the shipped params.yaml's keys."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from posereg import keys
+from posereg import settings
 from posereg.errors import PoseregError
 from posereg.params import load_params
 
@@ -18,17 +19,17 @@ SHIPPED = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 
 def _tree(node: dict, name: str = "") -> dict[str, set]:
-    """The key set of every section of a params tree, as keys.SECTIONS names them."""
+    """The key set of every section of a params tree, as settings.SECTIONS names them."""
     out = {name: set(node)}
     for key, value in node.items():
         child = f"{name}.{key}" if name else key
-        if isinstance(value, dict) and child not in keys.USER_KEYED:
+        if isinstance(value, dict) and child not in settings.USER_KEYED:
             out.update(_tree(value, child))
     return out
 
 
-def test_the_key_lists_are_the_shipped_params_keys():
-    assert _tree(SHIPPED) == {name: set(known) for name, known in keys.SECTIONS.items()}
+def test_the_settings_fields_are_the_shipped_params_keys():
+    assert _tree(SHIPPED) == {name: set(known) for name, known in settings.SECTIONS.items()}
 
 
 def _defaults_in_code() -> list[str]:
@@ -36,7 +37,7 @@ def _defaults_in_code() -> list[str]:
     ``cfg.choice("key", CHOICES, "x")``, ``cfg.get("key", [])``. Every default lives in params.yaml."""
     import ast
 
-    known = set().union(*keys.SECTIONS.values()) | set(keys.TRAIN)
+    known = set().union(*settings.SECTIONS.values()) | settings.TRAIN_KEYS
     where_default = {"integer": 1, "number": 1, "boolean": 1, "get": 1, "choice": 2}  # its positional index
     found = []
     for path in sorted([*(ROOT / "src/posereg").rglob("*.py"), *(ROOT / "stages").glob("*.py")]):
@@ -57,27 +58,26 @@ def test_no_default_of_a_params_key_is_written_in_the_code():
 
 
 def _choices() -> dict[str, tuple]:
-    """Each params key with a fixed set of values: its choices in the code."""
-    from posereg.baselines.retrieval import DESCRIPTORS, WEIGHTINGS
+    """Each params key with a fixed set of values: its choices in the code (a settings field's, or
+    those of the code that checks a value where it is used)."""
+    from dataclasses import fields
+
     from posereg.capture import SOURCES
     from posereg.capture.importers import FORMATS
     from posereg.capture.room import TRAJECTORIES
     from posereg.capture.ultrasound import PRESETS
-    from posereg.data import STRATEGIES
     from posereg.images import CROP_MODES, RESIZE_MODES
-    from posereg.losses import LOSSES
-    from posereg.metrics import ANGLE_ERRORS
-    from posereg.poses import METHODS
-    from posereg.sfm import LABELS, MATCHING
     from posereg.targets import TARGETS
-    from posereg.training import DEVICES, OPTIMIZERS, PRECISIONS, SCHEDULES
 
-    return {"loss": LOSSES, "capture.source": SOURCES, "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
+    declared = {}
+    for name, cls in [("", settings.Settings), *((f.name, f.metadata["section"]) for f in fields(settings.Settings)
+                                                 if "section" in f.metadata)]:
+        for f in fields(cls):
+            if "choices" in f.metadata and not f.metadata.get("outside"):
+                declared[f"{name}.{f.name}" if name else f.name] = f.metadata["choices"]
+    return {**declared, "capture.source": tuple(SOURCES), "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
             "capture.format": tuple(f for f in FORMATS if f != "video"), "crop.mode": CROP_MODES,
-            "image.resize": RESIZE_MODES, "sfm.labels": LABELS, "sfm.matching": MATCHING, "split.strategy": STRATEGIES,
-            "train.optimizer": OPTIMIZERS, "train.lr_schedule": SCHEDULES, "train.device": DEVICES,
-            "train.precision": PRECISIONS, "retrieve.descriptor": DESCRIPTORS, "retrieve.weighting": WEIGHTINGS,
-            "evaluate.angle_error": ANGLE_ERRORS, "train.target": TARGETS, "standardize.method": METHODS}
+            "image.resize": RESIZE_MODES, "train.target": TARGETS}
 
 
 def _strip_parentheses(text: str) -> str:
@@ -122,12 +122,6 @@ def test_the_choices_in_params_comments_and_the_readme_are_the_codes():
     assert listed == {k: choices[k] for k in listed}
 
 
-def test_the_training_keys_are_the_trainers():
-    from posereg.training import TRAIN_KEYS
-
-    assert set(keys.TRAIN) == TRAIN_KEYS
-
-
 @pytest.mark.parametrize("edit, message", [
     (lambda p: p.__setitem__("trian", p.pop("train")), "params.yaml: unknown key 'trian'; did you mean 'train'?"),
     (lambda p: p["split"].__setitem__("train_fration", 0.7),
@@ -152,4 +146,4 @@ def test_keys_chosen_by_the_user_are_free():
     params["models"]["my_variant"] = {"arch": "posenet", "norm": "batch"}
     params["capture"]["options"] = {"anything": 1}
     params["evaluate"]["thresholds"]["km"] = [[1, None]]
-    keys.check_keys(params)
+    settings.check_keys(params)

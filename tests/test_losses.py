@@ -24,21 +24,23 @@ def test_l2_and_l1_by_hand():
 
 def test_scaled_losses_use_training_ranges_only():
     train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 1, 0.5, 0, 0]])  # ranges 2, 4, 1, 0->1, 0.5, 0->1, 0->1
-    loss = PoseLoss("scaled_l1", 1.0, train_targets=train)
+    loss = PoseLoss("scaled_l1", 1.0, train_targets=train, range_floor=0.0)
     got = loss(PRED, TARGET)[0].item()
     row1 = 1 / 2 + 2 / 4 + 2 / 1
     row2 = 1 / 1 + 1 / 1 + 1 / 0.5
     assert got == pytest.approx((row1 + row2) / 2)
-    got2 = PoseLoss("scaled_l2", 1.0, train_targets=train)(PRED, TARGET)[0].item()
+    got2 = PoseLoss("scaled_l2", 1.0, train_targets=train, range_floor=0.0)(PRED, TARGET)[0].item()
     assert got2 == pytest.approx(((1 / 2 + 4 / 4 + 4 / 1) + (1 + 1 + 1 / 0.5)) / 2)
     with pytest.raises(ValueError):
-        PoseLoss("scaled_l1", 1.0)
+        PoseLoss("scaled_l1", 1.0, range_floor=0.0)
+    with pytest.raises(ValueError):  # the floor is train.scaled_range_floor's, never a default of its own
+        PoseLoss("scaled_l1", 1.0, train_targets=train)
 
 
 def test_the_range_floor_caps_the_weight_of_a_near_constant_element():
     # ranges 2, 4, 1, 0.01 (hand jitter), 0.5, 0, 0 against the widest 4: floored at 0.25 x 4 = 1
     train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 0.99, 0.5, 0, 0]])
-    plain = PoseLoss("scaled_l1", 1.0, train).weights.tolist()
+    plain = PoseLoss("scaled_l1", 1.0, train, range_floor=0.0).weights.tolist()
     assert plain == pytest.approx([1 / 2, 1 / 4, 1, 100, 2, 1, 1])  # the seed's 1/range; a zero range weighs 1
     floored = PoseLoss("scaled_l1", 1.0, train, range_floor=0.25).weights.tolist()
     assert floored == pytest.approx([1 / 2, 1 / 4, 1, 1, 1, 1, 1])
@@ -56,7 +58,7 @@ def test_a_mask_leaves_the_idle_output_out_of_every_element_wise_loss():
         assert PoseLoss(kind, 2.0, mask=mask)(moved, TARGET)[0].item() == pytest.approx(
             PoseLoss(kind, 2.0)(PRED, TARGET)[0].item())
     train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 1, 0.5, 0, 3]])
-    assert PoseLoss("scaled_l2", 1.0, train, mask=mask).weights[6].item() == 0.0
+    assert PoseLoss("scaled_l2", 1.0, train, mask=mask, range_floor=0.0).weights[6].item() == 0.0
 
 
 def test_posenet_loss_by_hand():
@@ -70,7 +72,7 @@ def test_posenet_loss_by_hand():
 
 
 def test_homoscedastic_starts_at_0_and_minus_3_and_learns():
-    loss = PoseLoss("homoscedastic")
+    loss = PoseLoss("homoscedastic", 1.0)
     total, parts = loss(PRED, TARGET)
     l_x, l_q = 2.0, math.sqrt(2) / 2
     assert parts["position_term"] == pytest.approx(l_x)
@@ -85,7 +87,7 @@ def test_reprojection_loss_by_hand():
     points = torch.tensor([[[0.0, 0.0, 2.0], [0.5, -0.2, 3.0]]])
     labels = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0]])
     targets = ReprojectionTargets(points, torch.ones(1, 2, dtype=torch.bool), K, labels, torch.zeros(3), torch.ones(3))
-    loss = PoseLoss("reprojection", reprojection=targets)
+    loss = PoseLoss("reprojection", 1.0, reprojection=targets)
     moved = torch.tensor([[0.1, 0.0, 0.0, 1, 0, 0, 0]])  # 0.1 to the right
     got = loss(moved, labels, torch.tensor([0]))[0].item()
     # each point shifts left by f * 0.1 / z pixels
@@ -97,7 +99,7 @@ def test_reprojection_loss_by_hand():
 
 def test_reprojection_needs_an_sfm_model():
     with pytest.raises(PoseregError, match="reprojection"):
-        PoseLoss("reprojection")
+        PoseLoss("reprojection", 1.0)
 
 
 def test_torch_rotation_matches_numpy():
@@ -107,4 +109,4 @@ def test_torch_rotation_matches_numpy():
 
 def test_unknown_loss():
     with pytest.raises(PoseregError, match="loss: expected one of"):
-        PoseLoss("l3")
+        PoseLoss("l3", 1.0)

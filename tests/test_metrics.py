@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from posereg.errors import PoseregError
-from posereg.metrics import position_error, read_thresholds, summarize, threshold_name
+from posereg.metrics import Scoring, position_error, read_thresholds, summarize, threshold_name
 from posereg.params import Section
 
 
@@ -91,7 +91,7 @@ def test_viewing_sphere_errors_by_hand():
     for prefix, pos in (("pred", on_sphere(10, 40)), ("ref", on_sphere(350, 30))):
         row.update({f"{prefix}_t{k}": v for k, v in zip("xyz", pos)})
         row.update({f"{prefix}_qw": 1.0, f"{prefix}_qx": 0.0, f"{prefix}_qy": 0.0, f"{prefix}_qz": 0.0})
-    s = score(pd.DataFrame([row]), named([(0.5, 5.0)]), "m", sphere_target=[0, 0, 0])
+    s = score(pd.DataFrame([row]), Scoring(named([(0.5, 5.0)]), [0, 0, 0], None), "m")
     assert s["azimuth_error_deg_mean"] == pytest.approx(20)
     assert s["elevation_error_deg_median"] == pytest.approx(10)
     assert s["azimuth_elevation_mse_deg2"] == pytest.approx((20**2 + 10**2) / 2)  # Keras' MSE of the two outputs
@@ -195,7 +195,7 @@ def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
     pred_q[0] = np.nan  # a failure is outside both
     thresholds = [(None, 10.0, "within_10deg"), (1.0, None, "within_1m")]
     table = predictions_table([f"{i}.png" for i in range(n)], np.zeros((n, 3)), pred_q, np.zeros((n, 3)), wxyz(ref))
-    m = score(table, thresholds, "m")
+    m = score(table, Scoring(thresholds, None, None), "m")
     geodesic = np.degrees((pred * ref.inv()).magnitude())
     diff = (pred.as_euler("xyz", degrees=True) - ref.as_euler("xyz", degrees=True) + 180) % 360 - 180
     euler = np.linalg.norm(diff, axis=1)
@@ -205,17 +205,21 @@ def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
     assert m["within_10deg"] - m["within_10deg_euler"] > 10  # the point of reporting both
     assert "within_1m_euler" not in m  # a bound on position only has no angle to swap
     assert shown_within(thresholds, "euler") == ["within_10deg_euler", "within_1m"]
-    assert shown_within(thresholds) == ["within_10deg", "within_1m"]
+    assert shown_within(thresholds, "geodesic") == ["within_10deg", "within_1m"]
 
 
 def test_resolved_thresholds_round_trip_through_the_scoring_file(tmp_path):
     from posereg import io
-    from posereg.metrics import read_resolved_thresholds, read_thresholds, resolve_thresholds
+    from posereg.metrics import read_thresholds, resolve_thresholds
     from posereg.params import Section
 
     cfg = Section({"thresholds": {"m": [[0.25, 2], [None, 10]]}, "relative": [[0.05, None]]}, "evaluate")
-    io.write_json(resolve_thresholds(cfg, "m", 4.0), tmp_path / "scoring.json")
-    got = read_resolved_thresholds(tmp_path / "scoring.json")
+    frame = [0.5, 0.5, 0.5, 0.5]
+    io.write_json(resolve_thresholds(cfg, "m", 4.0, frame), tmp_path / "scoring.json")
+    io.write_json({"viewing_sphere": True, "target": [0.0, 0.0, 0.1]}, tmp_path / "capture.json")
+    scoring = Scoring.read(tmp_path / "scoring.json", tmp_path / "capture.json")
+    got = scoring.thresholds
+    assert scoring.sphere_target == [0.0, 0.0, 0.1] and scoring.euler_frame.tolist() == frame
     assert got == read_thresholds(cfg, "m", 4.0)
     assert got == [(0.25, 2, "within_0.25m_2deg"), (None, 10, "within_10deg"), (0.2, None, "within_5pct_extent")]
 

@@ -8,6 +8,7 @@ from posereg import io
 from posereg.data import split_indices, split_table
 from posereg.errors import PoseregError
 from posereg.poses import PoseStats, axis_noise, standardize_table
+from posereg.settings import Split
 
 
 def robot_table(n=20, seed=0):
@@ -114,16 +115,16 @@ def test_a_rotation_only_capture_is_centred_and_flagged(caplog):
 
 
 def test_random_split_is_seeded_and_complete():
-    tr, te = split_indices(100, 0.7, "random", seed=3)
+    tr, te = split_indices(100, Split("random", 0.7, 10, seed=3))
     assert len(tr) == 70 and len(te) == 30
     assert sorted(np.r_[tr, te].tolist()) == list(range(100))
-    tr2, _ = split_indices(100, 0.7, "random", seed=3)
-    tr3, _ = split_indices(100, 0.7, "random", seed=4)
+    tr2, _ = split_indices(100, Split("random", 0.7, 10, seed=3))
+    tr3, _ = split_indices(100, Split("random", 0.7, 10, seed=4))
     assert np.array_equal(tr, tr2) and not np.array_equal(tr, tr3)
 
 
 def test_block_split_keeps_runs_together():
-    tr, te = split_indices(100, 0.7, "blocks", seed=1, block_size=10)
+    tr, te = split_indices(100, Split("blocks", 0.7, 10, seed=1))
     assert len(tr) == 70 and len(te) == 30
     assert set(tr).isdisjoint(te)
     # whole blocks: every test frame's block-mates are test frames
@@ -133,18 +134,18 @@ def test_block_split_keeps_runs_together():
     def boundaries(test):
         s = set(test)
         return sum((i in s) != (i + 1 in s) for i in range(99))
-    assert boundaries(te) <= 6 < boundaries(split_indices(100, 0.7, "random", seed=1)[1])
+    assert boundaries(te) <= 6 < boundaries(split_indices(100, Split("random", 0.7, 10, seed=1))[1])
 
 
 def test_split_that_leaves_a_side_empty_is_refused():
     with pytest.raises(PoseregError, match="expected both sides non-empty"):
-        split_indices(3, 0.9, "random", seed=0)
+        split_indices(3, Split("random", 0.9, 10, seed=0))
 
 
 def test_split_table_excludes_unregistered_and_says_so():
     table = robot_table()
     table.loc[[2, 5], "registered"] = False
-    train, test, summary = split_table(table, 0.7, "random", 0, 10)
+    train, test, summary = split_table(table, Split("random", 0.7, 10, seed=0))
     assert len(train) + len(test) == 18
     assert summary["excluded_unregistered"] == ["002.png", "005.png"]
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from conftest import sfm_settings
+from conftest import BASE
 
 from posereg.errors import PoseregError
 from posereg.geometry import (
@@ -18,7 +19,10 @@ from posereg.geometry import (
     rotation_error_deg,
     rotmat_to_quat,
 )
+from posereg.settings import Localize, Sfm
 from posereg.sfm import SfmResult, align_to_reference, run_sfm
+
+FEATURES = Sfm.of(BASE).features  # the shipped params.yaml's: a test changes only what it is about
 
 TEMPLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "middlebury" / "templeRing"
 
@@ -72,7 +76,7 @@ TEMPLE_SUBSET = [f"templeR{i:04d}.png" for i in range(13, 27)]
 def temple_sfm(temple, tmp_path_factory):
     camera = temple[TEMPLE_SUBSET[0]][0]
     assert all(temple[n][0] == camera for n in TEMPLE_SUBSET)
-    return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), **sfm_settings())
+    return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), FEATURES)
 
 
 def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
@@ -113,8 +117,8 @@ def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
 def test_sfm_repeats_exactly_with_one_thread(temple, tmp_path):
     names = TEMPLE_SUBSET[:6]
     camera = temple[names[0]][0]
-    first = run_sfm(TEMPLE, names, camera, tmp_path, **sfm_settings(matching="exhaustive", seed=3))
-    second = run_sfm(TEMPLE, names, camera, tmp_path, **sfm_settings(matching="exhaustive", seed=3))
+    first = run_sfm(TEMPLE, names, camera, tmp_path, replace(FEATURES, matching="exhaustive", seed=3))
+    second = run_sfm(TEMPLE, names, camera, tmp_path, replace(FEATURES, matching="exhaustive", seed=3))
     assert first.num_registered >= 5
     np.testing.assert_array_equal(first.registered, second.registered)
     np.testing.assert_array_equal(first.centres, second.centres)
@@ -155,7 +159,7 @@ def test_silent_pycolmap_failures_raise(tmp_path, kind, message):
     }[kind]
     names = _write(tmp_path / "images", [images(i) for i in range(6)])
     with pytest.raises(PoseregError, match=message) as caught:
-        run_sfm(tmp_path / "images", names, CAMERA, tmp_path / "work", **sfm_settings())
+        run_sfm(tmp_path / "images", names, CAMERA, tmp_path / "work", FEATURES)
     assert "\n" not in str(caught.value)
 
 
@@ -163,18 +167,18 @@ def test_bad_inputs_raise(tmp_path):
     names = _write(tmp_path / "images", [_texture(), _texture(1)])
     image_dir, work = tmp_path / "images", tmp_path / "work"
     with pytest.raises(PoseregError, match="at least 2 images, got 1"):
-        run_sfm(image_dir, names[:1], CAMERA, work, **sfm_settings())
+        run_sfm(image_dir, names[:1], CAMERA, work, FEATURES)
     with pytest.raises(PoseregError, match="1 of 3 images not found"):
-        run_sfm(image_dir, names + ["absent.png"], CAMERA, work, **sfm_settings())
+        run_sfm(image_dir, names + ["absent.png"], CAMERA, work, FEATURES)
     with pytest.raises(PoseregError, match="camera model 'SIMPLE_RADIAL'"):
-        run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work, **sfm_settings())
+        run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work, FEATURES)
     with pytest.raises(PoseregError, match="matching 'vocab'"):
-        run_sfm(image_dir, names, CAMERA, work, **sfm_settings(matching="vocab"))
+        run_sfm(image_dir, names, CAMERA, work, replace(FEATURES, matching="vocab"))
     with pytest.raises(PoseregError, match="images are 160x120 but camera.json says 200x120"):
-        run_sfm(image_dir, names, dict(CAMERA, width=200), work, **sfm_settings())
+        run_sfm(image_dir, names, dict(CAMERA, width=200), work, FEATURES)
     cv2.imwrite(str(image_dir / "big.png"), cv2.resize(_texture(2), (200, 150)))
     with pytest.raises(PoseregError, match="could not read 1 of 3 images, e.g. big.png"):
-        run_sfm(image_dir, names + ["big.png"], CAMERA, work, **sfm_settings())
+        run_sfm(image_dir, names + ["big.png"], CAMERA, work, FEATURES)
 
 
 def _fake_result(centres: np.ndarray, quats: np.ndarray, registered: np.ndarray) -> SfmResult:
@@ -261,11 +265,8 @@ def test_localize_on_calibrated_views_without_sfm(temple, tmp_path):
     each view with its own intrinsics (the ring's views are stored turned one way or the other, so
     two cameras), triangulates a map at the training poses and places the held-out views in the
     calibration's frame."""
-    from conftest import BASE
-
     from posereg.baselines import SplitPoses
-    from posereg.baselines.localization import read_settings, run_localize
-    from posereg.params import Section
+    from posereg.baselines.localization import run_localize
 
     names = sorted(temple)
     intrinsics = {n: temple[n][0] for n in names}
@@ -277,8 +278,8 @@ def test_localize_on_calibrated_views_without_sfm(temple, tmp_path):
         return np.array([temple[n][1] for n in subset]), np.array([temple[n][2] for n in subset])
 
     split = SplitPoses(train, *poses(train), test, *poses(test), "m")
-    found, scene = run_localize(None, intrinsics[names[0]], split, image_dir=TEMPLE, features=sfm_settings(),
-                                intrinsics=intrinsics, **read_settings(Section.of(BASE, "localize")))
+    found, scene = run_localize(None, intrinsics[names[0]], split, Localize.of(BASE), image_dir=TEMPLE, features=FEATURES,
+                                intrinsics=intrinsics)
     distinct = {tuple(c.params) for c in scene.reconstruction.cameras.values()}
     assert len(distinct) == 2 and scene.num_points > 1000  # each view its own camera, of the two turns
     errors = np.linalg.norm(found.centres - split.test_centres, axis=1)

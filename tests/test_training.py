@@ -231,7 +231,8 @@ def test_a_depth_model_on_a_capture_without_depth_trains_on_the_pose_alone(caplo
 
 def test_resolved_settings_round_trip_through_their_file(tmp_path):
     from posereg import io
-    from posereg.training import read_variant_settings, variant_settings
+    from posereg.training import read_variant_settings
+    from posereg.variants import variant_settings
 
     resolved = resolve_variant(PARAMS, "b")
     io.write_json(variant_settings(*resolved), tmp_path / "b.json")

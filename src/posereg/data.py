@@ -11,19 +11,17 @@ import torch
 
 from posereg import io
 from posereg.errors import PoseregError
+from posereg.settings import STRATEGIES, Split
 
-STRATEGIES = ("random", "blocks", "given")
 
-
-def split_indices(
-    n: int, train_fraction: float, strategy: str, seed: int, block_size: int = 10
-) -> tuple[np.ndarray, np.ndarray]:
+def split_indices(n: int, settings: Split) -> tuple[np.ndarray, np.ndarray]:
     """Train and test row indices (sorted) for ``n`` frames in sequence order.
 
     ``random`` shuffles frames; ``blocks`` cuts the sequence into runs of ``block_size``
     frames and assigns whole runs, so a test frame's neighbours are mostly test frames too.
     """
-    rng = np.random.default_rng(seed)
+    train_fraction, strategy, block_size = settings.train_fraction, settings.strategy, settings.block_size
+    rng = np.random.default_rng(settings.seed)
     n_train = int(round(train_fraction * n))
     if n_train < 1 or n_train > n - 1:
         raise PoseregError(
@@ -51,15 +49,9 @@ def split_indices(
     return train_idx, test_idx
 
 
-def read_split_settings(cfg) -> dict:
-    """The ``split`` params (a :class:`~posereg.params.Section`), validated: :func:`split_table`'s options."""
-    return dict(train_fraction=cfg.number("train_fraction", min=0.0, max=1.0, exclusive=True),
-                strategy=cfg.choice("strategy", STRATEGIES), seed=cfg.integer("seed", min=0),
-                block_size=cfg.integer("block_size", min=1))
-
-
-def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed: int, block_size: int):
+def split_table(table: pd.DataFrame, settings: Split):
     """Split the registered rows of ``table``; returns (train, test, summary)."""
+    strategy = settings.strategy
     registered = table["registered"].astype(bool)
     usable = table[registered].sort_values(["sequence", "t"], kind="stable").reset_index(drop=True)
     if strategy == "given":  # the data set's own split (capture.keep_split)
@@ -72,14 +64,14 @@ def split_table(table: pd.DataFrame, train_fraction: float, strategy: str, seed:
             raise PoseregError(f"split: the given split has {len(train_idx)} train and {len(test_idx)} test frames; "
                                "expected both sides non-empty")
     else:
-        train_idx, test_idx = split_indices(len(usable), train_fraction, strategy, seed, block_size)
+        train_idx, test_idx = split_indices(len(usable), settings)
     summary = {
-        "strategy": strategy, "train_fraction": train_fraction, "seed": seed,
+        "strategy": strategy, "train_fraction": settings.train_fraction, "seed": settings.seed,
         "train": len(train_idx), "test": len(test_idx),
         "excluded_unregistered": table.loc[~registered, "image"].tolist(),
     }
     if strategy == "blocks":
-        summary["block_size"] = block_size
+        summary["block_size"] = settings.block_size
     return usable.iloc[train_idx], usable.iloc[test_idx], summary
 
 

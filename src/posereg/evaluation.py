@@ -14,8 +14,7 @@ from posereg.data import centre_crop, load_depths
 from posereg.errors import PoseregError
 from posereg.inference import (checkpoint_target, load_checkpoint, load_size, model_images, predict_depth,
                                predict_standardized)
-from posereg.metrics import depth_metrics, predictions_table, score
-from posereg.params import Section
+from posereg.metrics import Scoring, depth_metrics, predictions_table, score
 from posereg.poses import PoseStats
 
 DEPTH_EXAMPLES = 3  # predicted depth maps kept per depth model, for the report's figure
@@ -31,16 +30,14 @@ class TestSplit:
     ref_quat: np.ndarray
     frames: Path
     stats: PoseStats
-    thresholds: list
-    sphere: object = None
-    euler_frame: np.ndarray | None = None  # the rotation seed 000's Euler distance is taken in (data/scoring.json)
+    scoring: Scoring
     _images: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def read(cls, test_csv, frames, stats: PoseStats, thresholds: list, sphere=None, euler_frame=None) -> TestSplit:
+    def read(cls, test_csv, frames, stats: PoseStats, scoring: Scoring) -> TestSplit:
         test = io.read_table(test_csv, ["image", "sequence", *io.POSE_COLUMNS])
         return cls(test["image"].tolist(), test["sequence"].to_numpy(), stats.destandardize(test[io.POSITION].to_numpy()),
-                   test[io.QUATERNION].to_numpy(), Path(frames), stats, thresholds, sphere, euler_frame)
+                   test[io.QUATERNION].to_numpy(), Path(frames), stats, scoring)
 
     def images(self, ckpt: dict) -> torch.Tensor:
         """The test images as the model of ``ckpt`` sees them; decoded once per load size, crop and channels."""
@@ -63,7 +60,7 @@ def evaluate_run(model_path: str | Path, variant: str, split: TestSplit) -> RunR
     images = split.images(ckpt)
     pred_pos, pred_q = checkpoint_target(ckpt).decode(predict_standardized(model, images, split.sequences), split.stats)
     table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
-    metrics = score(table, split.thresholds, split.stats.units, split.sphere, split.euler_frame)
+    metrics = score(table, split.scoring, split.stats.units)
     depths = []
     if getattr(model, "predicts_depth", False) and (split.frames / "depth").is_dir():
         max_mm = ckpt["train"]["depth_max_mm"]
@@ -83,30 +80,6 @@ def write_run(result: RunResult, folder: Path) -> None:
     io.write_results(folder, result.table, result.metrics)
 
 
-def read_combinations(params: dict) -> dict[str, tuple[str, str]]:
-    """params.yaml's ``combine``: each name -> (the variant whose positions it takes, the one whose rotations).
-
-    Seed 002 Table 4.5 trains Caps-Pos-Net and Caps-Ori-Net apart and scores them as one: here two
-    ``models`` entries (``posecap_split`` with ``part: position`` and ``part: rotation``), each its own
-    train stage, joined by the evaluate stage into ``results/variants/<name>/``.
-    """
-    entries = params.get("combine") or {}
-    if not isinstance(entries, dict):
-        raise PoseregError(f"params.yaml: combine: expected a mapping name -> {{position: <variant>, rotation: "
-                           f"<variant>}}, got {entries!r}")
-    models = Section.of(params, "models").data
-    out = {}
-    for name, entry in entries.items():
-        if name in models:
-            raise PoseregError(f"params.yaml: combine.{name}: a models entry has that name; expected a new name")
-        item = Section(entry, f"combine.{name}") if isinstance(entry, dict) else None
-        if item is None or set(entry) != {"position", "rotation"}:
-            raise PoseregError(f"params.yaml: combine.{name}: expected {{position: <variant>, rotation: <variant>}}, "
-                               f"got {entry!r}")
-        out[name] = (item.choice("position", models), item.choice("rotation", models))
-    return out
-
-
 def combine_runs(position: RunResult, rotation: RunResult, split: TestSplit) -> RunResult:
     """One run of a combination: ``position``'s predicted positions with ``rotation``'s predicted rotations,
     scored as any run."""
@@ -116,4 +89,4 @@ def combine_runs(position: RunResult, rotation: RunResult, split: TestSplit) -> 
     pred_pos = position.table[io.PRED_POSITION].to_numpy(float)
     pred_q = rotation.table[io.PRED_QUATERNION].to_numpy(float)
     table = predictions_table(split.names, pred_pos, pred_q, split.ref_pos, split.ref_quat)
-    return RunResult(table, score(table, split.thresholds, split.stats.units, split.sphere, split.euler_frame), [])
+    return RunResult(table, score(table, split.scoring, split.stats.units), [])

@@ -23,21 +23,21 @@ import torch
 import torch.nn as nn
 
 from posereg.errors import PoseregError
-
-LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
+from posereg.settings import LOSSES
 
 
 def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None = None, mask=None,
-                    range_floor: float = 0.0) -> torch.Tensor:
+                    range_floor: float | None = None) -> torch.Tensor:
     """Per-element weights (7,) of the element-wise losses; scaled kinds use 1/range of the training targets,
-    each range taken as at least ``range_floor`` x the widest counted element's; ``mask`` (7,) zeroes the
-    outputs a target leaves idle and the position axes with nothing to learn (targets.PoseTarget.element_mask)."""
+    each range taken as at least ``range_floor`` (``train.scaled_range_floor``) x the widest counted element's;
+    ``mask`` (7,) zeroes the outputs a target leaves idle and the position axes with nothing to learn
+    (targets.PoseTarget.element_mask)."""
     weights = torch.tensor([1.0, 1.0, 1.0, beta, beta, beta, beta])
     if mask is not None:
         weights = weights * torch.tensor(mask, dtype=weights.dtype)
     if kind.startswith("scaled_"):
-        if train_targets is None:
-            raise ValueError("scaled losses need the training targets")
+        if train_targets is None or range_floor is None:
+            raise ValueError("scaled losses need the training targets and train.scaled_range_floor")
         span = train_targets.amax(0) - train_targets.amin(0)
         counted = weights > 0
         if counted.any():  # no element's range below range_floor x the widest counted one's
@@ -49,8 +49,8 @@ def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None =
 class PoseLoss(nn.Module):
     """The configured pose loss; ``forward(pred, target, index)`` returns (loss, logged parts)."""
 
-    def __init__(self, kind: str, beta: float = 1.0, train_targets: torch.Tensor | None = None,
-                 reprojection: "ReprojectionTargets | None" = None, mask=None, range_floor: float = 0.0):
+    def __init__(self, kind: str, beta: float, train_targets: torch.Tensor | None = None,
+                 reprojection: "ReprojectionTargets | None" = None, mask=None, range_floor: float | None = None):
         super().__init__()
         if kind not in LOSSES:
             raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")

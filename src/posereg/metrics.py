@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
 from posereg import io, stats
 from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_conjugate, quat_multiply,
                               quat_to_rotmat, rotation_error_deg, wrap_deg)
+from posereg.settings import ANGLE_ERRORS
 
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-# The angle a threshold's bound is on: the geodesic rotation error, or seed 000's Euclidean distance of
-# xyz Euler angles (its "% within 10°", §3.1.1). Both are always in metrics.json; the Euler one's
-# keys end in EULER_SUFFIX; evaluate.angle_error picks what the report shows.
-ANGLE_ERRORS = ("geodesic", "euler")
+# Both angle errors (settings.ANGLE_ERRORS) are always in metrics.json; the Euler one's keys end in
+# EULER_SUFFIX; evaluate.angle_error picks what the report shows.
 EULER_SUFFIX = "_euler"
 
 
@@ -81,7 +82,7 @@ def read_angle_error(cfg) -> str:
     return cfg.choice("angle_error", ANGLE_ERRORS)
 
 
-def shown_within(thresholds: list, angle_error: str = "geodesic") -> list[str]:
+def shown_within(thresholds: list, angle_error: str) -> list[str]:
     """The % within keys that stand for ``thresholds`` when angles are ``angle_error``: a bound on an
     angle is on the Euler distance (``<name>_euler``) under ``euler``; position-only ones are the same."""
     if angle_error not in ANGLE_ERRORS:
@@ -90,7 +91,7 @@ def shown_within(thresholds: list, angle_error: str = "geodesic") -> list[str]:
     return [name + EULER_SUFFIX if euler and angle is not None else name for _, angle, name in thresholds]
 
 
-def headline_keys(thresholds: list, angle_error: str = "geodesic") -> list[str]:
+def headline_keys(thresholds: list, angle_error: str) -> list[str]:
     """The numbers a method is compared by: mean and median errors, and each % within figure."""
     return ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median",
             *shown_within(thresholds, angle_error)]
@@ -116,7 +117,7 @@ def across_seeds(per_seed: list[dict], pos_err: np.ndarray, rot_err: np.ndarray,
     out.update(summarize(pos_err, rot_err, thresholds))
     out["seeds"] = len(per_seed)
     euler = [k for k in shown_within(thresholds, "euler") if k.endswith(EULER_SUFFIX) and k in per_seed[0]]
-    for key in [*headline_keys(thresholds), *euler]:
+    for key in [*headline_keys(thresholds, "geodesic"), *euler]:
         _, out[f"{key}_t_low"], out[f"{key}_t_high"] = stats.t_interval([m[key] for m in per_seed])
     return out
 
@@ -187,22 +188,34 @@ def resolve_thresholds(cfg, unit: str, extent: float | None, euler_frame=None) -
     """The ``evaluate`` thresholds in the data's units, as the scoring stage writes them to data/scoring.json.
 
     Every stage that scores (evaluate, mean, localize, retrieve) reads that one file
-    (:func:`read_resolved_thresholds`) instead of params.yaml, so they apply the same bounds and a
+    (:meth:`Scoring.read`) instead of params.yaml, so they apply the same bounds and a
     no-op ``dvc repro`` does not parse params.yaml once per evaluate stage.
     """
     return {"units": unit, "extent": extent, "euler_frame": None if euler_frame is None else list(euler_frame),
             "thresholds": [[p, a, name] for p, a, name in read_thresholds(cfg, unit, extent)]}
 
 
-def read_resolved_thresholds(path) -> list[tuple[float | None, float | None, str]]:
-    """The (position, angle, metric name) triples of data/scoring.json (:func:`resolve_thresholds`)."""
-    return [(p, a, name) for p, a, name in io.read_json(path)["thresholds"]]
+@dataclass(frozen=True)
+class Scoring:
+    """What every method is scored with, built once per scoring stage (:meth:`read`) and passed to :func:`score`.
 
+    ``thresholds``: the (position, angle, metric name) triples in the data's units (data/scoring.json,
+    :func:`resolve_thresholds`); ``sphere_target``: the point a viewing-sphere capture orbits
+    (:func:`sphere_target`), None for other captures; ``euler_frame``: the rotation (w, x, y, z) the
+    ultrasound PoseNet thesis's Euler distance is taken in, None for the identity.
+    """
 
-def read_euler_frame(path) -> np.ndarray | None:
-    """data/scoring.json's ``euler_frame``: the rotation (w, x, y, z) seed 000's Euler distance is taken in."""
-    frame = io.read_json(path).get("euler_frame")
-    return None if frame is None else np.asarray(frame, dtype=np.float64)
+    thresholds: list
+    sphere_target: object
+    euler_frame: np.ndarray | None
+
+    @classmethod
+    def read(cls, scoring_json, capture_json) -> "Scoring":
+        """The scoring stage's data/scoring.json and the capture's capture.json."""
+        resolved = io.read_json(scoring_json)
+        frame = resolved.get("euler_frame")
+        return cls([(p, a, name) for p, a, name in resolved["thresholds"]], sphere_target(io.read_json(capture_json)),
+                   None if frame is None else np.asarray(frame, dtype=np.float64))
 
 
 AXES = ("x", "y", "z", "yaw")
@@ -272,14 +285,16 @@ def sphere_target(capture: dict):
 AZEL_MSE = "azimuth_elevation_mse_deg2"
 
 
-def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_frame=None) -> dict:
+def score(predictions, scoring: Scoring, unit: str) -> dict:
     """Every pose metric of a predictions table (inference.predictions_table layout).
 
-    Each threshold with an angle bound also gets ``<name>_euler``: the same % within with seed 000's
-    Euler distance as the angle (in ``euler_frame``, :func:`euler_distance_deg`). For viewing-sphere
-    data (``sphere_target``: the point the cameras orbit, e.g. a turntable's centre) also the azimuth
-    and elevation errors of seed 002's small-NORB task, in degrees.
+    Each of ``scoring``'s thresholds with an angle bound also gets ``<name>_euler``: the same % within
+    with the ultrasound PoseNet thesis's Euler distance as the angle (in ``scoring.euler_frame``,
+    :func:`euler_distance_deg`). For viewing-sphere data (``scoring.sphere_target``: the point the
+    cameras orbit, e.g. a turntable's centre) also the azimuth and elevation errors of the PoseCap
+    thesis's small-NORB task, in degrees.
     """
+    thresholds, target = scoring.thresholds, scoring.sphere_target
     pred_pos, pred_q = (predictions[c].to_numpy(float) for c in (io.PRED_POSITION, io.PRED_QUATERNION))
     ref_pos, ref_q = (predictions[c].to_numpy(float) for c in (io.REF_POSITION, io.REF_QUATERNION))
     pos_err, rot_err = (stats.as_errors(predictions[c].to_numpy(float)) for c in io.ERRORS)
@@ -288,7 +303,7 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_fr
     out["units"] = unit
     euler = np.full(len(ok), np.inf)  # a failed image is outside every bound, as in summarize
     if ok.any():
-        euler[ok] = euler_distance_deg(pred_q[ok], ref_q[ok], euler_frame)
+        euler[ok] = euler_distance_deg(pred_q[ok], ref_q[ok], scoring.euler_frame)
         out["euler_distance_deg_mean"] = float(np.mean(euler[ok]))
         out["euler_distance_deg_median"] = float(np.median(euler[ok]))
         out["pose_mse"] = pose_mse(pred_pos[ok], pred_q[ok], ref_pos[ok], ref_q[ok])
@@ -296,8 +311,8 @@ def score(predictions, thresholds: list, unit: str, sphere_target=None, euler_fr
             out[f"axis_{axis}_error_mean"] = float(np.mean(err))
     angled = [(p, a, name + EULER_SUFFIX) for p, a, name in thresholds if a is not None]
     _within(out, pos_err[:, None], euler[:, None], angled)
-    if sphere_target is not None:
-        errs = azimuth_elevation_errors(pred_pos, ref_pos, sphere_target)
+    if target is not None:
+        errs = azimuth_elevation_errors(pred_pos, ref_pos, target)
         for name, err in errs.items():
             out[f"{name}_error_deg_mean"] = float(np.mean(err))
             out[f"{name}_error_deg_median"] = float(np.median(err))

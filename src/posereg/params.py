@@ -9,7 +9,6 @@ from typing import Any, Iterable
 import yaml
 
 from posereg.errors import PoseregError
-from posereg.keys import check_keys
 
 _MISSING = object()
 
@@ -37,6 +36,8 @@ def load_params(path: str | Path = "params.yaml") -> dict:
         raise PoseregError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(params, dict):
         raise PoseregError(f"{path}: expected a mapping of sections at the top level")
+    from posereg.settings import check_keys  # the settings module reads its sections through Section, below
+
     check_keys(params, str(path))
     return params
 
@@ -56,18 +57,22 @@ class Section:
             raise PoseregError(f"params.yaml: missing section {name!r}")
         return cls(params[name], name)
 
+    def dotted(self, key: str) -> str:
+        """``key``'s full name: ``sfm.overlap``, or ``loss`` in the top level (a section named "")."""
+        return f"{self.name}.{key}" if self.name else key
+
     def _get(self, key: str, default: Any) -> Any:
         if key in self.data:
             return self.data[key]
         if default is _MISSING:
-            raise PoseregError(f"{self.name}.{key}: missing")
+            raise PoseregError(f"{self.dotted(key)}: missing")
         return default
 
     def fail(self, key: str, value: Any, expected: str) -> PoseregError:
-        return PoseregError(f"{self.name}.{key}: expected {expected}, got {value!r}")
+        return PoseregError(f"{self.dotted(key)}: expected {expected}, got {value!r}")
 
     def section(self, key: str) -> "Section":
-        return Section(self._get(key, _MISSING), f"{self.name}.{key}")
+        return Section(self._get(key, _MISSING), self.dotted(key))
 
     def get(self, key: str, default: Any = _MISSING) -> Any:
         return self._get(key, default)

@@ -29,7 +29,6 @@ from posereg.geometry import normalize_quat, rotation_error_deg
 log = logging.getLogger("posereg.poses")
 
 AXES = ("x", "y", "z")
-METHODS = ("zscore", "none")
 # the median length of a 3-D error of independent N(0, sigma^2) axes, in sigmas: sqrt of chi2(3)'s median
 # (tests/test_poses_split.py checks it against scipy.stats.chi2, whose import would cost every stage ~1 s)
 MEDIAN_NORM_3D = 1.5381722544550522

@@ -35,8 +35,9 @@ from pathlib import Path
 import yaml
 
 from posereg.errors import PoseregError
-from posereg.keys import TRAIN
 from posereg.params import Section, load_params
+from posereg.settings import TRAIN_KEYS, load_settings
+from posereg.variants import read_combinations, resolve_settings, variant_settings
 
 FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
 FIXED_FIELDS = {"what", "thesis", "cite", "ours", "why"}
@@ -142,7 +143,7 @@ def run_value(key: str, params: dict, variants: dict[str, dict], own: set[str] =
     which ``train.<key>`` and ``models.*.<key>`` then leave out). A key that names nothing of the run
     is refused."""
     head, _, rest = key.partition(".")
-    if head == "train" and rest in TRAIN:
+    if head == "train" and rest in TRAIN_KEYS:
         return _collapse({name: s["train"][rest] for name, s in _covered(key, variants, own).items()})
     if head == "models":
         name, _, field = rest.partition(".")
@@ -169,15 +170,16 @@ def run_value(key: str, params: dict, variants: dict[str, dict], own: set[str] =
 
 
 def resolved_variants(params: dict) -> dict[str, dict]:
-    """Every variant's settings as the variants stage writes them, the architecture's defaults filled in."""
-    from posereg.training import resolve_variant, variant_settings
+    """Every variant's settings as the variants stage writes them, the architecture's defaults filled in
+    (and the architecture's input size checked: both need the models, and torch)."""
+    from posereg.training import resolve_variant
 
     return {name: with_defaults(variant_settings(*resolve_variant(params, name)))
             for name in Section.of(params, "models").data}
 
 
 def with_defaults(settings: dict) -> dict:
-    """A variant's settings (training.variant_settings) with its architecture's defaults filled in."""
+    """A variant's settings (variants.variant_settings) with its architecture's defaults filled in."""
     from posereg.models import architecture_settings
 
     return {**settings, "options": architecture_settings(settings["arch"], settings["options"])}
@@ -217,7 +219,7 @@ def setting_overrides(key: str, value, params: dict, variants: dict[str, dict], 
     head, _, rest = key.partition(".")
     v = hydra_value(value)
     covered = _covered(key, variants, own)
-    if head == "train" and rest in TRAIN:
+    if head == "train" and rest in TRAIN_KEYS:
         shadowing = [n for n in covered if rest in params["models"][n]]
         return [f"train.{rest}={v}", *[f"models.{n}.{rest}={v}" for n in shadowing]]
     if head == "models":
@@ -276,9 +278,23 @@ def audit(protocol: dict, rows: list[Row]) -> None:
 def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
     """The params that ``sets`` make of ``params_path`` (on a copy), through the checks every stage runs,
     and the variants resolved from them."""
-    from dvc.utils.hydra import apply_overrides
+    params = applied_params(params_path, sets)
+    return params, resolved_variants(params)
 
-    from posereg.evaluation import read_combinations
+
+def check(params: dict) -> None:
+    """Every check the stages make of ``params``, none of which needs torch: each variant's settings, the
+    combinations, the variants the report visualises, and every section's settings."""
+    variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
+    read_combinations(params)
+    for i, entry in enumerate(Section.of(params, "report").get("visualize")):
+        Section(entry, f"report.visualize[{i}]").choice("variant", variants)
+    load_settings(params)
+
+
+def applied_params(params_path: Path, sets: list[str]) -> dict:
+    """The params that ``sets`` make of ``params_path`` (on a copy), through :func:`check`."""
+    from dvc.utils.hydra import apply_overrides
 
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "params.yaml"
@@ -291,13 +307,10 @@ def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
                                "has, or +key=value to add one a variant may set)") from None
         try:
             params = load_params(copy)
-            variants = resolved_variants(params)
-            read_combinations(params)
-            for i, entry in enumerate(Section.of(params, "report").get("visualize")):
-                Section(entry, f"report.visualize[{i}]").choice("variant", list(variants))
+            check(params)
         except PoseregError as exc:
             raise PoseregError(str(exc).replace(str(copy), f"{params_path} with the protocol")) from None
-    return params, variants
+    return params
 
 
 @dataclass(frozen=True)

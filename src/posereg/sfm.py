@@ -29,12 +29,11 @@ import numpy as np
 import pycolmap
 
 from posereg.errors import PoseregError
+from posereg.settings import MATCHING, FeatureSettings
 from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, world_to_camera_from_pose
 
 logger = logging.getLogger(__name__)
 
-MATCHING = ("sequential", "exhaustive")
-LABELS = ("auto", "sfm")  # sfm.labels: SfM unless the capture brings its own poses, or always SfM
 # pycolmap settings that are not params: COLMAP's own defaults, pinned so that a pycolmap release
 # that changes them does not change the labels
 MAX_IMAGE_SIZE = 3200
@@ -118,7 +117,7 @@ def pinhole_camera(camera: Mapping, camera_id: int = 1) -> pycolmap.Camera:
     return pycolmap.Camera(model="PINHOLE", width=width, height=height, params=params, camera_id=camera_id)
 
 
-def fixed_intrinsics_options(seed: int = 0, num_threads: int = 1) -> pycolmap.IncrementalPipelineOptions:
+def fixed_intrinsics_options(seed: int, num_threads: int = 1) -> pycolmap.IncrementalPipelineOptions:
     """pycolmap's mapping/triangulation options with the intrinsics held fixed, on the CPU, seeded."""
     options = pycolmap.IncrementalPipelineOptions(
         num_threads=num_threads,
@@ -167,18 +166,6 @@ def _count_summary(counts: np.ndarray) -> str:
     return f"min {counts.min()}, median {int(np.median(counts))}, max {counts.max()}"
 
 
-def read_feature_settings(cfg) -> dict:
-    """The ``sfm`` params that extraction and matching take (:func:`extract_and_match`), validated.
-
-    ``cfg`` is the ``sfm`` :class:`~posereg.params.Section`; the sfm stage and the localize
-    baseline (on data labelled without SfM) both read them here.
-    """
-    return dict(
-        matching=cfg.choice("matching", MATCHING), overlap=cfg.integer("overlap", min=1),
-        max_num_features=cfg.integer("max_num_features", min=64), seed=cfg.integer("seed", min=0),
-    )
-
-
 @dataclass
 class Features:
     """What :func:`extract_and_match` left in ``database``: SIFT keypoints per image, verified pairs."""
@@ -203,21 +190,18 @@ def extract_and_match(
     image_names: list[str],
     camera: Mapping,
     database: Path,
+    settings: FeatureSettings,
     *,
-    matching: str,
-    overlap: int,
-    max_num_features: int,
-    seed: int,
     intrinsics: Mapping[str, Mapping] | None = None,
     num_threads: int = 1,
     quiet: bool = True,
 ) -> Features:
     """SIFT features of ``image_names`` and their verified matches into a new ``database``.
 
-    One shared PINHOLE camera of ``camera`` (our camera.json dict); ``matching`` is
-    ``"sequential"`` (each image against the next ``overlap`` ones, ordered by name as COLMAP
+    One shared PINHOLE camera of ``camera`` (our camera.json dict); ``settings.matching`` is
+    ``"sequential"`` (each image against the next ``settings.overlap`` ones, ordered by name as COLMAP
     does, with quadratic overlap; no loop detection, which needs a vocabulary tree) or
-    ``"exhaustive"``; at most ``max_num_features`` keypoints per image. Pairs need
+    ``"exhaustive"``; at most ``settings.max_num_features`` keypoints per image. Pairs need
     ``MIN_NUM_INLIERS`` inliers of a two-view geometry. ``intrinsics`` (name -> camera.json
     dict, :func:`posereg.io.frame_cameras`) gives each image a camera of its own. Raises when
     pycolmap could not read an image, when fewer than two images have features, or when no pair
@@ -225,6 +209,27 @@ def extract_and_match(
     """
     image_dir, database = Path(image_dir), Path(database)
     names = list(image_names)
+    width, height, params = _check_inputs(image_dir, names, camera, settings.matching, intrinsics)
+    database.parent.mkdir(parents=True, exist_ok=True)
+    database.unlink(missing_ok=True)
+
+    pycolmap.set_random_seed(settings.seed)
+    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
+        counts = _extract(image_dir, names, database, params, (width, height), settings, intrinsics, num_threads)
+        _match(database, settings, num_threads)
+    verified = _database_counts(database, names).verified_pairs
+    if verified == 0:
+        raise PoseregError(
+            f"sfm: no image pair of {len(names)} images passed geometric verification "
+            f"({settings.matching} matching, at least {MIN_NUM_INLIERS} inliers; features per image: "
+            f"{_count_summary(counts)}); expected at least one"
+        )
+    return Features(database, counts, verified)
+
+
+def _check_inputs(image_dir: Path, names: list[str], camera: Mapping, matching: str,
+                  intrinsics: Mapping[str, Mapping] | None) -> tuple[int, int, list[float]]:
+    """The shared camera's (width, height, PINHOLE params), once the images and their intrinsics are there."""
     if matching not in MATCHING:
         raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
     _check_images(image_dir, names)
@@ -238,67 +243,63 @@ def extract_and_match(
                 raise PoseregError(f"sfm: {name}'s camera is not {width}x{height} like camera.json")
     if matching == "sequential" and names != sorted(names):
         logger.warning("sfm: sequential matching orders images by name, not by the order given")
-    database.parent.mkdir(parents=True, exist_ok=True)
-    database.unlink(missing_ok=True)
+    return width, height, params
 
-    pycolmap.set_random_seed(seed)
-    device = pycolmap.Device.cpu
+
+def _extract(image_dir: Path, names: list[str], database: Path, params: list[float], size: tuple[int, int],
+             settings: FeatureSettings, intrinsics: Mapping[str, Mapping] | None, num_threads: int) -> np.ndarray:
+    """SIFT keypoints of ``names`` into ``database``; the keypoints per image, once every image has been read."""
     reader = pycolmap.ImageReaderOptions(camera_model="PINHOLE", camera_params=params)
     extraction = pycolmap.FeatureExtractionOptions(
         num_threads=num_threads, use_gpu=False, max_image_size=MAX_IMAGE_SIZE
     )
-    extraction.sift.max_num_features = max_num_features
+    extraction.sift.max_num_features = settings.max_num_features
+    pycolmap.extract_features(
+        database,
+        image_dir,
+        image_names=names,
+        camera_mode=pycolmap.CameraMode.SINGLE if intrinsics is None else pycolmap.CameraMode.PER_IMAGE,
+        reader_options=reader,
+        extraction_options=extraction,
+        device=pycolmap.Device.cpu,
+    )
+    if intrinsics is not None:
+        _set_intrinsics(database, intrinsics)
+    found = _database_counts(database, names)
+    counts = found.features
+    if set(found.camera_sizes) != {size}:
+        sizes = ", ".join(f"{w}x{h}" for w, h in found.camera_sizes)
+        raise PoseregError(f"sfm: images are {sizes} but camera.json says {size[0]}x{size[1]}")
+    unread = [n for n, c in zip(names, counts) if c < 0]
+    if unread:
+        raise PoseregError(
+            f"sfm: pycolmap could not read {len(unread)} of {len(names)} images, e.g. "
+            f"{unread[0]} (unreadable, or not the size of the first image)"
+        )
+    with_features = int(np.count_nonzero(counts))
+    if with_features < 2:
+        raise PoseregError(
+            f"sfm: SIFT found features in {with_features} of {len(names)} images "
+            f"(features per image: {_count_summary(counts)}); expected at least 2"
+        )
+    return counts
+
+
+def _match(database: Path, settings: FeatureSettings, num_threads: int) -> None:
+    """Match the features in ``database`` (sequential or exhaustive pairs) and verify each pair's geometry."""
     matching_options = pycolmap.FeatureMatchingOptions(num_threads=num_threads, use_gpu=False)
     verification = pycolmap.TwoViewGeometryOptions(min_num_inliers=MIN_NUM_INLIERS)
-    verification.ransac.random_seed = seed
+    verification.ransac.random_seed = settings.seed
     verification.ransac.num_threads = num_threads
-
-    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
-        pycolmap.extract_features(
-            database,
-            image_dir,
-            image_names=names,
-            camera_mode=pycolmap.CameraMode.SINGLE if intrinsics is None else pycolmap.CameraMode.PER_IMAGE,
-            reader_options=reader,
-            extraction_options=extraction,
-            device=device,
+    if settings.matching == "sequential":
+        pairing = pycolmap.SequentialPairingOptions(
+            overlap=settings.overlap, quadratic_overlap=True, loop_detection=False, num_threads=num_threads,
         )
-        if intrinsics is not None:
-            _set_intrinsics(database, intrinsics)
-        found = _database_counts(database, names)
-        counts = found.features
-        if set(found.camera_sizes) != {(width, height)}:
-            sizes = ", ".join(f"{w}x{h}" for w, h in found.camera_sizes)
-            raise PoseregError(f"sfm: images are {sizes} but camera.json says {width}x{height}")
-        unread = [n for n, c in zip(names, counts) if c < 0]
-        if unread:
-            raise PoseregError(
-                f"sfm: pycolmap could not read {len(unread)} of {len(names)} images, e.g. "
-                f"{unread[0]} (unreadable, or not the size of the first image)"
-            )
-        with_features = int(np.count_nonzero(counts))
-        if with_features < 2:
-            raise PoseregError(
-                f"sfm: SIFT found features in {with_features} of {len(names)} images "
-                f"(features per image: {_count_summary(counts)}); expected at least 2"
-            )
-        if matching == "sequential":
-            pairing = pycolmap.SequentialPairingOptions(
-                overlap=overlap, quadratic_overlap=True, loop_detection=False, num_threads=num_threads,
-            )
-            pycolmap.match_sequential(database, matching_options, pairing, verification, device=device)
-        else:
-            pycolmap.match_exhaustive(
-                database, matching_options, pycolmap.ExhaustivePairingOptions(), verification, device=device
-            )
-    verified = _database_counts(database, names).verified_pairs
-    if verified == 0:
-        raise PoseregError(
-            f"sfm: no image pair of {len(names)} images passed geometric verification "
-            f"({matching} matching, at least {MIN_NUM_INLIERS} inliers; features per image: "
-            f"{_count_summary(counts)}); expected at least one"
+        pycolmap.match_sequential(database, matching_options, pairing, verification, device=pycolmap.Device.cpu)
+    else:
+        pycolmap.match_exhaustive(
+            database, matching_options, pycolmap.ExhaustivePairingOptions(), verification, device=pycolmap.Device.cpu
         )
-    return Features(database, counts, verified)
 
 
 def _set_intrinsics(database: Path, intrinsics: Mapping[str, Mapping]) -> None:
@@ -357,11 +358,8 @@ def run_sfm(
     image_names: list[str],
     camera: Mapping,
     work_dir: Path,
+    settings: FeatureSettings,
     *,
-    matching: str,
-    overlap: int,
-    max_num_features: int,
-    seed: int,
     intrinsics: Mapping[str, Mapping] | None = None,
     num_threads: int = 1,
     mapper_options: Mapping | None = None,
@@ -372,17 +370,17 @@ def run_sfm(
     :func:`extract_and_match` into ``work_dir/database.db``, :func:`reconstruct`, and the
     largest model written to ``work_dir/model/`` (COLMAP binary); both are rebuilt from
     scratch on every call. Runs on the CPU with ``num_threads`` threads and pycolmap's PRNG
-    seeded with ``seed``; with one thread the result repeats exactly.
+    seeded with ``settings.seed``; with one thread the result repeats exactly.
     """
     image_dir, work_dir = Path(image_dir), Path(work_dir)
     names = list(image_names)
     model_dir = work_dir / "model"
     shutil.rmtree(model_dir, ignore_errors=True)
     features = extract_and_match(
-        image_dir, names, camera, work_dir / "database.db", matching=matching, overlap=overlap,
-        max_num_features=max_num_features, seed=seed, intrinsics=intrinsics, num_threads=num_threads, quiet=quiet,
+        image_dir, names, camera, work_dir / "database.db", settings, intrinsics=intrinsics, num_threads=num_threads,
+        quiet=quiet,
     )
-    rec, num_models = reconstruct(features, image_dir, names, seed=seed, num_threads=num_threads,
+    rec, num_models = reconstruct(features, image_dir, names, seed=settings.seed, num_threads=num_threads,
                                   mapper_options=mapper_options, quiet=quiet)
     model_dir.mkdir(parents=True)
     rec.write(model_dir)

@@ -28,124 +28,26 @@ import torch.distributed as dist
 from posereg import io
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
-from posereg.losses import LOSSES, PoseLoss, ReprojectionTargets, depth_loss
+from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import create_model, input_size_problem
 from posereg.models.posenet import start_at
-from posereg.params import Section
 from posereg.poses import PoseStats
+from posereg.settings import TrainConfig
 from posereg.stage import atomic_file
-from posereg.targets import QUATERNION_LOSSES, TARGETS, PoseTarget
+from posereg.targets import PoseTarget
+from posereg.variants import resolve_settings
 
 log = logging.getLogger("posereg.training")
 
-OPTIMIZERS = ("adam", "amsgrad", "sgd", "adadelta", "rmsprop")
-SCHEDULES = ("none", "exponential", "step", "cosine", "time", "piecewise")
-DEVICES = ("auto", "cpu", "cuda")
-PRECISIONS = ("auto", "fp32", "bf16", "fp16")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    target: str
-    loss: str
-    beta: float
-    scaled_range_floor: float
-    optimizer: str
-    lr: float
-    weight_decay: float
-    lr_schedule: str
-    lr_decay: float
-    decay_steps: int
-    step_epochs: int
-    lr_steps: list  # piecewise: [[epochs, lr], ...] in order
-    warmup_steps: int
-    epochs: int
-    batch_size: int
-    image_size: int
-    random_crop: int
-    validation_fraction: float
-    patience: int
-    depth_weight: float
-    depth_max_mm: float
-    device: str
-    precision: str
-    threads: int
-    cudnn_benchmark: bool
-    resume_every_s: float
-
-
-TRAIN_KEYS = set(TrainConfig.__dataclass_fields__)
-
-
 def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
-    """(arch, architecture options, training config) of the variant ``name`` in params.yaml."""
-    models = Section.of(params, "models")
-    if name not in models.data:
-        raise PoseregError(f"models.{name}: unknown variant; expected one of {sorted(models.data)}")
-    variant = models.section(name)
-    arch = variant.get("arch")
-    if not isinstance(arch, str):
-        raise variant.fail("arch", arch, "an architecture name")
-    shared = Section.of(params, "train")
-    own = {k: v for k, v in variant.data.items() if k in TRAIN_KEYS}
-    merged = Section({**shared.data, "loss": params.get("loss"), **own}, f"models.{name}")
-    cfg = TrainConfig(
-        target=merged.choice("target", TARGETS),
-        loss=merged.choice("loss", LOSSES),
-        beta=merged.number("beta", min=0.0),
-        scaled_range_floor=merged.number("scaled_range_floor", min=0.0, max=1.0),
-        optimizer=merged.choice("optimizer", OPTIMIZERS),
-        lr=merged.number("lr", min=0.0, exclusive=True),
-        weight_decay=merged.number("weight_decay", min=0.0),
-        lr_schedule=merged.choice("lr_schedule", SCHEDULES),
-        lr_decay=merged.number("lr_decay", min=0.0, max=1.0),
-        decay_steps=merged.integer("decay_steps", min=1),
-        step_epochs=merged.integer("step_epochs", min=1),
-        lr_steps=read_lr_steps(merged),
-        warmup_steps=merged.integer("warmup_steps", min=0),
-        epochs=merged.integer("epochs", min=1),
-        batch_size=merged.integer("batch_size", min=1),
-        image_size=merged.integer("image_size", min=16),
-        random_crop=merged.integer("random_crop", min=0),
-        validation_fraction=merged.number("validation_fraction", min=0.0, max=0.5),
-        patience=merged.integer("patience", min=0),
-        depth_weight=merged.number("depth_weight", min=0.0),
-        depth_max_mm=merged.number("depth_max_mm", min=0.0, exclusive=True),
-        device=merged.choice("device", DEVICES),
-        precision=merged.choice("precision", PRECISIONS),
-        threads=merged.integer("threads", min=0),
-        cudnn_benchmark=merged.boolean("cudnn_benchmark"),
-        resume_every_s=merged.number("resume_every_s", min=0.0),
-    )
-    if cfg.target != "quaternion" and cfg.loss in QUATERNION_LOSSES:
-        raise merged.fail("loss", cfg.loss, f"an element-wise loss (l2, l1, scaled_l2, scaled_l1) with target: {cfg.target}; "
-                          f"{cfg.loss} reads the output as a quaternion")
-    if cfg.lr_schedule == "piecewise" and not cfg.lr_steps:
-        raise merged.fail("lr_steps", cfg.lr_steps, "[[epochs, lr], ...] for lr_schedule: piecewise")
-    if cfg.patience and not cfg.validation_fraction:
-        raise merged.fail("patience", cfg.patience, "0 unless validation_fraction > 0 (early stopping needs a validation slice)")
-    options = {k: v for k, v in variant.data.items() if k not in TRAIN_KEYS and k != "arch"}
+    """(arch, architecture options, training config) of the variant ``name`` in params.yaml
+    (:func:`posereg.variants.resolve_settings`), once its architecture takes its image size."""
+    arch, options, cfg = resolve_settings(params, name)
     problem = input_size_problem(arch, options, cfg.image_size)
     if problem:
         raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "
                            f"expected {problem}")
     return arch, options, cfg
-
-
-def read_lr_steps(section: Section) -> list:
-    """``lr_steps``: [[epochs, lr], ...], each a whole number of epochs >= 1 and a learning rate > 0."""
-    steps = section.get("lr_steps")
-    ok = isinstance(steps, list) and all(
-        isinstance(s, list) and len(s) == 2 and isinstance(s[0], int) and not isinstance(s[0], bool) and s[0] >= 1
-        and isinstance(s[1], (int, float)) and not isinstance(s[1], bool) and s[1] > 0 for s in steps)
-    if not ok:
-        raise section.fail("lr_steps", steps, "a list of [epochs >= 1, lr > 0] pairs")
-    return [[int(e), float(lr)] for e, lr in steps]
-
-
-def variant_settings(arch: str, options: dict, cfg: TrainConfig) -> dict:
-    """A variant's resolved settings as stages/variants.py writes them (data/variants/<variant>.json)."""
-    return {"arch": arch, "options": options, "train": asdict(cfg)}
 
 
 def read_variant_settings(path: str | Path) -> tuple[str, dict, TrainConfig]:
@@ -221,7 +123,7 @@ def deterministic_mode() -> None:
     torch.utils.deterministic.fill_uninitialized_memory = False
 
 
-def seed_everything(seed: int, threads: int = 0) -> None:
+def seed_everything(seed: int, threads: int) -> None:
     torch.manual_seed(seed)
     np.random.seed(seed % 2**32)
     deterministic_mode()

@@ -21,7 +21,7 @@ import pandas as pd
 
 from posereg import io
 from posereg.errors import PoseregError
-from posereg.metrics import predictions_table, score as metrics_score
+from posereg.metrics import Scoring, predictions_table, score as metrics_score
 from posereg.poses import PoseStats
 
 
@@ -62,12 +62,11 @@ def read_split(train_csv: str | Path, test_csv: str | Path, stats_json: str | Pa
     )
 
 
-def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, thresholds: list,
-          sphere_target=None, euler_frame=None) -> tuple[pd.DataFrame, dict]:
+def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, scoring: Scoring) -> tuple[pd.DataFrame, dict]:
     """predictions.csv's table and metrics.json's dict of predicted test poses.
 
     A failed image (non-finite predicted pose) keeps its row, with infinite errors, and counts
     as a failure in the metrics.
     """
     table = predictions_table(split.test_names, centres, quats, split.test_centres, split.test_quats)
-    return table, metrics_score(table, thresholds, split.units, sphere_target, euler_frame)
+    return table, metrics_score(table, scoring, split.units)

@@ -38,23 +38,12 @@ import pycolmap
 from posereg.baselines import SplitPoses
 from posereg.errors import PoseregError
 from posereg.geometry import pose_from_world_to_camera, world_to_camera_from_pose
+from posereg.settings import FeatureSettings, Localize
 from posereg.sfm import extract_and_match, fixed_intrinsics_options, glog_level, pinhole_camera
 
 logger = logging.getLogger(__name__)
 
 NOT_APPLICABLE = "no pinhole camera (camera.json): the frames are not perspective images, e.g. ultrasound B-mode"
-
-
-def read_settings(cfg) -> dict:
-    """The ``localize`` params (a :class:`~posereg.params.Section`), validated: :func:`run_localize`'s options."""
-    return dict(
-        min_tri_angle_deg=cfg.number("min_tri_angle_deg", min=0.0),
-        max_reprojection_error_px=cfg.number("max_reprojection_error_px", min=0.0, exclusive=True),
-        ratio=cfg.number("ratio", min=0.0, max=1.0, exclusive=True),
-        max_error_px=cfg.number("max_error_px", min=0.0, exclusive=True),
-        min_inliers=cfg.integer("min_inliers", min=4),
-        seed=cfg.integer("seed", min=0),
-    )
 
 
 @dataclass
@@ -305,17 +294,15 @@ def localize(
 
 
 def run_localize(
-    database: Path | None, camera: Mapping, split: SplitPoses, *,
-    image_dir: Path | None = None, features: Mapping | None = None, intrinsics: Mapping | None = None,
-    min_tri_angle_deg: float, max_reprojection_error_px: float,
-    ratio: float, max_error_px: float, min_inliers: int, seed: int,
+    database: Path | None, camera: Mapping, split: SplitPoses, settings: Localize, *,
+    image_dir: Path | None = None, features: FeatureSettings | None = None, intrinsics: Mapping | None = None,
 ) -> tuple[Localization, SceneMap]:
     """The localize baseline: a map of ``split``'s training images, its test images localised in it.
 
     ``database`` is the sfm stage's feature database; opening an SQLite database can write to
     it, so only a copy is opened and the stage's output stays as DVC hashed it. Without one
     (labels not from SfM), the split's images under ``image_dir`` are extracted and matched
-    into a new one with ``features`` (:func:`posereg.sfm.read_feature_settings`), each image
+    into a new one with ``features`` (the ``sfm`` section's, :attr:`posereg.settings.Sfm.features`), each image
     with its own camera where ``intrinsics`` gives them (:func:`posereg.io.frame_cameras`).
     """
     with tempfile.TemporaryDirectory(prefix="posereg-localize-") as work:
@@ -323,18 +310,19 @@ def run_localize(
             if image_dir is None or features is None:
                 raise ValueError("run_localize: without a database, image_dir and features are needed")
             names = sorted(split.train_names + split.test_names)
-            database = extract_and_match(Path(image_dir), names, camera, Path(work) / "sfm.db",
-                                         intrinsics=intrinsics, **features).database
+            database = extract_and_match(Path(image_dir), names, camera, Path(work) / "sfm.db", features,
+                                         intrinsics=intrinsics).database
         elif not Path(database).is_file():
             raise PoseregError(f"{database}: not found; expected the database.db of the sfm stage")
         else:
             database = Path(shutil.copy2(database, Path(work) / "sfm.db"))
         scene = build_map(
             database, split.train_names, split.train_centres, split.train_quats, camera, Path(work),
-            min_tri_angle_deg=min_tri_angle_deg, max_reprojection_error_px=max_reprojection_error_px, seed=seed,
+            min_tri_angle_deg=settings.min_tri_angle_deg, max_reprojection_error_px=settings.max_reprojection_error_px,
+            seed=settings.seed,
         )
         found = localize(
             scene, database, split.test_names,
-            ratio=ratio, max_error_px=max_error_px, min_inliers=min_inliers, seed=seed,
+            ratio=settings.ratio, max_error_px=settings.max_error_px, min_inliers=settings.min_inliers, seed=settings.seed,
         )
     return found, scene

@@ -23,25 +23,11 @@ from posereg import io
 from posereg.baselines import SplitPoses
 from posereg.chance import chordal_mean_quaternion
 from posereg.errors import PoseregError
+from posereg.settings import DESCRIPTORS, WEIGHTINGS, Retrieve
 
 logger = logging.getLogger(__name__)
 
-DESCRIPTORS = ("dense_vlad", "vlad", "thumbnail")
-WEIGHTINGS = ("uniform", "similarity")
 DENSE_BINS_PX = (4.0, 6.0, 8.0)  # spatial bin widths of dense SIFT (Torii et al. 2015 add 10)
-
-
-def read_settings(cfg) -> dict:
-    """The ``retrieve`` params (a :class:`~posereg.params.Section`), validated: :func:`run_retrieve`'s options."""
-    return dict(
-        descriptor=cfg.choice("descriptor", DESCRIPTORS),
-        k=cfg.integer("k", min=1),
-        weighting=cfg.choice("weighting", WEIGHTINGS),
-        vocabulary_size=cfg.integer("vocabulary_size", min=1),
-        dense_step=cfg.integer("dense_step", min=1),
-        max_features=cfg.integer("max_features", min=1),
-        seed=cfg.integer("seed", min=0),
-    )
 
 
 @dataclass
@@ -201,16 +187,16 @@ def retrieve(
     return Retrieval(centres, quats, neighbours, similarities)
 
 
-def run_retrieve(
-    image_dir: Path, split: SplitPoses, *, descriptor: str, k: int, weighting: str,
-    vocabulary_size: int, dense_step: int, max_features: int, seed: int,
-) -> Retrieval:
+def run_retrieve(image_dir: Path, split: SplitPoses, settings: Retrieve) -> Retrieval:
     """The retrieve baseline: each test image of ``split`` gets the pose of its nearest training images."""
+    descriptor = settings.descriptor
     train_desc, test_desc = global_descriptors(
         read_gray(image_dir, split.train_names), read_gray(image_dir, split.test_names), descriptor,
-        vocabulary_size=vocabulary_size, dense_step=dense_step, max_features=max_features, seed=seed,
+        vocabulary_size=settings.vocabulary_size, dense_step=settings.dense_step, max_features=settings.max_features,
+        seed=settings.seed,
     )
-    found = retrieve(train_desc, test_desc, split.train_centres, split.train_quats, k=k, weighting=weighting)
+    found = retrieve(train_desc, test_desc, split.train_centres, split.train_quats, k=settings.k,
+                     weighting=settings.weighting)
     if found.failed.any():
         logger.warning("retrieve: %d test images have no %s descriptor; counted as failures",
                        int(found.failed.sum()), descriptor)

@@ -9,8 +9,9 @@ its own), ``camera.json`` (pinhole intrinsics, where known) and ``capture.json``
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -19,8 +20,7 @@ from tqdm import tqdm
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section
-
-SOURCES = ("synthetic_room", "synthetic_ultrasound", "synthetic_turntable", "folder", "video")
+from posereg.settings import CaptureSettings
 
 
 def check_int(name: str, value, minimum: int) -> None:
@@ -46,55 +46,60 @@ class Capture:
     extra_columns: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def run_capture(cfg: Section, seed: int, out: Path) -> dict:
+def _room(cfg: CaptureSettings) -> Capture:
+    from posereg.capture.room import TRAJECTORIES, render_room
+
+    trajectory = cfg.view().choice("trajectory", TRAJECTORIES)
+    room = render_room(frames=cfg.frames, width=cfg.width, height=cfg.height, trajectory=trajectory, seed=cfg.seed,
+                       fov_deg=cfg.fov_deg)
+    return Capture(room.images, room.centres, room.quats,
+                   {"source": cfg.source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
+                   K=room.K, depths_mm=room.depths_mm)
+
+
+def _ultrasound(cfg: CaptureSettings) -> Capture:
+    from posereg.capture.ultrasound import PRESETS, render_ultrasound
+
+    return render_ultrasound(cfg.view().choice("preset", PRESETS), cfg.ultrasound.frames, cfg.seed,
+                             cfg.ultrasound.noise_mm)
+
+
+def _turntable(cfg: CaptureSettings) -> Capture:
+    from posereg.capture.turntable import render_turntable
+
+    tt = cfg.turntable
+    return render_turntable(tt.frames, tt.width, tt.height, cfg.seed, lightings=tt.lightings, distance=tt.distance,
+                            rgb=tt.rgb)
+
+
+def _import(cfg: CaptureSettings) -> Capture:
+    """folder or video: a data set the user already has."""
+    from posereg.capture.importers import FORMATS, import_dataset
+
+    view = cfg.view()
+    if not isinstance(cfg.path, str) or not Path(cfg.path).exists():
+        raise view.fail("path", cfg.path, "an existing file or folder to import")
+    fmt = "video" if cfg.source == "video" else view.choice("format", [f for f in FORMATS if f != "video"])
+    return import_dataset(Path(cfg.path), fmt, units=cfg.units, every=cfg.every, keep_split=cfg.keep_split,
+                          options=cfg.options)
+
+
+# capture.source: the function that produces each source's Capture
+SOURCES: dict[str, Callable[[CaptureSettings], Capture]] = {
+    "synthetic_room": _room, "synthetic_ultrasound": _ultrasound, "synthetic_turntable": _turntable,
+    "folder": _import, "video": _import,
+}
+
+
+def capture_source(cfg: CaptureSettings, out: Path) -> dict:
     """Capture the source configured in ``cfg`` into the folder ``out``; returns capture.json."""
-    source = cfg.choice("source", SOURCES)
-    if source == "synthetic_room":
-        from posereg.capture.room import TRAJECTORIES, render_room
+    produce = SOURCES[cfg.view().choice("source", list(SOURCES))]
+    return write_capture(out, produce(cfg), cfg.seed)
 
-        trajectory = cfg.choice("trajectory", TRAJECTORIES)
-        room = render_room(
-            frames=cfg.integer("frames", min=2),
-            width=cfg.integer("width", min=16),
-            height=cfg.integer("height", min=16),
-            trajectory=trajectory,
-            seed=seed,
-            fov_deg=cfg.number("fov_deg", min=10.0, max=150.0),
-        )
-        cap = Capture(room.images, room.centres, room.quats,
-                      {"source": source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
-                      K=room.K, depths_mm=room.depths_mm)
-    elif source == "synthetic_ultrasound":
-        from posereg.capture.ultrasound import PRESETS, render_ultrasound
 
-        us = cfg.section("ultrasound")
-        cap = render_ultrasound(cfg.choice("preset", PRESETS), us.integer("frames", min=2), seed,
-                                us.number("noise_mm", min=0.0))
-    elif source == "synthetic_turntable":
-        from posereg.capture.turntable import render_turntable
-
-        tt = cfg.section("turntable")
-        frames = tt.get("frames")
-        cap = render_turntable(
-            None if frames is None else tt.integer("frames", min=2), tt.integer("width", min=16), tt.integer("height", min=16),
-            seed, lightings=tt.integer("lightings", min=1), distance=tt.number("distance", min=0.0, exclusive=True),
-            rgb=tt.boolean("rgb"),
-        )
-    else:  # folder or video: a data set the user already has
-        from posereg.capture.importers import FORMATS, import_dataset
-
-        path = cfg.get("path")
-        if not isinstance(path, str) or not Path(path).exists():
-            raise cfg.fail("path", path, "an existing file or folder to import")
-        fmt = "video" if source == "video" else cfg.choice("format", [f for f in FORMATS if f != "video"])
-        options = cfg.get("options") or {}
-        if not isinstance(options, dict):
-            raise cfg.fail("options", options, "a mapping of format options")
-        cap = import_dataset(
-            Path(path), fmt, units=cfg.get("units"), every=cfg.integer("every", min=1),
-            keep_split=cfg.boolean("keep_split"), options=options,
-        )
-    return write_capture(out, cap, seed)
+def run_capture(cfg: Section, seed: int, out: Path) -> dict:
+    """:func:`capture_source` of a ``capture`` section read as it stands, with ``seed`` for its own (tests/conftest.py)."""
+    return capture_source(replace(CaptureSettings.read(cfg), seed=seed), out)
 
 
 def write_capture(out: Path, cap: Capture, seed: int) -> dict:
