@@ -6,9 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from posereg import io
-from posereg.baselines import read_split, score
+from posereg.baselines import parse_baseline_args, score
 from posereg.baselines.localization import NOT_APPLICABLE, run_localize
-from posereg.metrics import Scoring
 from posereg.params import load_params
 from posereg.settings import Localize, Sfm
 from posereg.stage import atomic_dir, run_stage
@@ -19,17 +18,9 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--frames", required=True, help="frames/ and camera.json (no camera.json: not applicable)")
     ap.add_argument("--labels", required=True, help="the sfm stage's output: its database.db, where SfM ran")
-    ap.add_argument("--train", required=True)
-    ap.add_argument("--test", required=True)
-    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
-    ap.add_argument("--stats", required=True)
-    ap.add_argument("--capture", required=True)
-    ap.add_argument("--out", required=True)
-    args = ap.parse_args()
+    args, split, scoring = parse_baseline_args(ap)
     params = load_params(args.params)
     settings, features = Localize.of(params), Sfm.of(params).features
-    split = read_split(args.train, args.test, args.stats)
-    scoring = Scoring.read(args.scoring, args.capture)
     frames, database = Path(args.frames), Path(args.labels) / "database.db"
     if not (frames / "camera.json").exists():
         # No map can be built: the method is reported as not applicable, not as failing every image.

@@ -5,23 +5,14 @@ import argparse
 import numpy as np
 
 from posereg import io
-from posereg.baselines import read_split, score
+from posereg.baselines import parse_baseline_args, score
 from posereg.chance import mean_pose
-from posereg.metrics import Scoring
 from posereg.stage import atomic_dir, run_stage
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--train", required=True)
-    ap.add_argument("--test", required=True)
-    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
-    ap.add_argument("--stats", required=True)
-    ap.add_argument("--capture", required=True)
-    ap.add_argument("--out", required=True)
-    args = ap.parse_args()
-    split = read_split(args.train, args.test, args.stats)
-    scoring = Scoring.read(args.scoring, args.capture)
+    args, split, scoring = parse_baseline_args(ap)
     centre, quat = mean_pose(split.train_centres, split.train_quats)
     n = len(split.test_names)
     table, metrics = score(split, np.tile(centre, (n, 1)), np.tile(quat, (n, 1)), scoring)

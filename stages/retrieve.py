@@ -4,9 +4,8 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.baselines import read_split, score
+from posereg.baselines import parse_baseline_args, score
 from posereg.baselines.retrieval import run_retrieve
-from posereg.metrics import Scoring
 from posereg.params import load_params
 from posereg.settings import Retrieve
 from posereg.stage import atomic_dir, run_stage
@@ -16,16 +15,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--frames", required=True)
-    ap.add_argument("--train", required=True)
-    ap.add_argument("--test", required=True)
-    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
-    ap.add_argument("--stats", required=True)
-    ap.add_argument("--capture", required=True)
-    ap.add_argument("--out", required=True)
-    args = ap.parse_args()
+    args, split, scoring = parse_baseline_args(ap)
     settings = Retrieve.of(load_params(args.params))
-    split = read_split(args.train, args.test, args.stats)
-    scoring = Scoring.read(args.scoring, args.capture)
     found = run_retrieve(Path(args.frames) / "frames", split, settings)
     table, metrics = score(split, found.centres, found.quats, scoring)
     with atomic_dir(args.out) as tmp:

@@ -6,13 +6,15 @@
   images (Sattler et al., CVPR 2019).
 - The chance baseline **mean** (the training split's mean pose) is :func:`posereg.chance.mean_pose`.
 
-Here: the split every baseline reads (:func:`read_split`) and the scoring of its predictions
-(:func:`score`). An image that a method cannot place gets a NaN pose: it stays in the
-predictions and counts as a failure in :func:`posereg.metrics.summarize`.
+Here: the flags and inputs every baseline stage shares (:func:`parse_baseline_args`), the split
+every baseline reads (:func:`read_split`) and the scoring of its predictions (:func:`score`). An
+image that a method cannot place gets a NaN pose: it stays in the predictions and counts as a
+failure in :func:`posereg.metrics.summarize`.
 """
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +62,19 @@ def read_split(train_csv: str | Path, test_csv: str | Path, stats_json: str | Pa
         test[io.QUATERNION].to_numpy(dtype=np.float64),
         stats.units,
     )
+
+
+def parse_baseline_args(ap: argparse.ArgumentParser) -> tuple[argparse.Namespace, SplitPoses, Scoring]:
+    """``ap`` (a stage's own flags) with the flags every baseline stage takes, their paths given by dvc.yaml,
+    parsed; with the split and the scoring they name."""
+    ap.add_argument("--train", required=True)
+    ap.add_argument("--test", required=True)
+    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--capture", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    return args, read_split(args.train, args.test, args.stats), Scoring.read(args.scoring, args.capture)
 
 
 def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, scoring: Scoring) -> tuple[pd.DataFrame, dict]:
