@@ -11,13 +11,15 @@ Each runs in the stage of its name (dvc.yaml), which writes ``results/<name>/``:
 - **retrieve**, the pose of the most similar training images (Sattler et al., CVPR 2019):
   :mod:`posereg.baselines.retrieval`.
 
-Here also: the split every baseline reads (:func:`read_split`) and the scoring of its predictions
-(:func:`score`). An image that a method cannot place gets a NaN pose: it stays in the
-predictions and counts as a failure in :func:`posereg.metrics.summarize`.
+Here also: the flags and inputs every baseline stage shares (:func:`parse_baseline_args`), the split
+every baseline reads (:func:`read_split`) and the scoring of its predictions (:func:`score`). An
+image that a method cannot place gets a NaN pose: it stays in the predictions and counts as a
+failure in :func:`posereg.metrics.summarize`.
 """
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,7 +29,7 @@ import pandas as pd
 from posereg import io
 from posereg.chance import CHANCE
 from posereg.errors import PoseregError
-from posereg.metrics import predictions_table, score as metrics_score
+from posereg.metrics import Scoring, predictions_table, score as metrics_score
 from posereg.poses import PoseStats
 from posereg.registry import Registry
 
@@ -78,12 +80,24 @@ def read_split(train_csv: str | Path, test_csv: str | Path, stats_json: str | Pa
     )
 
 
-def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, thresholds: list,
-          sphere_target=None, euler_frame=None) -> tuple[pd.DataFrame, dict]:
+def parse_baseline_args(ap: argparse.ArgumentParser) -> tuple[argparse.Namespace, SplitPoses, Scoring]:
+    """``ap`` (a stage's own flags) with the flags every baseline stage takes, their paths given by dvc.yaml,
+    parsed; with the split and the scoring they name."""
+    ap.add_argument("--train", required=True)
+    ap.add_argument("--test", required=True)
+    ap.add_argument("--scoring", required=True, help="the thresholds (the scoring stage)")
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--capture", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    return args, read_split(args.train, args.test, args.stats), Scoring.read(args.scoring, args.capture)
+
+
+def score(split: SplitPoses, centres: np.ndarray, quats: np.ndarray, scoring: Scoring) -> tuple[pd.DataFrame, dict]:
     """predictions.csv's table and metrics.json's dict of predicted test poses.
 
     A failed image (non-finite predicted pose) keeps its row, with infinite errors, and counts
     as a failure in the metrics.
     """
     table = predictions_table(split.test_names, centres, quats, split.test_centres, split.test_quats)
-    return table, metrics_score(table, thresholds, split.units, sphere_target, euler_frame)
+    return table, metrics_score(table, scoring, split.units)

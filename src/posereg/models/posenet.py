@@ -22,7 +22,6 @@ import torch.nn.functional as F
 from posereg.errors import PoseregError
 from posereg.models import POSENET_FAMILY, register_model
 from posereg.models.layers import INCEPTION_TABLE, ConvUnit, Inception, LocalResponseNorm, PoseHead, init_weights
-from posereg.models.layers import start_at  # noqa: F401 (training.py imports it from here; to go when it imports layers)
 
 NORMS = ("lrn", "batch")
 TRUNK_CHANNELS = 1024  # inception 5b output

@@ -86,7 +86,7 @@ def load_run(root: Path, params: dict, inputs: Inputs) -> Run:
     models = Section.of(params, "models")
     variants = {name: models.section(name).get("arch", name) for name in models.data}
     parts = {name: models.section(name).get("part") for name in models.data if models.section(name).get("part", "both") != "both"}
-    # a combination is of its position part's family (figures.FAMILIES)
+    # a combination is of its position part's family (the model registry's family)
     variants |= {name: variants[pos] for name, (pos, _) in read_combinations(params).items()}
     capture, split = io.read_json(inputs.capture), io.read_json(inputs.split)
     thresholds = read_thresholds(Section.of(params, "evaluate"), capture["units"], split.get("extent"))
