@@ -205,7 +205,7 @@ report:
   chance_factor: 0.5       # a variant learned if each median error is at most this x the mean baseline's
   chance_min_rotation_deg: 2.0   # chance rotation error below this: rotation not judged (translation-only capture)
   chance_min_position: 0.0       # the same for position, in data units (rotation-only capture)
-  claims: seeds            # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (docs/claims.md)
+  claims: theses           # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (docs/claims.md)
   claim_margin: 0.1        # a tie / no-worse claim's margin, and a better claim's "no difference that matters": this x b's statistic
   alpha: 0.05              # family-wise error rate of the claims' verdicts (Holm over the claims judged in one run)
   visualize:               # the PoseCap thesis §5.1.1: inputs that maximally activate chosen units

@@ -73,7 +73,7 @@ def test_parse_claims_wants_a_list():
 
 
 def test_default_claims_parse_name_their_thesis_and_setting():
-    claims = parse_claims(read_claims("seeds"), METHODS)
+    claims = parse_claims(read_claims("theses"), METHODS)
     assert len(claims) == 31
     theses = {"Ultrasound PoseNet thesis": "ultrasound", "SpaceYNet thesis": "robot", "PoseCap thesis": None}
     for c in claims:
@@ -199,8 +199,8 @@ def test_published_numbers_appear_in_their_seed_text():
 
 def test_report_claims_is_seeds_or_a_list():
     assert read_claims([GOOD]) == [GOOD]
-    assert len(read_claims("seeds")) == 31
-    with pytest.raises(PoseregError, match=r"report\.claims: expected 'seeds' or a list of claims, got 3"):
+    assert len(read_claims("theses")) == 31
+    with pytest.raises(PoseregError, match=r"report\.claims: expected 'theses' or a list of claims, got 3"):
         read_claims(3)
 
 

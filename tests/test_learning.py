@@ -83,7 +83,7 @@ def test_family_beats_chance_on_unseen_frames(room, family):
 
 
 def test_the_seed000_target_learns_raw_positions_and_euler_angles(room):
-    """train.target: euler_xyz_deg with standardize.method: none (seed 000 §2.1, §2.3): raw positions and
+    """train.target: euler_xyz_deg with standardize.method: none (the ultrasound PoseNet thesis §2.1, §2.3): raw positions and
     degrees, decoded to quaternions through the trainer's own target."""
     from posereg.poses import PoseStats
 

@@ -26,7 +26,7 @@ from posereg.published import load_published
 from posereg.models import MODELS
 from posereg.baselines import BASELINES
 data = {name: resources.files("posereg").joinpath(name).is_file() for name in ("claims.yaml", "published.yaml")}
-print(json.dumps({"file": posereg.__file__, "data": data, "claims": len(read_claims("seeds")),
+print(json.dumps({"file": posereg.__file__, "data": data, "claims": len(read_claims("theses")),
                   "published": len(load_published()), "models": MODELS.names(), "baselines": BASELINES.names()}))
 """
 

@@ -22,7 +22,7 @@ def tiny_params() -> dict:
     # one variant of each family keeps the run short; every default variant is its own stage the same way
     keep = ["posenet", "posenet_bn", "posenet_bn_l1", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
     params["models"] = {k: {o: v for o, v in params["models"][k].items() if o != "epochs"} for k in keep}
-    # seed 002 Table 4.5: Caps-Pos-Net and Caps-Ori-Net in their own train stages, joined by evaluate
+    # the PoseCap thesis Table 4.5: Caps-Pos-Net and Caps-Ori-Net in their own train stages, joined by evaluate
     split = {o: v for o, v in params["models"]["posecap"].items() if o != "epochs"} | {"arch": "posecap_split"}
     params["models"] |= {"caps_pos": split | {"part": "position", "beta": 0.0},
                          "caps_ori": split | {"part": "rotation", "beta": 500.0}}

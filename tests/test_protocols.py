@@ -18,7 +18,7 @@ from posereg.protocols import (apply, available, experiment_command, load_protoc
                                shadowed)
 from posereg.published import load_published
 
-NAMES = ["seed000", "seed001", "seed002", "seed002_norb"]
+NAMES = ["ultrasound_posenet", "spaceynet", "posecap", "posecap_norb"]
 POSENET_ROWS = {"posenet", "posenet_bn", "posenet_bn_scaled_l2", "posenet_bn_l1", "posenet_bn_scaled_l1",
                 "posenet_bn_large", "posenet_bn_l1_large", "posenet_bn_nodropout"}
 PARAMS = ROOT / "params.yaml"
@@ -49,36 +49,36 @@ def _trains(params):
 
 
 def test_the_protocols_set_what_their_theses_set():
-    seed000 = plan(ROOT, "seed000", PARAMS).params
-    assert set(seed000["models"]) == POSENET_ROWS
-    assert (seed000["standardize"]["method"], seed000["train"]["target"], seed000["evaluate"]["angle_error"]) == (
+    ultrasound = plan(ROOT, "ultrasound_posenet", PARAMS).params
+    assert set(ultrasound["models"]) == POSENET_ROWS
+    assert (ultrasound["standardize"]["method"], ultrasound["train"]["target"], ultrasound["evaluate"]["angle_error"]) == (
         "none", "euler_xyz_deg", "euler")
-    assert seed000["capture"]["source"] == "synthetic_ultrasound"
-    seed001 = plan(ROOT, "seed001", PARAMS).params
-    assert set(seed001["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
-    assert (seed001["train"]["lr"], seed001["train"]["optimizer"], seed001["capture"]["trajectory"]) == (
+    assert ultrasound["capture"]["source"] == "synthetic_ultrasound"
+    spaceynet = plan(ROOT, "spaceynet", PARAMS).params
+    assert set(spaceynet["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
+    assert (spaceynet["train"]["lr"], spaceynet["train"]["optimizer"], spaceynet["capture"]["trajectory"]) == (
         0.00146, "amsgrad", "robot")
-    paper001 = plan(ROOT, "seed001", PARAMS, paper=True).params  # the thesis's own schedule and dropout at its scale
-    assert (paper001["train"]["lr_schedule"], paper001["train"]["lr_decay"], paper001["train"]["patience"]) == (
-        "time", 0.00000292, 30)
-    assert paper001["models"]["spaceynet_v2"]["partition_dropout"] == 0.3
-    seed002 = plan(ROOT, "seed002", PARAMS, paper=True).params
-    assert seed002["loss"] == "posenet"
-    assert seed002["models"]["posecap"]["random_crop"] == 8
+    paper_spaceynet = plan(ROOT, "spaceynet", PARAMS, paper=True).params  # the thesis's own schedule and dropout at its scale
+    paper_train = paper_spaceynet["train"]
+    assert (paper_train["lr_schedule"], paper_train["lr_decay"], paper_train["patience"]) == ("time", 0.00000292, 30)
+    assert paper_spaceynet["models"]["spaceynet_v2"]["partition_dropout"] == 0.3
+    posecap = plan(ROOT, "posecap", PARAMS, paper=True).params
+    assert posecap["loss"] == "posenet"
+    assert posecap["models"]["posecap"]["random_crop"] == 8
     # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart with their own beta and best epochs, scored as one
-    assert [(seed002["models"][v]["part"], seed002["models"][v]["beta"], seed002["models"][v]["epochs"])
+    assert [(posecap["models"][v]["part"], posecap["models"][v]["beta"], posecap["models"][v]["epochs"])
             for v in ("caps_pos", "caps_ori")] == [("position", 0.0, 320), ("rotation", 500.0, 860)]
-    assert seed002["models"]["posecap"]["epochs"] == 1110  # Table 4.6, not Caps-Pos-Net's 320
-    assert seed002["combine"] == {"posecap_split": {"position": "caps_pos", "rotation": "caps_ori"}}
-    norb = plan(ROOT, "seed002_norb", PARAMS, paper=True).params
+    assert posecap["models"]["posecap"]["epochs"] == 1110  # Table 4.6, not Caps-Pos-Net's 320
+    assert posecap["combine"] == {"posecap_split": {"position": "caps_pos", "rotation": "caps_ori"}}
+    norb = plan(ROOT, "posecap_norb", PARAMS, paper=True).params
     assert (norb["capture"]["source"], norb["train"]["target"], norb["loss"]) == (
         "synthetic_turntable", "azimuth_elevation_deg", "l2")
     assert norb["models"]["posecap"]["output_scale"] == [360, 90, 1, 1, 1, 1, 1]
     assert norb["models"]["emposecap"]["lr_steps"] == [[250, 0.001], [100, 0.0001], [100, 0.00005]]
 
 
-@pytest.mark.parametrize("name, setting", [("seed000", "ultrasound"), ("seed001", "robot"), ("seed002", "handheld"),
-                                           ("seed002_norb", "turntable")])
+@pytest.mark.parametrize("name, setting", [("ultrasound_posenet", "ultrasound"), ("spaceynet", "robot"), ("posecap", "handheld"),
+                                           ("posecap_norb", "turntable")])
 def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     from posereg.claims import parse_claims, read_claims, setting_of
 
@@ -86,16 +86,16 @@ def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     assert len(params["seeds"]) >= 3  # a claim between trained methods needs seeds for a verdict
     assert setting_of(params["capture"]) == setting
     methods = set(params["models"]) | set(params["combine"]) | set(params["report"]["baselines"])
-    own = [c for c in parse_claims(read_claims("seeds"), methods | {
-        m for e in read_claims("seeds") for m in (e["a"], e["b"])}) if setting in c.settings]
+    own = [c for c in parse_claims(read_claims("theses"), methods | {
+        m for e in read_claims("theses") for m in (e["a"], e["b"])}) if setting in c.settings]
     judged_here = [c for c in own if {c.a, c.b} <= methods]
     assert len(judged_here) >= 3, [c.name for c in own]
 
 
 def _planted(tmp_path, edit) -> str:
-    """The one-line refusal of seed002_norb's file after ``edit`` (a function of its data)."""
+    """The one-line refusal of posecap_norb's file after ``edit`` (a function of its data)."""
     (tmp_path / "protocols").mkdir(parents=True)
-    data = yaml.safe_load((ROOT / "protocols/seed002_norb.yaml").read_text())
+    data = yaml.safe_load((ROOT / "protocols/posecap_norb.yaml").read_text())
     edit(data)
     (tmp_path / "protocols/bad.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(PoseregError) as err:
@@ -157,24 +157,24 @@ def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
         apply(PARAMS, ["train.lr_schedule=nonee"])
     with pytest.raises(PoseregError, match=r"report.visualize\[0\].variant: expected one of"):
         apply(PARAMS, ["~models.posenet_bn"])
-    with pytest.raises(PoseregError, match=r"protocol 'seed009': no .*seed009.yaml; expected one of \['seed000'"):
-        load_protocol(ROOT, "seed009")
+    with pytest.raises(PoseregError, match=r"protocol 'nosuch': no .*nosuch.yaml; expected one of \['posecap'"):
+        load_protocol(ROOT, "nosuch")
     assert PARAMS.read_bytes() == before
-    assert available(ROOT) == NAMES
+    assert available(ROOT) == sorted(NAMES)
 
 
 def test_the_command_line_prints_the_settings_table_and_the_experiment():
-    proc = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "train.epochs=3"],
-                          cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", "--dry-run",
+                           "-S", "train.epochs=3"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     table, command = proc.stdout.rstrip().rsplit("\n\n", 1)
     assert "| `train.batch_size` | 5 | Table 3.1 (l. 231), §2.3.1 (l. 148) | 32 | 32, so that" in table
     # the user's own override departs too, and the table says it is not the protocol's
     assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215) | 3 | 42 epochs" in table
-    assert command.startswith("dvc exp run -n seed000 -S report.protocol=seed000 -S 'seeds=[0,1,2]'")
+    assert command.startswith("dvc exp run -n ultrasound_posenet -S report.protocol=ultrasound_posenet -S 'seeds=[0,1,2]'")
     assert command.endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]
-    bad = subprocess.run([sys.executable, "-m", "posereg", "protocol", "seed000", "--dry-run", "-S", "nokey=1"],
+    bad = subprocess.run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", "--dry-run", "-S", "nokey=1"],
                          cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nokey" in bad.stderr
 
@@ -189,7 +189,7 @@ def test_the_readme_lists_each_protocols_departures():
         assert listed == {r.setting for r in ready.rows if r.departs}, (name, listed)
 
 
-def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
+def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     """The protocol on a tiny forearm_1axis capture (Table 4.2's data): the eight rows, raw cm and Euler degrees."""
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["capture"]["ultrasound"].update(frames=16)
@@ -199,9 +199,10 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     repo = dvc_checkout(tmp_path / "repo", params)
     tiny = ["capture.preset=forearm_1axis", "models.posenet_bn_large.image_size=32",
             "models.posenet_bn_l1_large.image_size=32"]
-    out = run([sys.executable, "-m", "posereg", "protocol", "seed000", *[a for s in tiny for a in ("-S", s)]], repo).stdout
+    overrides = [a for s in tiny for a in ("-S", s)]
+    out = run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", *overrides], repo).stdout
     assert "Running stage 'report'" in out
-    assert run(["dvc", "exp", "list", "--name-only"], repo).stdout.split() == ["seed000"]
+    assert run(["dvc", "exp", "list", "--name-only"], repo).stdout.split() == ["ultrasound_posenet"]
     # raw cm; y and z move by tracker noise only (under 5 % of x's spread): flagged and centred
     stats = json.loads((repo / "data/standardized/stats.json").read_text())
     assert stats["mean"][0] == 0.0 and stats["std"] == [1.0] * 3 and stats["zero_spread"] == [False, True, True]
@@ -210,7 +211,7 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     for variant in POSENET_ROWS:
         assert json.loads((repo / f"data/variants/{variant}.json").read_text())["train"]["target"] == "euler_xyz_deg"
     report = (repo / "reports/report.md").read_text()
-    table = report[report.index("**Seed 000, Table 4.2**"):].split("\n\n")[1].splitlines()
+    table = report[report.index("**Ultrasound PoseNet thesis, Table 4.2**"):].split("\n\n")[1].splitlines()
     assert "our % within_1cm_10deg_euler" in table[0] or "our % within_1cm_10deg" in table[0], table[0]
     metrics = json.loads((repo / "reports/metrics.json").read_text())
     assert any(k.endswith("_euler") for k in metrics["posenet_bn"]), sorted(metrics["posenet_bn"])
@@ -218,9 +219,9 @@ def test_seed000_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     # the thesis's claims are judged (or say why not) in its own setting, ultrasound; Sattler's are outside it
     published = report[report.index("## Published"):report.index("## Head to head")]
     shown = re.findall(r"\*\*Seed (\d+), ([^*]+)\*\*", published)
-    assert shown == [("000", t) for t in load_protocol(ROOT, "seed000")["tables"]], shown  # its own tables only
+    assert shown == [("000", t) for t in load_protocol(ROOT, "ultrasound_posenet")["tables"]], shown  # its own tables only
     section = report[report.index("## Protocol"):report.index("## Learning audit")]
-    assert "protocol `seed000` (`protocols/seed000.yaml`)" in section
+    assert "protocol `ultrasound_posenet` (`protocols/ultrasound_posenet.yaml`)" in section
     assert "| `models.posenet_bn_large.image_size` | 512 | §3.5 (l. 336) | 32 | 80 px" in section
     claims = report[report.index("## Claims"):report.index("## Published")]
     own, outside = claims.split("**Outside the thesis's setting**")

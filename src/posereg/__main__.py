@@ -1,7 +1,7 @@
 """Command line.
 
 ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``: poses of new images.
-``python -m posereg protocol seed000 [--paper] [--dry-run] [-S key=value ...]``: a thesis protocol as a DVC experiment.
+``python -m posereg protocol ultrasound_posenet [--paper] [--dry-run] [-S key=value ...]``: a thesis protocol as a DVC experiment.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     predict.add_argument("--out", help="write a CSV here instead of printing it")
     predict.add_argument("images", nargs="+")
     protocol = sub.add_parser("protocol", help="run a thesis protocol (protocols/<name>.yaml) as a DVC experiment")
-    protocol.add_argument("name", help="seed000, seed001, seed002 or seed002_norb (protocols/<name>.yaml)")
+    protocol.add_argument("name", help="ultrasound_posenet, spaceynet, posecap or posecap_norb (protocols/<name>.yaml)")
     protocol.add_argument("--paper", action="store_true", help="the thesis's own scale (a GPU's work)")
     protocol.add_argument("-S", "--set", action="append", default=[], help="a further override, as dvc exp run -S")
     protocol.add_argument("--params", default="params.yaml")

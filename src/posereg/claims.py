@@ -125,11 +125,11 @@ def parse_claims(entries, known_methods: set[str], name: str = "report.claims") 
 
 
 def read_claims(entries) -> list:
-    """``report.claims``: ``seeds`` (the theses' claims, claims.yaml in the package) or a list of claims."""
-    if entries == "seeds":
+    """``report.claims``: ``theses`` (the theses' claims, claims.yaml in the package) or a list of claims."""
+    if entries == "theses":
         return yaml.safe_load(resources.files("posereg").joinpath("claims.yaml").read_text(encoding="utf-8"))
     if not isinstance(entries, list):
-        raise PoseregError(f"report.claims: expected 'seeds' or a list of claims, got {entries!r}")
+        raise PoseregError(f"report.claims: expected 'theses' or a list of claims, got {entries!r}")
     return entries
 
 

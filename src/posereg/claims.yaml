@@ -1,6 +1,6 @@
-# The theses' claims, the default of report.claims (params.yaml: `claims: seeds`), read by posereg.claims.
+# The theses' claims, the default of report.claims (params.yaml: `claims: theses`), read by posereg.claims.
 # Each entry is a paired comparison of methods a and b (variants of params.yaml `models:`, or the
-# baselines retrieve, localize) on the same test images (README "Claims"):
+# baselines retrieve, localize) on the same test images (README "Claims and several seeds"):
 #   metric:   position_error_median | rotation_error_deg_median | position_error_mean |
 #             rotation_error_deg_mean | azimuth_elevation_mse (the PoseCap thesis's small-NORB MSE of
 #             azimuth and elevation). An error statistic, lower is better. The position and rotation claims

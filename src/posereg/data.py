@@ -145,7 +145,7 @@ def random_crops(images: torch.Tensor, size: int, generator: torch.Generator,
                  depth: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
     """One random ``size x size`` crop per image of (B, [T,] C, H, W), the same place in its depth map.
 
-    Seed 002 (after PoseNet, Kendall et al. 2015) trains on random crops (loadSize 56 -> fineSize 48)
+    The PoseCap thesis (after PoseNet, Kendall et al. 2015) trains on random crops (loadSize 56 -> fineSize 48)
     and tests on the centre crop; a window of a sequence model is cropped as one.
     """
     b, (h, w) = images.shape[0], images.shape[-2:]

@@ -1,20 +1,20 @@
 """Pose losses on (B, 7) vectors: standardised position (3) then quaternion (4, w x y z).
 
-- ``l2`` / ``l1``: PoseNet's least squares and seed 000's least absolute deviations (§2.3,
+- ``l2`` / ``l1``: PoseNet's least squares and the ultrasound PoseNet thesis's least absolute deviations (§2.3,
   Table 3.2), summed over the seven elements, quaternion elements weighted by ``beta``.
 - ``scaled_l2`` / ``scaled_l1``: the same with each element weighted by 1/range, the range
-  taken from the training targets only (seed 000 §3.3). Departure: each range counts as at least
+  taken from the training targets only (the ultrasound PoseNet thesis §3.3). Departure: each range counts as at least
   ``train.scaled_range_floor`` (0.05) x the widest element's. Where the probe barely turns
   (forearm_1axis: quaternion parts spanning 0.03 from hand jitter, against 3.5 for the z-scored x)
   the seed's weights are 100x larger on the jitter than on the motion, and the L1 gradient, whose
   size does not shrink with the error, then trains the network on jitter alone: 2.20 cm against
   chance's 4.13 cm, 0.34 cm with the floor.
-- ``posenet``: ``||x̂ - x|| + beta ||q̂ - q/||q|| ||`` (Kendall et al. 2015; seed 002 §3.3).
+- ``posenet``: ``||x̂ - x|| + beta ||q̂ - q/||q|| ||`` (Kendall et al. 2015; the PoseCap thesis §3.3).
 - ``homoscedastic``: ``L_x exp(-s_x) + s_x + L_q exp(-s_q) + s_q`` with learned ``s_x, s_q``
   starting at 0 and -3 (Kendall & Cipolla 2017); the total can go negative, so both terms
   are reported separately.
 - ``reprojection``: mean pixel distance between the SfM 3-D points seen in a training image
-  projected under the predicted and under the labelled pose (seed 002 §5.2.2).
+  projected under the predicted and under the labelled pose (the PoseCap thesis §5.2.2).
 """
 
 from __future__ import annotations

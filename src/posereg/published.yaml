@@ -3,10 +3,10 @@
 # One entry per table: seed (file name), table, caption, data (what it was measured on), columns (name and
 # unit), rows (label as printed, the matching posereg variant or null, values in column order) and
 # optional notes. Values are the printed digits; units and "%" signs are moved into the column names, and
-# null is a cell the seed leaves empty or that cannot be read. Seed 001 is an OCR'd text: its repairs
+# null is a cell the thesis leaves empty or that cannot be read. The SpaceYNet thesis is an OCR'd text: its repairs
 # (decimal commas, dropped points) are listed under notes.
 
-# ---------------------------------------------------------------- seed 000
+# ---------------------------------------------------------------- the ultrasound PoseNet thesis
 - seed: 000_61db34d65fb79272.txt
   table: Table 3.2
   caption: Performance Accuracies of Various Ultrasound CNN Models
@@ -42,7 +42,7 @@
     - {label: "Batch Norm, L1-norm Loss, Size 512", variant: posenet_bn_l1_large, values: [5.49, 23.57]}
     - {label: "Batch Norm, No Dropout", variant: posenet_bn_nodropout, values: [null, null]}
   notes: >-
-    §3.1.1 gives the baseline's as "6.00" and "19.95" without units. The angle is the seed's "Euclidean
+    §3.1.1 gives the baseline's as "6.00" and "19.95" without units. The angle is the thesis's "Euclidean
     angle distance" over Euler angles (posereg.metrics.euler_distance_deg), not a geodesic rotation error.
     The text does not discuss the No Dropout model.
 
@@ -74,7 +74,7 @@
        values: [0.45, 6.90, 97.70, 97.70, 95.40, 95.40, 0.293, 14.822]}
   notes: The two standard deviations are the table's footnotes 3 and 4.
 
-# ---------------------------------------------------------------- seed 001
+# ---------------------------------------------------------------- the SpaceYNet thesis
 - seed: 001_e209dc5d0f27c904.txt
   table: Table 5.1
   caption: >-
@@ -148,11 +148,11 @@
     Differs from Chapter 5 (61.83% and 57.55%). The abstract also gives 67,5% for v.2 over v.1 and says v.2
     "presented advantage of accuracy" over ContextualNet, with no number.
 
-# ---------------------------------------------------------------- seed 002
+# ---------------------------------------------------------------- the PoseCap thesis
 - seed: 002_51661b95ac548bb7.txt
   table: Table 1.1
   caption: Result of different models on Shop Facade dataset
-  data: Cambridge Landmarks, Shop Facade (results quoted from Sattler et al. 2019, not the seed's own)
+  data: Cambridge Landmarks, Shop Facade (results quoted from Sattler et al. 2019, not the thesis's own)
   columns: ["position error (m)", "orientation error (degrees)"]
   rows:
     - {label: "PoseNet", variant: posenet, values: [1.19, 6.88]}

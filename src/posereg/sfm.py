@@ -1,6 +1,6 @@
 """SfM labelling of camera frames from the images alone, with pycolmap.
 
-Seed 001 (SpaceYNet) labels unlabelled RGB frames with VisualSfM; here pycolmap's incremental
+The SpaceYNet thesis (SpaceYNet) labels unlabelled RGB frames with VisualSfM; here pycolmap's incremental
 mapper does the same job: SIFT features into a database with one shared PINHOLE camera of the
 known intrinsics, sequential (or exhaustive) matching, incremental mapping with the
 intrinsics held fixed, and the largest model kept. The poses come back in our convention

@@ -1,4 +1,4 @@
-"""Feature visualisation (seed 002 §5.1.1): the input image that maximally activates a filter or
+"""Feature visualisation (the PoseCap thesis §5.1.1): the input image that maximally activates a filter or
 a capsule, found by regularised gradient ascent on the input (Erhan et al. 2009; Olah et al. 2017).
 
 Regularisers: an L2 penalty on the image, random jitter each step and a Gaussian blur every few

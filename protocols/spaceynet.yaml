@@ -1,6 +1,6 @@
 # The SpaceYNet thesis (shared/seeds/001_e209dc5d0f27c904.txt, OCR'd): SpaceYNet v1 / v2 (pose + depth, LSTMs),
 # PoseNet and ContextualNet on SfM-labelled robot frames. Citations: section or table, and the line of
-# the thesis's text file. Run: python -m posereg protocol seed001 (--dry-run prints the settings table;
+# the thesis's text file. Run: python -m posereg protocol spaceynet (--dry-run prints the settings table;
 # --paper takes the thesis's own values wherever departures does not keep ours).
 thesis: 001_e209dc5d0f27c904.txt
 summary: >-
@@ -11,7 +11,7 @@ summary: >-
   four optimisers are one -S each: train.optimizer=sgd | amsgrad | adadelta | rmsprop.
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
   - capture.trajectory=robot
   - sfm.labels=sfm
   - standardize.method=zscore

@@ -1,6 +1,6 @@
 # The PoseCap thesis (shared/seeds/002_51661b95ac548bb7.txt), its small-NORB task: the camera's azimuth and
 # elevation regressed from one view of a toy on a turntable. Citations: section or table, and the line of
-# the thesis's text file. Run: python -m posereg protocol seed002_norb (--dry-run prints the settings
+# the thesis's text file. Run: python -m posereg protocol posecap_norb (--dry-run prints the settings
 # table; --paper takes the thesis's own values wherever departures does not keep ours).
 thesis: 002_51661b95ac548bb7.txt
 summary: >-
@@ -10,7 +10,7 @@ summary: >-
   Table A.2's schedule; the report's small-NORB tables get our MSE of the two angles beside the thesis's.
 tables: [Table 4.1, Table 4.2, Table 4.3, Table A.3]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
   - capture.source=synthetic_turntable
   - image.resize=square
   - image.size=96

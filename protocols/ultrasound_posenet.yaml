@@ -1,6 +1,6 @@
 # The Ultrasound PoseNet thesis (shared/seeds/000_61db34d65fb79272.txt): PoseNet / GoogLeNet regressing a
 # hand-held ultrasound probe's pose from one B-mode frame. Citations: section or table, and the line
-# of the thesis's text file. Run: python -m posereg protocol seed000 (--dry-run prints the settings
+# of the thesis's text file. Run: python -m posereg protocol ultrasound_posenet (--dry-run prints the settings
 # table; --paper takes the thesis's own values wherever departures does not keep ours).
 thesis: 000_61db34d65fb79272.txt
 summary: >-
@@ -10,7 +10,7 @@ summary: >-
   Tables 4.1 / 4.2 add -S capture.preset=phantom or -S capture.preset=forearm_1axis.
 tables: [Table 3.2, Chapter 3 text, Table 4.1, Table 4.2]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
   - capture.source=synthetic_ultrasound
   - capture.preset=forearm
   - standardize.method=none

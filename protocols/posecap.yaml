@@ -1,8 +1,8 @@
 # The PoseCap thesis (shared/seeds/002_51661b95ac548bb7.txt), its camera-pose task on Cambridge Landmarks'
 # Shop Facade: PoseCap (dynamic routing) and Caps-Pos-Net + Caps-Ori-Net beside PoseNet. Citations:
-# section or table, and the line of the thesis's text file. Run: python -m posereg protocol seed002
+# section or table, and the line of the thesis's text file. Run: python -m posereg protocol posecap
 # (--dry-run prints the settings table; --paper takes the thesis's own values wherever departures does
-# not keep ours). EMPoseCap is the small-NORB protocol's (seed002_norb): the thesis ran it there only.
+# not keep ours). EMPoseCap is the small-NORB protocol's (posecap_norb): the thesis ran it there only.
 thesis: 002_51661b95ac548bb7.txt
 summary: >-
   PoseCap, Caps-Pos-Net + Caps-Ori-Net (trained apart, scored as one: Table 4.5) and PoseNet on the rendered
@@ -11,7 +11,7 @@ summary: >-
   the LRN PoseNet as the normalised reference.
 tables: [Table 1.1, Table 4.4, Table 4.5, Table 4.6, Table 4.7]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims")
+  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
   - loss=posenet
   - +models.posecap.random_crop=8
   - ~models.posecap_split                    # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart, scored together
