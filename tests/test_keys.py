@@ -102,10 +102,10 @@ def _commented_choices() -> dict[str, list[str]]:
     return out
 
 
-def test_the_choices_in_params_comments_and_the_readme_are_the_codes():
+def test_the_choices_in_params_comments_and_docs_params_are_the_codes():
     choices = _choices()
     assert {k: tuple(v) for k, v in _commented_choices().items()} == choices
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "params.md").read_text()
     listed = {}
     for dotted, values in choices.items():
         key = dotted.rsplit(".", 1)[-1]
@@ -118,7 +118,7 @@ def test_the_choices_in_params_comments_and_the_readme_are_the_codes():
             if "|" in inner:  # "`key` (what: `a` | `b`: what b is | `c`)": the values after the start, a colon or a bar
                 listed[dotted] = tuple(re.findall(r"(?:^|\||:)\s*`([a-z0-9_]+)`", inner))
                 break
-    assert len(listed) == len(choices), sorted(set(choices) - set(listed))  # the README's Params section lists most of them
+    assert len(listed) == len(choices), sorted(set(choices) - set(listed))  # docs/params.md lists them
     assert listed == {k: choices[k] for k in listed}
 
 

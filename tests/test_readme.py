@@ -1,0 +1,59 @@
+"""The README's figures are the records they cite, so a stale figure fails here rather than misleads a reader."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def bench_repro():
+    spec = importlib.util.spec_from_file_location("bench_repro", ROOT / "bench" / "repro.py")
+    module = importlib.util.module_from_spec(spec)
+    import sys
+
+    sys.path.insert(0, str(ROOT / "bench"))  # repro.py imports its neighbour machine.py
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    return module
+
+
+def test_the_performance_table_is_the_recorded_run():
+    """README "Performance" is `bench/repro.py --table` of the record it names, to the character."""
+    record_path = re.search(r"--json (bench/results/[a-z_]+\.json)", README).group(1)
+    record = json.loads((ROOT / record_path).read_text())
+    table = bench_repro().table(record)
+    assert table in README, "README's Performance table differs from: python bench/repro.py --table " + record_path
+    assert record["commit"] in table and str(round(record["install_s"] + record["repro_s"])) in table
+
+
+def test_the_table_renders_every_figure_of_a_record():
+    record = {"date": "2026-01-01 00:00 UTC", "commit": "abc1234", "machine": "2 cores, X", "matmul_gflops_before": 150.4,
+              "matmul_gflops_after": 90.6, "steal": 0.012, "install_s": 100.2, "repro_s": 600.4, "noop_s": 1.0,
+              "dvc_version_s": 0.5, "stages": {"sfm": 40.0, "train@a-0": 300.0, "train@b-0": 200.0}}
+    table = bench_repro().table(record)
+    for figure in ("150 GFLOP/s before, 91 after", "steal 1.2%", "701 s (install 100 s, `dvc repro` 600 s)",
+                   "500 s over 2 train stages", "`train@a-0` 300 s", "1.00 s against `dvc version`'s 0.50 s (2.00×)"):
+        assert figure in table, figure
+
+
+def test_the_claim_count_is_the_claims_file():
+    claims = yaml.safe_load((ROOT / "src" / "posereg" / "claims.yaml").read_text())
+    entries = claims["claims"] if isinstance(claims, dict) else claims
+    stated = re.search(r"the theses' (\d+) claims", README)
+    assert stated and int(stated.group(1)) == len(entries)
+
+
+def test_the_readme_is_a_guide_not_a_notebook():
+    """At most 3,500 words; no dated measurement outside the Performance table the record checks."""
+    assert len(README.split()) <= 3500, len(README.split())
+    before_performance = README.split("## Performance", 1)[0]
+    assert not re.search(r"\b20\d\d-\d\d-\d\d\b", before_performance)
