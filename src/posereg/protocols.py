@@ -37,6 +37,7 @@ import yaml
 from posereg.errors import PoseregError
 from posereg.params import Section, load_params
 from posereg.settings import TRAIN_KEYS, load_settings
+from posereg.text import markdown_table
 from posereg.variants import read_combinations, resolve_settings, variant_settings
 
 FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
@@ -378,8 +379,6 @@ def show(value) -> str:
 
 def settings_table(protocol: dict, rows: list[Row]) -> str:
     """The settings table (markdown): every thesis setting, its citation, this run's value and the reason."""
-    from posereg.report import markdown_table
-
     body = [[f"`{r.setting}`", "not stated" if r.thesis is None else show(r.thesis), r.cite, show(r.run),
              ("" if not r.departs else r.why or "not in the protocol: an override of this run")] for r in rows]
     table = markdown_table(["setting", "the thesis", "cite", "this run", "why this run departs"], body)
