@@ -11,7 +11,8 @@ import argparse
 from posereg import io
 from posereg.chance import chordal_mean_quaternion
 from posereg.metrics import resolve_thresholds
-from posereg.params import Section, load_params
+from posereg.params import load_params
+from posereg.settings import Evaluate
 from posereg.stage import atomic_file, run_stage
 
 
@@ -24,7 +25,7 @@ def main() -> None:
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
     train = io.read_table(args.train, ["image", *io.QUATERNION])
-    resolved = resolve_thresholds(Section.of(load_params(args.params), "evaluate"), io.read_json(args.stats)["units"],
+    resolved = resolve_thresholds(Evaluate.of(load_params(args.params)), io.read_json(args.stats)["units"],
                                   io.read_json(args.split_info).get("extent"),
                                   chordal_mean_quaternion(train[io.QUATERNION].to_numpy()))
     with atomic_file(args.out) as tmp:

@@ -6,6 +6,13 @@ import pytest
 from posereg.errors import PoseregError
 from posereg.metrics import Scoring, position_error, read_thresholds, summarize, threshold_name
 from posereg.params import Section
+from posereg.settings import Evaluate
+
+
+def evaluate(thresholds: dict, relative: list | None = None) -> Evaluate:
+    """The ``evaluate`` settings with these thresholds, read as params.yaml's are."""
+    return Evaluate.read(Section({"thresholds": thresholds, "relative": relative or [], "angle_error": "geodesic"},
+                                 "evaluate"))
 
 
 def named(pairs, unit="m"):
@@ -23,7 +30,8 @@ def test_summary_by_hand():
     assert s["within_2deg"] == 75.0
     assert s["position_error_median"] == pytest.approx(0.45)
     assert s["rotation_error_deg_mean"] == pytest.approx(1.5)
-    assert s["rotation_error_deg_std"] == pytest.approx(np.std([1.0, 4.0, 1.0, 0.0], ddof=1))  # seed 000's ± sd
+    # the ultrasound PoseNet thesis's "avg ± sd"
+    assert s["rotation_error_deg_std"] == pytest.approx(np.std([1.0, 4.0, 1.0, 0.0], ddof=1))
     assert s["position_error_std"] == np.inf  # a failed image: no finite spread, as no finite mean
 
 
@@ -32,12 +40,12 @@ def test_position_error_is_euclidean():
 
 
 def test_thresholds_follow_the_data_unit():
-    cfg = Section({"thresholds": {"cm": [[1, None], [None, 10], [1, 10]]}}, "evaluate")
+    cfg = evaluate({"cm": [[1, None], [None, 10], [1, 10]]})
     assert read_thresholds(cfg, "cm") == named([(1.0, None), (None, 10.0), (1.0, 10.0)], "cm")
     with pytest.raises(PoseregError, match="evaluate.thresholds.m"):
         read_thresholds(cfg, "m")
     with pytest.raises(PoseregError, match="positive numbers"):
-        read_thresholds(Section({"thresholds": {"cm": [[-1, 2]]}}, "evaluate"), "cm")
+        read_thresholds(evaluate({"cm": [[-1, 2]]}), "cm")
 
 
 def test_euler_distance_and_yaw_by_hand():
@@ -167,7 +175,7 @@ def test_t_intervals_over_seeds_cover_the_true_mean():
 
 
 def test_relative_thresholds_scale_with_the_scene():
-    cfg = Section({"thresholds": {"mm": [[10, None]]}, "relative": [[0.05, None], [0.1, 10]]}, "evaluate")
+    cfg = evaluate({"mm": [[10, None]]}, [[0.05, None], [0.1, 10]])
     assert read_thresholds(cfg, "mm", extent=40.0) == [
         (10.0, None, "within_10mm"), (2.0, None, "within_5pct_extent"), (4.0, 10.0, "within_10pct_extent_10deg")]
     assert read_thresholds(cfg, "mm") == [(10.0, None, "within_10mm")]  # no extent known: absolute only
@@ -175,10 +183,10 @@ def test_relative_thresholds_scale_with_the_scene():
     assert s["within_10mm"] == pytest.approx(200 / 3) and s["within_5pct_extent"] == pytest.approx(100 / 3)
     assert s["within_10pct_extent_10deg"] == pytest.approx(100 / 3)
     with pytest.raises(PoseregError, match="evaluate.relative"):
-        read_thresholds(Section({"thresholds": {"m": [[1, None]]}, "relative": [[0, None]]}, "evaluate"), "m", 1.0)
+        read_thresholds(evaluate({"m": [[1, None]]}, [[0, None]]), "m", 1.0)
 
 
-def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
+def test_euler_within_counts_the_ultrasound_posenet_thesiss_euler_distance_beside_the_geodesic():
     """Near gimbal lock (pitch 85°) a small rotation moves the xyz Euler angles a lot: the geodesic and the
     Euler % within 10° differ, each equal to scipy's own count, and 'euler' selects the _euler keys."""
     from scipy.spatial.transform import Rotation
@@ -211,9 +219,8 @@ def test_euler_within_counts_seed_000s_euler_distance_beside_the_geodesic():
 def test_resolved_thresholds_round_trip_through_the_scoring_file(tmp_path):
     from posereg import io
     from posereg.metrics import read_thresholds, resolve_thresholds
-    from posereg.params import Section
 
-    cfg = Section({"thresholds": {"m": [[0.25, 2], [None, 10]]}, "relative": [[0.05, None]]}, "evaluate")
+    cfg = evaluate({"m": [[0.25, 2], [None, 10]]}, [[0.05, None]])
     frame = [0.5, 0.5, 0.5, 0.5]
     io.write_json(resolve_thresholds(cfg, "m", 4.0, frame), tmp_path / "scoring.json")
     io.write_json({"viewing_sphere": True, "target": [0.0, 0.0, 0.1]}, tmp_path / "capture.json")

@@ -3,26 +3,30 @@
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import BASE
 from posereg.claims import Context
 from posereg.report import ChanceRule, Method, claims_table, fmt, learning_audit, summary_section
+from posereg.settings import Report
 
 BASELINES = ["mean", "localize", "retrieve"]  # params.yaml's report.baselines
+RULE = ChanceRule(factor=0.5, min_rotation_deg=2.0, min_position=0.0)  # params.yaml's report.chance_*
 
 
 def not_learned(status: dict[str, str]) -> list[str]:
     return [name for name, s in status.items() if s == "not learned"]
 
 
-def run_claims(params: dict, methods: list[Method], trained: set[str] | None = None):
+def run_claims(claims: list[dict], methods: list[Method], trained: set[str] | None = None):
     ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained,
                   margin=0.1, alpha=0.05)
-    return claims_table(params, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
+    return claims_table(claims, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
 
 
 def method(name: str, pos: float, rot: float, kind: str = "variant", n: int = 40, seed: int = 0) -> Method:
@@ -35,8 +39,13 @@ def method(name: str, pos: float, rot: float, kind: str = "variant", n: int = 40
     return Method(name, metrics, table, kind, curves, {"steps": 20, "epochs_run": 2})
 
 
+def test_the_chance_rule_is_the_report_settings():
+    assert ChanceRule.of(Report.of(BASE)) == RULE
+    assert ChanceRule.of(Report.of(BASE), {"position_median": 0.1}).label_error == {"position_median": 0.1}
+
+
 def test_a_variant_above_half_of_chance_is_flagged():
-    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
+    rule = RULE
     methods = [method("good", 0.2, 5.0), method("rot_only", 0.2, 20.0), method("mean", 1.0, 30.0, "baseline")]
     table, status = learning_audit(methods, rule)
     assert not_learned(status) == ["rot_only"] and status["good"] == "learned"
@@ -47,7 +56,7 @@ def test_a_variant_above_half_of_chance_is_flagged():
 
 def test_rotation_is_not_judged_where_chance_does_not_turn():
     # a translation-only capture: chance's median rotation error is 1 degree, nothing to learn there
-    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
+    rule = RULE
     methods = [method("v", 0.2, 3.0), method("mean", 1.0, 1.0, "baseline")]
     table, status = learning_audit(methods, rule)
     assert status == {"v": "learned"} and rule.ratios(methods[0], methods[1])[1] is None
@@ -68,10 +77,10 @@ def test_the_summary_sets_the_listed_baselines_beside_the_best_variant():
     from posereg.report import summary_columns
 
     assert summary_columns(["mean", "localize", "retrieve"]) == ["mean", "retrieve", "localize"]
-    methods = [method("v", 0.2, 3.0), method("mean", 1.0, 30.0, "baseline"), method("pnp", 0.1, 1.0, "baseline")]
-    lines = summary_section(methods, "m", ChanceRule(), {}, {}, ["pnp", "mean"])
-    header = lines[0].splitlines()[0]
-    assert header == "| headline | best variant | chance (mean) | pnp |"
+    methods = [method("v", 0.2, 3.0), method("mean", 1.0, 30.0, "baseline"), method("localize", 0.1, 1.0, "baseline")]
+    lines = summary_section(methods, "m", RULE, {}, {}, ["localize", "mean"])
+    header = lines[0].splitlines()[0]  # each column the baseline's label in posereg.baselines.BASELINES
+    assert header == "| headline | best variant | chance (mean) | localize |"
     assert lines[0].splitlines()[2].endswith(f"| {fmt(methods[2].metrics['position_error_median'])} |")
 
 
@@ -80,12 +89,12 @@ def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy
     # itself (0.15 cm), so no predictor can reach half of it; the rotation (40 deg) still counts
     chance = method("mean", 0.15, 40.0, "baseline")
     v = method("v", 0.14, 5.0)
-    noisy = ChanceRule(factor=0.5, label_error={"position_median": 0.15, "rotation_median_deg": 0.88})
+    noisy = replace(RULE, label_error={"position_median": 0.15, "rotation_median_deg": 0.88})
     assert noisy.floor("position") == pytest.approx(0.30) and noisy.floor("rotation") == pytest.approx(2.0)
     assert noisy.ratios(v, chance) == (None, pytest.approx(v.metrics["rotation_error_deg_median"] / chance.metrics[
         "rotation_error_deg_median"]))
     assert not_learned(learning_audit([v, chance], noisy)[1]) == []
-    assert not_learned(learning_audit([v, chance], ChanceRule(factor=0.5))[1]) == ["v"]  # without the labels' error
+    assert not_learned(learning_audit([v, chance], RULE)[1]) == ["v"]  # without the labels' error
 
 
 def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
@@ -93,7 +102,7 @@ def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
     # a variant 5000x worse than chance was "learned" (all() over two Nones)
     chance = method("mean", 0.1, 1.0, "baseline")
     awful = method("awful", 500.0, 5000.0)
-    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0, min_position=0.5)
+    rule = replace(RULE, min_position=0.5)
     table, status = learning_audit([awful, chance], rule)
     assert status == {"awful": "not judged"} and "| learned |" not in table
     lines = summary_section([awful, chance], "m", rule, status, {}, BASELINES)
@@ -104,7 +113,7 @@ def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
 def test_the_audit_ratio_has_its_interval_and_the_difference_to_retrieval():
     chance, retrieval = method("mean", 1.0, 30.0, "baseline", seed=1), method("retrieve", 0.3, 8.0, "baseline", seed=2)
     v = method("v", 0.2, 5.0, seed=3)
-    table, _ = learning_audit([v, chance, retrieval], ChanceRule())
+    table, _ = learning_audit([v, chance, retrieval], RULE)
     row = next(line for line in table.splitlines() if line.startswith("| v |")).split(" | ")
     low, high = (float(x) for x in row[6].split("[")[1].rstrip("]").split(", "))
     assert low < float(row[6].split(" ")[0]) < high
@@ -114,7 +123,7 @@ def test_the_audit_ratio_has_its_interval_and_the_difference_to_retrieval():
 
 def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
     # Caps-Pos-Net alone keeps the mean rotation (ratio 1), Caps-Ori-Net the mean position
-    rule = ChanceRule(factor=0.5, min_rotation_deg=2.0)
+    rule = RULE
     caps_pos, caps_ori = method("caps_pos", 0.2, 30.0), method("caps_ori", 1.0, 5.0)
     caps_pos.part, caps_ori.part = "position", "rotation"
     bad_pos = method("bad_pos", 0.8, 5.0)
@@ -127,22 +136,22 @@ def test_a_variant_trained_on_one_part_is_judged_on_that_part_only():
 
 
 def test_without_the_chance_baseline_learning_is_not_judged():
-    table, status = learning_audit([method("v", 0.2, 3.0)], ChanceRule())
+    table, status = learning_audit([method("v", 0.2, 3.0)], RULE)
     assert status == {} and "cannot be judged" in table
 
 
 def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
     methods = [method("a", 0.2, 5.0, seed=1), method("b", 1.0, 5.0, seed=2), method("c", 0.5, 5.0)]
-    params = {"report": {"claims": [
+    claims = [
         {"a": "a", "b": "b", "metric": "position_error_median", "source": "000 Table 3.2", "statement": "a wins"},
         {"a": "b", "b": "a", "metric": "position_error_median", "source": "000 Table 3.2", "statement": "b wins"},
         {"a": "a", "b": "gone", "metric": "position_error_median", "source": "x", "statement": "not run"},
-    ]}}
-    text, counts = run_claims(params, methods, trained=set())  # as baselines: one run is the whole method
+    ]
+    text, counts = run_claims(claims, methods, trained=set())  # as baselines: one run is the whole method
     assert counts == {"supported": 1, "reversed": 1}
     assert "Skipped (a method is not in this run): a vs gone." in text
     assert "p (Holm)" in text and "frames per independent image" in text
-    text, counts = run_claims(params, methods)  # trained, one seed each: descriptive, no verdict
+    text, counts = run_claims(claims, methods)  # trained, one seed each: descriptive, no verdict
     assert counts == {"descriptive": 2} and "**Descriptive only** (2 claims)" in text and "supported" not in text
 
 
@@ -200,11 +209,10 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
         pytest.approx(low), pytest.approx(high))
     table = seeds_table(methods, ["position_error_median"])
     assert f"| good | 3 | {fmt(m.mean())} [{fmt(low)}, {fmt(high)}] |" in table and "| mean |" not in table
-    lines = summary_section(methods, "m", ChanceRule(), {}, {}, BASELINES)
+    lines = summary_section(methods, "m", RULE, {}, {}, BASELINES)
     assert any("3 training seeds" in line for line in lines)
-    params = {"report": {"claims": [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x",
-                                     "statement": "good wins"}]}}
-    text, counts = run_claims(params, methods)
+    claims = [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x", "statement": "good wins"}]
+    text, counts = run_claims(claims, methods)
     assert counts == {"supported": 1} and "**Judged** (1 claims" in text
 
 
@@ -222,7 +230,7 @@ def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
     assert [m.name for m in methods] == ["v", "mean"]
     skipped = not_applicable(tmp_path / "results", baselines)
     assert skipped == {"localize": "no pinhole camera"}
-    lines = summary_section(methods, "m", ChanceRule(), {}, {}, baselines, skipped)
+    lines = summary_section(methods, "m", RULE, {}, {}, baselines, skipped)
     rows = lines[0].splitlines()[2:]  # the headline table: its localize column
     assert len(rows) == 2 and all(row.endswith("| not applicable |") for row in rows)
     assert "- `localize` is not applicable here: no pinhole camera." in lines

@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from conftest import BASE
 from posereg.report import FIGURES, Inputs, Run, draw_figures, load_methods, to_html
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +59,7 @@ def test_only_the_figures_that_apply_are_drawn_and_captioned(tmp_path):
     methods = load_methods(tmp_path / "results", {"v": "posenet"}, ["mean"], tmp_path / "dvclive", [0], [])
     inputs = Inputs(*(tmp_path / name for name in ("results", "dvclive", "models", "capture.json", "sfm.json",
                                                    "split.json", "frames", "variants")))
-    params = {"seeds": [0], "models": {"v": {"arch": "posenet"}}, "report": {"visualize": []}}
+    params = {"seeds": [0], "models": {"v": {"arch": "posenet"}}, "report": {**BASE["report"], "visualize": []}}
     run = Run(params, inputs, {"units": "m"}, {}, {}, [], methods, {})
     (tmp_path / "figures").mkdir()
     drawn = draw_figures(run, tmp_path / "figures")

@@ -10,7 +10,7 @@ import pandas as pd
 from posereg import io, stats
 from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_conjugate, quat_multiply,
                               quat_to_rotmat, rotation_error_deg, wrap_deg)
-from posereg.settings import ANGLE_ERRORS
+from posereg.settings import ANGLE_ERRORS, Evaluate
 
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -75,11 +75,6 @@ def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: l
         if angle is not None:
             ok &= angle_err <= angle
         out[name], out[f"{name}_ci_low"], out[f"{name}_ci_high"] = stats.proportion_ci(ok)
-
-
-def read_angle_error(cfg) -> str:
-    """``evaluate.angle_error`` (a :class:`~posereg.params.Section` of ``evaluate``): what % within's angles are."""
-    return cfg.choice("angle_error", ANGLE_ERRORS)
 
 
 def shown_within(thresholds: list, angle_error: str) -> list[str]:
@@ -162,21 +157,22 @@ def _pairs(section, key: str, what: str) -> list[tuple[float | None, float | Non
     return out
 
 
-def read_thresholds(cfg, unit: str, extent: float | None = None) -> list[tuple[float | None, float | None, str]]:
-    """(position, angle, metric name) of each threshold; null = no bound.
+def read_thresholds(cfg: Evaluate, unit: str, extent: float | None = None) -> list[tuple[float | None, float | None, str]]:
+    """(position, angle, metric name) of each threshold of ``cfg`` (the ``evaluate`` settings); null = no bound.
 
     First the absolute pairs under ``evaluate.thresholds.<unit>`` (``within_0.25m_2deg``), then, given the
     scene's extent (split.json), each ``evaluate.relative`` pair [fraction of the extent, angle]
     (``within_5pct_extent``): room-sized metres mean nothing on a 0.66 m object, nor millimetres on a
     sweep that moves 2 mm.
     """
-    table = cfg.section("thresholds")
+    section = cfg.view()
+    table = section.section("thresholds")
     absolute = _pairs(table, unit, f"position_{unit}")
     if not absolute:
         raise table.fail(unit, [], f"at least one [position_{unit}, angle_deg] pair for data in {unit}")
     out = [(p, a, threshold_name(p, a, unit)) for p, a in absolute]
     if extent is not None and extent > 0:
-        for fraction, angle in _pairs(cfg, "relative", "fraction_of_extent"):
+        for fraction, angle in _pairs(section, "relative", "fraction_of_extent"):
             name = f"within_{100 * fraction:g}pct_extent" if fraction is not None else threshold_name(None, angle, unit)
             if fraction is not None and angle is not None:
                 name += f"_{angle:g}deg"
@@ -184,8 +180,9 @@ def read_thresholds(cfg, unit: str, extent: float | None = None) -> list[tuple[f
     return out
 
 
-def resolve_thresholds(cfg, unit: str, extent: float | None, euler_frame=None) -> dict:
-    """The ``evaluate`` thresholds in the data's units, as the scoring stage writes them to data/scoring.json.
+def resolve_thresholds(cfg: Evaluate, unit: str, extent: float | None, euler_frame=None) -> dict:
+    """The thresholds of ``cfg`` (the ``evaluate`` settings) in the data's units, as the scoring stage writes
+    them to data/scoring.json.
 
     Every stage that scores (evaluate, mean, localize, retrieve) reads that one file
     (:meth:`Scoring.read`) instead of params.yaml, so they apply the same bounds and a

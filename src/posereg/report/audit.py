@@ -8,12 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from posereg import io, stats
+from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
-from posereg.params import Section
 from posereg.report.load import Method, errors_of
 from posereg.report.tables import fmt, markdown_table
+from posereg.settings import Report
 
-RETRIEVAL = "retrieve"  # the baseline a regressor is compared against first (Sattler et al. 2019)
+RETRIEVAL = "retrieve"  # the name of the baseline a regressor is compared against first (Sattler et al. 2019)
 
 PART_KEYS = {"position": "position_error_median", "rotation": "rotation_error_deg_median"}
 
@@ -30,16 +31,15 @@ class ChanceRule:
     poses scores the labels' error, so below that not even it could pass.
     """
 
-    factor: float = 0.5
-    min_rotation_deg: float = 2.0
-    min_position: float = 0.0
+    factor: float  # report.chance_factor
+    min_rotation_deg: float  # report.chance_min_rotation_deg
+    min_position: float  # report.chance_min_position
     label_error: dict | None = None  # position_median (data units), rotation_median_deg
 
     @classmethod
-    def of(cls, cfg: Section) -> "ChanceRule":
-        return cls(cfg.number("chance_factor", min=0.0, exclusive=True),
-                   cfg.number("chance_min_rotation_deg", min=0.0),
-                   cfg.number("chance_min_position", min=0.0))
+    def of(cls, r: Report, label_error: dict | None = None) -> "ChanceRule":
+        """The rule of the ``report`` settings ``r``."""
+        return cls(r.chance_factor, r.chance_min_rotation_deg, r.chance_min_position, label_error)
 
     def ratios(self, m: Method, chance: Method) -> tuple[float | None, float | None]:
         """Median position and rotation errors of ``m`` over chance's (None where that part does not count)."""
@@ -132,7 +132,8 @@ def learning_audit(methods: list[Method], rule: ChanceRule) -> tuple[str, dict[s
         verdict = {"learned": "learned", "not judged": "not judged (no part judged on this capture)"}.get(
             status[m.name], f"**not {1 / rule.factor:g}x better than chance**")
         rows.append([m.name, m.training.get("steps"), m.training.get("epochs_run"), first, last, val, *cells, verdict])
+    label = BASELINES.entry(RETRIEVAL, "report.baselines").label
     header = ["variant", "steps", "epochs", "train loss first", "train loss last", "val loss",
-              "median pos / chance [95 %]", "median rot / chance [95 %]", f"median pos − {RETRIEVAL} [95 %]",
-              f"median rot − {RETRIEVAL} [95 %] (deg)", "verdict"]
+              "median pos / chance [95 %]", "median rot / chance [95 %]", f"median pos − {label} [95 %]",
+              f"median rot − {label} [95 %] (deg)", "verdict"]
     return markdown_table(header, rows), status

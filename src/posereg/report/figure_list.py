@@ -17,19 +17,19 @@ from posereg.visualize import maximize_activation
 
 def _visualize(run: Run) -> list[Section]:
     """``report.visualize``: the units whose maximally activating inputs are shown."""
-    return [Section(entry, f"report.visualize[{i}]") for i, entry in enumerate(Section.of(run.params, "report").get("visualize"))]
+    return [Section(entry, f"report.visualize[{i}]") for i, entry in enumerate(run.report.visualize)]
 
 
 def feature_images(run: Run) -> list[tuple[str, object]]:
     """(title, image) of each unit of ``report.visualize``, from the first training seed's model."""
-    cfg, variants, seed = Section.of(run.params, "report"), list(Section.of(run.params, "models").data), read_seeds(run.params)[0]
+    steps, variants, seed = run.report.visualize_steps, list(Section.of(run.params, "models").data), read_seeds(run.params)[0]
     images = []
     for item in _visualize(run):
         variant = item.choice("variant", variants)
         model, ckpt = load_checkpoint(run_dir(run.inputs.models, variant, seed) / "model.pt", variant)
         for channel in item.get("channels", [0]):
             img = maximize_activation(model, item.get("layer"), int(channel), ckpt["image_size"], ckpt["in_channels"],
-                                      steps=cfg.integer("visualize_steps", min=1))
+                                      steps=steps)
             images.append((f"{variant} {item.get('layer')}[{channel}]", img))
     return images
 

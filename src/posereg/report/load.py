@@ -13,10 +13,11 @@ import pandas as pd
 from posereg import io
 from posereg.data import load_images
 from posereg.errors import PoseregError
-from posereg.evaluation import read_combinations
 from posereg.metrics import across_seeds, axis_errors, read_thresholds
 from posereg.params import Section, read_seeds, run_dir
 from posereg.protocols import report_part
+from posereg.settings import Evaluate, Report
+from posereg.variants import read_combinations, resolve_settings
 
 
 @dataclass
@@ -79,24 +80,28 @@ class Run:
     def units(self) -> str:
         return self.capture["units"]
 
+    @property
+    def report(self) -> Report:
+        """The ``report`` settings of ``params``."""
+        return Report.of(self.params)
+
 
 def load_run(root: Path, params: dict, inputs: Inputs) -> Run:
     """Read every input of the report under ``params`` (``root``: the repository, for the protocols)."""
-    cfg = Section.of(params, "report")
-    models = Section.of(params, "models")
-    variants = {name: models.section(name).get("arch", name) for name in models.data}
-    parts = {name: models.section(name).get("part") for name in models.data if models.section(name).get("part", "both") != "both"}
+    r = Report.of(params)
+    resolved = {name: resolve_settings(params, name) for name in Section.of(params, "models").data}
+    variants = {name: arch for name, (arch, _, _) in resolved.items()}
+    parts = {name: options["part"] for name, (_, options, _) in resolved.items() if options.get("part", "both") != "both"}
     # a combination is of its position part's family (the model registry's family)
     variants |= {name: variants[pos] for name, (pos, _) in read_combinations(params).items()}
     capture, split = io.read_json(inputs.capture), io.read_json(inputs.split)
-    thresholds = read_thresholds(Section.of(params, "evaluate"), capture["units"], split.get("extent"))
-    baselines = list(cfg.get("baselines"))
+    thresholds = read_thresholds(Evaluate.of(params), capture["units"], split.get("extent"))
+    baselines = list(r.baselines)
     methods = load_methods(inputs.results, variants, baselines, inputs.live, read_seeds(params), thresholds, parts,
                            inputs.models)
-    protocol = cfg.get("protocol")
     return Run(params, inputs, capture, io.read_json(inputs.sfm), split, thresholds, methods,
                not_applicable(inputs.results, baselines),
-               report_part(root, protocol, params, inputs.variants) if protocol else None)
+               report_part(root, r.protocol, params, inputs.variants) if r.protocol else None)
 
 
 def _read_run(folder: Path) -> tuple[dict, pd.DataFrame]:

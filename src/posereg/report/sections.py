@@ -3,19 +3,17 @@ Claims, Published numbers beside ours, Head to head, Figures, Lineage."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from posereg import io
+from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
 from posereg.claims import (AZEL_SQUARED, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims, setting_of,
                             verdict_counts)
-from posereg.metrics import (AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, read_angle_error,
-                             shown_within, sphere_target)
-from posereg.params import Section
+from posereg.metrics import AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, shown_within, sphere_target
 from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
 from posereg.report.lineage import lineage
@@ -23,6 +21,8 @@ from posereg.report.load import Method, Run
 from posereg.report.tables import (budget_differences, budget_text, extra_table, fmt, head_to_head_tables,
                                    markdown_table, seed_count_text, seeds_table, thesis_title, threshold_table,
                                    with_interval, THESES)
+from posereg.settings import Evaluate, Report
+
 
 def summary_columns(baselines: list[str]) -> list[str]:
     """The baselines the Summary sets beside the best variant, for scale: chance first, retrieval (the audit's
@@ -41,7 +41,7 @@ def _headline_table(methods: list[Method], units: str, baselines: list[str], ski
                      *["not applicable" if name in skipped else
                        next((with_interval(b.metrics, key) for b in methods if b.name == name), None)
                        for name in baselines]])
-    header = [f"chance ({name})" if name == CHANCE else name for name in baselines]
+    header = [BASELINES.entry(name, "report.baselines").label for name in baselines]
     return markdown_table(["headline", "best variant", *header], rows)
 
 
@@ -95,17 +95,16 @@ def _learning_lines(methods: list[Method], rule: ChanceRule, status: dict[str, s
     return lines
 
 
-def claim_context(params: dict, methods: list[Method], capture: dict, status: dict[str, str],
+def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[str, str],
                   rule: ChanceRule) -> Context:
-    """What the claims need to know of this run: its setting, the trained methods, who did not learn."""
-    cfg = Section.of(params, "report")
+    """What the claims need to know of this run (``r``: its ``report`` settings): its setting, the trained
+    methods, who did not learn."""
     chance = find(methods, CHANCE)
     reasons = {"not learned": "did not learn (Learning audit)",
                "not judged": "could not be judged on learning (Learning audit)"}
     return Context(
         setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
-        margin=cfg.number("claim_margin", min=0.0, exclusive=True),
-        alpha=cfg.number("alpha", min=0.0, max=1.0, exclusive=True),
+        margin=r.claim_margin, alpha=r.alpha,
         not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
         unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
 
@@ -183,13 +182,13 @@ def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict]
     return parts
 
 
-def claims_table(params: dict, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
-    """``report.claims`` on this run (:func:`posereg.claims.judge`): the judged family with raw and Holm p and
+def claims_table(claims, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
+    """``claims`` (``report.claims``) on this run (:func:`posereg.claims.judge`): the judged family with raw and Holm p and
     verdicts, the descriptive ones (one training seed), those not judged and those outside their setting.
 
     Returns the markdown and the count of each verdict (and of each status that is not a verdict).
     """
-    entries = read_claims(Section.of(params, "report").get("claims"))
+    entries = read_claims(claims)
     present = {m.name for m in methods}
     run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
     skipped = [e for e in entries if e not in run]
@@ -340,14 +339,13 @@ def build_report(root: Path, run: Run, figures: list[tuple[str, str]]) -> str:
     """The report's markdown (``figures``: (caption, path) pairs; ``root``: the repository, for the lineage).
     A thesis protocol's run (``run.protocol``) adds its Protocol section, and its Published section shows
     the thesis's own tables only."""
-    cfg, evaluate = Section.of(run.params, "report"), Section.of(run.params, "evaluate")
-    angle_error = read_angle_error(evaluate)
+    r, angle_error = run.report, Evaluate.of(run.params).angle_error
     within = shown_within(run.thresholds, angle_error)  # the threshold columns in the order params.yaml lists them
-    rule = replace(ChanceRule.of(cfg), label_error=run.sfm.get("label_error"))
+    rule = ChanceRule.of(r, run.sfm.get("label_error"))
     audit, status = learning_audit(run.methods, rule)
-    ctx = claim_context(run.params, run.methods, run.capture, status, rule)
-    claims, verdicts = claims_table(run.params, run.methods, run.capture, ctx)
-    summary = summary_section(run.methods, run.units, rule, status, verdicts, list(cfg.get("baselines")), run.skipped)
+    ctx = claim_context(r, run.methods, run.capture, status, rule)
+    claims, verdicts = claims_table(r.claims, run.methods, run.capture, ctx)
+    summary = summary_section(run.methods, run.units, rule, status, verdicts, list(r.baselines), run.skipped)
     protocol = run.protocol
     lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
              *_audit_section(run, rule, audit), *_dataset_section(run), *_labels_section(run),
