@@ -16,7 +16,6 @@ from posereg.inference import (checkpoint_target, load_checkpoint, load_size, mo
                                predict_standardized)
 from posereg.metrics import Scoring, depth_metrics, predictions_table, score
 from posereg.poses import PoseStats
-from posereg.variants import read_combinations  # noqa: F401  stages/report.py imports it from here
 
 DEPTH_EXAMPLES = 3  # predicted depth maps kept per depth model, for the report's figure
 
