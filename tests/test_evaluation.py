@@ -1,4 +1,4 @@
-"""The evaluate stage's combinations (seed 002 Table 4.5): one variant's positions with another's rotations."""
+"""The evaluate stage's combinations (the PoseCap thesis, Table 4.5): one variant's positions with another's rotations."""
 
 from __future__ import annotations
 
