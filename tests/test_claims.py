@@ -15,7 +15,7 @@ METHODS = {
     "posenet_bn_l1_large", "posenet_bn_nodropout", "contextualnet", "spaceynet_v1", "spaceynet_v2", "posecap",
     "posecap_split", "emposecap", "mean", "retrieve", "localize",
 }
-SEEDS = Path("/work/shared/seeds")
+THESES = Path(__file__).resolve().parents[2] / "shared" / "seeds"
 GOOD = {"a": "posenet_bn", "b": "posenet", "metric": "position_error_median", "source": "000 Table 3.2",
         "statement": "BN beats LRN"}
 
@@ -172,7 +172,7 @@ def test_methods_tested_on_different_images_are_an_error():
 
 def test_published_tables_load_with_rows():
     tables = load_published()
-    names = {(t["seed"][:3], t["table"]) for t in tables}
+    names = {(t["thesis"][:3], t["table"]) for t in tables}
     assert {("000", "Table 3.2"), ("000", "Table 4.1"), ("000", "Table 4.2"), ("001", "Table 5.1"),
             ("002", "Table 4.3"), ("002", "Table 4.4"), ("002", "Table 4.5"), ("002", "Table 4.6")} <= names
     for t in tables:
@@ -185,19 +185,19 @@ def test_published_tables_load_with_rows():
         "posenet_bn_large", "posenet_bn_l1_large", "posenet_bn_nodropout"]
 
 
-@pytest.mark.skipif(not SEEDS.is_dir(), reason="seed texts not on this machine")
+@pytest.mark.skipif(not THESES.is_dir(), reason="the theses' texts (../shared/seeds) are not on this machine")
 def test_published_numbers_appear_in_their_seed_text():
     for t in load_published():
-        if t["seed"].startswith("001"):  # OCR'd: decimal commas and lost points, listed in its notes
+        if t["thesis"].startswith("001"):  # OCR'd: decimal commas and lost points, listed in its notes
             continue
-        text = (SEEDS / t["seed"]).read_text()
+        text = (THESES / t["thesis"]).read_text()
         for row in t["rows"]:
             for value in row["values"]:
                 if value is not None:
                     assert f"{value:g}" in text, (t["table"], row["label"], value)
 
 
-def test_report_claims_is_seeds_or_a_list():
+def test_report_claims_is_theses_or_a_list():
     assert read_claims([GOOD]) == [GOOD]
     assert len(read_claims("theses")) == 31
     with pytest.raises(PoseregError, match=r"report\.claims: expected 'theses' or a list of claims, got 3"):

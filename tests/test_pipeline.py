@@ -168,7 +168,7 @@ def _table_after(text: str, marker: str) -> list[list[str]]:
 
 
 def test_report_numbers_match_the_metrics_files(repo):
-    from posereg.report import fmt
+    from posereg.text import fmt
 
     text = (repo / "reports/report.md").read_text()
     header, *rows = _table_after(text, "## Results")

@@ -10,7 +10,7 @@ import pytest
 import yaml
 from conftest import ROOT, dvc_checkout, run
 
-from posereg.report import fmt
+from posereg.text import fmt
 
 
 def sweep_params(preset: str) -> dict:

@@ -28,7 +28,7 @@ PARAMS = ROOT / "params.yaml"
 @pytest.mark.parametrize("paper", [False, True])
 def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
     ready = plan(ROOT, name, PARAMS, paper)
-    published = {t["table"] for t in load_published() if t["seed"] == ready.protocol["thesis"]}
+    published = {t["table"] for t in load_published() if t["thesis"] == ready.protocol["thesis"]}
     assert ready.protocol["tables"] and set(ready.protocol["tables"]) <= published, set(ready.protocol["tables"]) - published
     assert ready.params["report"]["protocol"] == name
     assert [r.setting for r in ready.rows] == list(ready.protocol["thesis_settings"])

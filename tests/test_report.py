@@ -12,7 +12,8 @@ import pytest
 
 from conftest import BASE
 from posereg.claims import Context
-from posereg.report import ChanceRule, Method, claims_table, fmt, learning_audit, summary_section
+from posereg.report import ChanceRule, Method, claims_table, learning_audit, summary_section
+from posereg.text import fmt
 from posereg.settings import Report
 
 BASELINES = ["mean", "localize", "retrieve"]  # params.yaml's report.baselines

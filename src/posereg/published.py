@@ -14,7 +14,7 @@ import yaml
 from posereg.errors import PoseregError
 
 FILE = "published.yaml"
-TABLE_KEYS = {"seed": str, "table": str, "caption": str, "data": str, "columns": list, "rows": list}
+TABLE_KEYS = {"thesis": str, "table": str, "caption": str, "data": str, "columns": list, "rows": list}
 OPTIONAL_KEYS = {"notes": str}
 ROW_KEYS = ("label", "variant", "values")
 
@@ -55,7 +55,8 @@ def _check_table(where: str, table) -> None:
 
 
 def load_published() -> list[dict]:
-    """Every published table: dicts with seed, table, caption, data, columns, rows (label, variant, values), notes."""
+    """Every published table: dicts with thesis (its file), table, caption, data, columns, rows (label, variant,
+    values), notes."""
     text = resources.files("posereg").joinpath(FILE).read_text(encoding="utf-8")
     tables = yaml.safe_load(text)
     if not isinstance(tables, list) or not tables:
@@ -63,8 +64,8 @@ def load_published() -> list[dict]:
     seen = set()
     for i, table in enumerate(tables):
         _check_table(f"[{i}]", table)
-        key = (table["seed"], table["table"])
+        key = (table["thesis"], table["table"])
         if key in seen:
-            raise _fail(f"[{i}]", "one entry per seed and table", key)
+            raise _fail(f"[{i}]", "one entry per thesis and table", key)
         seen.add(key)
     return tables

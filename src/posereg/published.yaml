@@ -1,13 +1,13 @@
-# The seeds' published result tables, transcribed from /work/shared/seeds/*.txt (read by posereg.published).
+# The theses' published result tables, transcribed from ../shared/seeds/*.txt (read by posereg.published).
 #
-# One entry per table: seed (file name), table, caption, data (what it was measured on), columns (name and
+# One entry per table: thesis (its file name), table, caption, data (what it was measured on), columns (name and
 # unit), rows (label as printed, the matching posereg variant or null, values in column order) and
 # optional notes. Values are the printed digits; units and "%" signs are moved into the column names, and
 # null is a cell the thesis leaves empty or that cannot be read. The SpaceYNet thesis is an OCR'd text: its repairs
 # (decimal commas, dropped points) are listed under notes.
 
 # ---------------------------------------------------------------- the ultrasound PoseNet thesis
-- seed: 000_61db34d65fb79272.txt
+- thesis: 000_61db34d65fb79272.txt
   table: Table 3.2
   caption: Performance Accuracies of Various Ultrasound CNN Models
   data: >-
@@ -27,7 +27,7 @@
     The caption says the best model is in bold (bold is lost in the text; §3.6 names "Batch Norm, L1-norm
     Loss"). §3.4.1 gives 9.20% within 1 cm and 10° for the L1 model where the table has 9.24%.
 
-- seed: 000_61db34d65fb79272.txt
+- thesis: 000_61db34d65fb79272.txt
   table: Chapter 3 text
   caption: Mean errors of the Table 3.2 models, as stated in §3.1.1-§3.5.2 (not in any table)
   data: same as Table 3.2
@@ -46,7 +46,7 @@
     angle distance" over Euler angles (posereg.metrics.euler_distance_deg), not a geodesic rotation error.
     The text does not discuss the No Dropout model.
 
-- seed: 000_61db34d65fb79272.txt
+- thesis: 000_61db34d65fb79272.txt
   table: Table 4.1
   caption: Performance Accuracies of Ultrasound CNN on Ultrasound Phantom
   data: >-
@@ -60,7 +60,7 @@
        values: [0.16, 15.40, 100.00, 100.00, 79.00, 79.00, 0.027, 24.290]}
   notes: The two standard deviations are the table's footnotes 1 and 2.
 
-- seed: 000_61db34d65fb79272.txt
+- thesis: 000_61db34d65fb79272.txt
   table: Table 4.2
   caption: Performance Accuracies of Ultrasound CNN on Constrained Forearm Data
   data: >-
@@ -75,7 +75,7 @@
   notes: The two standard deviations are the table's footnotes 3 and 4.
 
 # ---------------------------------------------------------------- the SpaceYNet thesis
-- seed: 001_e209dc5d0f27c904.txt
+- thesis: 001_e209dc5d0f27c904.txt
   table: Table 5.1
   caption: >-
     The Adam optimizer converges faster and higher than SGD, Adadelta, and RMSProp, performing with Eq. 5.1
@@ -96,7 +96,7 @@
     (OCR "10~°" and "10~*").
     Eq. 5.1 appears to be a mean squared difference (OCR "1/n sum (d_i - d^_i)^2").
 
-- seed: 001_e209dc5d0f27c904.txt
+- thesis: 001_e209dc5d0f27c904.txt
   table: Figure 5.2
   caption: >-
     Comparative result of the approximate rate of PoseNet and SpaceYNet to the ground-truth on the RGB-D
@@ -111,7 +111,7 @@
     the figure ("40,45%", "30,40%"). The yaw bars are not in the text: "PoseNet was better to predict the
     Yaw camera rotation but not too far". 61.83% is the mean of SpaceYNet's three axes.
 
-- seed: 001_e209dc5d0f27c904.txt
+- thesis: 001_e209dc5d0f27c904.txt
   table: Figure 5.8
   caption: >-
     Comparative result approximate values of PoseNet and SpaceYNet to the ground-truth on the LaSER Dataset
@@ -123,7 +123,7 @@
     Only the average is in the text; per axis it says SpaceYNet was better on two position axes and on yaw,
     PoseNet on the Y axis ("but not too far").
 
-- seed: 001_e209dc5d0f27c904.txt
+- thesis: 001_e209dc5d0f27c904.txt
   table: Figure 5.19
   caption: >-
     Comparative result approximate values of SpaceYNet v.1 and SpaceYNet v.2 to the ground-truth on the
@@ -137,7 +137,7 @@
     Bar labels as OCR'd: "2755%" and "72,45%" (Y), "48,56%" and "5144%" (yaw); the X-axis bars are lost.
     67.5% is from §5.1.3.2 ("SpaceYNet v.2 is 67.5% of times better than SpaceYNet v.1").
 
-- seed: 001_e209dc5d0f27c904.txt
+- thesis: 001_e209dc5d0f27c904.txt
   table: Abstract
   caption: SpaceYNet (v.1) better than PoseNet "in global percentages"
   data: RGB-D Scenes Dataset v.2 (public) and LaSER dataset (new)
@@ -149,7 +149,7 @@
     "presented advantage of accuracy" over ContextualNet, with no number.
 
 # ---------------------------------------------------------------- the PoseCap thesis
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 1.1
   caption: Result of different models on Shop Facade dataset
   data: Cambridge Landmarks, Shop Facade (results quoted from Sattler et al. 2019, not the thesis's own)
@@ -164,7 +164,7 @@
     structure-based (localize) and retrieval (retrieve) baselines play the roles of Active Search and
     DenseVLAD, but they are not the same methods.
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.1
   caption: Testing results for different values of learning rate for PoseNet on small NORB
   data: small NORB, one object instance (hippopotamus), one camera; 648 training / 324 test images, 96x96
@@ -174,7 +174,7 @@
     - {label: "PoseNet, lr 0.0005", variant: posenet, values: [0.0005, 58.47]}
     - {label: "PoseNet, lr 0.001", variant: posenet, values: [0.001, 84.78]}
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.2
   caption: Test result for PoseCap on small NORB
   data: small NORB, as Table 4.1
@@ -183,7 +183,7 @@
     - {label: "PoseCap", variant: posecap, values: [0.001, 1490, 5.45]}
   notes: Capsule outputs multiplied by 360 (azimuth) and 90 (elevation).
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.3
   caption: Results on small NORB
   data: small NORB, as Table 4.1
@@ -193,7 +193,7 @@
     - {label: "DRCapsNet", variant: posecap, values: [5.45]}
   notes: Printed transposed (one row, columns PoseNet and DRCapsNet).
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.4
   caption: PoseNet error on Shop Facade
   data: Cambridge Landmarks, Shop Facade; 231 training / 103 test images, 455x256
@@ -202,7 +202,7 @@
     - {label: "PoseNet", variant: posenet, values: [1.25, 7.33, 100, 0.0005, 425]}
   notes: Printed "1.25m" and "7.33°".
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.5
   caption: Result of Individual Networks
   data: Cambridge Landmarks, Shop Facade, as Table 4.4
@@ -214,7 +214,7 @@
     Printed transposed (rows Min Error, Learning Rate, Beta, Epoch; columns Position, Orientation); units not
     printed. Position outputs multiplied by 100. posecap_split is the two networks evaluated together.
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.6
   caption: Result of PoseCap Network
   data: Cambridge Landmarks, Shop Facade, as Table 4.4
@@ -226,7 +226,7 @@
     beta = 1000, is printed; Caps-Ori-Net was shown for beta = 100 and 500 (Fig 4.10), Table 4.5 prints 500.
     The other betas' errors exist only as curves.
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table 4.7
   caption: Results on Shop Facade
   data: Cambridge Landmarks, Shop Facade, as Table 4.4
@@ -237,7 +237,7 @@
     - {label: "Caps-Ori-Net and Caps-Pos-Net", variant: posecap_split, values: [4.77, 5.45]}
   notes: Units not printed (Table 4.4 prints m and °).
 
-- seed: 002_51661b95ac548bb7.txt
+- thesis: 002_51661b95ac548bb7.txt
   table: Table A.3
   caption: Results on small NORB
   data: small NORB, as Table 4.1

@@ -22,11 +22,10 @@ from posereg.report.load import (Inputs, Method, Run, depth_examples, load_metho
                                  not_applicable)
 from posereg.report.sections import (build_report, claim_context, claims_table, published_section, summary_section,
                                      summary_columns)
-from posereg.report.tables import THESES, fmt, markdown_table, seeds_table, thesis_title
+from posereg.report.tables import THESES, seeds_table, thesis_title
 
 __all__ = ["PART_KEYS", "RETRIEVAL", "ChanceRule", "learning_audit", "write_metrics_csv", "write_metrics_json",
            "FIGURES", "FigureSpec", "draw_figures", "feature_images", "to_html", "Dag", "read_dag", "lineage",
            "mermaid_dag", "Inputs", "Method", "Run", "depth_examples", "load_methods", "load_run",
            "method_axis_errors", "not_applicable", "build_report", "claim_context", "claims_table",
-           "published_section", "summary_section", "summary_columns", "THESES", "fmt", "markdown_table",
-           "seeds_table", "thesis_title"]
+           "published_section", "summary_section", "summary_columns", "THESES", "seeds_table", "thesis_title"]

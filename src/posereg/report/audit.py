@@ -11,8 +11,8 @@ from posereg import io, stats
 from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
 from posereg.report.load import Method, errors_of
-from posereg.report.tables import fmt, markdown_table
 from posereg.settings import Report
+from posereg.text import fmt, markdown_table
 
 RETRIEVAL = "retrieve"  # the name of the baseline a regressor is compared against first (Sattler et al. 2019)
 

@@ -12,7 +12,7 @@ import yaml
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.report.load import Method
-from posereg.report.tables import markdown_table
+from posereg.text import markdown_table
 
 
 @dataclass(frozen=True)

@@ -18,10 +18,10 @@ from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
 from posereg.report.lineage import lineage
 from posereg.report.load import Method, Run
-from posereg.report.tables import (budget_differences, budget_text, extra_table, fmt, head_to_head_tables,
-                                   markdown_table, seed_count_text, seeds_table, thesis_title, threshold_table,
-                                   with_interval, THESES)
+from posereg.report.tables import (budget_differences, budget_text, extra_table, head_to_head_tables, seed_count_text,
+                                   seeds_table, thesis_title, threshold_table, with_interval, THESES)
 from posereg.settings import Evaluate, Report
+from posereg.text import fmt, markdown_table
 
 
 def summary_columns(baselines: list[str]) -> list[str]:
@@ -216,7 +216,7 @@ def published_section(methods: list[Method], capture: dict, within: list[str],
              f"{seed_count_text(methods)}, sized for a CPU. Theirs: the real captures named under each table. The numbers "
              "are set side by side to compare orderings, not values.", ""]
     for table in load_published():
-        if tables is not None and (table["seed"], table["table"]) not in tables:
+        if tables is not None and (table["thesis"], table["table"]) not in tables:
             continue
         keys = ["position_error_median", "rotation_error_deg_median", *within]
         own = [f"our median pos ({units})", "our median rot (deg)", *[f"our % {k}" for k in within]]
@@ -229,7 +229,7 @@ def published_section(methods: list[Method], capture: dict, within: list[str],
             mine = [m.metrics.get(k) for k in keys] if m else [None] * len(own)
             rows.append([row["label"], row["variant"] or "–", *row["values"], *mine])
         with_ours = any(r["variant"] in ours for r in table["rows"])
-        parts += [f"**{thesis_title(table['seed'])}, {table['table']}**: {table['caption']}. Their data: {table['data']}",
+        parts += [f"**{thesis_title(table['thesis'])}, {table['table']}**: {table['caption']}. Their data: {table['data']}",
                   "", markdown_table(["row", "posereg variant", *table["columns"], *(own if with_ours else [])],
                                      [r if with_ours else r[: 2 + len(table["columns"])] for r in rows]), ""]
     return "\n".join(parts)
@@ -320,8 +320,8 @@ def _results_section(run: Run, within: list[str], angle_error: str) -> list[str]
 
 def _claims_section(ctx: Context, claims: str) -> list[str]:
     return ["## Claims", "",
-            "Each claim of the three theses (`report.claims`; README \"Claims\") compares methods a and b on the "
-            "same test images. The estimand is the difference of the metric, a − b (each side's statistic the mean "
+            "Each claim of the three theses (`report.claims`; README \"Claims and several seeds\") compares methods a "
+            "and b on the same test images. The estimand is the difference of the metric, a − b (each side's statistic the mean "
             "over its training seeds; negative: a has the lower error). Its standard error counts the test images "
             "(a paired bootstrap, widened by the trajectory's factor: test frames in capture order are correlated, "
             "so an image counts as 1 / (frames per independent image)) and, with several seeds, the training "

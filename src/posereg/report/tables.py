@@ -7,34 +7,16 @@ import numpy as np
 from posereg import io
 from posereg.metrics import AXES, head_to_head
 from posereg.report.load import Method, method_axis_errors
+from posereg.text import fmt, markdown_table
 
-# the theses (their seed files, <number>_*.txt), as the report names them
+# the theses (their files in ../shared/seeds, <number>_*.txt), as the report names them
 THESES = {"000": "the ultrasound PoseNet thesis", "001": "the SpaceYNet thesis", "002": "the PoseCap thesis"}
 
 
-def thesis_title(seed_file: str) -> str:
+def thesis_title(thesis_file: str) -> str:
     """``Ultrasound PoseNet thesis`` for ``000_….txt``: a thesis's name as a label (as claims.yaml's sources)."""
-    name = THESES.get(seed_file[:3], f"the thesis {seed_file}").removeprefix("the ")
+    name = THESES.get(thesis_file[:3], f"the thesis {thesis_file}").removeprefix("the ")
     return name[0].upper() + name[1:]
-
-
-def fmt(value) -> str:
-    """How every number appears in the report (tests parse it back)."""
-    if value is None:
-        return "–"
-    if isinstance(value, bool):
-        return str(value)
-    if isinstance(value, (float, np.floating)):
-        if not np.isfinite(value):
-            return "inf" if value > 0 else "nan"
-        return f"{value:.4g}"
-    return str(value)
-
-
-def markdown_table(header: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 def threshold_table(methods: list[Method], units: str, within: list[str]) -> str:
