@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 
 from posereg import io
-from posereg.capture import Capture, write_capture
+from posereg.capture.layout import Capture, write_capture
 from posereg.capture.room import render_room
 from posereg.images import crop_resize_folder, plan_crop_resize
 from posereg.params import Section

@@ -115,6 +115,7 @@ def accuracy(seeds: int, epochs: int) -> None:
     from posereg.geometry import rotation_error_deg
     from posereg.inference import predict_standardized
     from posereg.poses import PoseStats
+    from posereg.settings import Standardize
 
     import cv2
     from scipy import stats as st
@@ -122,7 +123,7 @@ def accuracy(seeds: int, epochs: int) -> None:
     room = render_room(frames=60, width=160, height=120, seed=0)
     small = np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])
     imgs = torch.from_numpy(small).permute(0, 3, 1, 2).contiguous()
-    stats = PoseStats.fit(room.centres, "m")
+    stats = PoseStats.fit(room.centres, "m", Standardize("zscore", 0.0, 0.0), None)
     targets = torch.from_numpy(np.hstack([stats.standardize(room.centres), room.quats]).astype(np.float32))
     train, test = np.arange(60) % 4 != 0, np.arange(60) % 4 == 0
     results = {}

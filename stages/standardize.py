@@ -23,8 +23,7 @@ def main() -> None:
     io.check_poses(table, labels / "poses.csv", table["registered"])
     sfm = io.read_json(labels / "sfm.json")
     noise = axis_noise(sfm.get("label_error"))
-    out, stats = standardize_table(table, sfm["units"], cfg.method, cfg.min_relative_spread, noise,
-                                   cfg.min_spread_over_noise)
+    out, stats = standardize_table(table, sfm["units"], cfg, noise)
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")
         io.write_json(stats.to_dict(), tmp / "stats.json")

@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -36,14 +37,6 @@ PLAIN_TRAIN = {"beta": 1.0, "scaled_range_floor": 0.05, "weight_decay": 0.0, "lr
                "validation_fraction": 0.0, "patience": 0,
                "depth_weight": 0.0, "depth_max_mm": 10000.0, "device": "auto", "precision": "auto", "threads": 0,
                "cudnn_benchmark": False, "resume_every_s": 60.0}
-
-
-def sfm_settings(**overrides) -> dict:
-    """The shipped params.yaml's extraction and matching settings (``sfm``), with ``overrides``."""
-    from posereg.params import Section
-    from posereg.sfm import read_feature_settings
-
-    return {**read_feature_settings(Section.of(BASE, "sfm")), **overrides}
 
 
 def falls_tenfold(model: torch.nn.Module, loss_fn, lr: float, max_steps: int, floor: float | None = None) -> bool:
@@ -88,15 +81,14 @@ def digest(path: Path) -> str:
 @pytest.fixture(scope="session")
 def captured(tmp_path_factory) -> Path:
     """A real tiny capture, crop_resize output and labels, made once and copied per case."""
-    from posereg.capture import run_capture
+    from posereg.capture import capture_source
     from posereg.images import crop_resize_folder
-    from posereg.params import Section
+    from posereg.settings import CaptureSettings, Crop, Image
 
     base = tmp_path_factory.mktemp("captured")
     params = tiny_params()
-    run_capture(Section(params["capture"], "capture"), 0, base / "data/raw")
-    crop_resize_folder(base / "data/raw", base / "data/frames", Section(params["crop"], "crop"),
-                       Section(params["image"], "image"))
+    capture_source(replace(CaptureSettings.of(params), seed=0), base / "data/raw")
+    crop_resize_folder(base / "data/raw", base / "data/frames", Crop.of(params), Image.of(params))
     labels = base / "data/labels"
     labels.mkdir()
     table = io.read_table(base / "data/frames/frames.csv")
@@ -116,9 +108,10 @@ def work(captured, tmp_path) -> Path:
 
 def write_split(work: Path, mutate=None) -> None:
     from posereg.poses import split_closeness, standardize_table
+    from posereg.settings import Standardize
 
     table = io.read_table(work / "data/labels/poses.csv")
-    std, stats = standardize_table(table, "m")
+    std, stats = standardize_table(table, "m", Standardize("zscore", 0.0, 0.0), None)  # a plain z-score
     (work / "data/standardized").mkdir(exist_ok=True)
     io.write_json(stats.to_dict(), work / "data/standardized/stats.json")
     (work / "data/split").mkdir(exist_ok=True)

@@ -28,7 +28,7 @@ from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, normalize_quat, quat_multiply, rotation_error_deg
 from posereg.metrics import Scoring
 from posereg.poses import PoseStats
-from posereg.settings import Localize, Retrieve, Sfm
+from posereg.settings import Localize, Retrieve, Sfm, Standardize
 from posereg.sfm import run_sfm
 
 FRAMES = 24
@@ -193,7 +193,7 @@ def test_read_split_destandardizes_positions(tmp_path):
     rng = np.random.default_rng(1)
     centres = rng.normal(size=(6, 3)) * [2.0, 1.0, 0.5] + [1.0, 2.0, 3.0]
     quats = normalize_quat(rng.normal(size=(6, 4)))
-    stats = PoseStats.fit(centres, "m")
+    stats = PoseStats.fit(centres, "m", Standardize("zscore", 0.0, 0.0), None)
     table = pd.DataFrame({"image": [f"{i}.png" for i in range(6)]})
     table[io.POSITION] = stats.standardize(centres)
     table[io.QUATERNION] = quats

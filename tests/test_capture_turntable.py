@@ -135,7 +135,7 @@ def test_bad_params_name_the_key(kwargs, key):
 
 def test_writes_the_raw_layout(tmp_path):
     from posereg import io
-    from posereg.capture import write_capture
+    from posereg.capture.layout import write_capture
 
     cap = render_turntable(3, width=16, height=16, seed=0)
     info = write_capture(tmp_path / "raw", cap, seed=0)
@@ -154,12 +154,13 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     from conftest import PLAIN_TRAIN
     from posereg.inference import predict_standardized
     from posereg.poses import PoseStats
+    from posereg.settings import Standardize
     from posereg.training import TrainData, Trainer, resolve_variant
 
     cap = render_turntable(None, width=48, height=48, seed=0, lightings=1)  # the 9 x 18 grid
     order = np.random.default_rng(0).permutation(len(cap.centres))
     train, test = np.sort(order[:113]), np.sort(order[113:])
-    stats = PoseStats.fit(cap.centres[train], "m")
+    stats = PoseStats.fit(cap.centres[train], "m", Standardize("zscore", 0.0, 0.0), None)
     grey = np.stack(cap.images)[..., None]  # (N, H, W, 1): small NORB is grey
     images = torch.from_numpy(grey).permute(0, 3, 1, 2).contiguous()
     targets = torch.from_numpy(np.hstack([stats.standardize(cap.centres), cap.quats])).float()

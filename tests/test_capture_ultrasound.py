@@ -206,7 +206,7 @@ def test_writes_the_raw_layout(tmp_path, captures):
     import cv2
 
     from posereg import io
-    from posereg.capture import write_capture
+    from posereg.capture.layout import write_capture
 
     info = write_capture(tmp_path / "raw", captures["forearm_1axis"], seed=3)
     assert info["units"] == "cm" and info["crop_box"] == [150, 62, 555, 555] and info["channels"] == 1

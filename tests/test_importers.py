@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from posereg.capture import write_capture
+from posereg.capture.layout import write_capture
 from posereg.capture.importers import FORMATS, IMPORTERS, OPTIONS, associate, import_dataset
 from posereg.errors import PoseregError
 from posereg.geometry import (axis_angle_quat, look_at_rotation, project, quat_to_rotmat, rotation_error_deg,

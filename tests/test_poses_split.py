@@ -8,7 +8,9 @@ from posereg import io
 from posereg.data import split_indices, split_table
 from posereg.errors import PoseregError
 from posereg.poses import PoseStats, axis_noise, standardize_table
-from posereg.settings import Split
+from posereg.settings import Split, Standardize
+
+PLAIN = Standardize("zscore", 0.0, 0.0)  # a plain z-score: no axis flagged but one with no spread at all
 
 
 def robot_table(n=20, seed=0):
@@ -22,7 +24,7 @@ def robot_table(n=20, seed=0):
 
 def test_zscore_round_trip_with_a_zero_spread_axis():
     table = robot_table()
-    out, stats = standardize_table(table, "m")
+    out, stats = standardize_table(table, "m", PLAIN, None)
     assert stats.zero_spread == [False, False, True]
     z = out[io.POSITION].to_numpy()
     assert np.all(np.isfinite(z))
@@ -39,9 +41,9 @@ def test_a_noise_level_axis_is_centred_not_scaled():
     table = robot_table()
     noise = np.random.default_rng(1).normal(0.0, 0.0075, len(table))
     table["tz"] = 0.4 + noise
-    _, plain = standardize_table(table, "m")
+    _, plain = standardize_table(table, "m", PLAIN, None)
     assert plain.zero_spread == [False, False, False]
-    out, stats = standardize_table(table, "m", min_relative_spread=0.05)
+    out, stats = standardize_table(table, "m", Standardize("zscore", 0.05, 0.0), None)
     assert stats.zero_spread == [False, False, True] and stats.std[2] == 1.0
     np.testing.assert_allclose(out["tz"].to_numpy(), noise - noise.mean(), atol=1e-12)  # centred, in metres
     np.testing.assert_allclose(out[["tx", "ty"]].to_numpy().std(0), 1, atol=1e-12)
@@ -72,23 +74,23 @@ def test_a_rotation_only_sweep_has_every_axis_flagged_by_its_label_noise():
     rng = np.random.default_rng(3)
     table[io.POSITION] = np.array([-14.0, 86.0, 31.0]) + rng.normal(0.0, 0.1, (len(table), 3))
     noise = 0.1
-    _, relative = standardize_table(table, "cm", min_relative_spread=0.05)
+    _, relative = standardize_table(table, "cm", Standardize("zscore", 0.05, 0.0), None)
     assert relative.zero_spread == [False, False, False]
-    out, stats = standardize_table(table, "cm", min_relative_spread=0.05, noise=noise, min_spread_over_noise=2.0)
+    out, stats = standardize_table(table, "cm", Standardize("zscore", 0.05, 2.0), noise)
     assert stats.zero_spread == [True, True, True] and stats.std == [1.0] * 3
     np.testing.assert_allclose(out[io.POSITION].to_numpy().mean(0), 0.0, atol=1e-12)
     # a real motion (x across 4 cm) beside the same noise keeps its scale; unknown noise flags nothing more
     table["tx"] = rng.uniform(-7.0, 7.0, len(table))
-    _, moving = standardize_table(table, "cm", noise=noise, min_spread_over_noise=2.0)
+    _, moving = standardize_table(table, "cm", Standardize("zscore", 0.0, 2.0), noise)
     assert moving.zero_spread == [False, True, True] and moving.std[0] == pytest.approx(table["tx"].std(ddof=0))
-    _, unknown = standardize_table(table, "cm", noise=None, min_spread_over_noise=2.0)
+    _, unknown = standardize_table(table, "cm", Standardize("zscore", 0.0, 2.0), None)
     assert unknown.zero_spread == [False, False, False]
 
 
 def test_standardize_none_keeps_the_positions_raw_and_centres_a_flagged_axis():
     # the flagged axis is predicted at its mean (PoseTarget.decode), so its mean must be the stats' mean
     table = robot_table()
-    out, stats = standardize_table(table, "cm", "none")
+    out, stats = standardize_table(table, "cm", Standardize("none", 0.0, 0.0), None)
     assert stats.mean == pytest.approx([0.0, 0.0, 0.4]) and (stats.std, stats.zero_spread) == ([1.0] * 3, [False, False, True])
     np.testing.assert_array_equal(out[["tx", "ty"]].to_numpy(), table[["tx", "ty"]].to_numpy())
     np.testing.assert_allclose(out["tz"].to_numpy(), 0.0, atol=1e-12)
@@ -99,7 +101,7 @@ def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():
     table = robot_table()
     table.loc[3, io.POSE_COLUMNS] = np.nan
     table.loc[3, "registered"] = False
-    out, stats = standardize_table(table, "m")
+    out, stats = standardize_table(table, "m", PLAIN, None)
     assert len(out) == 20 and out.loc[3, "image"] == "003.png" and not out.loc[3, "registered"]
     assert np.all(np.isfinite(stats.mean))
 
@@ -108,7 +110,7 @@ def test_a_rotation_only_capture_is_centred_and_flagged(caplog):
     table = robot_table()
     table[io.POSITION] = [1.0, 2.0, 0.4]
     with caplog.at_level("WARNING"):
-        out, stats = standardize_table(table, "m")
+        out, stats = standardize_table(table, "m", PLAIN, None)
     assert "rotation-only capture" in caplog.text and stats.zero_spread == [True, True, True]
     assert np.allclose(out[io.POSITION].to_numpy(), 0.0, atol=1e-12) and stats.std == [1.0, 1.0, 1.0]
     np.testing.assert_allclose(stats.destandardize(np.zeros((1, 3))), [[1.0, 2.0, 0.4]])

@@ -28,11 +28,6 @@ SECTION_OF = {
 }
 # (module.function, parameter): why it may keep a default of its own
 ALLOWED = {
-    **{("posereg.poses.PoseStats.fit", p): "tests/conftest.py's write_split calls standardize_table(table, 'm'): "
-       "its plain z-score; goes once conftest passes a Standardize" for p in
-       ("method", "min_relative_spread", "min_spread_over_noise")},
-    **{("posereg.poses.standardize_table", p): "as PoseStats.fit" for p in
-       ("method", "min_relative_spread", "min_spread_over_noise")},
     **{("posereg.capture.room.render_room", p): "the renderers are called with their own sizes by tests and "
        "benches; capture/room.py is not this change's" for p in ("trajectory", "fov_deg", "seed")},
     **{("posereg.capture.turntable.render_turntable", p): "as render_room" for p in

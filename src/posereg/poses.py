@@ -1,6 +1,6 @@
 """Pose standardisation: z-scored positions per axis, unit quaternions with ``qw >= 0``.
 
-Seed 001 §3 z-scores the pose labels before training. A planar robot's height never changes,
+The SpaceYNet thesis (§3) z-scores the pose labels before training. A planar robot's height never changes,
 so an axis whose spread is zero is flagged and only centred, never divided by its spread. So is
 an axis whose spread is below ``min_relative_spread`` of the widest axis's: a robot's height as
 SfM labels it (SfM's error: 7.5 mm against 1.43 m across the room), a probe slid along the arm
@@ -9,8 +9,8 @@ sfm.json: SfM against the renderer, a simulated tracker against the true poses),
 spread is under ``min_spread_over_noise`` x that error per axis: a rotation-only sweep's three
 position axes, all tracker noise, none narrower than the others. z-scored, that error became a
 target as large as the real motion, which the network spent its steps on (a departure from the
-seed, whose constant height came from odometry, exactly constant).
-Seed 000 regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
+thesis, whose constant height came from odometry, exactly constant).
+The ultrasound PoseNet thesis regresses raw positions (cm): ``standardize.method: none`` keeps them as they are
 (mean 0, std 1 in stats.json), except that a flagged axis is still centred.
 """
 
@@ -25,6 +25,7 @@ import pandas as pd
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, rotation_error_deg
+from posereg.settings import Standardize
 
 log = logging.getLogger("posereg.poses")
 
@@ -49,25 +50,24 @@ class PoseStats:
     units: str
 
     @classmethod
-    def fit(cls, positions: np.ndarray, units: str, method: str = "zscore", rel_tol: float = 1e-9,
-            min_relative_spread: float = 0.0, noise: float | None = None,
-            min_spread_over_noise: float = 0.0) -> "PoseStats":
+    def fit(cls, positions: np.ndarray, units: str, cfg: Standardize, noise: float | None,
+            rel_tol: float = 1e-9) -> "PoseStats":
         """``zero_spread`` flags the axes with no spread (to ``rel_tol`` of the largest coordinate), those
-        whose spread is below ``min_relative_spread`` of the widest axis's, and, where the labels' error per
-        axis (``noise``, a std) is known, those whose spread is below ``min_spread_over_noise`` x it."""
+        whose spread is below ``cfg.min_relative_spread`` of the widest axis's, and, where the labels' error
+        per axis (``noise``, a std) is known, those whose spread is below ``cfg.min_spread_over_noise`` x it."""
         positions = np.asarray(positions, dtype=np.float64)
         if len(positions) == 0:
             raise PoseregError("standardize: no registered poses to compute statistics from")
         mean = positions.mean(axis=0)
         std = positions.std(axis=0)
         scale = max(1.0, float(np.abs(positions).max()))
-        zero = (std <= rel_tol * scale) | (std < min_relative_spread * std.max())
+        zero = (std <= rel_tol * scale) | (std < cfg.min_relative_spread * std.max())
         if noise is not None:
-            zero |= std < min_spread_over_noise * noise
+            zero |= std < cfg.min_spread_over_noise * noise
         if zero.all():  # a rotation-only sweep: nothing to learn in position, which is then not judged
             log.warning("standardize: every position axis has zero spread over %d poses (all at %s): a "
                         "rotation-only capture; positions are centred only", len(positions), mean.tolist())
-        if method == "none":  # raw, but a flagged axis is still centred: it is predicted at its mean (targets)
+        if cfg.method == "none":  # raw, but a flagged axis is still centred: it is predicted at its mean (targets)
             return cls(np.where(zero, mean, 0.0).tolist(), [1.0] * 3, zero.tolist(), units)
         return cls(mean.tolist(), np.where(zero, 1.0, std).tolist(), zero.tolist(), units)
 
@@ -90,14 +90,12 @@ class PoseStats:
         return np.asarray(z, dtype=np.float64) * self.std + self.mean
 
 
-def standardize_table(table: pd.DataFrame, units: str, method: str = "zscore", min_relative_spread: float = 0.0,
-                      noise: float | None = None, min_spread_over_noise: float = 0.0) -> tuple[pd.DataFrame, PoseStats]:
-    """z-score (``method``) the registered rows' positions and normalise their quaternions."""
+def standardize_table(table: pd.DataFrame, units: str, cfg: Standardize,
+                      noise: float | None) -> tuple[pd.DataFrame, PoseStats]:
+    """z-score (``cfg.method``) the registered rows' positions and normalise their quaternions."""
     registered = table["registered"].astype(bool)
     out = table.copy()
-    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, method,
-                          min_relative_spread=min_relative_spread, noise=noise,
-                          min_spread_over_noise=min_spread_over_noise)
+    stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, cfg, noise)
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats

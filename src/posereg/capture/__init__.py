@@ -1,51 +1,22 @@
 """The capture stage: produce ``data/raw`` from a source named in ``capture.source``.
 
-Every source returns a :class:`Capture`; :func:`write_capture` writes it in the raw layout of
-DESIGN.md: ``frames/*.png``, ``depth/*.png`` (16-bit, mm) where the source has depth,
-``capture.csv`` (image, sequence, t, pose columns, and ``split`` when the data set comes with
-its own), ``camera.json`` (pinhole intrinsics, where known) and ``capture.json``.
+Every source is registered in :data:`SOURCES` and returns a :class:`~posereg.capture.layout.Capture`, which
+:func:`~posereg.capture.layout.write_capture` writes in the raw layout of DESIGN.md.
 """
 
 from __future__ import annotations
 
-import numbers
-from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
 
-import numpy as np
-import pandas as pd
-from tqdm import tqdm
-
-from posereg import io
-from posereg.errors import PoseregError
-from posereg.params import Section
+from posereg.capture.layout import Capture, write_capture
+from posereg.registry import Registry
 from posereg.settings import CaptureSettings
 
-
-def check_int(name: str, value, minimum: int) -> None:
-    """A capture param that must be an integer >= ``minimum`` (a bool is not taken for one)."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
-        raise PoseregError(f"capture.{name}: expected an integer >= {minimum}, got {value!r}")
+# capture.source: the function that produces each source's Capture
+SOURCES = Registry("source")
 
 
-@dataclass
-class Capture:
-    """One captured data set, in our pose convention (DESIGN.md, Conventions)."""
-
-    images: list[np.ndarray]  # (H, W, 3) RGB or (H, W) grayscale, uint8
-    centres: np.ndarray  # (N, 3) in ``info["units"]``; NaN rows for frames without a pose
-    quats: np.ndarray  # (N, 4) w x y z camera-to-world
-    # at least "source", "units" (m | cm | mm) and "labels": sfm, or known (poses the capture brings, from "pose_origin")
-    info: dict
-    K: np.ndarray | None = None  # (3, 3) pinhole intrinsics, None where unknown (ultrasound)
-    depths_mm: list[np.ndarray] | None = None
-    sequences: np.ndarray | None = None  # (N,) sequence id per frame, default all 0
-    names: list[str] | None = None  # frame file names, default 000000.png, ...
-    split: list[str] | None = None  # "train" / "test" per frame when the data set brings a split
-    extra_columns: dict[str, np.ndarray] = field(default_factory=dict)
-
-
+@SOURCES.register("synthetic_room")
 def _room(cfg: CaptureSettings) -> Capture:
     from posereg.capture.room import TRAJECTORIES, render_room
 
@@ -57,6 +28,7 @@ def _room(cfg: CaptureSettings) -> Capture:
                    K=room.K, depths_mm=room.depths_mm)
 
 
+@SOURCES.register("synthetic_ultrasound")
 def _ultrasound(cfg: CaptureSettings) -> Capture:
     from posereg.capture.ultrasound import PRESETS, render_ultrasound
 
@@ -64,6 +36,7 @@ def _ultrasound(cfg: CaptureSettings) -> Capture:
                              cfg.ultrasound.noise_mm)
 
 
+@SOURCES.register("synthetic_turntable")
 def _turntable(cfg: CaptureSettings) -> Capture:
     from posereg.capture.turntable import render_turntable
 
@@ -72,6 +45,8 @@ def _turntable(cfg: CaptureSettings) -> Capture:
                             rgb=tt.rgb)
 
 
+@SOURCES.register("video")
+@SOURCES.register("folder")
 def _import(cfg: CaptureSettings) -> Capture:
     """folder or video: a data set the user already has."""
     from posereg.capture.importers import FORMATS, import_dataset
@@ -84,57 +59,7 @@ def _import(cfg: CaptureSettings) -> Capture:
                           options=cfg.options)
 
 
-# capture.source: the function that produces each source's Capture
-SOURCES: dict[str, Callable[[CaptureSettings], Capture]] = {
-    "synthetic_room": _room, "synthetic_ultrasound": _ultrasound, "synthetic_turntable": _turntable,
-    "folder": _import, "video": _import,
-}
-
-
 def capture_source(cfg: CaptureSettings, out: Path) -> dict:
     """Capture the source configured in ``cfg`` into the folder ``out``; returns capture.json."""
-    produce = SOURCES[cfg.view().choice("source", list(SOURCES))]
+    produce = SOURCES.get(cfg.view().choice("source", SOURCES.names()))
     return write_capture(out, produce(cfg), cfg.seed)
-
-
-def run_capture(cfg: Section, seed: int, out: Path) -> dict:
-    """:func:`capture_source` of a ``capture`` section read as it stands, with ``seed`` for its own (tests/conftest.py)."""
-    return capture_source(replace(CaptureSettings.read(cfg), seed=seed), out)
-
-
-def write_capture(out: Path, cap: Capture, seed: int) -> dict:
-    """Write one capture in the raw layout of DESIGN.md; returns what capture.json holds."""
-    (out / "frames").mkdir(parents=True)
-    if cap.depths_mm is not None:
-        (out / "depth").mkdir()
-    n = len(cap.images)
-    names = cap.names or [f"{i:06d}.png" for i in range(n)]
-    for i, name in enumerate(tqdm(names, desc="capture", leave=False, disable=None)):
-        io.write_image(cap.images[i], out / "frames" / name)
-        if cap.depths_mm is not None:
-            io.write_depth(cap.depths_mm[i], out / "depth" / name)
-    sequences = np.zeros(n, dtype=int) if cap.sequences is None else np.asarray(cap.sequences)
-    t = np.zeros(n, dtype=int)
-    for s in np.unique(sequences):
-        t[sequences == s] = np.arange(np.sum(sequences == s))
-    table = pd.DataFrame({"image": names, "sequence": sequences, "t": t})
-    table[io.POSITION] = cap.centres
-    table[io.QUATERNION] = cap.quats
-    if cap.split is not None:
-        table["split"] = cap.split
-    for key, values in cap.extra_columns.items():
-        table[key] = values
-    io.write_table(table, out / "capture.csv")
-    height, width = cap.images[0].shape[:2]
-    if cap.K is not None:
-        io.write_json(
-            {"model": "PINHOLE", "width": width, "height": height,
-             "fx": cap.K[0, 0], "fy": cap.K[1, 1], "cx": cap.K[0, 2], "cy": cap.K[1, 2]},
-            out / "camera.json",
-        )
-    has_pose = np.isfinite(np.asarray(cap.centres, dtype=float)).all(axis=1)
-    info = dict(cap.info, seed=seed, frames=n, width=width, height=height,
-                channels=1 if cap.images[0].ndim == 2 else 3, has_depth=cap.depths_mm is not None,
-                has_ground_truth=bool(has_pose.any()), frames_with_pose=int(has_pose.sum()))
-    io.write_json(info, out / "capture.json")
-    return info

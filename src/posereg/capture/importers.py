@@ -77,7 +77,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from posereg import io
-from posereg.capture import Capture
+from posereg.capture.layout import Capture
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, pose_from_world_to_camera, quat_to_rotmat, rotmat_to_quat
 from posereg.registry import Registry

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from posereg.capture import check_int
+from posereg.capture.layout import check_int
 from posereg.errors import PoseregError
 from posereg.geometry import look_at_rotation, quat_to_rotmat, rotmat_to_quat
 

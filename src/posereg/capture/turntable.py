@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from posereg.capture import Capture, check_int
+from posereg.capture.layout import Capture, check_int
 from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat, sphere_direction

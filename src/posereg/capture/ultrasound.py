@@ -59,7 +59,7 @@ import numpy as np
 from scipy import ndimage
 from tqdm import tqdm
 
-from posereg.capture import Capture, check_int
+from posereg.capture.layout import Capture, check_int
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotation_error_deg, rotmat_to_quat
 
