@@ -16,7 +16,7 @@ from posereg import io
 from posereg.capture.layout import Capture, write_capture
 from posereg.capture.room import render_room
 from posereg.images import crop_resize_folder, plan_crop_resize
-from posereg.params import Section
+from posereg.settings import Crop, Image
 
 
 def main() -> None:
@@ -25,7 +25,7 @@ def main() -> None:
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     args = ap.parse_args()
-    crop, image = Section({"mode": "center_square"}, "crop"), Section({"resize": "square", "size": 256}, "image")
+    crop, image = Crop("center_square", None), Image("square", 256)
     room = render_room(frames=args.frames, width=args.width, height=args.height, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "raw"

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from posereg import io
 from posereg.images import crop_resize_folder
-from posereg.params import Section, load_params
+from posereg.params import load_params
+from posereg.settings import Crop, Image
 from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 
@@ -21,7 +22,7 @@ def main() -> None:
     args = ap.parse_args()
     params = load_params(args.params)
     with atomic_dir(args.out) as tmp:
-        info = crop_resize_folder(Path(args.raw), tmp, Section.of(params, "crop"), Section.of(params, "image"))
+        info = crop_resize_folder(Path(args.raw), tmp, Crop.of(params), Image.of(params))
         io.write_json(folder_manifest(tmp), tmp / MANIFEST)
     print(f"crop_resize: crop box {info['crop_box']} -> {info['size'][0]}x{info['size'][1]}")
 

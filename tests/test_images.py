@@ -8,13 +8,18 @@ from posereg import io
 from posereg.errors import PoseregError
 from posereg.geometry import look_at_rotation, project, rotmat_to_quat
 from posereg.images import crop_resize_folder, plan_crop_resize
-from posereg.params import Section
+from posereg.settings import Crop, Image
 
 CAM = {"model": "PINHOLE", "width": 320, "height": 240, "fx": 200.0, "fy": 210.0, "cx": 161.0, "cy": 118.0}
 
 
+def settings(crop: dict, image: dict) -> tuple[Crop, Image]:
+    """The crop and image sections of ``crop`` and ``image``, box and size unset where the mode takes none."""
+    return Crop(**{"box": None, **crop}), Image(**{"size": 120, **image})
+
+
 def plan(width, height, crop, image):
-    return plan_crop_resize(width, height, Section(crop, "crop"), Section(image, "image"))
+    return plan_crop_resize(width, height, *settings(crop, image))
 
 
 @pytest.mark.parametrize(
@@ -69,18 +74,17 @@ def test_folder_with_depth_and_mixed_sizes(tmp_path):
     io.write_table(pd.DataFrame({"image": names, "sequence": 0, "t": [0, 1]}), raw / "capture.csv")
     io.write_json(dict(CAM, width=64, height=48, cx=32.0, cy=24.0), raw / "camera.json")
     out = tmp_path / "out"
-    crop_resize_folder(raw, out, Section({"mode": "none"}, "crop"), Section({"resize": "shorter", "size": 24}, "image"))
+    crop_resize_folder(raw, out, *settings({"mode": "none"}, {"resize": "shorter", "size": 24}))
     assert io.read_image(out / "frames" / "a.png").shape == (24, 32, 3)
     np.testing.assert_array_equal(io.read_depth(out / "depth" / "b.png"), 1500.0)
     assert io.read_camera(out / "camera.json")["fx"] == pytest.approx(100.0)
     io.write_image(np.zeros((40, 64, 3), np.uint8), raw / "frames" / "b.png")
     with pytest.raises(PoseregError, match=r"b.png: image is 64x40, but a.png is 64x48"):
-        crop_resize_folder(raw, tmp_path / "out2", Section({"mode": "none"}, "crop"), Section({"resize": "none"}, "image"))
+        crop_resize_folder(raw, tmp_path / "out2", *settings({"mode": "none"}, {"resize": "none"}))
 
 
 def test_auto_crop_takes_the_capture_region_or_nothing():
-    boxed = plan_crop_resize(850, 649, Section({"mode": "auto"}, "crop"), Section({"resize": "none"}, "image"),
-                             [150, 62, 555, 555])
+    boxed = plan_crop_resize(850, 649, *settings({"mode": "auto"}, {"resize": "none"}), [150, 62, 555, 555])
     assert (boxed.x, boxed.y, boxed.w, boxed.h) == (150, 62, 555, 555)
     whole = plan(320, 240, {"mode": "auto"}, {"resize": "none"})
     assert (whole.x, whole.y, whole.w, whole.h) == (0, 0, 320, 240)

@@ -19,9 +19,7 @@ from tqdm import tqdm
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section
-
-CROP_MODES = ("auto", "none", "center_square", "box")
-RESIZE_MODES = ("none", "shorter", "square")
+from posereg.settings import Crop, Image
 
 
 @dataclass(frozen=True)
@@ -54,18 +52,18 @@ class CropResize:
         )
 
 
-def plan_crop_resize(width: int, height: int, crop: Section, image: Section, auto_box: list | None = None) -> CropResize:
+def plan_crop_resize(width: int, height: int, crop: Crop, image: Image, auto_box: list | None = None) -> CropResize:
     """The crop box and output size that the ``crop`` and ``image`` params ask for on a W x H frame.
 
     ``auto`` takes ``auto_box``, the image region the capture names (``crop_box`` in
     capture.json: the ultrasound image inside its machine screen), and crops nothing without one.
     """
-    mode = crop.choice("mode", CROP_MODES)
+    mode, given = crop.mode, crop.view()  # ``given``: where the box comes from, named in its errors
     if mode == "auto":
         if auto_box is None:
             mode = "none"
         else:
-            crop = Section({"mode": "box", "box": list(auto_box)}, "capture.json crop_box")
+            given = Section({"mode": "box", "box": list(auto_box)}, "capture.json crop_box")
             mode = "box"
     if mode == "none":
         x, y, w, h = 0, 0, width, height
@@ -73,28 +71,25 @@ def plan_crop_resize(width: int, height: int, crop: Section, image: Section, aut
         w = h = min(width, height)
         x, y = (width - w) // 2, (height - h) // 2
     else:
-        box = crop.get("box")
+        box = given.get("box")
         if (not isinstance(box, list) or len(box) != 4
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in box)):
-            raise crop.fail("box", box, "[x, y, width, height] in integer pixels")
+            raise given.fail("box", box, "[x, y, width, height] in integer pixels")
         x, y, w, h = box
         if x < 0 or y < 0 or w < 1 or h < 1 or x + w > width or y + h > height:
-            raise crop.fail("box", box, f"a box inside the {width}x{height} image")
-    resize = image.choice("resize", RESIZE_MODES)
-    if resize == "none":
+            raise given.fail("box", box, f"a box inside the {width}x{height} image")
+    if image.resize == "none":
         out_w, out_h = w, h
+    elif image.resize == "square":
+        out_w = out_h = image.size
+    elif w <= h:
+        out_w, out_h = image.size, max(1, round(h * image.size / w))
     else:
-        size = image.integer("size", min=8)
-        if resize == "square":
-            out_w = out_h = size
-        elif w <= h:
-            out_w, out_h = size, max(1, round(h * size / w))
-        else:
-            out_w, out_h = max(1, round(w * size / h)), size
+        out_w, out_h = max(1, round(w * image.size / h)), image.size
     return CropResize(x, y, w, h, out_w, out_h)
 
 
-def crop_resize_folder(raw: Path, out: Path, crop: Section, image: Section, workers: int | None = None) -> dict:
+def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, workers: int | None = None) -> dict:
     """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``.
 
     Frames are independent, and OpenCV's decode, resize and encode release the GIL, so a thread

@@ -28,6 +28,8 @@ from posereg.params import Section, read_seeds
 LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
 SFM_LABELS = ("auto", "sfm")  # SfM unless the capture brings its own poses, or always SfM
 MATCHING = ("sequential", "exhaustive")
+CROP_MODES = ("auto", "none", "center_square", "box")
+RESIZE_MODES = ("none", "shorter", "square")
 METHODS = ("zscore", "none")
 STRATEGIES = ("random", "blocks", "given")
 DESCRIPTORS = ("dense_vlad", "vlad", "thumbnail")
@@ -150,15 +152,15 @@ class CaptureSettings(SettingsSection):
 @dataclass(frozen=True)
 class Crop(SettingsSection):
     name = "crop"
-    mode: str = checked_where_used()  # images.CROP_MODES, and the box against the image size
-    box: list | None = checked_where_used()
+    mode: str = choice(CROP_MODES)
+    box: list | None = checked_where_used()  # [x, y, w, h] inside the image: images.plan_crop_resize
 
 
 @dataclass(frozen=True)
 class Image(SettingsSection):
     name = "image"
-    resize: str = checked_where_used()  # images.RESIZE_MODES
-    size: int = checked_where_used()
+    resize: str = choice(RESIZE_MODES)
+    size: int = integer(min=8)  # the shorter side (shorter) or both (square); unused by none
 
 
 @dataclass(frozen=True)
