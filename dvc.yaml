@@ -94,7 +94,8 @@ stages:
       seed: ${seeds}
     cmd: >-
       python stages/train.py --variant ${item.variant} --seed ${item.seed} --settings data/variants/${item.variant}.json
-      --out models/${item.variant}/seed${item.seed} --live dvclive/${item.variant}/seed${item.seed}
+      --split data/split --frames data/frames --labels data/labels --stats data/standardized/stats.json
+      --resume-dir .resume --out models/${item.variant}/seed${item.seed} --live dvclive/${item.variant}/seed${item.seed}
     deps:
       - data/sources/train.json
       - data/split/train.csv

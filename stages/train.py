@@ -7,7 +7,7 @@ import torch
 
 from posereg import io
 from posereg.data import PIXELS
-from posereg.params import Section, load_params, run_dir
+from posereg.params import Section, load_params
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import (Trainer, checkpoint, init_distributed, prepare_data, read_variant_settings,
                               resolve_variant)
@@ -20,13 +20,13 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--settings", default=None,
                     help="data/variants/<variant>.json (the variants stage); default: resolved from --params")
-    ap.add_argument("--split", default="data/split")
-    ap.add_argument("--frames", default="data/frames")
-    ap.add_argument("--labels", default="data/labels")
-    ap.add_argument("--stats", default="data/standardized/stats.json")
-    ap.add_argument("--out", default=None, help="default models/<variant>/seed<seed>")
-    ap.add_argument("--live", default=None, help="default dvclive/<variant>/seed<seed>")
-    ap.add_argument("--resume-dir", default=".resume", help="per-epoch resume state (git- and DVC-ignored)")
+    ap.add_argument("--split", required=True)
+    ap.add_argument("--frames", required=True)
+    ap.add_argument("--labels", required=True)
+    ap.add_argument("--stats", required=True)
+    ap.add_argument("--out", required=True, help="the model's folder (dvc.yaml: models/<variant>/seed<seed>)")
+    ap.add_argument("--live", required=True, help="the DVCLive folder (dvc.yaml: dvclive/<variant>/seed<seed>)")
+    ap.add_argument("--resume-dir", required=True, help="per-epoch resume state (git- and DVC-ignored)")
     args = ap.parse_args()
     from dvclive import Live
 
@@ -41,11 +41,11 @@ def main() -> None:
     init_distributed()
     trainer = Trainer(arch, options, cfg, data, seed, args.variant)
     resume = Path(args.resume_dir) / f"{args.variant}-seed{seed}.pt"
-    out = Path(args.out or run_dir("models", args.variant, seed))
+    out = Path(args.out)
     if trainer.rank != 0:  # under torchrun only rank 0 logs and writes
         trainer.fit(None, None)
         return
-    with atomic_dir(args.live or run_dir("dvclive", args.variant, seed)) as live_dir, atomic_dir(out) as tmp:
+    with atomic_dir(args.live) as live_dir, atomic_dir(out) as tmp:
         with Live(dir=str(live_dir), dvcyaml=False, save_dvc_exp=False, report=None) as live:
             model = trainer.fit(live, resume)
             for key, value in trainer.summary().items():

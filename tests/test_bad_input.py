@@ -20,12 +20,13 @@ from posereg import io
 
 
 def dvc_flags(script: str, args: list[str]) -> list[str]:
-    """The flags dvc.yaml's cmd gives ``script`` (its paths are declared there only), ``args`` replacing some."""
+    """The flags dvc.yaml's cmd gives ``script`` (its paths are declared there only), ``args`` replacing some;
+    a flag whose value dvc.yaml templates (``${item.variant}``) comes from ``args`` alone."""
     flags = {}
     for stage in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].values():
         words = stage["cmd"].split()
-        if words[1] == f"stages/{script}" and "${" not in stage["cmd"]:
-            flags = dict(zip(words[2::2], words[3::2]))
+        if words[1] == f"stages/{script}":
+            flags = {flag: value for flag, value in zip(words[2::2], words[3::2]) if "${" not in value}
     flags.update(zip(args[::2], args[1::2]))
     return [word for pair in flags.items() for word in pair]
 

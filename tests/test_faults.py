@@ -16,7 +16,10 @@ from conftest import ROOT, tiny_params, write_split
 
 
 def train_cmd(out: str, live: str) -> list[str]:
-    return [sys.executable, str(ROOT / "stages/train.py"), "--variant", "posenet", "--out", out, "--live", live]
+    """The train stage's command as dvc.yaml gives it, every path flag passed, into ``out`` and ``live``."""
+    return [sys.executable, str(ROOT / "stages/train.py"), "--variant", "posenet", "--split", "data/split",
+            "--frames", "data/frames", "--labels", "data/labels", "--stats", "data/standardized/stats.json",
+            "--resume-dir", ".resume", "--out", out, "--live", live]
 
 
 def test_sigkill_mid_training_resumes_to_the_same_weights(work):
