@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--height", type=int, default=480)
     args = ap.parse_args()
     crop, image = Crop("center_square", None), Image("square", 256)
-    room = render_room(frames=args.frames, width=args.width, height=args.height, seed=0)
+    room = render_room(frames=args.frames, width=args.width, height=args.height, trajectory="handheld", seed=0, fov_deg=70.0)
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "raw"
         write_capture(raw, Capture(room.images, room.centres, room.quats, {"source": "bench", "units": "m", "labels": "sfm"},

@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--frames", type=int, default=40)
     args = ap.parse_args()
-    room = render_room(frames=args.frames, width=320, height=240, seed=0)
+    room = render_room(frames=args.frames, width=320, height=240, trajectory="handheld", seed=0, fov_deg=70.0)
     with tempfile.TemporaryDirectory() as tmp:
         names = [f"{i:06d}.png" for i in range(args.frames)]
         for name, img in zip(names, room.images):

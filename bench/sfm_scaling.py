@@ -13,11 +13,12 @@ from pathlib import Path
 
 from posereg import io
 from posereg.capture.room import render_room
+from posereg.settings import FeatureSettings
 from posereg.sfm import run_sfm
 
 
 def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
-    room = render_room(frames=frames, width=320, height=240, seed=0)
+    room = render_room(frames=frames, width=320, height=240, trajectory="handheld", seed=0, fov_deg=70.0)
     folder = tmp / f"f{frames}_{features}"
     (folder / "images").mkdir(parents=True, exist_ok=True)
     names = [f"{i:06d}.png" for i in range(frames)]
@@ -26,8 +27,8 @@ def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
     K = room.K
     camera = {"model": "PINHOLE", "width": 320, "height": 240, "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2]}
     t = time.perf_counter()
-    result = run_sfm(folder / "images", names, camera, folder / "work", matching="sequential", overlap=10,
-                     max_num_features=features, seed=0)
+    result = run_sfm(folder / "images", names, camera, folder / "work",
+                     FeatureSettings(matching="sequential", overlap=10, max_num_features=features, seed=0))
     return time.perf_counter() - t, result.num_registered
 
 

@@ -120,7 +120,7 @@ def accuracy(seeds: int, epochs: int) -> None:
     import cv2
     from scipy import stats as st
 
-    room = render_room(frames=60, width=160, height=120, seed=0)
+    room = render_room(frames=60, width=160, height=120, trajectory="handheld", seed=0, fov_deg=70.0)
     small = np.stack([cv2.resize(im, (64, 64), interpolation=cv2.INTER_AREA) for im in room.images])
     imgs = torch.from_numpy(small).permute(0, 3, 1, 2).contiguous()
     stats = PoseStats.fit(room.centres, "m", Standardize("zscore", 0.0, 0.0), None)

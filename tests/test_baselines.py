@@ -57,7 +57,7 @@ class Room:
 @pytest.fixture(scope="module")
 def room(tmp_path_factory) -> Room:
     root = tmp_path_factory.mktemp("room")
-    capture = render_room(frames=FRAMES, width=160, height=120, seed=0)
+    capture = render_room(frames=FRAMES, width=160, height=120, trajectory="handheld", seed=0, fov_deg=70.0)
     names = [f"{i:06d}.png" for i in range(FRAMES)]
     (root / "frames").mkdir()
     for i, (name, image) in enumerate(zip(names, capture.images)):

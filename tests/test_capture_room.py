@@ -10,7 +10,7 @@ from posereg.capture.room import TRAJECTORIES, camera_path, intersect, render_ro
 from posereg.errors import PoseregError
 from posereg.geometry import project, quat_to_rotmat, rotation_error_deg
 
-SMALL = {"frames": 5, "width": 64, "height": 48}
+SMALL = {"frames": 5, "width": 64, "height": 48, "fov_deg": 70.0}
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def small():
 @pytest.fixture(scope="module", params=TRAJECTORIES)
 def qvga(request):
     """(trajectory, capture): four frames at the default size, where SIFT is checked."""
-    return request.param, render_room(4, 320, 240, request.param, seed=0)
+    return request.param, render_room(4, 320, 240, request.param, seed=0, fov_deg=70.0)
 
 
 def _back_project(cap, i, uv):

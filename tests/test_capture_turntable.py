@@ -9,7 +9,9 @@ from posereg.capture.turntable import (
 from posereg.errors import PoseregError
 from posereg.geometry import azimuth_elevation, project, quat_to_rotmat
 
-SMALL = {"width": 40, "height": 32, "elevations": (30, 50, 70), "azimuths": (0, 20, 180, 340), "lightings": 2}
+# what params.yaml ships for capture.turntable, beside the sizes each test sets
+SHIPPED = {"lightings": 1, "distance": 0.6, "rgb": False}
+SMALL = {**SHIPPED, "width": 40, "height": 32, "elevations": (30, 50, 70), "azimuths": (0, 20, 180, 340), "lightings": 2}
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +26,7 @@ def _circular_diff(a, b):
 def test_default_grid_is_small_norb():
     assert ELEVATIONS == (30, 35, 40, 45, 50, 55, 60, 65, 70)
     assert AZIMUTHS == tuple(range(0, 341, 20)) and len(AZIMUTHS) == 18
-    cap = render_turntable(None, width=16, height=16, seed=0)
+    cap = render_turntable(None, width=16, height=16, seed=0, **SHIPPED)
     assert len(cap.images) == 162
     assert cap.images[0].shape == (16, 16) and cap.images[0].dtype == np.uint8
     az, el = azimuth_elevation(cap.centres)
@@ -110,7 +112,7 @@ def test_depth_back_projects_into_the_scene(small):
 
 
 def test_frames_subsample_evenly_and_rgb():
-    cap = render_turntable(5, width=16, height=16, seed=0, rgb=True)
+    cap = render_turntable(5, width=16, height=16, seed=0, **{**SHIPPED, "rgb": True})
     assert cap.images[0].shape == (16, 16, 3)
     np.testing.assert_array_equal(cap.extra_columns["elevation"], [30, 40, 50, 60, 70])
     assert cap.extra_columns["azimuth"][0] == 0 and cap.extra_columns["azimuth"][-1] == 340
@@ -130,14 +132,14 @@ def test_frames_subsample_evenly_and_rgb():
 ])
 def test_bad_params_name_the_key(kwargs, key):
     with pytest.raises(PoseregError, match="^" + key):
-        render_turntable(**dict({"frames": 2, "width": 16, "height": 16}, **kwargs))
+        render_turntable(**dict({"frames": 2, "width": 16, "height": 16, "seed": 0, **SHIPPED}, **kwargs))
 
 
 def test_writes_the_raw_layout(tmp_path):
     from posereg import io
     from posereg.capture.layout import write_capture
 
-    cap = render_turntable(3, width=16, height=16, seed=0)
+    cap = render_turntable(3, width=16, height=16, seed=0, **SHIPPED)
     info = write_capture(tmp_path / "raw", cap, seed=0)
     assert info["viewing_sphere"] is True and info["has_depth"] and info["frames"] == 3
     table = io.read_table(tmp_path / "raw" / "capture.csv")
@@ -157,7 +159,7 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     from posereg.settings import Standardize
     from posereg.training import TrainData, Trainer, resolve_variant
 
-    cap = render_turntable(None, width=48, height=48, seed=0, lightings=1)  # the 9 x 18 grid
+    cap = render_turntable(None, width=48, height=48, seed=0, **SHIPPED)  # the 9 x 18 grid
     order = np.random.default_rng(0).permutation(len(cap.centres))
     train, test = np.sort(order[:113]), np.sort(order[113:])
     stats = PoseStats.fit(cap.centres[train], "m", Standardize("zscore", 0.0, 0.0), None)

@@ -18,7 +18,7 @@ X0, Y0, W, H = CROP_BOX
 
 @pytest.fixture(scope="module")
 def captures():
-    return {preset: render_ultrasound(preset, FRAMES, seed=3) for preset in PRESETS}
+    return {preset: render_ultrasound(preset, FRAMES, seed=3, noise_mm=1.0) for preset in PRESETS}
 
 
 def _crop(image):
@@ -57,11 +57,11 @@ def test_capture_layout(captures):
 
 
 def test_same_seed_same_bytes_other_seed_differs(captures):
-    again = render_ultrasound("phantom", FRAMES, seed=3)
+    again = render_ultrasound("phantom", FRAMES, seed=3, noise_mm=1.0)
     for a, b in zip(captures["phantom"].images, again.images):
         assert a.tobytes() == b.tobytes()
     np.testing.assert_array_equal(captures["phantom"].centres, again.centres)
-    other = render_ultrasound("phantom", 2, seed=4)
+    other = render_ultrasound("phantom", 2, seed=4, noise_mm=1.0)
     assert not np.array_equal(_crop(other.images[0]), _crop(captures["phantom"].images[0]))
 
 
@@ -197,7 +197,7 @@ def test_rendered_poses_are_tracker_readings_of_the_path(captures):
     ({"noise_mm": -0.5}, "capture.noise_mm"),
 ])
 def test_bad_params_name_the_key(kwargs, key):
-    args = dict({"preset": "phantom", "frames": 2, "seed": 0}, **kwargs)
+    args = dict({"preset": "phantom", "frames": 2, "seed": 0, "noise_mm": 1.0}, **kwargs)
     with pytest.raises(PoseregError, match="^" + key.replace("[", r"\[").replace("]", r"\]")):
         render_ultrasound(**args)
 

@@ -25,6 +25,12 @@ PLUS_REAL = {"NwirePhantomFreehand": 97, "fCal_Test_Validation_3NWires": 94, "Sp
 TEMPLE = SHARED / "middlebury" / "templeRing"
 
 
+def imported(path, fmt, *, units=None, every=1, keep_split=False, options=None):
+    """:func:`import_dataset` with what a plain import of ``fmt`` takes (params.yaml's capture.units null,
+    every 1, keep_split false, no options) unless a test sets one."""
+    return import_dataset(path, fmt, units=units, every=every, keep_split=keep_split, options=options)
+
+
 def _png(path: Path, value: int = 128, size=(24, 32)) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     img = np.full((*size, 3), value, np.uint8)
@@ -98,7 +104,7 @@ def _plus_case(tmp_path, compressed, scale=1.0):
 @pytest.mark.parametrize("compressed", [True, False])
 def test_plus_known_poses_and_invalid_frame(tmp_path, compressed):
     path, images = _plus_case(tmp_path, compressed)
-    cap = import_dataset(path, "plus")
+    cap = imported(path, "plus")
     assert cap.info["dropped_invalid"] == 1 and cap.info["frames_listed"] == 3
     assert cap.info["units"] == "mm" and cap.info["labels"] == "known" and cap.K is None
     assert cap.names == ["scan_0000.png", "scan_0002.png"]
@@ -112,16 +118,16 @@ def test_plus_known_poses_and_invalid_frame(tmp_path, compressed):
 
 def test_plus_scaled_probe_units_and_options(tmp_path):
     path, _ = _plus_case(tmp_path, True, scale=0.2)  # scale survives only in the rotation part
-    cap = import_dataset(path, "plus", units="cm")
+    cap = imported(path, "plus", units="cm")
     assert cap.info["units"] == "cm" and cap.info["max_scale_deviation"] == pytest.approx(0.8)
     np.testing.assert_allclose(cap.centres[0], PROBE_IN_REF[0][:3, 3] / 10, atol=1e-7)
     _same_rotation(cap.quats[0], rotmat_to_quat(PROBE_IN_REF[0][:3, :3]), 1e-5)
     # probe relative to the tracker itself, under a configurable name
-    cap = import_dataset(path, "plus", options={"probe_transform": "ReferenceToTracker", "reference_transform": None})
+    cap = imported(path, "plus", options={"probe_transform": "ReferenceToTracker", "reference_transform": None})
     assert cap.info["dropped_invalid"] == 0
     np.testing.assert_allclose(cap.centres, np.tile(REF_TO_TRACKER[:3, 3], (3, 1)), atol=1e-6)
     with pytest.raises(PoseregError, match="StylusToTrackerTransform.*ProbeToTracker, ReferenceToTracker"):
-        import_dataset(path, "plus", options={"probe_transform": "StylusToTracker"})
+        imported(path, "plus", options={"probe_transform": "StylusToTracker"})
 
 
 def test_plus_bad_files(tmp_path):
@@ -129,32 +135,32 @@ def test_plus_bad_files(tmp_path):
     truncated = tmp_path / "short.igs.mha"
     truncated.write_bytes(path.read_bytes()[:-5])
     with pytest.raises(PoseregError, match="short.igs.mha.*needs 144"):
-        import_dataset(truncated, "plus")
+        imported(truncated, "plus")
     text = path.read_bytes().replace(b"CompressedData = False", b"CompressedData = True")
     (tmp_path / "notzlib.igs.mha").write_bytes(text)
     with pytest.raises(PoseregError, match="not zlib"):
-        import_dataset(tmp_path / "notzlib.igs.mha", "plus")
+        imported(tmp_path / "notzlib.igs.mha", "plus")
     (tmp_path / "junk.igs.mha").write_bytes(b"\x89PNG\x00\x01")
     with pytest.raises(PoseregError, match="junk.igs.mha.*not a MetaImage"):
-        import_dataset(tmp_path / "junk.igs.mha", "plus")
+        imported(tmp_path / "junk.igs.mha", "plus")
     (tmp_path / "z").mkdir()
     packed, _ = _plus_case(tmp_path / "z", True)
     size = re.search(rb"CompressedDataSize = (\d+)", packed.read_bytes()).group(1)
     (tmp_path / "size.igs.mha").write_bytes(packed.read_bytes().replace(
         b"CompressedDataSize = " + size, b"CompressedDataSize = " + str(int(size) + 7).encode()))
     with pytest.raises(PoseregError, match=f"size.igs.mha: CompressedDataSize = {int(size) + 7} but the file holds {int(size)}"):
-        import_dataset(tmp_path / "size.igs.mha", "plus")
+        imported(tmp_path / "size.igs.mha", "plus")
     key = b"Seq_Frame0000_ProbeToTrackerTransform = "
     bad = path.read_bytes().replace(key, key + b"nan ")
     (tmp_path / "nan.igs.mha").write_bytes(bad)
     with pytest.raises(PoseregError, match="Seq_Frame0000_ProbeToTrackerTransform: expected 16 finite"):
-        import_dataset(tmp_path / "nan.igs.mha", "plus")
+        imported(tmp_path / "nan.igs.mha", "plus")
 
 
 @pytest.mark.skipif(not (SHARED / "plus").is_dir(), reason="../shared/data absent")
 @pytest.mark.parametrize("stem", sorted(PLUS_REAL))
 def test_plus_real_files(stem):
-    cap = import_dataset(SHARED / "plus" / f"{stem}.igs.mha", "plus")
+    cap = imported(SHARED / "plus" / f"{stem}.igs.mha", "plus")
     assert len(cap.images) == PLUS_REAL[stem] and cap.info["dropped_invalid"] == 0
     assert cap.images[0].shape == (616, 820)
     assert np.isfinite(cap.centres).all() and np.isfinite(cap.quats).all()
@@ -168,7 +174,7 @@ def test_plus_real_files(stem):
 def test_plus_real_invalid_transform_dropped():
     # NwirePhantomFreehand's stylus is INVALID in every frame: all dropped, and said so
     with pytest.raises(PoseregError, match="no frames.*'dropped_invalid': 97"):
-        import_dataset(SHARED / "plus" / "NwirePhantomFreehand.igs.mha", "plus",
+        imported(SHARED / "plus" / "NwirePhantomFreehand.igs.mha", "plus",
                        options={"probe_transform": "StylusToTracker"})
 
 
@@ -195,7 +201,7 @@ def _cambridge_case(tmp_path):
 def test_cambridge_convention_and_split(tmp_path):
     root = _cambridge_case(tmp_path)
     before = _snapshot(root)
-    cap = import_dataset(root, "cambridge", keep_split=True)
+    cap = imported(root, "cambridge", keep_split=True)
     assert _snapshot(root) == before  # input never modified
     assert cap.names == ["seq1_frame00001.png", "seq1_frame00002.png", "seq2_frame00001.png"]
     assert cap.split == ["train", "train", "test"] and list(cap.sequences) == [0, 0, 1]
@@ -207,7 +213,7 @@ def test_cambridge_convention_and_split(tmp_path):
         # the camera looks at (about) the origin: it projects near the image centre, in front
         R_cw, t_cw = world_to_camera_from_pose(cap.centres[k], cap.quats[k])
         assert (R_cw @ np.zeros(3) + t_cw)[2] > 0
-    assert import_dataset(root, "cambridge").split is None
+    assert imported(root, "cambridge").split is None
 
 
 @pytest.mark.parametrize("row, message", [
@@ -223,7 +229,7 @@ def test_cambridge_bad_rows(tmp_path, row, message):
     _png(tmp_path / "seq1" / "frame00001.png")
     (tmp_path / "dataset_train.txt").write_text("a\nb\n\n" + row + "\n")
     with pytest.raises(PoseregError, match=message):
-        import_dataset(tmp_path, "cambridge")
+        imported(tmp_path, "cambridge")
 
 
 @pytest.mark.parametrize("header", ["Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\n", ""])
@@ -235,7 +241,7 @@ def test_cambridge_with_or_without_its_header_lines(tmp_path, header):
         q_cw = rotmat_to_quat(quat_to_rotmat(q_wc).T)
         rows.append(f"f{k}.png " + " ".join(f"{x:.12f}" for x in [*centre, *q_cw]))
     (tmp_path / "dataset_train.txt").write_text(header + "\n".join(rows) + "\n")
-    cap = import_dataset(tmp_path, "cambridge")
+    cap = imported(tmp_path, "cambridge")
     assert cap.names == [f"f{k}.png" for k in range(4)]  # no frame taken for a header line
     np.testing.assert_allclose(cap.centres[0], _pose(0)[0], atol=1e-9)
 
@@ -257,7 +263,7 @@ def test_7scenes_poses_split_depth(tmp_path):
             cv2.imwrite(f"{stem}.depth.png", depth)
     (tmp_path / "TrainSplit.txt").write_text("sequence1\n")
     (tmp_path / "TestSplit.txt").write_text("sequence2\n")
-    cap = import_dataset(tmp_path, "7scenes", keep_split=True, units="cm")
+    cap = imported(tmp_path, "7scenes", keep_split=True, units="cm")
     assert cap.names[:2] == ["seq-01_frame-000000.png", "seq-01_frame-000001.png"]
     assert cap.split == ["train", "train", "test", "test"] and list(cap.sequences) == [0, 0, 1, 1]
     for k in range(4):
@@ -266,7 +272,7 @@ def test_7scenes_poses_split_depth(tmp_path):
         _same_rotation(cap.quats[k], q, 1e-5)
     np.testing.assert_allclose(cap.K, [[585, 0, 320], [0, 585, 240], [0, 0, 1]])
     assert cap.depths_mm[0][0, 0] == 0 and cap.depths_mm[0][5, 5] == 1500  # 65535 = no depth
-    sub = import_dataset(tmp_path, "7scenes", every=2)
+    sub = imported(tmp_path, "7scenes", every=2)
     assert sub.names == ["seq-01_frame-000000.png", "seq-02_frame-000000.png"]
 
 
@@ -274,10 +280,10 @@ def test_7scenes_bad_pose(tmp_path):
     _png(tmp_path / "seq-01" / "frame-000000.color.png")
     (tmp_path / "seq-01" / "frame-000000.pose.txt").write_text("1 0 0 inf\n0 1 0 0\n0 0 1 0\n0 0 0 1\n")
     with pytest.raises(PoseregError, match="frame-000000.pose.txt: non-finite"):
-        import_dataset(tmp_path, "7scenes")
+        imported(tmp_path, "7scenes")
     (tmp_path / "seq-01" / "frame-000000.pose.txt").unlink()
     with pytest.raises(PoseregError, match="frame-000000.pose.txt: file not found"):
-        import_dataset(tmp_path, "7scenes")
+        imported(tmp_path, "7scenes")
 
 
 # ------------------------------------------------------------------------------- tum
@@ -296,14 +302,14 @@ def test_tum_association_and_dropped(tmp_path):
         q = axis_angle_quat([0, 0, 1], 0.1 * k)  # w x y z
         gt.append(f"{t:.4f} {k} {2 * k} {3 * k} {q[1]:.12f} {q[2]:.12f} {q[3]:.12f} {q[0]:.12f}")
     (tmp_path / "groundtruth.txt").write_text("\n".join(gt) + "\n")
-    cap = import_dataset(tmp_path, "tum")
+    cap = imported(tmp_path, "tum")
     # 1.000 -> 1.005 (0.005 beats 0.010), 1.033 -> 1.030, 1.066 -> 1.080 (0.014), 1.500 none
     assert cap.info["dropped_no_match"] == 1 and cap.info["frames_listed"] == 4
     np.testing.assert_allclose(cap.extra_columns["timestamp_groundtruth"], [1.005, 1.030, 1.080])
     np.testing.assert_allclose(cap.centres[:, 0], [1, 2, 3])
     _same_rotation(cap.quats[2], axis_angle_quat([0, 0, 1], 0.3))
     assert cap.names[0] == "rgb_1.000000.png"
-    assert import_dataset(tmp_path, "tum", options={"max_difference": 0.004}).info["dropped_no_match"] == 3
+    assert imported(tmp_path, "tum", options={"max_difference": 0.004}).info["dropped_no_match"] == 3
 
 
 def test_associate_is_one_to_one():
@@ -340,7 +346,7 @@ def _middlebury_case(tmp_path, views, ang=True):
 
 def test_middlebury_turned_views(tmp_path):
     _middlebury_case(tmp_path, [("v1.png", -80, "ccw"), ("v2.png", -80, "ccw"), ("v3.png", 80, "cw")])
-    cap = import_dataset(tmp_path, "middlebury")
+    cap = imported(tmp_path, "middlebury")
     assert cap.info["turned_ccw"] == 2 and cap.info["turned_cw"] == 1
     assert cap.info["labels"] == "known" and cap.info["pose_origin"] == "the calibration of the multi-view set"
     assert cap.images[0].shape == (64, 48, 3)
@@ -355,19 +361,19 @@ def test_middlebury_turned_views(tmp_path):
 
 def test_middlebury_unturned_and_without_ang(tmp_path):
     _middlebury_case(tmp_path, [("v1.png", 80, None), ("v2.png", -80, None)], ang=False)
-    cap = import_dataset(tmp_path, "middlebury")
+    cap = imported(tmp_path, "middlebury")
     np.testing.assert_allclose(cap.K, K_CAL)
     assert cap.extra_columns.get("fx") is None and cap.info["turned_ccw"] == 0
     for name in ("v1.png", "v2.png"):  # both turned, and no _ang.txt to say which way
         cv2.imwrite(str(tmp_path / name), cv2.rotate(cv2.imread(str(tmp_path / name)), cv2.ROTATE_90_CLOCKWISE))
     with pytest.raises(PoseregError, match="row 2: v1.png is 48x64 but its calibration is for a 64x48"):
-        import_dataset(tmp_path, "middlebury")
-    assert import_dataset(tmp_path, "middlebury", options={"turn": "cw"}).info["turned_cw"] == 2
+        imported(tmp_path, "middlebury")
+    assert imported(tmp_path, "middlebury", options={"turn": "cw"}).info["turned_cw"] == 2
 
 
 @pytest.mark.skipif(not TEMPLE.is_dir(), reason="../shared/data absent")
 def test_middlebury_real_temple_ring():
-    cap = import_dataset(TEMPLE, "middlebury")
+    cap = imported(TEMPLE, "middlebury")
     assert len(cap.images) == 47 and cap.info["turned_ccw"] == 31 and cap.info["turned_cw"] == 16
     assert cap.images[0].shape == (640, 480, 3)
     # the point every optical axis passes closest to (the object), least squares
@@ -428,7 +434,7 @@ def test_colmap_model(tmp_path, binary):
         for name in ("cameras.txt", "images.txt", "points3D.txt"):
             (model / name).unlink()
         rec.write_binary(str(model))
-    cap = import_dataset(model, "colmap")
+    cap = imported(model, "colmap")
     assert cap.names == ["f0.png", "f1.png"] and cap.info["labels"] == "known"
     for k in range(2):
         centre, q = _pose(k)
@@ -440,11 +446,11 @@ def test_colmap_model(tmp_path, binary):
 
 def test_colmap_bad(tmp_path):
     with pytest.raises(PoseregError, match="no cameras.bin or cameras.txt"):
-        import_dataset(tmp_path, "colmap")
+        imported(tmp_path, "colmap")
     model = _colmap_case(tmp_path)
     (tmp_path / "images" / "f1.png").unlink()
     with pytest.raises(PoseregError, match=r"image 2 \(f1.png\): image 'f1.png' not found"):
-        import_dataset(model, "colmap")
+        imported(model, "colmap")
 
 
 # ------------------------------------------------------------------------------ nerf
@@ -465,7 +471,7 @@ def test_nerf_axis_flip_and_focal(tmp_path):
     angle = 2 * np.arctan(20 / 50)  # fx = 50 for 40 px
     meta = {"camera_angle_x": angle, "frames": _nerf_frames(tmp_path, "all", 2)}
     (tmp_path / "transforms.json").write_text(json.dumps(meta))
-    cap = import_dataset(tmp_path, "nerf")
+    cap = imported(tmp_path, "nerf")
     np.testing.assert_allclose(cap.K, [[50, 0, 20], [0, 50, 20], [0, 0, 1]])
     _same_rotation(cap.quats[0], [0, 1, 0, 0])  # OpenCV axes: 180° about x
     np.testing.assert_allclose(cap.centres[1], [0, 0, 5])
@@ -479,12 +485,12 @@ def test_nerf_splits(tmp_path):
     for split, n in (("train", 2), ("val", 1), ("test", 1)):
         (tmp_path / f"transforms_{split}.json").write_text(
             json.dumps({"camera_angle_x": 0.8, "frames": _nerf_frames(tmp_path, split, n)}))
-    cap = import_dataset(tmp_path, "nerf", keep_split=True)
+    cap = imported(tmp_path, "nerf", keep_split=True)
     assert cap.split == ["train", "train", "train", "test"]  # val views train
     bad = {"camera_angle_x": 0.8, "frames": [{"file_path": "./train/r_0", "transform_matrix": [[1, 0], [0, 1]]}]}
     (tmp_path / "transforms_train.json").write_text(json.dumps(bad))
     with pytest.raises(PoseregError, match=r"transforms_train.json: frames\[0\]: transform_matrix is not a 4x4"):
-        import_dataset(tmp_path, "nerf")
+        imported(tmp_path, "nerf")
 
 
 # ------------------------------------------------------------------------------- csv
@@ -495,8 +501,8 @@ def test_csv_import_and_units(tmp_path):
     _png(tmp_path / "sub" / "b.png")
     (tmp_path / "poses.csv").write_text("image,tx,ty,tz,qw,qx,qy,qz\na.png,1,2,3,2,0,0,0\nsub/b.png,4,5,6,0,0,0,-1\n")
     with pytest.raises(PoseregError, match="needs units"):
-        import_dataset(tmp_path / "poses.csv", "csv")
-    cap = import_dataset(tmp_path / "poses.csv", "csv", units="cm")
+        imported(tmp_path / "poses.csv", "csv")
+    cap = imported(tmp_path / "poses.csv", "csv", units="cm")
     assert cap.info["units"] == "cm" and cap.names == ["a.png", "sub_b.png"] and cap.K is None
     np.testing.assert_allclose(cap.quats[0], [1, 0, 0, 0])
     _same_rotation(cap.quats[1], [0, 0, 0, 1])
@@ -506,7 +512,7 @@ def test_csv_import_and_units(tmp_path):
 def test_a_csv_with_a_header_and_no_rows_names_the_file(tmp_path):
     (tmp_path / "poses.csv").write_text("image,tx,ty,tz,qw,qx,qy,qz\n")
     with pytest.raises(PoseregError, match=r"poses.csv: no frames to import as csv"):
-        import_dataset(tmp_path / "poses.csv", "csv", units="m")
+        imported(tmp_path / "poses.csv", "csv", units="m")
 
 
 @pytest.mark.parametrize("body, message", [
@@ -523,7 +529,7 @@ def test_csv_bad_input(tmp_path, body, message):
     (tmp_path / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")
     (tmp_path / "poses.csv").write_text(body + "\n")
     with pytest.raises(PoseregError, match=message):
-        import_dataset(tmp_path / "poses.csv", "csv", units="m")
+        imported(tmp_path / "poses.csv", "csv", units="m")
 
 
 # --------------------------------------------------------------------- images, video
@@ -533,20 +539,20 @@ def test_images_folder_without_poses(tmp_path):
     for i in range(3):
         _png(tmp_path / f"img{i}.jpg" if i == 2 else tmp_path / f"img{i}.png", 40 * i)
     (tmp_path / "notes.txt").write_text("not an image")
-    cap = import_dataset(tmp_path, "images")
+    cap = imported(tmp_path, "images")
     assert cap.names == ["img0.png", "img1.png", "img2.png"] and cap.info["labels"] == "sfm"
     assert np.isnan(cap.centres).all() and np.isnan(cap.quats).all()
     np.testing.assert_allclose(cap.K[0, 0], 16 / np.tan(np.radians(30)))  # 60° across 32 px
-    cap = import_dataset(tmp_path, "images", options={"fx": 20, "fy": 21, "cx": 16, "cy": 12})
+    cap = imported(tmp_path, "images", options={"fx": 20, "fy": 21, "cx": 16, "cy": 12})
     np.testing.assert_allclose(cap.K, [[20, 0, 16], [0, 21, 12], [0, 0, 1]])
     with pytest.raises(PoseregError, match="missing \\['cx', 'cy'\\]"):
-        import_dataset(tmp_path, "images", options={"fx": 20, "fy": 21})
+        imported(tmp_path, "images", options={"fx": 20, "fy": 21})
     (tmp_path / "camera.json").write_text(json.dumps({"model": "PINHOLE", "width": 32, "height": 24,
                                                      "fx": 25, "fy": 25, "cx": 16, "cy": 12}))
-    assert import_dataset(tmp_path, "images").K[0, 0] == 25
+    assert imported(tmp_path, "images").K[0, 0] == 25
     _png(tmp_path / "img9.png", size=(10, 10))
     with pytest.raises(PoseregError, match="img9.png: image is 10x10 but the first is 32x24"):
-        import_dataset(tmp_path, "images")
+        imported(tmp_path, "images")
 
 
 def test_video_every(tmp_path):
@@ -554,14 +560,14 @@ def test_video_every(tmp_path):
     for i in range(7):
         writer.write(np.full((24, 32, 3), 30 * i, np.uint8))
     writer.release()
-    cap = import_dataset(tmp_path / "clip.avi", "video", every=3)
+    cap = imported(tmp_path / "clip.avi", "video", every=3)
     assert cap.names == ["frame_000000.png", "frame_000003.png", "frame_000006.png"]
     assert cap.info["source"] == "video" and cap.info["frames_listed"] == 7 and cap.info["labels"] == "sfm"
     np.testing.assert_allclose(cap.extra_columns["timestamp"], [0.0, 0.3, 0.6], atol=1e-6)
     assert abs(cap.images[1].mean() - 90) < 3
     (tmp_path / "fake.mp4").write_bytes(b"not a video")
     with pytest.raises(PoseregError, match="fake.mp4"):
-        import_dataset(tmp_path / "fake.mp4", "video")
+        imported(tmp_path / "fake.mp4", "video")
 
 
 # ------------------------------------------------------------------------ arguments
@@ -569,17 +575,17 @@ def test_video_every(tmp_path):
 
 def test_bad_arguments(tmp_path):
     with pytest.raises(PoseregError, match="format: unknown import format 'kitti'; expected one of plus, cambridge, 7scenes"):
-        import_dataset(tmp_path, "kitti")
+        imported(tmp_path, "kitti")
     with pytest.raises(PoseregError, match="units 'inch'"):
-        import_dataset(tmp_path, "images", units="inch")
+        imported(tmp_path, "images", units="inch")
     with pytest.raises(PoseregError, match="every: expected an integer >= 1"):
-        import_dataset(tmp_path, "images", every=0)
+        imported(tmp_path, "images", every=0)
     with pytest.raises(PoseregError, match="unknown key\\(s\\) \\['fov'\\] for format 'images'"):
-        import_dataset(tmp_path, "images", options={"fov": 50})
+        imported(tmp_path, "images", options={"fov": 50})
     with pytest.raises(PoseregError, match="nowhere: not found"):
-        import_dataset(tmp_path / "nowhere", "tum")
+        imported(tmp_path / "nowhere", "tum")
     with pytest.raises(PoseregError, match="rgb.txt: file not found"):
-        import_dataset(tmp_path, "tum")
+        imported(tmp_path, "tum")
     assert len(FORMATS) == 10
 
 
@@ -627,12 +633,12 @@ def test_each_format_is_registered_once_with_the_options_its_reader_reads(tmp_pa
         allowed = ", ".join(importer.options) or "none"
         with pytest.raises(PoseregError, match=re.escape(f"unknown key(s) ['typo'] for format {name!r}; "
                                                          f"allowed: {allowed}")):
-            import_dataset(tmp_path, name, units="m", options={"typo": 1})
+            imported(tmp_path, name, units="m", options={"typo": 1})
 
 
 def test_write_capture_of_an_import(tmp_path):
     path, _ = _plus_case(tmp_path, True)
-    info = write_capture(tmp_path / "raw", import_dataset(path, "plus"), seed=0)
+    info = write_capture(tmp_path / "raw", imported(path, "plus"), seed=0)
     assert info["frames"] == 2 and info["channels"] == 1 and info["dropped_invalid"] == 1
     assert not (tmp_path / "raw" / "camera.json").exists()
     assert (tmp_path / "raw" / "frames" / "scan_0002.png").is_file()
@@ -643,7 +649,7 @@ def test_write_capture_of_an_import(tmp_path):
 def test_a_plus_name_keeps_its_dots_up_to_the_sequence_suffix(tmp_path):
     path, _ = _plus_case(tmp_path, False)
     dotted = path.rename(tmp_path / "SpinePhantom_fCal2.0.igs.mha")
-    cap = import_dataset(dotted, "plus")
+    cap = imported(dotted, "plus")
     assert cap.names[0].startswith("SpinePhantom_fCal2.0_") and set(cap.sequences) == {0}
 
 
@@ -654,7 +660,7 @@ def test_nerf_with_windows_paths_and_distortion(tmp_path, caplog):
     meta = {"fl_x": 50, "fl_y": 50, "cx": 20, "cy": 20, "w": 40, "h": 40, "k1": -0.1, "p1": 0.0, "frames": frames}
     (tmp_path / "transforms.json").write_text(json.dumps(meta))
     with caplog.at_level("WARNING"):
-        cap = import_dataset(tmp_path, "nerf")
+        cap = imported(tmp_path, "nerf")
     assert cap.names == ["images_r_0.png", "images_r_1.png"]
     assert "lens distortion {'k1': -0.1} is not undone" in caplog.text
     assert cap.info["distortion_ignored"] == ["transforms.json"]  # and in capture.json

@@ -45,7 +45,7 @@ FAMILIES = {
 @pytest.fixture(scope="module")
 def room():
     """A 60-frame handheld walk split 70/30 at random; positions z-scored on the training frames."""
-    capture = render_room(FRAMES, WIDTH, HEIGHT, "handheld", seed=1)
+    capture = render_room(FRAMES, WIDTH, HEIGHT, "handheld", seed=1, fov_deg=70.0)
     order = np.random.default_rng(0).permutation(FRAMES)
     train, test = np.sort(order[: int(0.7 * FRAMES)]), np.sort(order[int(0.7 * FRAMES):])
     mean, std = capture.centres[train].mean(0), capture.centres[train].std(0)

@@ -26,16 +26,8 @@ SECTION_OF = {
     "posereg.capture.turntable": ("capture.turntable",), "posereg.capture.importers": ("capture",),
     "posereg.evaluation": ("evaluate",), "posereg.metrics": ("evaluate",), "posereg.baselines": ("evaluate",),
 }
-# (module.function, parameter): why it may keep a default of its own
-ALLOWED = {
-    **{("posereg.capture.room.render_room", p): "the renderers are called with their own sizes by tests and "
-       "benches; capture/room.py is not this change's" for p in ("trajectory", "fov_deg", "seed")},
-    **{("posereg.capture.turntable.render_turntable", p): "as render_room" for p in
-       ("frames", "width", "height", "lightings", "distance", "rgb")},
-    ("posereg.capture.ultrasound.render_ultrasound", "noise_mm"): "as render_room",
-    **{("posereg.capture.importers.import_dataset", p): "the importers' tests call it per format; "
-       "capture/importers.py is not this change's" for p in ("units", "every", "keep_split", "options")},
-}
+# (module.function, parameter): why it may keep a default of its own; none does today
+ALLOWED: dict[tuple[str, str], str] = {}
 
 
 def _public_functions(module):

@@ -169,10 +169,10 @@ def import_dataset(
     path: Path,
     fmt: str,
     *,
-    units: str | None = None,
-    every: int = 1,
-    keep_split: bool = False,
-    options: dict | None = None,
+    units: str | None,
+    every: int,
+    keep_split: bool,
+    options: dict | None,
 ) -> Capture:
     """Read the data set at ``path`` in format ``fmt`` (one of FORMATS) into a :class:`Capture`."""
     importer = IMPORTERS.entry(fmt, "format")

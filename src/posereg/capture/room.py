@@ -89,8 +89,7 @@ class RoomScene:
 
 
 def render_room(
-    frames: int, width: int, height: int, trajectory: str = "handheld", seed: int = 0,
-    fov_deg: float = 70.0,
+    frames: int, width: int, height: int, trajectory: str, seed: int, fov_deg: float,
 ) -> RoomCapture:
     """Render ``frames`` views of the room of ``seed`` along ``trajectory``; see the module doc."""
     check_int("frames", frames, 2)

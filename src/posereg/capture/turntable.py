@@ -75,9 +75,8 @@ class Primitive:
 
 
 def render_turntable(
-    frames: int | None = None, width: int = 96, height: int = 96, seed: int = 0,
-    elevations=ELEVATIONS, azimuths=AZIMUTHS, lightings: int = 1, distance: float = 0.6,
-    rgb: bool = False, fov_deg: float = 32.0,
+    frames: int | None, width: int, height: int, seed: int, lightings: int, distance: float, rgb: bool,
+    elevations=ELEVATIONS, azimuths=AZIMUTHS, fov_deg: float = 32.0,
 ) -> Capture:
     """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the seed's
     object, or ``frames`` views spread evenly over it; see the module doc."""

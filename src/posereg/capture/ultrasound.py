@@ -112,7 +112,7 @@ _PHANTOM = (1.0, 0.32, 1.54)
 _CYST = (0.002, 0.02, 1.53)
 
 
-def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float = 1.0) -> Capture:
+def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float) -> Capture:
     """``frames`` machine screens of ``preset`` with tracker poses in cm; see the module doc."""
     _check_preset(preset)
     check_int("frames", frames, 2)
