@@ -1,7 +1,7 @@
 """scoring: the evaluate thresholds resolved to the data's units and the scene's extent, to data/scoring.json.
 
 Every stage that scores a method (evaluate, mean, localize, retrieve) reads this one file, not the
-params: they apply the same bounds and the same frame for seed 000's Euler distance (the training
+params: they apply the same bounds and the same frame for the ultrasound PoseNet thesis's Euler distance (the training
 split's mean rotation), and a change of evaluate.angle_error (which only the report uses)
 re-scores nothing.
 """

@@ -150,7 +150,7 @@ def test_writes_the_raw_layout(tmp_path):
 
 
 def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
-    """Seed 002's small-NORB task through the trainer: azimuth and elevation regressed, decoded to poses."""
+    """The PoseCap thesis's small-NORB task through the trainer: azimuth and elevation regressed, decoded to poses."""
     import torch
 
     from conftest import PLAIN_TRAIN

@@ -13,7 +13,7 @@ test per box, all pixels at once. Pixel coordinates follow COLMAP: the centre of
 pixel is (0.5, 0.5), so ``cx = width / 2``. Depth is the z-depth (along the camera's optical
 axis) in millimetres. Poses follow DESIGN.md: camera centre ``C`` and ``q = R_wc``, qw >= 0.
 
-Trajectories (seed 001 uses both kinds of data): ``handheld`` walks a rounded-rectangle loop
+Trajectories (the SpaceYNet thesis uses both kinds of data): ``handheld`` walks a rounded-rectangle loop
 around the room's middle filming the walls, with yaw, pitch, roll and height varying
 smoothly; ``robot`` drives a larger loop at a constant 0.4 m, looking where it goes, yaw
 only. Both move a few centimetres and turn at most a few degrees per frame, so consecutive

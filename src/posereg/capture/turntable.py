@@ -1,6 +1,6 @@
 """The ``synthetic_turntable`` source: a seeded toy on a turntable seen from a viewing sphere.
 
-Seed 002 §3.4.1 (Table 3.2) regresses camera azimuth and elevation on small NORB: one toy
+The PoseCap thesis (§3.4.1, Table 3.2) regresses camera azimuth and elevation on small NORB: one toy
 photographed at 9 elevations (30 to 70 degrees every 5) x 18 azimuths (0 to 340 every 20) x
 6 lightings, 96 x 96 grey images. This module renders the same layout of a seeded object.
 
