@@ -13,10 +13,10 @@ from pathlib import Path
 import cv2
 
 from posereg import io
-from posereg.capture import Capture, write_capture
+from posereg.capture.layout import Capture, write_capture
 from posereg.capture.room import render_room
 from posereg.images import crop_resize_folder, plan_crop_resize
-from posereg.params import Section
+from posereg.settings import Crop, Image
 
 
 def main() -> None:
@@ -25,8 +25,8 @@ def main() -> None:
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     args = ap.parse_args()
-    crop, image = Section({"mode": "center_square"}, "crop"), Section({"resize": "square", "size": 256}, "image")
-    room = render_room(frames=args.frames, width=args.width, height=args.height, seed=0)
+    crop, image = Crop("center_square", None), Image("square", 256)
+    room = render_room(frames=args.frames, width=args.width, height=args.height, trajectory="handheld", seed=0, fov_deg=70.0)
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "raw"
         write_capture(raw, Capture(room.images, room.centres, room.quats, {"source": "bench", "units": "m", "labels": "sfm"},

@@ -77,7 +77,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from posereg import io
-from posereg.capture import Capture
+from posereg.capture.layout import Capture
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, pose_from_world_to_camera, quat_to_rotmat, rotmat_to_quat
 from posereg.registry import Registry
@@ -169,10 +169,10 @@ def import_dataset(
     path: Path,
     fmt: str,
     *,
-    units: str | None = None,
-    every: int = 1,
-    keep_split: bool = False,
-    options: dict | None = None,
+    units: str | None,
+    every: int,
+    keep_split: bool,
+    options: dict | None,
 ) -> Capture:
     """Read the data set at ``path`` in format ``fmt`` (one of FORMATS) into a :class:`Capture`."""
     importer = IMPORTERS.entry(fmt, "format")

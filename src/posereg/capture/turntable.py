@@ -1,6 +1,6 @@
 """The ``synthetic_turntable`` source: a seeded toy on a turntable seen from a viewing sphere.
 
-Seed 002 §3.4.1 (Table 3.2) regresses camera azimuth and elevation on small NORB: one toy
+The PoseCap thesis (§3.4.1, Table 3.2) regresses camera azimuth and elevation on small NORB: one toy
 photographed at 9 elevations (30 to 70 degrees every 5) x 18 azimuths (0 to 340 every 20) x
 6 lightings, 96 x 96 grey images. This module renders the same layout of a seeded object.
 
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from posereg.capture import Capture, check_int
+from posereg.capture.layout import Capture, check_int
 from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat, sphere_direction
@@ -75,9 +75,8 @@ class Primitive:
 
 
 def render_turntable(
-    frames: int | None = None, width: int = 96, height: int = 96, seed: int = 0,
-    elevations=ELEVATIONS, azimuths=AZIMUTHS, lightings: int = 1, distance: float = 0.6,
-    rgb: bool = False, fov_deg: float = 32.0,
+    frames: int | None, width: int, height: int, seed: int, lightings: int, distance: float, rgb: bool,
+    elevations=ELEVATIONS, azimuths=AZIMUTHS, fov_deg: float = 32.0,
 ) -> Capture:
     """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the seed's
     object, or ``frames`` views spread evenly over it; see the module doc."""
