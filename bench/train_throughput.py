@@ -24,7 +24,7 @@ import torch
 
 from machine import matmul_gflops
 from posereg.models import create_model
-from posereg.params import load_params
+from posereg.settings import load_params
 from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype, resolve_variant
 
 PARAMS = Path(__file__).resolve().parents[1] / "params.yaml"

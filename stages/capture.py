@@ -4,8 +4,7 @@ import argparse
 
 from posereg import io
 from posereg.capture import capture_source
-from posereg.params import load_params
-from posereg.settings import CaptureSettings
+from posereg.settings import CaptureSettings, load_params
 from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 

@@ -8,8 +8,7 @@ from pathlib import Path
 
 from posereg import io
 from posereg.images import crop_resize_folder
-from posereg.params import load_params
-from posereg.settings import Crop, Image
+from posereg.settings import Crop, Image, load_params
 from posereg.sources import MANIFEST, folder_manifest
 from posereg.stage import atomic_dir, run_stage
 

@@ -5,8 +5,9 @@ import argparse
 from posereg import io
 from posereg.evaluation import TestSplit, combine_runs, evaluate_run, write_run
 from posereg.metrics import Scoring
-from posereg.params import Section, load_params, read_seeds, run_dir
+from posereg.params import Section, read_seeds, run_dir
 from posereg.poses import PoseStats
+from posereg.settings import load_params
 from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.variants import read_combinations
 

@@ -8,8 +8,7 @@ import numpy as np
 from posereg import io
 from posereg.baselines import parse_baseline_args, score
 from posereg.baselines.localization import NOT_APPLICABLE, run_localize
-from posereg.params import load_params
-from posereg.settings import Localize, Sfm
+from posereg.settings import load_params, Localize, Sfm
 from posereg.stage import atomic_dir, run_stage
 
 

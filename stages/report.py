@@ -4,9 +4,9 @@ import argparse
 from dataclasses import fields
 from pathlib import Path
 
-from posereg.params import load_params
 from posereg.report import (Inputs, build_report, draw_figures, load_run, to_html, write_metrics_csv,
                             write_metrics_json)
+from posereg.settings import load_params
 from posereg.stage import atomic_dir, atomic_file, run_stage
 
 

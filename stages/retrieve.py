@@ -6,8 +6,7 @@ from pathlib import Path
 from posereg import io
 from posereg.baselines import parse_baseline_args, score
 from posereg.baselines.retrieval import run_retrieve
-from posereg.params import load_params
-from posereg.settings import Retrieve
+from posereg.settings import load_params, Retrieve
 from posereg.stage import atomic_dir, run_stage
 
 

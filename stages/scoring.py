@@ -11,8 +11,7 @@ import argparse
 from posereg import io
 from posereg.chance import chordal_mean_quaternion
 from posereg.metrics import resolve_thresholds
-from posereg.params import load_params
-from posereg.settings import Evaluate
+from posereg.settings import Evaluate, load_params
 from posereg.stage import atomic_file, run_stage
 
 

@@ -7,8 +7,7 @@ import numpy as np
 
 from posereg import io
 from posereg.errors import PoseregError
-from posereg.params import load_params
-from posereg.settings import Sfm
+from posereg.settings import load_params, Sfm
 from posereg.sfm import align_to_reference, run_sfm
 from posereg.stage import atomic_dir, run_stage
 

@@ -5,9 +5,8 @@ from pathlib import Path
 
 from posereg import io
 from posereg.data import split_table
-from posereg.params import load_params
 from posereg.poses import PoseStats, split_closeness
-from posereg.settings import Split
+from posereg.settings import load_params, Split
 from posereg.stage import atomic_dir, run_stage
 
 

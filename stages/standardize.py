@@ -4,9 +4,8 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.params import load_params
 from posereg.poses import axis_noise, standardize_table
-from posereg.settings import Standardize
+from posereg.settings import load_params, Standardize
 from posereg.stage import atomic_dir, run_stage
 
 

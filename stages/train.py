@@ -7,7 +7,8 @@ import torch
 
 from posereg import io
 from posereg.data import PIXELS
-from posereg.params import Section, load_params
+from posereg.params import Section
+from posereg.settings import load_params
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import (Trainer, checkpoint, init_distributed, prepare_data, read_variant_settings,
                               resolve_variant)

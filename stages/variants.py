@@ -8,7 +8,8 @@ before any training starts.
 import argparse
 
 from posereg import io
-from posereg.params import Section, load_params
+from posereg.params import Section
+from posereg.settings import load_params
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import resolve_variant
 from posereg.variants import variant_settings

@@ -12,7 +12,7 @@ import yaml
 
 from posereg import settings
 from posereg.errors import PoseregError
-from posereg.params import load_params
+from posereg.settings import load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -66,7 +66,6 @@ def _choices() -> dict[str, tuple]:
     from posereg.capture.importers import FORMATS
     from posereg.capture.room import TRAJECTORIES
     from posereg.capture.ultrasound import PRESETS
-    from posereg.images import CROP_MODES, RESIZE_MODES
     from posereg.targets import TARGETS
 
     declared = {}
@@ -76,8 +75,8 @@ def _choices() -> dict[str, tuple]:
             if "choices" in f.metadata and not f.metadata.get("outside"):
                 declared[f"{name}.{f.name}" if name else f.name] = f.metadata["choices"]
     return {**declared, "capture.source": tuple(SOURCES), "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
-            "capture.format": tuple(f for f in FORMATS if f != "video"), "crop.mode": CROP_MODES,
-            "image.resize": RESIZE_MODES, "train.target": TARGETS}
+            "capture.format": tuple(f for f in FORMATS if f != "video"),
+            "train.target": TARGETS}
 
 
 def _strip_parentheses(text: str) -> str:

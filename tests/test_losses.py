@@ -41,7 +41,7 @@ def test_the_range_floor_caps_the_weight_of_a_near_constant_element():
     # ranges 2, 4, 1, 0.01 (hand jitter), 0.5, 0, 0 against the widest 4: floored at 0.25 x 4 = 1
     train = torch.tensor([[0.0, 0, 0, 1, 0, 0, 0], [2.0, 4, 1, 0.99, 0.5, 0, 0]])
     plain = PoseLoss("scaled_l1", 1.0, train, range_floor=0.0).weights.tolist()
-    assert plain == pytest.approx([1 / 2, 1 / 4, 1, 100, 2, 1, 1])  # the seed's 1/range; a zero range weighs 1
+    assert plain == pytest.approx([1 / 2, 1 / 4, 1, 100, 2, 1, 1])  # the thesis's 1/range; a zero range weighs 1
     floored = PoseLoss("scaled_l1", 1.0, train, range_floor=0.25).weights.tolist()
     assert floored == pytest.approx([1 / 2, 1 / 4, 1, 1, 1, 1, 1])
     # the widest is taken over counted elements only: a masked-out element (weight 0) sets no floor

@@ -19,7 +19,7 @@ from tqdm import tqdm
 from posereg import io
 from posereg.errors import PoseregError
 from posereg.params import Section
-from posereg.settings import CROP_MODES, RESIZE_MODES, Crop, Image  # noqa: F401 (the modes: tests/test_keys.py)
+from posereg.settings import Crop, Image
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@
   taken from the training targets only (the ultrasound PoseNet thesis §3.3). Departure: each range counts as at least
   ``train.scaled_range_floor`` (0.05) x the widest element's. Where the probe barely turns
   (forearm_1axis: quaternion parts spanning 0.03 from hand jitter, against 3.5 for the z-scored x)
-  the seed's weights are 100x larger on the jitter than on the motion, and the L1 gradient, whose
+  the thesis's weights are 100x larger on the jitter than on the motion, and the L1 gradient, whose
   size does not shrink with the error, then trains the network on jitter alone: 2.20 cm against
   chance's 4.13 cm, 0.34 cm with the floor.
 - ``posenet``: ``||x̂ - x|| + beta ||q̂ - q/||q|| ||`` (Kendall et al. 2015; the PoseCap thesis §3.3).

@@ -54,7 +54,7 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
         out[f"{name}_mean"] = float(np.mean(err))
         with np.errstate(invalid="ignore"):  # a failure (inf) makes the spread inf, like the mean
             spread = np.std(err, axis=0, ddof=1) if len(err) > 1 else np.zeros(err.shape[1])
-        out[f"{name}_std"] = float(np.mean(np.where(np.isnan(spread), np.inf, spread)))  # seed 000's "avg ± sd"
+        out[f"{name}_std"] = float(np.mean(np.where(np.isnan(spread), np.inf, spread)))  # the ultrasound thesis's "avg ± sd"
         for p in (50, 75, 90):
             key = f"{name}_median" if p == 50 else f"{name}_p{p}"
             with np.errstate(invalid="ignore"):  # inf - inf while interpolating between failures
@@ -233,7 +233,7 @@ def axis_errors(pred_pos, pred_q, ref_pos, ref_q) -> dict[str, np.ndarray]:
 
 
 def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray, frame: np.ndarray | None = None) -> np.ndarray:
-    """Seed 000's "Euclidean angle distance": norm of the wrapped difference of xyz Euler angles.
+    """The ultrasound PoseNet thesis's "Euclidean angle distance": norm of the wrapped difference of xyz Euler angles.
 
     Not a rotation metric (it depends on the axes and has singularities); reported beside the
     geodesic error, never instead of it. ``frame`` (a unit quaternion): both rotations are first
@@ -249,7 +249,7 @@ def euler_distance_deg(q_pred: np.ndarray, q_ref: np.ndarray, frame: np.ndarray 
 
 
 def pose_mse(pred_pos, pred_q, ref_pos, ref_q) -> float:
-    """Mean squared error over the 7 pose elements (seed 002), quaternion signs aligned first."""
+    """Mean squared error over the 7 pose elements (the PoseCap thesis), quaternion signs aligned first."""
     pq, rq = normalize_quat(pred_q), normalize_quat(ref_q)
     pq = np.where(np.sum(pq * rq, axis=-1, keepdims=True) < 0, -pq, pq)
     diff = np.hstack([np.asarray(pred_pos, float) - ref_pos, pq - rq])
@@ -269,7 +269,7 @@ def depth_metrics(pred_mm: np.ndarray, ref_mm: np.ndarray) -> dict:
 
 
 def head_to_head(errors_a: dict[str, np.ndarray], errors_b: dict[str, np.ndarray]) -> dict[str, float]:
-    """Per axis, the % of test images where A is strictly closer to the reference than B (seed 001 Fig 5.2)."""
+    """Per axis, the % of test images where A is strictly closer to the reference than B (the SpaceYNet thesis Fig 5.2)."""
     return {a: 100.0 * float(np.mean(np.nan_to_num(errors_a[a], nan=np.inf) < np.nan_to_num(errors_b[a], nan=np.inf)))
             for a in AXES}
 

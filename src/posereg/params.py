@@ -1,4 +1,8 @@
-"""Reading and validating params.yaml: every bad value is reported with its dotted key."""
+"""Reading params.yaml as YAML, and :class:`Section`, the view that names a bad value's dotted key.
+
+The typed sections and the check of every key are one layer up, in :mod:`posereg.settings`, whose
+``load_params`` is what stages call.
+"""
 
 from __future__ import annotations
 
@@ -25,8 +29,8 @@ _Loader.add_implicit_resolver(
 )
 
 
-def load_params(path: str | Path = "params.yaml") -> dict:
-    path = Path(path)
+def read_yaml(path: Path) -> dict:
+    """The params file at ``path`` as a mapping of sections, its keys not yet checked."""
     try:
         with open(path) as f:
             params = yaml.load(f, Loader=_Loader)
@@ -36,9 +40,6 @@ def load_params(path: str | Path = "params.yaml") -> dict:
         raise PoseregError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(params, dict):
         raise PoseregError(f"{path}: expected a mapping of sections at the top level")
-    from posereg.settings import check_keys  # the settings module reads its sections through Section, below
-
-    check_keys(params, str(path))
     return params
 
 

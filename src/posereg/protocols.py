@@ -35,8 +35,8 @@ from pathlib import Path
 import yaml
 
 from posereg.errors import PoseregError
-from posereg.params import Section, load_params
-from posereg.settings import TRAIN_KEYS, load_settings
+from posereg.params import Section
+from posereg.settings import load_params, load_settings, TRAIN_KEYS
 from posereg.text import markdown_table
 from posereg.variants import read_combinations, resolve_settings, variant_settings
 

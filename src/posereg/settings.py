@@ -17,11 +17,12 @@ its settings depends on no other module's code (tests/test_lineage.py).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from difflib import get_close_matches
 from typing import Any, Callable, ClassVar
 
 from posereg.errors import PoseregError
-from posereg.params import Section, read_seeds
+from posereg.params import Section, read_seeds, read_yaml
 
 # The choices of the params with a fixed set of values: declared here once, taken by a field below, and
 # imported from here by the code that acts on them.
@@ -350,6 +351,14 @@ def unknown_key(where: str, name: str, key: str, known) -> PoseregError:
     else:
         hint = f"expected one of {sorted(known)}" if known else "this section takes no keys"
     return PoseregError(f"{where}: unknown key '{full}'; {hint}")
+
+
+def load_params(path: str | Path = "params.yaml") -> dict:
+    """params.yaml as a mapping, every key checked against these dataclasses' fields (values are checked
+    when a section is read)."""
+    params = read_yaml(Path(path))
+    check_keys(params, str(path))
+    return params
 
 
 def check_keys(params: dict, where: str = "params.yaml") -> None:

@@ -78,8 +78,8 @@ def render_turntable(
     frames: int | None, width: int, height: int, seed: int, lightings: int, distance: float, rgb: bool,
     elevations=ELEVATIONS, azimuths=AZIMUTHS, fov_deg: float = 32.0,
 ) -> Capture:
-    """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the seed's
-    object, or ``frames`` views spread evenly over it; see the module doc."""
+    """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the object that
+    ``seed`` builds, or ``frames`` views spread evenly over it; see the module doc."""
     check_int("width", width, 16)
     check_int("height", height, 16)
     check_int("seed", seed, 0)
