@@ -108,6 +108,7 @@ def main() -> None:
     print(f"machine: fp32 matmul {before:.0f} GFLOP/s (before)", flush=True)
     dest = Path(tempfile.mkdtemp()) / "fresh"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True)
+    print(f"clone: {dest}", flush=True)
     if make:  # the clone's own virtual environment, installed as a new user's would be
         env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
         env["PATH"] = os.pathsep.join(p for p in env["PATH"].split(os.pathsep) if not p.startswith(str(ROOT)))

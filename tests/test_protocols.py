@@ -218,8 +218,9 @@ def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     assert metrics["posenet_bn"]["seeds"] == 3
     # the thesis's claims are judged (or say why not) in its own setting, ultrasound; Sattler's are outside it
     published = report[report.index("## Published"):report.index("## Head to head")]
-    shown = re.findall(r"\*\*Seed (\d+), ([^*]+)\*\*", published)
-    assert shown == [("000", t) for t in load_protocol(ROOT, "ultrasound_posenet")["tables"]], shown  # its own tables only
+    shown = re.findall(r"\*\*([A-Z][^*,]* thesis), ([^*]+)\*\*", published)
+    own = load_protocol(ROOT, "ultrasound_posenet")["tables"]
+    assert shown == [("Ultrasound PoseNet thesis", t) for t in own], shown  # its own tables only
     section = report[report.index("## Protocol"):report.index("## Learning audit")]
     assert "protocol `ultrasound_posenet` (`protocols/ultrasound_posenet.yaml`)" in section
     assert "| `models.posenet_bn_large.image_size` | 512 | §3.5 (l. 336) | 32 | 80 px" in section
