@@ -13,6 +13,7 @@ import yaml
 
 from conftest import BASE
 from posereg.report import FIGURES, Inputs, Run, draw_figures, load_methods, to_html
+from posereg.settings import Report
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -60,7 +61,7 @@ def test_only_the_figures_that_apply_are_drawn_and_captioned(tmp_path):
     inputs = Inputs(*(tmp_path / name for name in ("results", "dvclive", "models", "capture.json", "sfm.json",
                                                    "split.json", "frames", "variants")))
     params = {"seeds": [0], "models": {"v": {"arch": "posenet"}}, "report": {**BASE["report"], "visualize": []}}
-    run = Run(params, inputs, {"units": "m"}, {}, {}, [], methods, {})
+    run = Run(params, inputs, {"units": "m"}, {}, {}, [], methods, {}, Report.of(params))
     (tmp_path / "figures").mkdir()
     drawn = draw_figures(run, tmp_path / "figures")
     # no training curves logged, no depth predicted, no unit to visualise: those three are left out

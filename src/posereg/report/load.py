@@ -17,7 +17,7 @@ from posereg.metrics import across_seeds, axis_errors, read_thresholds
 from posereg.params import Section, read_seeds, run_dir
 from posereg.protocols import report_part
 from posereg.settings import Evaluate, Report
-from posereg.variants import read_combinations, resolve_settings
+from posereg.variants import read_combinations
 
 
 @dataclass
@@ -74,24 +74,21 @@ class Run:
     thresholds: list  # (position, angle, name) of each % within figure (posereg.metrics.read_thresholds)
     methods: list[Method]
     skipped: dict[str, str]  # the baselines that do not apply to this data, and why (:func:`not_applicable`)
+    report: Report  # params.yaml's report section
     protocol: dict | None = None  # a thesis protocol's run: its section and tables (protocols.report_part)
 
     @property
     def units(self) -> str:
         return self.capture["units"]
 
-    @property
-    def report(self) -> Report:
-        """The ``report`` settings of ``params``."""
-        return Report.of(self.params)
-
 
 def load_run(root: Path, params: dict, inputs: Inputs) -> Run:
     """Read every input of the report under ``params`` (``root``: the repository, for the protocols)."""
     r = Report.of(params)
-    resolved = {name: resolve_settings(params, name) for name in Section.of(params, "models").data}
-    variants = {name: arch for name, (arch, _, _) in resolved.items()}
-    parts = {name: options["part"] for name, (_, options, _) in resolved.items() if options.get("part", "both") != "both"}
+    # each variant's arch and options as the variants stage resolved them (data/variants/<variant>.json)
+    resolved = {name: io.read_json(inputs.variants / f"{name}.json") for name in Section.of(params, "models").data}
+    variants = {name: v["arch"] for name, v in resolved.items()}
+    parts = {name: v["options"]["part"] for name, v in resolved.items() if v["options"].get("part", "both") != "both"}
     # a combination is of its position part's family (the model registry's family)
     variants |= {name: variants[pos] for name, (pos, _) in read_combinations(params).items()}
     capture, split = io.read_json(inputs.capture), io.read_json(inputs.split)
@@ -100,7 +97,7 @@ def load_run(root: Path, params: dict, inputs: Inputs) -> Run:
     methods = load_methods(inputs.results, variants, baselines, inputs.live, read_seeds(params), thresholds, parts,
                            inputs.models)
     return Run(params, inputs, capture, io.read_json(inputs.sfm), split, thresholds, methods,
-               not_applicable(inputs.results, baselines),
+               not_applicable(inputs.results, baselines), r,
                report_part(root, r.protocol, params, inputs.variants) if r.protocol else None)
 
 
