@@ -25,7 +25,7 @@ import torch
 from machine import matmul_gflops
 from posereg.models import create_model
 from posereg.settings import load_params
-from posereg.training import TrainConfig, TrainData, Trainer, deterministic_mode, pick_dtype, resolve_variant
+from posereg.training import TrainConfig, TrainData, Trainer, cpu_has_bf16, deterministic_mode, pick_dtype, resolve_variant
 
 PARAMS = Path(__file__).resolve().parents[1] / "params.yaml"
 
@@ -164,9 +164,14 @@ def main() -> None:
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
           f"{args.rounds} rounds of {args.steps} steps per loop")
-    fp32, bf16 = (matmul_gflops(2048, dtype, runs=10) for dtype in (torch.float32, torch.bfloat16))
-    print(f"2048 x 2048 matmul: fp32 {fp32:.0f} GFLOP/s, bf16 {bf16:.0f} GFLOP/s "
-          f"({bf16 / fp32:.2f}x: the CPU's ceiling for bf16's gain)")
+    fp32 = matmul_gflops(2048, torch.float32, runs=10)
+    if device.type == "cuda" or cpu_has_bf16():
+        bf16 = matmul_gflops(2048, torch.bfloat16, runs=10)
+        print(f"2048 x 2048 matmul: fp32 {fp32:.0f} GFLOP/s, bf16 {bf16:.0f} GFLOP/s "
+              f"({bf16 / fp32:.2f}x: the CPU's ceiling for bf16's gain)")
+    else:  # emulated bf16 runs a 2048² matmul for minutes and gains nothing: posereg trains in fp32 here
+        print(f"2048 x 2048 matmul: fp32 {fp32:.0f} GFLOP/s; this CPU has no bf16 instructions (AVX-512 BF16 or "
+              "AMX), so bf16 can gain nothing here and both loops run fp32")
     for size in args.size:
         for batch in args.batch:
             plain, ours, ratio = compare(size, batch, args.rounds, args.steps)

@@ -75,6 +75,7 @@ def main() -> None:
             info = pass_through_known(capture, table, frames / "frames.csv")
         else:
             info = label_with_sfm(cfg, frames, capture, table, tmp)
+        info["capture"] = capture["source"]  # what the capture was: a synthetic source's name, a folder's path
         io.write_table(table, tmp / "poses.csv")
         io.write_json(info, tmp / "sfm.json")
     print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info.get('origin') or info['source']})")

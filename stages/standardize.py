@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 
 from posereg import io
-from posereg.poses import axis_noise, standardize_table
+from posereg.poses import axis_noise, rotation_noise, standardize_table
 from posereg.settings import load_params, Standardize
 from posereg.stage import atomic_dir, run_stage
 
@@ -21,8 +21,9 @@ def main() -> None:
     table["registered"] = table["registered"].astype(bool)
     io.check_poses(table, labels / "poses.csv", table["registered"])
     sfm = io.read_json(labels / "sfm.json")
-    noise = axis_noise(sfm.get("label_error"))
-    out, stats = standardize_table(table, sfm["units"], cfg, noise)
+    out, stats = standardize_table(table, sfm["units"], cfg, axis_noise(sfm.get("label_error")),
+                                   capture=sfm.get("capture", str(labels / "poses.csv")),
+                                   rotation_noise_deg=rotation_noise(sfm.get("label_error")))
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")
         io.write_json(stats.to_dict(), tmp / "stats.json")

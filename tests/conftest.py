@@ -94,7 +94,7 @@ def captured(tmp_path_factory) -> Path:
     table = io.read_table(base / "data/frames/frames.csv")
     table["source"], table["registered"] = "known", True
     io.write_table(table, labels / "poses.csv")
-    io.write_json({"source": "known", "origin": "the test",
+    io.write_json({"source": "known", "origin": "the test", "capture": "synthetic_room",
                    "units": "m", "total": 6, "registered": 6, "unregistered": []}, labels / "sfm.json")
     return base
 

@@ -110,6 +110,12 @@ CASES = {
     "zero quaternion": ("standardize.py", ["--out", "data/s2"], {},
                         lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(qw=0.0, qx=0.0, qy=0.0, qz=0.0)),
                         r"zero quaternion"),
+    "a capture with nothing to learn": ("standardize.py", ["--out", "data/s2"], {},
+                                        lambda w: edit_csv(w / "data/labels/poses.csv",
+                                                           lambda d: d.assign(**d.loc[0, io.POSE_COLUMNS].to_dict())),
+                                        r"standardize: capture synthetic_room: all \d+ labelled frames have the same "
+                                        r"position .* and the same rotation .*: nothing to learn; expected the position "
+                                        r"or the rotation to vary"),
     "pose file with missing columns": ("standardize.py", ["--out", "data/s2"], {},
                                        lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.drop(columns=["qz"])),
                                        r"poses.csv: missing columns \['qz'\]"),

@@ -7,7 +7,7 @@ import pytest
 from posereg import io
 from posereg.data import split_indices, split_table
 from posereg.errors import PoseregError
-from posereg.poses import PoseStats, axis_noise, standardize_table
+from posereg.poses import PoseStats, axis_noise, rotation_spread_deg, standardize_table
 from posereg.settings import Split, Standardize
 
 PLAIN = Standardize("zscore", 0.0, 0.0)  # a plain z-score: no axis flagged but one with no spread at all
@@ -20,6 +20,12 @@ def robot_table(n=20, seed=0):
     df[io.QUATERNION] = -2.0 * np.c_[np.ones(n), np.zeros((n, 3))]  # not unit, qw < 0
     df["registered"] = True
     return df
+
+
+def yaw_quats(n=20, degrees=30.0):
+    """A turn about z from 0 to ``degrees``: (n, 4) w x y z."""
+    half = np.radians(np.linspace(0.0, degrees, n)) / 2
+    return np.c_[np.cos(half), np.zeros((n, 2)), np.sin(half)]
 
 
 def test_zscore_round_trip_with_a_zero_spread_axis():
@@ -71,6 +77,7 @@ def test_a_rotation_only_sweep_has_every_axis_flagged_by_its_label_noise():
     # A fan sweep: the probe turns in place, so all three axes are the tracker's 1 mm noise. None is narrower
     # than the others (the relative rule flags none); against the labels' known error all three are noise.
     table = robot_table()
+    table[io.QUATERNION] = yaw_quats()
     rng = np.random.default_rng(3)
     table[io.POSITION] = np.array([-14.0, 86.0, 31.0]) + rng.normal(0.0, 0.1, (len(table), 3))
     noise = 0.1
@@ -109,11 +116,48 @@ def test_unregistered_rows_are_kept_and_ignored_by_the_statistics():
 def test_a_rotation_only_capture_is_centred_and_flagged(caplog):
     table = robot_table()
     table[io.POSITION] = [1.0, 2.0, 0.4]
+    table[io.QUATERNION] = yaw_quats()
     with caplog.at_level("WARNING"):
         out, stats = standardize_table(table, "m", PLAIN, None)
     assert "rotation-only capture" in caplog.text and stats.zero_spread == [True, True, True]
     assert np.allclose(out[io.POSITION].to_numpy(), 0.0, atol=1e-12) and stats.std == [1.0, 1.0, 1.0]
     np.testing.assert_allclose(stats.destandardize(np.zeros((1, 3))), [[1.0, 2.0, 0.4]])
+
+
+def test_a_capture_with_nothing_to_learn_is_refused_with_its_name():
+    table = robot_table()
+    table[io.POSITION] = [1.0, 2.0, 0.4]
+    table[io.QUATERNION] = table.loc[0, io.QUATERNION].to_numpy()
+    with pytest.raises(PoseregError, match=r"capture cap.csv: all 20 labelled frames have the same position .*"
+                                           r"nothing to learn"):
+        standardize_table(table, "m", PLAIN, None, capture="cap.csv")
+
+
+def test_rotation_noise_alone_is_nothing_to_learn_but_a_real_turn_is_something():
+    """Rotations within min_spread_over_noise x the labels' own rotation error are noise, not motion."""
+    table = robot_table()
+    table[io.POSITION] = [1.0, 2.0, 0.4]
+    table[io.QUATERNION] = yaw_quats()
+    turn = rotation_spread_deg(table[io.QUATERNION].to_numpy())
+    assert turn > 1.0
+    noisy = Standardize("zscore", 0.0, 2.0)
+    with pytest.raises(PoseregError, match="nothing to learn"):
+        standardize_table(table, "m", noisy, None, capture="c", rotation_noise_deg=turn / 2)
+    _, stats = standardize_table(table, "m", noisy, None, capture="c", rotation_noise_deg=turn / 4)
+    assert stats.zero_spread == [True, True, True]
+
+
+def test_a_translation_only_capture_is_kept():
+    table = robot_table()
+    table[io.QUATERNION] = table.loc[0, io.QUATERNION].to_numpy()
+    _, stats = standardize_table(table, "m", PLAIN, None, capture="c")
+    assert not all(stats.zero_spread)
+
+
+def test_rotation_spread_is_the_largest_angle_to_the_first_frame():
+    q = np.array([[1.0, 0, 0, 0], [np.cos(np.radians(5)), np.sin(np.radians(5)), 0, 0],
+                  [np.cos(np.radians(10)), 0, 0, np.sin(np.radians(10))]])
+    assert rotation_spread_deg(q) == pytest.approx(20.0)
 
 
 def test_random_split_is_seeded_and_complete():

@@ -33,6 +33,8 @@ AXES = ("x", "y", "z")
 # the median length of a 3-D error of independent N(0, sigma^2) axes, in sigmas: sqrt of chi2(3)'s median
 # (tests/test_poses_split.py checks it against scipy.stats.chi2, whose import would cost every stage ~1 s)
 MEDIAN_NORM_3D = 1.5381722544550522
+# rotations closer than this to each other are the same rotation, written out to a csv's precision
+ROTATION_TOL_DEG = 1e-4
 
 
 def axis_noise(label_error: dict | None) -> float | None:
@@ -40,6 +42,12 @@ def axis_noise(label_error: dict | None) -> float | None:
     (``label_error["position_median"]``), taken as isotropic Gaussian; None where the truth is unknown."""
     median = (label_error or {}).get("position_median")
     return None if median is None else float(median) / MEDIAN_NORM_3D
+
+
+def rotation_noise(label_error: dict | None) -> float | None:
+    """The labels' median rotation error in degrees (``label_error["rotation_median_deg"]``), None where unknown."""
+    median = (label_error or {}).get("rotation_median_deg")
+    return None if median is None else float(median)
 
 
 @dataclass(frozen=True)
@@ -90,12 +98,37 @@ class PoseStats:
         return np.asarray(z, dtype=np.float64) * self.std + self.mean
 
 
-def standardize_table(table: pd.DataFrame, units: str, cfg: Standardize,
-                      noise: float | None) -> tuple[pd.DataFrame, PoseStats]:
-    """z-score (``cfg.method``) the registered rows' positions and normalise their quaternions."""
+def rotation_spread_deg(quats: np.ndarray) -> float:
+    """The largest angle between any frame's rotation and the first frame's, in degrees (0 for one frame)."""
+    quats = np.asarray(quats, dtype=np.float64)
+    return float(rotation_error_deg(quats, quats[:1]).max()) if len(quats) else 0.0
+
+
+def check_something_to_learn(stats: PoseStats, quats: np.ndarray, capture: str,
+                             rotation_noise_deg: float | None, cfg: Standardize) -> None:
+    """Refuse labels where neither the position nor the rotation moves: every position axis flagged as of
+    zero or noise-level spread (:meth:`PoseStats.fit`) and every rotation within ``ROTATION_TOL_DEG`` of the
+    first one (or under ``cfg.min_spread_over_noise`` x the labels' own rotation error, where known)."""
+    floor = ROTATION_TOL_DEG
+    if rotation_noise_deg is not None:
+        floor = max(floor, cfg.min_spread_over_noise * rotation_noise_deg)
+    spread = rotation_spread_deg(quats)
+    if all(stats.zero_spread) and spread <= floor:
+        raise PoseregError(
+            f"standardize: capture {capture}: all {len(quats)} labelled frames have the same position (axes "
+            f"{', '.join(stats.constant_axes)} of zero or noise-level spread) and the same rotation (within "
+            f"{spread:.2g} deg): nothing to learn; expected the position or the rotation to vary between frames")
+
+
+def standardize_table(table: pd.DataFrame, units: str, cfg: Standardize, noise: float | None,
+                      capture: str = "", rotation_noise_deg: float | None = None) -> tuple[pd.DataFrame, PoseStats]:
+    """z-score (``cfg.method``) the registered rows' positions and normalise their quaternions; a capture
+    with nothing to learn (:func:`check_something_to_learn`) is refused, named by ``capture``."""
     registered = table["registered"].astype(bool)
     out = table.copy()
     stats = PoseStats.fit(table.loc[registered, io.POSITION].to_numpy(), units, cfg, noise)
+    check_something_to_learn(stats, table.loc[registered, io.QUATERNION].to_numpy(), capture,
+                             rotation_noise_deg, cfg)
     out.loc[registered, io.POSITION] = stats.standardize(table.loc[registered, io.POSITION].to_numpy())
     out.loc[registered, io.QUATERNION] = normalize_quat(table.loc[registered, io.QUATERNION].to_numpy())
     return out, stats
