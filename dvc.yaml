@@ -21,21 +21,23 @@ stages:
       - data/raw/capture.json
 
   crop_resize:
-    cmd: python stages/crop_resize.py --raw data/raw --out data/frames
+    cmd: python stages/crop_resize.py --raw data/raw --out data/frames --sfm-out data/sfm_frames
     deps:
       - data/sources/crop_resize.json
       - data/raw/manifest.json
     params:
       - crop
       - image
+      - sfm.max_image_size
     outs:
       - data/frames/manifest.json
+      - data/sfm_frames/manifest.json  # the crops at their own resolution (up to sfm.max_image_size): SfM's input
 
   sfm:
-    cmd: python stages/sfm.py --frames data/frames --capture data/raw/capture.json --out data/labels
+    cmd: python stages/sfm.py --frames data/sfm_frames --capture data/raw/capture.json --out data/labels
     deps:
       - data/sources/sfm.json
-      - data/frames/manifest.json
+      - data/sfm_frames/manifest.json
       - data/raw/capture.json
     params:
       - sfm
@@ -150,12 +152,12 @@ stages:
 
   localize:
     cmd: >-
-      python stages/localize.py --frames data/frames --labels data/labels
+      python stages/localize.py --frames data/sfm_frames --labels data/labels
       --train data/split/train.csv --test data/split/test.csv --stats data/standardized/stats.json
       --capture data/raw/capture.json --scoring data/scoring.json --out results/localize
     deps:
       - data/sources/localize.json
-      - data/frames/manifest.json
+      - data/sfm_frames/manifest.json
       - data/labels
       - data/split/train.csv
       - data/split/test.csv

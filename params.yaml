@@ -48,6 +48,8 @@ sfm:
   matching: sequential     # sequential | exhaustive
   overlap: 10              # sequential matching: neighbours matched per frame
   max_num_features: 4096
+  max_image_size: 1600     # px, the longer side: SfM and localize read the cropped frames at their own resolution up to
+                           # this (as hloc's 1600; COLMAP's 3200), whatever image.size the networks take
   min_registered_fraction: 0.8
   align_to_ground_truth: true
   seed: 0

@@ -24,7 +24,7 @@ def label_with_sfm(cfg: Sfm, frames: Path, capture: dict, table, out: Path) -> d
             f"sfm.min_registered_fraction = {min_fraction:.0%}"
         )
     centres, quats = result.centres, result.quats
-    info = {"source": "sfm", "units": "sfm", "label_error": None}
+    info = {"source": "sfm", "units": "sfm", "label_error": None, "image_size": [camera["width"], camera["height"]]}
     if cfg.align_to_ground_truth and capture.get("has_ground_truth"):
         ref_c = dict(zip(names, table[io.POSITION].to_numpy()))
         ref_q = dict(zip(names, table[io.QUATERNION].to_numpy()))
@@ -75,7 +75,7 @@ def main() -> None:
             info = pass_through_known(capture, table, frames / "frames.csv")
         else:
             info = label_with_sfm(cfg, frames, capture, table, tmp)
-        info["capture"] = capture["source"]  # what the capture was: a synthetic source's name, a folder's path
+        info["capture"] = capture["path"] if "path" in capture else capture["source"]  # an import's path, a synthetic source's name
         io.write_table(table, tmp / "poses.csv")
         io.write_json(info, tmp / "sfm.json")
     print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info.get('origin') or info['source']})")

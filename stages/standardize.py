@@ -22,7 +22,7 @@ def main() -> None:
     io.check_poses(table, labels / "poses.csv", table["registered"])
     sfm = io.read_json(labels / "sfm.json")
     out, stats = standardize_table(table, sfm["units"], cfg, axis_noise(sfm.get("label_error")),
-                                   capture=sfm.get("capture", str(labels / "poses.csv")),
+                                   capture=sfm["capture"],
                                    rotation_noise_deg=rotation_noise(sfm.get("label_error")))
     with atomic_dir(args.out) as tmp:
         io.write_table(out, tmp / "poses.csv")

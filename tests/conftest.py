@@ -83,12 +83,13 @@ def captured(tmp_path_factory) -> Path:
     """A real tiny capture, crop_resize output and labels, made once and copied per case."""
     from posereg.capture import capture_source
     from posereg.images import crop_resize_folder
-    from posereg.settings import CaptureSettings, Crop, Image
+    from posereg.settings import CaptureSettings, Crop, Image, Sfm
 
     base = tmp_path_factory.mktemp("captured")
     params = tiny_params()
     capture_source(replace(CaptureSettings.of(params), seed=0), base / "data/raw")
-    crop_resize_folder(base / "data/raw", base / "data/frames", Crop.of(params), Image.of(params))
+    crop_resize_folder(base / "data/raw", base / "data/frames", Crop.of(params), Image.of(params),
+                       sfm_out=base / "data/sfm_frames", sfm_max_size=Sfm.of(params).max_image_size)
     labels = base / "data/labels"
     labels.mkdir()
     table = io.read_table(base / "data/frames/frames.csv")

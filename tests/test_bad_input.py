@@ -97,8 +97,9 @@ CASES = {
                               r"capture.csv: row 3: duplicate image name '000000.png'"),
     # sfm
     "too few frames for SfM": ("sfm.py", ["--out", "data/l2", "--capture", "data/frames/capture.json"], {},
-                               lambda w: (edit_csv(w / "data/frames/frames.csv", lambda d: d.iloc[:1]),
-                                          io.write_json({"labels": "sfm", "units": "m", "has_ground_truth": True}, w / "data/frames/capture.json")),
+                               lambda w: (edit_csv(w / "data/sfm_frames/frames.csv", lambda d: d.iloc[:1]),
+                                          io.write_json({"source": "synthetic_room", "labels": "sfm", "units": "m",
+                                                         "has_ground_truth": True}, w / "data/frames/capture.json")),
                                r"sfm: needs at least 2 images, got 1"),
     # standardize
     "pose with NaN": ("standardize.py", ["--out", "data/s2"], {},
@@ -149,7 +150,8 @@ def test_bad_input_gives_one_clear_line(case, work, capsys):
     script, args, overrides, setup, message = CASES[case]
     if setup:
         setup(work)
-    inputs = {p: digest(work / p) for p in ("data/raw", "data/frames", "data/labels") if (work / p).is_dir()}
+    inputs = {p: digest(work / p) for p in ("data/raw", "data/frames", "data/sfm_frames", "data/labels")
+              if (work / p).is_dir()}
     before = {p for p in work.rglob("*")}
     code, err = run_stage(work, script, args, tiny_params(**overrides), capsys)
     assert code == 2, err

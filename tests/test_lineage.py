@@ -37,13 +37,14 @@ def test_every_stage_depends_on_its_own_code_manifest_and_no_code_file():
 
 
 def test_stages_reading_frames_depend_on_the_frames_manifest():
-    readers = 0
+    readers = {"data/frames": 0, "data/sfm_frames": 0}
     for name, cmd, deps in _stages():
-        assert "data/frames" not in deps and "data/frames/frames" not in deps, f"stage {name}"
-        if "--frames data/frames" in cmd or "/train.py" in cmd:
-            assert f"data/frames/{MANIFEST}" in deps, f"stage {name} reads frames without the manifest dep"
-            readers += 1
-    assert readers >= 5
+        for folder in readers:
+            assert folder not in deps and f"{folder}/frames" not in deps, f"stage {name}"
+            if f"--frames {folder} " in cmd or (folder == "data/frames" and "/train.py" in cmd):
+                assert f"{folder}/{MANIFEST}" in deps, f"stage {name} reads {folder} without the manifest dep"
+                readers[folder] += 1
+    assert readers["data/frames"] >= 4 and readers["data/sfm_frames"] == 2  # sfm and localize
 
 
 def test_no_stage_walks_the_raw_capture_folder():

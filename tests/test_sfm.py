@@ -289,3 +289,44 @@ def test_localize_on_calibrated_views_without_sfm(temple, tmp_path):
     # the calibration's own frame and units (a 0.7 m ring): millimetres and tenths of a degree
     assert not found.failed.any()
     assert np.median(errors) < 0.005 and np.max(angles) < 1.0
+
+
+def test_sfm_labels_of_the_temple_views_do_not_depend_on_the_networks_input_size(temple, tmp_path):
+    """crop_resize writes SfM's frames at their own resolution (640 x 480 here, under sfm.max_image_size),
+    whatever image.size the networks take: the sfm stage, run on each, labels the views alike, to the bit."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    from conftest import ROOT, digest
+    from posereg import io
+    from posereg.capture.importers import import_dataset
+    from posereg.capture.layout import Capture, write_capture
+    from posereg.images import crop_resize_folder
+    from posereg.settings import Crop, Image
+
+    cap = import_dataset(TEMPLE, "middlebury", units=None, every=1, keep_split=False, options=None)
+    keep = [cap.names.index(n) for n in TEMPLE_SUBSET[:8]]
+    write_capture(tmp_path / "raw", Capture(
+        [cap.images[k] for k in keep], cap.centres[keep], cap.quats[keep], cap.info, K=cap.K,
+        names=[cap.names[k] for k in keep],
+        extra_columns={key: values[keep] for key, values in cap.extra_columns.items()}), seed=0)
+    params = dict(BASE, sfm=dict(BASE["sfm"], labels="sfm"))
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    labels = {}
+    for size in (64, 200):
+        run = tmp_path / f"size{size}"
+        crop_resize_folder(tmp_path / "raw", run / "frames", Crop.of(params), Image("shorter", size),
+                           sfm_out=run / "sfm_frames", sfm_max_size=Sfm.of(params).max_image_size)
+        assert io.read_camera(run / "frames/camera.json")["width"] == size
+        assert io.read_camera(run / "sfm_frames/camera.json")["width"] == 480
+        subprocess.run([sys.executable, str(ROOT / "stages/sfm.py"), "--params", str(tmp_path / "params.yaml"),
+                        "--frames", str(run / "sfm_frames"), "--capture", str(tmp_path / "raw/capture.json"),
+                        "--out", str(run / "labels")], check=True, capture_output=True)
+        labels[size] = (digest(run / "sfm_frames"), (run / "labels/poses.csv").read_bytes(),
+                        io.read_json(run / "labels/sfm.json"))
+    assert labels[64][:2] == labels[200][:2]
+    info = labels[64][2]
+    assert info["image_size"] == [480, 640] and info["registered"] >= 7
+    assert info["label_error"]["position_median"] < 0.01  # m, over a 0.5 m arc

@@ -58,6 +58,28 @@ def plan_crop_resize(width: int, height: int, crop: Crop, image: Image, auto_box
     ``auto`` takes ``auto_box``, the image region the capture names (``crop_box`` in
     capture.json: the ultrasound image inside its machine screen), and crops nothing without one.
     """
+    x, y, w, h = crop_box(width, height, crop, auto_box)
+    if image.resize == "none":
+        out_w, out_h = w, h
+    elif image.resize == "square":
+        out_w = out_h = image.size
+    elif w <= h:
+        out_w, out_h = image.size, max(1, round(h * image.size / w))
+    else:
+        out_w, out_h = max(1, round(w * image.size / h)), image.size
+    return CropResize(x, y, w, h, out_w, out_h)
+
+
+def plan_capped(width: int, height: int, crop: Crop, max_size: int, auto_box: list | None = None) -> CropResize:
+    """The same crop box as :func:`plan_crop_resize`, kept at its own resolution unless its longer side
+    exceeds ``max_size`` (then scaled down to it, aspect kept): the frames SfM and localisation read."""
+    x, y, w, h = crop_box(width, height, crop, auto_box)
+    scale = min(1.0, max_size / max(w, h))
+    return CropResize(x, y, w, h, max(1, round(w * scale)), max(1, round(h * scale)))
+
+
+def crop_box(width: int, height: int, crop: Crop, auto_box: list | None) -> tuple[int, int, int, int]:
+    """``(x, y, w, h)``: the crop the ``crop`` params ask for on a W x H frame."""
     mode, given = crop.mode, crop.view()  # ``given``: where the box comes from, named in its errors
     if mode == "auto":
         if auto_box is None:
@@ -78,19 +100,14 @@ def plan_crop_resize(width: int, height: int, crop: Crop, image: Image, auto_box
         x, y, w, h = box
         if x < 0 or y < 0 or w < 1 or h < 1 or x + w > width or y + h > height:
             raise given.fail("box", box, f"a box inside the {width}x{height} image")
-    if image.resize == "none":
-        out_w, out_h = w, h
-    elif image.resize == "square":
-        out_w = out_h = image.size
-    elif w <= h:
-        out_w, out_h = image.size, max(1, round(h * image.size / w))
-    else:
-        out_w, out_h = max(1, round(w * image.size / h)), image.size
-    return CropResize(x, y, w, h, out_w, out_h)
+    return x, y, w, h
 
 
-def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, workers: int | None = None) -> dict:
-    """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``.
+def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, sfm_out: Path | None = None,
+                       sfm_max_size: int | None = None, workers: int | None = None) -> dict:
+    """Crop and resize every frame (and depth map) listed in ``raw/capture.csv`` into ``out``; with
+    ``sfm_out``, also the same crops at their own resolution, capped at ``sfm_max_size`` on the longer side
+    (:func:`plan_capped`), for SfM and localisation, each raw frame read once for both.
 
     Frames are independent, and OpenCV's decode, resize and encode release the GIL, so a thread
     per core does them in parallel (``workers``, default the number of cores).
@@ -100,13 +117,16 @@ def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, workers: 
     if not names:
         raise PoseregError(f"{raw / 'capture.csv'}: lists no frames")
     has_depth = (raw / "depth").is_dir()
-    (out / "frames").mkdir(parents=True)
-    if has_depth:
-        (out / "depth").mkdir()
     first = io.read_image(io.resolve_inside(raw / "frames", names[0]), cv2.IMREAD_UNCHANGED, rgb=False)
     capture = raw / "capture.json"
     auto_box = io.read_json(capture).get("crop_box") if capture.exists() else None
-    plan = plan_crop_resize(first.shape[1], first.shape[0], crop, image, auto_box)
+    plans = {out: plan_crop_resize(first.shape[1], first.shape[0], crop, image, auto_box)}
+    if sfm_out is not None:
+        plans[sfm_out] = plan_capped(first.shape[1], first.shape[0], crop, sfm_max_size, auto_box)
+    for folder in plans:
+        (folder / "frames").mkdir(parents=True)
+    if has_depth:  # depth is for the networks (SpaceYNet's depth head); SfM reads none
+        (out / "depth").mkdir()
 
     def one(name: str) -> None:
         # Pixels go through untouched in channel order (BGR on disk stays BGR): no conversion needed.
@@ -116,16 +136,28 @@ def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, workers: 
                 f"{raw / 'frames' / name}: image is {img.shape[1]}x{img.shape[0]}, but "
                 f"{names[0]} is {first.shape[1]}x{first.shape[0]}; expected frames of one size"
             )
-        io.write_image(plan.apply(img), out / "frames" / name, rgb=False)
+        for folder, plan in plans.items():
+            io.write_image(plan.apply(img), folder / "frames" / name, rgb=False)
         if has_depth:
             depth = io.read_depth(io.resolve_inside(raw / "depth", name))
             if depth.shape != img.shape[:2]:
                 raise PoseregError(f"{raw / 'depth' / name}: depth map size {depth.shape} differs from its frame's")
-            io.write_depth(plan.apply(depth, nearest=True), out / "depth" / name)
+            io.write_depth(plans[out].apply(depth, nearest=True), out / "depth" / name)
 
     with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
         # list() re-raises the first failing frame's error, in frame order
         list(tqdm(pool.map(one, names), total=len(names), desc="crop_resize", leave=False, disable=None))
+    for folder, plan in plans.items():
+        _write_cameras(raw, table.copy(), plan, folder)
+    main = plans[out]
+    info = {"crop_box": [main.x, main.y, main.w, main.h], "size": [main.out_w, main.out_h]}
+    if sfm_out is not None:
+        info["sfm_size"] = [plans[sfm_out].out_w, plans[sfm_out].out_h]
+    return info
+
+
+def _write_cameras(raw: Path, table, plan: CropResize, out: Path) -> None:
+    """frames.csv and camera.json in ``out``, the intrinsics (camera.json's, per-frame ones) carried through ``plan``."""
     if {"fx", "fy", "cx", "cy"} <= set(table.columns):  # per-frame intrinsics travel like camera.json's
         cams = [plan.camera(dict(zip(("fx", "fy", "cx", "cy"), row))) for row in table[["fx", "fy", "cx", "cy"]].to_numpy()]
         for key in ("fx", "fy", "cx", "cy"):
@@ -133,4 +165,3 @@ def crop_resize_folder(raw: Path, out: Path, crop: Crop, image: Image, workers: 
     io.write_table(table, out / "frames.csv")
     if (raw / "camera.json").exists():
         io.write_json(plan.camera(io.read_camera(raw / "camera.json")), out / "camera.json")
-    return {"crop_box": [plan.x, plan.y, plan.w, plan.h], "size": [plan.out_w, plan.out_h]}

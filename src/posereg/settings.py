@@ -172,6 +172,7 @@ class FeatureSettings:
     matching: str
     overlap: int
     max_num_features: int
+    max_image_size: int
     seed: int
 
 
@@ -182,13 +183,14 @@ class Sfm(SettingsSection):
     matching: str = choice(MATCHING)
     overlap: int = integer(min=1)
     max_num_features: int = integer(min=64)
+    max_image_size: int = integer(min=16)
     min_registered_fraction: float = number(min=0.0, max=1.0)
     align_to_ground_truth: bool = boolean()
     seed: int = integer(min=0)
 
     @property
     def features(self) -> "FeatureSettings":
-        return FeatureSettings(self.matching, self.overlap, self.max_num_features, self.seed)
+        return FeatureSettings(self.matching, self.overlap, self.max_num_features, self.max_image_size, self.seed)
 
 
 @dataclass(frozen=True)

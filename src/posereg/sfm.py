@@ -36,7 +36,6 @@ logger = logging.getLogger(__name__)
 
 # pycolmap settings that are not params: COLMAP's own defaults, pinned so that a pycolmap release
 # that changes them does not change the labels
-MAX_IMAGE_SIZE = 3200
 MIN_NUM_INLIERS = 15  # of a two-view geometry, for a verified pair
 INIT_MIN_NUM_INLIERS = 100  # of the mapper's initial pair
 ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper
@@ -251,7 +250,7 @@ def _extract(image_dir: Path, names: list[str], database: Path, params: list[flo
     """SIFT keypoints of ``names`` into ``database``; the keypoints per image, once every image has been read."""
     reader = pycolmap.ImageReaderOptions(camera_model="PINHOLE", camera_params=params)
     extraction = pycolmap.FeatureExtractionOptions(
-        num_threads=num_threads, use_gpu=False, max_image_size=MAX_IMAGE_SIZE
+        num_threads=num_threads, use_gpu=False, max_image_size=settings.max_image_size
     )
     extraction.sift.max_num_features = settings.max_num_features
     pycolmap.extract_features(

@@ -55,8 +55,10 @@ def _import(cfg: CaptureSettings) -> Capture:
     if not isinstance(cfg.path, str) or not Path(cfg.path).exists():
         raise view.fail("path", cfg.path, "an existing file or folder to import")
     fmt = "video" if cfg.source == "video" else view.choice("format", [f for f in FORMATS if f != "video"])
-    return import_dataset(Path(cfg.path), fmt, units=cfg.units, every=cfg.every, keep_split=cfg.keep_split,
-                          options=cfg.options)
+    cap = import_dataset(Path(cfg.path), fmt, units=cfg.units, every=cfg.every, keep_split=cfg.keep_split,
+                         options=cfg.options)
+    cap.info["path"] = cfg.path  # names the capture in later stages' messages
+    return cap
 
 
 def capture_source(cfg: CaptureSettings, out: Path) -> dict:

@@ -282,7 +282,9 @@ def _labels_section(run: Run) -> list[str]:
             text += (f" They are off the true poses by a median {fmt(err['position_median'])} {units} and "
                      f"{fmt(err['rotation_median_deg'])} deg (the tracker's noise).")
         return ["", "## Labels", "", text]
-    rows = [["registered", f"{sfm['registered']} / {sfm['total']}"],
+    width, height = sfm["image_size"]
+    rows = [["images SfM read (px, up to sfm.max_image_size)", f"{width} x {height}"],
+            ["registered", f"{sfm['registered']} / {sfm['total']}"],
             ["unregistered images", ", ".join(sfm["unregistered"]) or "none"],
             ["3-D points", sfm["points"]],
             ["mean reprojection error (px)", sfm["mean_reprojection_error"]]]
