@@ -8,7 +8,7 @@ import torch
 
 from posereg.errors import PoseregError
 from posereg.geometry import project, quat_to_rotmat
-from posereg.losses import PoseLoss, ReprojectionTargets, quat_to_rotmat_torch
+from posereg.losses import PoseLoss, ReprojectionTargets, balanced_beta, quat_to_rotmat_torch
 
 PRED = torch.tensor([[1.0, 2.0, 2.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
 TARGET = torch.tensor([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]])
@@ -110,3 +110,38 @@ def test_torch_rotation_matches_numpy():
 def test_unknown_loss():
     with pytest.raises(PoseregError, match="loss: expected one of"):
         PoseLoss("l3", 1.0)
+
+
+# four training targets: positions z-scored-like, the quaternion turning by small steps about x
+BALANCE = torch.tensor([[-1.0, 2.0, 0.0, 1.0, 0.00, 0, 0], [1.0, -2.0, 0.0, 1.0, 0.02, 0, 0],
+                        [-1.0, -2.0, 0.0, 1.0, 0.04, 0, 0], [1.0, 2.0, 0.0, 1.0, 0.06, 0, 0]])
+
+
+def test_auto_beta_balances_the_two_terms_of_the_mean_prediction_by_hand():
+    # l2: position variances 1 + 4 + 0 = 5; qx's variance (0.03^2 + 0.01^2) * 2 / 4 = 0.0005
+    assert balanced_beta("l2", BALANCE) == pytest.approx(5 / 0.0005)
+    # l1: mean absolute deviations 1 + 2 + 0 = 3; qx's (0.03 + 0.01) * 2 / 4 = 0.02
+    assert balanced_beta("l1", BALANCE) == pytest.approx(3 / 0.02)
+    # posenet: the mean norm of (±1, ±2, 0) is sqrt(5); of qx's deviations, 0.02
+    assert balanced_beta("posenet", BALANCE) == pytest.approx(math.sqrt(5) / 0.02)
+    # scaled_l2 (no floor): weights 1/2, 1/4, -, 1/0.06 on qx; 1/2 + 4/4 over 0.0005/0.06
+    assert balanced_beta("scaled_l2", BALANCE, range_floor=0.0) == pytest.approx(1.5 / (0.0005 / 0.06))
+    # a masked axis counts for nothing: y left out leaves x's variance 1
+    assert balanced_beta("l2", BALANCE, mask=[1, 0, 1, 1, 1, 1, 1]) == pytest.approx(1 / 0.0005)
+
+
+def test_auto_beta_is_one_where_a_term_has_nothing_to_weigh():
+    still = BALANCE.clone()
+    still[:, 4] = 0.0  # no rotation at all
+    assert balanced_beta("l2", still) == 1.0
+    assert balanced_beta("l2", BALANCE, mask=[0, 0, 0, 1, 1, 1, 1]) == 1.0  # a rotation-only capture
+    assert balanced_beta("homoscedastic", BALANCE) == 1.0 and balanced_beta("reprojection", BALANCE) == 1.0
+
+
+def test_auto_beta_makes_the_mean_predictions_two_terms_equal():
+    loss = PoseLoss("l1", "auto", train_targets=BALANCE)
+    assert loss.beta == pytest.approx(150.0)
+    mean = BALANCE.mean(0, keepdim=True).expand_as(BALANCE)
+    position = PoseLoss("l1", 0.0)(mean, BALANCE)[0]
+    total = loss(mean, BALANCE)[0]
+    assert total.item() == pytest.approx(2 * position.item())

@@ -2,6 +2,13 @@
 
 - ``l2`` / ``l1``: PoseNet's least squares and the ultrasound PoseNet thesis's least absolute deviations (§2.3,
   Table 3.2), summed over the seven elements, quaternion elements weighted by ``beta``.
+- ``beta: auto`` (the default; :func:`balanced_beta`): the weight that makes the rotation term as large as
+  the position term for the constant prediction at the training mean, each term measured by the loss's
+  own function (squares, absolute values, norms) on the training targets. Positions are z-scored and a
+  quaternion is a unit vector, so their spreads are set by the data: on real tracked ultrasound
+  (PLUS NwirePhantom, rotations within about 2°) the quaternion elements' variance is 1/7000 of the
+  positions', and at beta 1 the rotation was 0.01 % of the loss and was not learned (2.53° against
+  the mean pose's 2.15°). A departure from every thesis, which set beta by hand.
 - ``scaled_l2`` / ``scaled_l1``: the same with each element weighted by 1/range, the range
   taken from the training targets only (the ultrasound PoseNet thesis §3.3). Departure: each range counts as at least
   ``train.scaled_range_floor`` (0.05) x the widest element's. Where the probe barely turns
@@ -46,17 +53,43 @@ def element_weights(kind: str, beta: float, train_targets: torch.Tensor | None =
     return weights
 
 
+def balanced_beta(kind: str, train_targets: torch.Tensor, mask=None, range_floor: float | None = None) -> float:
+    """``beta`` for ``beta: auto``: the loss of the constant prediction at the training mean on the position
+    elements over that on the quaternion elements, both under ``kind``'s own weights (mask, 1/range) and its
+    own function of the error (squared or absolute elements, or the two norms of ``posenet``). 1 where
+    either term has nothing to weigh (a rotation-only capture, a target whose rotation outputs are idle) and
+    for the losses that take no beta (``homoscedastic`` learns its balance, ``reprojection`` has none)."""
+    if kind in ("homoscedastic", "reprojection"):
+        return 1.0
+    diff = train_targets.double() - train_targets.double().mean(0)
+    weights = element_weights(kind, 1.0, train_targets, mask, range_floor).double()
+    if kind == "posenet":
+        position = (diff[:, :3] * (weights[:3] > 0)).norm(dim=-1).mean()
+        rotation = (diff[:, 3:] * (weights[3:] > 0)).norm(dim=-1).mean()
+    else:
+        error = diff.square() if kind.endswith("l2") else diff.abs()
+        per_element = (error * weights).mean(0)
+        position, rotation = per_element[:3].sum(), per_element[3:].sum()
+    if position <= 1e-12 or rotation <= 1e-12:
+        return 1.0
+    return float(position / rotation)
+
+
 class PoseLoss(nn.Module):
     """The configured pose loss; ``forward(pred, target, index)`` returns (loss, logged parts)."""
 
-    def __init__(self, kind: str, beta: float, train_targets: torch.Tensor | None = None,
+    def __init__(self, kind: str, beta: float | str, train_targets: torch.Tensor | None = None,
                  reprojection: "ReprojectionTargets | None" = None, mask=None, range_floor: float | None = None):
         super().__init__()
         if kind not in LOSSES:
             raise PoseregError(f"loss: expected one of {list(LOSSES)}, got {kind!r}")
         if kind == "reprojection" and reprojection is None:
             raise PoseregError("loss: 'reprojection' needs the SfM model of the sfm stage (labels from sfm)")
-        self.kind, self.beta = kind, beta
+        if beta == "auto":
+            if train_targets is None:
+                raise ValueError("beta 'auto' needs the training targets")
+            beta = balanced_beta(kind, train_targets, mask, range_floor)
+        self.kind, self.beta = kind, float(beta)
         self.register_buffer("weights", element_weights(kind, beta, train_targets, mask, range_floor))
         if kind == "homoscedastic":
             self.s_x = nn.Parameter(torch.tensor(0.0))

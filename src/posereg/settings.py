@@ -61,6 +61,20 @@ def number(*, min: float | None = None, max: float | None = None, exclusive: boo
     return _spec(lambda s, k: s.number(k, min=min, max=max, exclusive=exclusive))
 
 
+def number_or(word: str, *, min: float | None = None) -> Any:
+    """``word`` (``train.beta: auto``) or a number >= ``min``."""
+    def read(s: Section, k: str) -> float | str:
+        value = s.get(k)
+        if value == word:
+            return word
+        try:
+            return s.number(k, min=min)
+        except PoseregError:
+            raise s.fail(k, value, f"{word!r} or a number >= {min}") from None
+
+    return _spec(read, word=word)
+
+
 def choice(choices: tuple[str, ...]) -> Any:
     return _spec(lambda s, k: s.choice(k, choices), choices=choices)
 
@@ -274,7 +288,7 @@ class TrainConfig(SettingsSection):
 
     target: str = checked_where_used()  # targets.TARGETS
     loss: str = _spec(lambda s, k: s.choice(k, LOSSES), outside=True)  # top-level or a variant's own, never under train
-    beta: float = number(min=0.0)
+    beta: float | str = number_or("auto", min=0.0)  # auto: losses.balanced_beta
     scaled_range_floor: float = number(min=0.0, max=1.0)
     optimizer: str = choice(OPTIMIZERS)
     lr: float = number(min=0.0, exclusive=True)

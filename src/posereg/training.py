@@ -470,7 +470,7 @@ class Trainer:
         return self.model
 
     def summary(self) -> dict:
-        out = {"epochs_run": self.progress.epoch, "steps": self.progress.step}
+        out = {"epochs_run": self.progress.epoch, "steps": self.progress.step, "beta": self.loss.beta}
         if self.depth_skipped:
             out["depth_loss"] = "skipped: no depth maps"
         if self.progress.best_model is not None:
