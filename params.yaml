@@ -45,8 +45,9 @@ image:
 
 sfm:
   labels: auto             # auto (SfM unless the capture brings its own poses: tracker, calibration, NeRF) | sfm (always SfM; known poses become the reference)
-  matching: sequential     # sequential | exhaustive
+  matching: sequential     # sequential | exhaustive | retrieval (each frame against its retrieval_k most similar by VLAD; unordered photo collections)
   overlap: 10              # sequential matching: neighbours matched per frame
+  retrieval_k: 20          # retrieval matching: most similar frames matched per frame (hloc's 20 to 50)
   max_num_features: 4096
   max_image_size: 1600     # px, the longer side: SfM and localize read the cropped frames at their own resolution up to
                            # this (as hloc's 1600; COLMAP's 3200), whatever image.size the networks take

@@ -28,7 +28,8 @@ def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
     camera = {"model": "PINHOLE", "width": 320, "height": 240, "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2]}
     t = time.perf_counter()
     result = run_sfm(folder / "images", names, camera, folder / "work",
-                     FeatureSettings(matching="sequential", overlap=10, max_num_features=features, max_image_size=1600, seed=0))
+                     FeatureSettings(matching="sequential", overlap=10, retrieval_k=20, max_num_features=features,
+                                     max_image_size=1600, seed=0))
     return time.perf_counter() - t, result.num_registered
 
 

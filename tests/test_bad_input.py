@@ -101,6 +101,8 @@ CASES = {
                                           io.write_json({"source": "synthetic_room", "labels": "sfm", "units": "m",
                                                          "has_ground_truth": True}, w / "data/frames/capture.json")),
                                r"sfm: needs at least 2 images, got 1"),
+    "retrieval matching of no neighbours": ("sfm.py", ["--out", "data/l2"], {"sfm.matching": "retrieval", "sfm.retrieval_k": 0},
+                                            None, r"^error: sfm.retrieval_k: expected an integer >= 1, got 0$"),
     # standardize
     "pose with NaN": ("standardize.py", ["--out", "data/s2"], {},
                       lambda w: edit_csv(w / "data/labels/poses.csv", lambda d: d.assign(tx=[np.nan] + list(d.tx[1:]))),

@@ -66,7 +66,9 @@ def test_every_section_of_the_shipped_params_reads():
 
 @pytest.mark.parametrize("section, key, value, message", [
     ("sfm", "overlap", 0, "sfm.overlap: expected an integer >= 1, got 0"),
-    ("sfm", "matching", "vocab", "sfm.matching: expected one of ['sequential', 'exhaustive'], got 'vocab'"),
+    ("sfm", "matching", "vocab", "sfm.matching: expected one of ['sequential', 'exhaustive', 'retrieval'], got 'vocab'"),
+    ("sfm", "retrieval_k", 0, "sfm.retrieval_k: expected an integer >= 1, got 0"),
+    ("sfm", "retrieval_k", 2.5, "sfm.retrieval_k: expected an integer >= 1, got 2.5"),
     ("split", "train_fraction", 1.0, "split.train_fraction: expected a number in (0.0, 1.0), got 1.0"),
     ("localize", "ratio", True, "localize.ratio: expected a number in (0.0, 1.0), got True"),
     ("sfm", "align_to_ground_truth", "yes", "sfm.align_to_ground_truth: expected true or false, got 'yes'"),

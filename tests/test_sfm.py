@@ -20,7 +20,8 @@ from posereg.geometry import (
     rotmat_to_quat,
 )
 from posereg.settings import Localize, Sfm
-from posereg.sfm import SfmResult, align_to_reference, run_sfm
+from posereg import sfm
+from posereg.sfm import SfmResult, align_to_reference, retrieval_pairs, run_sfm
 
 FEATURES = Sfm.of(BASE).features  # the shipped params.yaml's: a test changes only what it is about
 
@@ -79,6 +80,19 @@ def temple_sfm(temple, tmp_path_factory):
     return run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path_factory.mktemp("temple"), FEATURES)
 
 
+def _assert_labels_match_calibration(temple, result, names):
+    """``result``'s labels of ``names`` Sim(3)-aligned to the calibration, to 1 % of the arc and a degree; the alignment."""
+    alignment = align_to_reference(result, {n: temple[n][1] for n in names}, {n: temple[n][2] for n in names})
+    error = alignment.error
+    centres = np.array([temple[n][1] for n in names])
+    extent = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
+    assert error["position_rmse"] < 0.01 * extent
+    assert error["position_max"] < 0.02 * extent
+    assert error["rotation_median_deg"] < 1.0
+    assert error["rotation_max_deg"] < 2.0
+    return alignment
+
+
 def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
     result = temple_sfm
     assert result.names == TEMPLE_SUBSET
@@ -99,19 +113,75 @@ def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
         colmap_camera.params, [camera[k] for k in ("fx", "fy", "cx", "cy")], rtol=1e-12
     )
 
-    poses, (scale, R, t), error = align_to_reference(
-        result, {n: temple[n][1] for n in TEMPLE_SUBSET}, {n: temple[n][2] for n in TEMPLE_SUBSET}
-    )
-    centres = np.array([temple[n][1] for n in TEMPLE_SUBSET])
-    extent = np.linalg.norm(centres.max(axis=0) - centres.min(axis=0))
     # Measured: 14/14 registered, RMSE 0.86 mm over a 0.89 m arc (0.1 %), median 0.13°.
+    poses, (scale, R, t), error = _assert_labels_match_calibration(temple, result, TEMPLE_SUBSET)
     assert error["num_aligned"] == result.num_registered
-    assert error["position_rmse"] < 0.01 * extent
-    assert error["position_max"] < 0.02 * extent
-    assert error["rotation_median_deg"] < 1.0
-    assert error["rotation_max_deg"] < 2.0
     assert scale > 0 and np.isclose(np.linalg.det(R), 1.0)
     assert np.all(np.isfinite(poses[0][result.registered]))
+
+
+def test_retrieval_matching_registers_shuffled_views_from_few_pairs(temple, tmp_path):
+    """hloc's pairs from retrieval: the temple views under names in a random order (no sequence to follow),
+    each matched against its 3 most similar by VLAD, register as all of them do under exhaustive matching, as
+    accurately, from at most N·k of the N(N-1)/2 pairs."""
+    order = np.random.default_rng(5).permutation(len(TEMPLE_SUBSET))
+    shuffled = {f"view{rank:02d}.png": TEMPLE_SUBSET[i] for rank, i in enumerate(order)}
+    image_dir = tmp_path / "images"
+    image_dir.mkdir()
+    for name, original in shuffled.items():
+        (image_dir / name).symlink_to(TEMPLE / original)
+    names = sorted(shuffled)
+    camera = temple[TEMPLE_SUBSET[0]][0]
+    views = {name: temple[shuffled[name]] for name in names}
+    k, n = 3, len(names)
+    result = run_sfm(image_dir, names, camera, tmp_path / "work", replace(FEATURES, matching="retrieval", retrieval_k=k))
+    # Measured: 14/14 registered (all, as exhaustive), from 23 of the 91 pairs, all verified; RMSE 0.72 mm, max 0.30°.
+    assert result.num_registered == n
+    assert n * k / 2 <= result.num_matched_pairs <= n * k < n * (n - 1) / 2
+    assert result.num_verified_pairs >= n - 1
+    _assert_labels_match_calibration(views, result, names)
+    # the pairs matched are those of the descriptors in the database, the same on every run
+    pairs = retrieval_pairs(sfm.vlad_descriptors(tmp_path / "work" / "database.db", names, FEATURES.seed), k)
+    assert len(pairs) == result.num_matched_pairs
+    assert retrieval_pairs(sfm.vlad_descriptors(tmp_path / "work" / "database.db", names, FEATURES.seed), k) == pairs
+
+
+# Six hand-made unit descriptors in four dimensions, s = 1/sqrt(2): rows 0-2 a chain along the first two axes
+# (row 1 exactly as close to 0 as to 2), rows 3-4 a pair along the last two, row 5 all zero (an image without
+# features). Every dot product is 1, s or 0, exactly.
+_S = 1.0 / np.sqrt(2.0)
+HAND = np.array([[1, 0, 0, 0], [_S, _S, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, _S, _S], [0, 0, 0, 0]])
+
+
+@pytest.mark.parametrize("k, pairs", [
+    # k = 1: 0 -> 1, 1 -> 0 (its tie with 2 goes to the lower row), 2 -> 1, 3 -> 4, 4 -> 3; (1, 2) is 2's choice
+    (1, [(0, 1), (1, 2), (3, 4)]),
+    # k = 2: each row's second neighbour is a tie at 0 among the other group, which goes to its lowest row
+    (2, [(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (3, 4)]),
+    # k >= N - 1: every pair of the rows with features
+    (5, [(i, j) for i in range(5) for j in range(i + 1, 5)]),
+    (50, [(i, j) for i in range(5) for j in range(i + 1, 5)]),
+])
+def test_retrieval_pairs_of_hand_made_descriptors(k, pairs):
+    assert retrieval_pairs(HAND, k) == pairs
+    assert retrieval_pairs(HAND.astype(np.float32), k) == pairs
+
+
+def test_retrieval_pairs_are_each_rows_exact_top_k_symmetrised(monkeypatch):
+    rng = np.random.default_rng(0)
+    desc = rng.normal(size=(40, 16)).astype(np.float32)
+    desc /= np.linalg.norm(desc, axis=1, keepdims=True)
+    k = 4
+    pairs = retrieval_pairs(desc, k)
+    sim = desc.astype(np.float64) @ desc.T.astype(np.float64)
+    np.fill_diagonal(sim, -np.inf)
+    top = {i: set(np.argsort(-sim[i])[:k].tolist()) for i in range(len(desc))}
+    expected = sorted({(min(i, j), max(i, j)) for i in top for j in top[i]})
+    assert pairs == expected  # no ties among random floats: exactly the brute-force top k, symmetrised
+    assert all(i < j for i, j in pairs) and len(set(pairs)) == len(pairs) <= len(desc) * k
+    assert retrieval_pairs(desc, k) == pairs  # deterministic
+    monkeypatch.setattr(sfm, "RETRIEVAL_BLOCK", 7)  # blocks that do not divide N: the same pairs
+    assert retrieval_pairs(desc, k) == pairs
 
 
 def test_sfm_repeats_exactly_with_one_thread(temple, tmp_path):
@@ -174,6 +244,14 @@ def test_bad_inputs_raise(tmp_path):
         run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work, FEATURES)
     with pytest.raises(PoseregError, match="matching 'vocab'"):
         run_sfm(image_dir, names, CAMERA, work, replace(FEATURES, matching="vocab"))
+    with pytest.raises(PoseregError, match=r"^sfm.retrieval_k: expected an integer >= 1, got 0$"):
+        run_sfm(image_dir, names, CAMERA, work, replace(FEATURES, matching="retrieval", retrieval_k=0))
+    with pytest.raises(PoseregError, match=r"^sfm.retrieval_k: expected an integer >= 1, got 0$"):
+        retrieval_pairs(HAND, 0)
+    (image_dir / "a b.png").write_bytes((image_dir / names[0]).read_bytes())
+    with pytest.raises(PoseregError, match=r"sfm.matching: retrieval cannot pair 1 images whose names hold white "
+                                           r"space or start with '#', e.g. 'a b.png'"):
+        run_sfm(image_dir, [*names, "a b.png"], CAMERA, work, replace(FEATURES, matching="retrieval"))
     with pytest.raises(PoseregError, match="images are 160x120 but camera.json says 200x120"):
         run_sfm(image_dir, names, dict(CAMERA, width=200), work, FEATURES)
     cv2.imwrite(str(image_dir / "big.png"), cv2.resize(_texture(2), (200, 150)))
@@ -193,6 +271,7 @@ def _fake_result(centres: np.ndarray, quats: np.ndarray, registered: np.ndarray)
         num_models=1,
         num_features=np.zeros(n, dtype=int),
         num_verified_pairs=0,
+        num_matched_pairs=0,
     )
 
 

@@ -28,7 +28,7 @@ from posereg.params import Section, read_seeds, read_yaml
 # imported from here by the code that acts on them.
 LOSSES = ("l2", "l1", "scaled_l2", "scaled_l1", "posenet", "homoscedastic", "reprojection")
 SFM_LABELS = ("auto", "sfm")  # SfM unless the capture brings its own poses, or always SfM
-MATCHING = ("sequential", "exhaustive")
+MATCHING = ("sequential", "exhaustive", "retrieval")
 CROP_MODES = ("auto", "none", "center_square", "box")
 RESIZE_MODES = ("none", "shorter", "square")
 METHODS = ("zscore", "none")
@@ -171,6 +171,7 @@ class FeatureSettings:
 
     matching: str
     overlap: int
+    retrieval_k: int
     max_num_features: int
     max_image_size: int
     seed: int
@@ -182,6 +183,7 @@ class Sfm(SettingsSection):
     labels: str = choice(SFM_LABELS)
     matching: str = choice(MATCHING)
     overlap: int = integer(min=1)
+    retrieval_k: int = integer(min=1)
     max_num_features: int = integer(min=64)
     max_image_size: int = integer(min=16)
     min_registered_fraction: float = number(min=0.0, max=1.0)
@@ -190,7 +192,8 @@ class Sfm(SettingsSection):
 
     @property
     def features(self) -> "FeatureSettings":
-        return FeatureSettings(self.matching, self.overlap, self.max_num_features, self.max_image_size, self.seed)
+        return FeatureSettings(self.matching, self.overlap, self.retrieval_k, self.max_num_features, self.max_image_size,
+                               self.seed)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 The SpaceYNet thesis (SpaceYNet) labels unlabelled RGB frames with VisualSfM; here pycolmap's incremental
 mapper does the same job: SIFT features into a database with one shared PINHOLE camera of the
-known intrinsics, sequential (or exhaustive) matching, incremental mapping with the
+known intrinsics, sequential, exhaustive or retrieval matching (hloc's pairs from retrieval, with a VLAD
+of each image's SIFT features for the global descriptor), incremental mapping with the
 intrinsics held fixed, and the largest model kept. The poses come back in our convention
 (DESIGN.md, Conventions) through :func:`posereg.geometry.pose_from_world_to_camera`.
 
@@ -31,6 +32,7 @@ import pycolmap
 from posereg.errors import PoseregError
 from posereg.settings import MATCHING, FeatureSettings
 from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, world_to_camera_from_pose
+from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
 
 logger = logging.getLogger(__name__)
 
@@ -39,6 +41,12 @@ logger = logging.getLogger(__name__)
 MIN_NUM_INLIERS = 15  # of a two-view geometry, for a verified pair
 INIT_MIN_NUM_INLIERS = 100  # of the mapper's initial pair
 ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper
+# Retrieval matching's global descriptor, not params: a VLAD codebook of NetVLAD's 64 words, fitted on at most
+# this many SIFT descriptors (the same share of each image's), and the images whose similarities to all are held
+# at once, so that memory grows as N, not N², at N = 2000 images of 4096 features
+RETRIEVAL_WORDS = 64
+RETRIEVAL_SAMPLES = 20_000
+RETRIEVAL_BLOCK = 256
 
 
 @dataclass
@@ -58,6 +66,7 @@ class SfmResult:
     num_models: int
     num_features: np.ndarray  # (N,) SIFT keypoints per image
     num_verified_pairs: int
+    num_matched_pairs: int
     model_dir: Path | None = None
     reconstruction: pycolmap.Reconstruction | None = field(default=None, repr=False)
 
@@ -149,6 +158,7 @@ def glog_level(level: int) -> Iterator[None]:
 class _DatabaseCounts:
     features: np.ndarray  # (N,) keypoints per image, names order; -1 where not in the database
     verified_pairs: int
+    matched_pairs: int  # image pairs matched, verified or not
     camera_sizes: list[tuple[int, int]]
 
 
@@ -157,8 +167,9 @@ def _database_counts(database: Path, names: list[str]) -> _DatabaseCounts:
         ids = {image.name: image.image_id for image in db.read_all_images()}
         features = np.array([db.num_keypoints_for_image(ids[n]) if n in ids else -1 for n in names])
         sizes = [(c.width, c.height) for c in db.read_all_cameras()]
-        _, inliers = db.read_two_view_geometry_num_inliers()
-    return _DatabaseCounts(features, int(np.count_nonzero(np.asarray(inliers) > 0)), sizes)
+        _, inliers = db.read_two_view_geometry_num_inliers()  # the verified pairs' only
+        matched = db.num_matched_image_pairs()
+    return _DatabaseCounts(features, int(np.count_nonzero(np.asarray(inliers) > 0)), matched, sizes)
 
 
 def _count_summary(counts: np.ndarray) -> str:
@@ -172,6 +183,7 @@ class Features:
     database: Path
     num_features: np.ndarray  # (N,) keypoints per image, in the order of the names given
     num_verified_pairs: int
+    num_matched_pairs: int  # the pairs matching tried, verified or not
 
 
 def _check_images(image_dir: Path, names: list[str]) -> None:
@@ -199,8 +211,9 @@ def extract_and_match(
 
     One shared PINHOLE camera of ``camera`` (our camera.json dict); ``settings.matching`` is
     ``"sequential"`` (each image against the next ``settings.overlap`` ones, ordered by name as COLMAP
-    does, with quadratic overlap; no loop detection, which needs a vocabulary tree) or
-    ``"exhaustive"``; at most ``settings.max_num_features`` keypoints per image. Pairs need
+    does, with quadratic overlap; no loop detection, which needs a vocabulary tree), ``"exhaustive"``
+    or ``"retrieval"`` (the pairs of :func:`retrieval_pairs` with ``settings.retrieval_k`` over a VLAD of
+    each image's SIFT descriptors); at most ``settings.max_num_features`` keypoints per image. Pairs need
     ``MIN_NUM_INLIERS`` inliers of a two-view geometry. ``intrinsics`` (name -> camera.json
     dict, :func:`posereg.io.frame_cameras`) gives each image a camera of its own. Raises when
     pycolmap could not read an image, when fewer than two images have features, or when no pair
@@ -208,27 +221,28 @@ def extract_and_match(
     """
     image_dir, database = Path(image_dir), Path(database)
     names = list(image_names)
-    width, height, params = _check_inputs(image_dir, names, camera, settings.matching, intrinsics)
+    width, height, params = _check_inputs(image_dir, names, camera, settings, intrinsics)
     database.parent.mkdir(parents=True, exist_ok=True)
     database.unlink(missing_ok=True)
 
     pycolmap.set_random_seed(settings.seed)
     with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
         counts = _extract(image_dir, names, database, params, (width, height), settings, intrinsics, num_threads)
-        _match(database, settings, num_threads)
-    verified = _database_counts(database, names).verified_pairs
-    if verified == 0:
+        _match(database, names, settings, num_threads)
+    found = _database_counts(database, names)
+    if found.verified_pairs == 0:
         raise PoseregError(
             f"sfm: no image pair of {len(names)} images passed geometric verification "
             f"({settings.matching} matching, at least {MIN_NUM_INLIERS} inliers; features per image: "
             f"{_count_summary(counts)}); expected at least one"
         )
-    return Features(database, counts, verified)
+    return Features(database, counts, found.verified_pairs, found.matched_pairs)
 
 
-def _check_inputs(image_dir: Path, names: list[str], camera: Mapping, matching: str,
+def _check_inputs(image_dir: Path, names: list[str], camera: Mapping, settings: FeatureSettings,
                   intrinsics: Mapping[str, Mapping] | None) -> tuple[int, int, list[float]]:
     """The shared camera's (width, height, PINHOLE params), once the images and their intrinsics are there."""
+    matching = settings.matching
     if matching not in MATCHING:
         raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
     _check_images(image_dir, names)
@@ -242,6 +256,15 @@ def _check_inputs(image_dir: Path, names: list[str], camera: Mapping, matching: 
                 raise PoseregError(f"sfm: {name}'s camera is not {width}x{height} like camera.json")
     if matching == "sequential" and names != sorted(names):
         logger.warning("sfm: sequential matching orders images by name, not by the order given")
+    if matching == "retrieval":
+        _check_retrieval_k(settings.retrieval_k)
+        # COLMAP's pairs file splits its lines at spaces and skips those starting with '#'
+        unlisted = [n for n in names if n.startswith("#") or any(c.isspace() for c in n)]
+        if unlisted:
+            raise PoseregError(
+                f"sfm.matching: retrieval cannot pair {len(unlisted)} images whose names hold white space or "
+                f"start with '#', e.g. {unlisted[0]!r}; rename them, or use sequential or exhaustive matching"
+            )
     return width, height, params
 
 
@@ -284,8 +307,8 @@ def _extract(image_dir: Path, names: list[str], database: Path, params: list[flo
     return counts
 
 
-def _match(database: Path, settings: FeatureSettings, num_threads: int) -> None:
-    """Match the features in ``database`` (sequential or exhaustive pairs) and verify each pair's geometry."""
+def _match(database: Path, names: list[str], settings: FeatureSettings, num_threads: int) -> None:
+    """Match the features in ``database`` (sequential, exhaustive or retrieval pairs) and verify each pair's geometry."""
     matching_options = pycolmap.FeatureMatchingOptions(num_threads=num_threads, use_gpu=False)
     verification = pycolmap.TwoViewGeometryOptions(min_num_inliers=MIN_NUM_INLIERS)
     verification.ransac.random_seed = settings.seed
@@ -295,10 +318,81 @@ def _match(database: Path, settings: FeatureSettings, num_threads: int) -> None:
             overlap=settings.overlap, quadratic_overlap=True, loop_detection=False, num_threads=num_threads,
         )
         pycolmap.match_sequential(database, matching_options, pairing, verification, device=pycolmap.Device.cpu)
-    else:
+    elif settings.matching == "exhaustive":
         pycolmap.match_exhaustive(
             database, matching_options, pycolmap.ExhaustivePairingOptions(), verification, device=pycolmap.Device.cpu
         )
+    else:
+        if settings.retrieval_k >= len(names) - 1:
+            pairs = [(i, j) for i in range(len(names)) for j in range(i + 1, len(names))]  # every pair: no need to rank
+        else:
+            pairs = retrieval_pairs(vlad_descriptors(database, names, settings.seed), settings.retrieval_k)
+        logger.info("sfm: retrieval matching of %d pairs of %d images (k = %d)", len(pairs), len(names),
+                    settings.retrieval_k)
+        with tempfile.TemporaryDirectory(dir=database.parent) as scratch:
+            pairs_file = Path(scratch) / "pairs.txt"
+            pairs_file.write_text("".join(f"{names[i]} {names[j]}\n" for i, j in pairs))
+            pycolmap.match_image_pairs(
+                database, matching_options, pycolmap.ImportedPairingOptions(match_list_path=pairs_file), verification,
+                device=pycolmap.Device.cpu,
+            )
+
+
+def vlad_descriptors(database: Path, names: list[str], seed: int) -> np.ndarray:
+    """(N, RETRIEVAL_WORDS * 128) float32 unit VLADs of ``names``' SIFT descriptors in ``database``; zero rows where none.
+
+    The codebook is fitted per run by seeded k-means++ (:func:`posereg.vlad.kmeans_vocabulary`) on a seeded draw
+    of each image's RootSIFT descriptors, RETRIEVAL_SAMPLES in all (fewer words where there are fewer
+    descriptors than RETRIEVAL_WORDS). Each image's descriptors are read twice, once for the draw and once for
+    its VLAD, rather than all held at once (1 GB at 2000 images of 4096 features).
+    """
+    rng = np.random.default_rng(seed)
+    per_image = -(-RETRIEVAL_SAMPLES // len(names))
+    with pycolmap.Database.open(database) as db:
+        ids = {image.name: image.image_id for image in db.read_all_images()}
+
+        def local(name: str) -> np.ndarray:
+            return to_root_sift(db.read_descriptors(ids[name]).data.reshape(-1, 128))
+
+        pool = []
+        for name in names:
+            desc = local(name)
+            pool.append(desc[np.sort(rng.choice(len(desc), per_image, replace=False))] if len(desc) > per_image
+                        else desc)
+        pool = np.concatenate(pool)
+        vocabulary = kmeans_vocabulary(pool, min(RETRIEVAL_WORDS, len(pool)), seed)
+        return np.array([vlad(local(name), vocabulary) for name in names], dtype=np.float32)
+
+
+def _check_retrieval_k(k: int) -> None:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise PoseregError(f"sfm.retrieval_k: expected an integer >= 1, got {k!r}")
+
+
+def retrieval_pairs(descriptors: np.ndarray, k: int) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j``, in order, where ``j`` is one of row ``i``'s ``k`` most similar rows or ``i``
+    one of ``j``'s: hloc's pairs from retrieval, symmetrised and deduplicated, at most N·k of them.
+
+    Similarity is the dot product of the rows (the cosine of unit descriptors, (N, D)); a tie goes to the lower
+    row; an all-zero row (an image without features) is in no pair and no row's neighbour. ``k >= N - 1`` gives
+    every pair of the rows that are not zero. Computed RETRIEVAL_BLOCK rows at a time, so memory is
+    O(RETRIEVAL_BLOCK · N).
+    """
+    _check_retrieval_k(k)
+    desc = np.asarray(descriptors)
+    empty = ~np.any(desc != 0, axis=1)  # (N,)
+    keep = min(k, len(desc) - 1)
+    pairs = set()
+    for start in range(0, len(desc), RETRIEVAL_BLOCK):
+        rows = np.arange(start, min(start + RETRIEVAL_BLOCK, len(desc)))
+        sim = (desc[rows] @ desc.T).astype(np.float64)  # (B, N)
+        sim[:, empty] = -np.inf
+        sim[np.arange(len(rows)), rows] = -np.inf  # not itself
+        nearest = np.argsort(-sim, axis=1, kind="stable")[:, :keep]  # (B, keep), ties to the lower row
+        for i, row, similar in zip(rows, nearest, sim):
+            if not empty[i]:
+                pairs.update((min(i, j), max(i, j)) for j in row[np.isfinite(similar[row])].tolist())
+    return sorted((int(i), int(j)) for i, j in pairs)
 
 
 def _set_intrinsics(database: Path, intrinsics: Mapping[str, Mapping]) -> None:
@@ -394,6 +488,7 @@ def run_sfm(
         num_models=num_models,
         num_features=features.num_features,
         num_verified_pairs=features.num_verified_pairs,
+        num_matched_pairs=features.num_matched_pairs,
         model_dir=model_dir,
         reconstruction=rec,
     )

@@ -5,8 +5,9 @@ beat (:func:`retrieve`, run by :func:`run_retrieve`). The global descriptor need
 pretrained weights: VLAD (Jégou et al., CVPR 2010; intra-normalised, Arandjelović & Zisserman,
 CVPR 2013) over RootSIFT on a dense grid (DenseVLAD, Torii et al., CVPR 2015, the retrieval
 baseline of Sattler et al.) or at DoG keypoints, with a codebook learned on the training images
-by seeded k-means++; or a downsampled, zero-mean, unit-norm thumbnail (the "tiny image").
-Its descriptors come from the images themselves, so it also runs on data SfM does not label.
+by seeded k-means++ (:mod:`posereg.vlad`, which SfM's retrieval matching shares); or a downsampled,
+zero-mean, unit-norm thumbnail (the "tiny image"). Its descriptors come from the images themselves,
+so it also runs on data SfM does not label.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from posereg.baselines import SplitPoses
 from posereg.chance import chordal_mean_quaternion
 from posereg.errors import PoseregError
 from posereg.settings import DESCRIPTORS, WEIGHTINGS, Retrieve
+from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
 
 logger = logging.getLogger(__name__)
 
@@ -71,9 +73,7 @@ def root_sift(image: np.ndarray, *, dense_step: int | None, max_features: int) -
         _, desc = sift.compute(image, keypoints)
     if desc is None or len(desc) == 0:
         return np.zeros((0, 128), dtype=np.float32)
-    desc = desc.astype(np.float64)
-    desc /= np.maximum(desc.sum(axis=1, keepdims=True), 1e-12)  # L1, then sqrt: the Hellinger kernel
-    return np.sqrt(desc).astype(np.float32)
+    return to_root_sift(desc)
 
 
 def learn_vocabulary(descriptors: list[np.ndarray], size: int, seed: int, max_samples: int = 20_000) -> np.ndarray:
@@ -87,27 +87,7 @@ def learn_vocabulary(descriptors: list[np.ndarray], size: int, seed: int, max_sa
     rng = np.random.default_rng(seed)
     if len(pool) > max_samples:
         pool = pool[np.sort(rng.choice(len(pool), max_samples, replace=False))]
-    cv2.setRNGSeed(seed)  # OpenCV's k-means++ draws from its own global generator
-    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-4)
-    _, _, centres = cv2.kmeans(np.ascontiguousarray(pool, np.float32), size, None, criteria, 1, cv2.KMEANS_PP_CENTERS)
-    return centres
-
-
-def vlad(descriptors: np.ndarray, vocabulary: np.ndarray) -> np.ndarray:
-    """Intra-normalised, L2-normalised VLAD (K * 128,) of one image's descriptors; zeros when none."""
-    k, dim = vocabulary.shape
-    out = np.zeros((k, dim))
-    if len(descriptors):
-        nearest = np.argmin(np.sum(vocabulary**2, axis=1) - 2.0 * descriptors @ vocabulary.T, axis=1)  # (n,)
-        d, v = descriptors.astype(np.float64), vocabulary.astype(np.float64)
-        one_hot = np.zeros((len(d), k))
-        one_hot[np.arange(len(d)), nearest] = 1.0
-        out = one_hot.T @ d - one_hot.sum(axis=0)[:, None] * v  # (K, 128) residuals summed per word
-        norms = np.linalg.norm(out, axis=1, keepdims=True)
-        out = np.divide(out, norms, out=np.zeros_like(out), where=norms > 0)
-    out = out.ravel()
-    norm = np.linalg.norm(out)
-    return out / norm if norm > 0 else out
+    return kmeans_vocabulary(pool, size, seed)
 
 
 def thumbnail(image: np.ndarray, width: int = 32) -> np.ndarray:
