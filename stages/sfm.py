@@ -75,7 +75,8 @@ def main() -> None:
             info = pass_through_known(capture, table, frames / "frames.csv")
         else:
             info = label_with_sfm(cfg, frames, capture, table, tmp)
-        info["capture"] = capture["path"] if "path" in capture else capture["source"]  # an import's path, a synthetic source's name
+        # what the capture was, for later stages' messages: an import's path, a synthetic source's name
+        info["capture"] = capture["path"] if "path" in capture else capture["source"]
         io.write_table(table, tmp / "poses.csv")
         io.write_json(info, tmp / "sfm.json")
     print(f"sfm: {info['registered']}/{info['total']} frames labelled ({info.get('origin') or info['source']})")
