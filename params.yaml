@@ -91,6 +91,8 @@ train:
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 0               # torch CPU threads; 0 = torch's default
   cudnn_benchmark: false   # CUDA: time cuDNN's deterministic algorithms, keep the fastest (faster; last bits may vary between runs)
+  images_in_memory_mib: 4096  # decoded training images (uint8 at image_size + random_crop) beyond this many MiB are
+                           # memory-mapped from a temporary file, not held in memory: the same batches and results
   resume_every_s: 60       # the resume state (.resume/<variant>.pt) is written after an epoch once this many seconds have passed; 0 = every epoch
 
 models:

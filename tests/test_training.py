@@ -241,3 +241,37 @@ def test_resolved_settings_round_trip_through_their_file(tmp_path):
     io.write_json({"arch": "posenet"}, tmp_path / "old.json")
     with pytest.raises(PoseregError, match="old.json: not a variant settings file"):
         read_variant_settings(tmp_path / "old.json")
+
+
+def mapped_from_a_deleted_file(tensor: torch.Tensor) -> bool:
+    """Whether the tensor's memory is a mapping of an unlinked file (/proc/self/maps), not the heap."""
+    ptr = tensor.untyped_storage().data_ptr()
+    for line in open("/proc/self/maps"):
+        fields = line.split()
+        lo, hi = (int(x, 16) for x in fields[0].split("-"))
+        if lo <= ptr < hi:
+            return len(fields) > 5 and fields[-1] == "(deleted)"
+    return False
+
+
+def test_images_over_the_memory_budget_are_memory_mapped_and_train_alike(tmp_path):
+    """train.images_in_memory_mib: a set larger than the budget decodes into a memory-mapped file; the bytes,
+    hence the batches and the trained weights, are those of the set held in memory."""
+    import cv2
+
+    from posereg.data import load_images
+
+    rng = np.random.default_rng(0)
+    names = [f"{i:03d}.png" for i in range(12)]
+    for name in names:
+        cv2.imwrite(str(tmp_path / name), rng.integers(0, 256, (40, 48, 3), dtype=np.uint8))
+    held = load_images(tmp_path, names, 32, max_mib=1.0)  # 12 x 3 x 32 x 32 bytes = 36 KiB: in memory
+    mapped = load_images(tmp_path, names, 32, max_mib=0.01)
+    assert not mapped_from_a_deleted_file(held) and mapped_from_a_deleted_file(mapped)
+    assert torch.equal(held, mapped) and mapped.shape == (12, 3, 32, 32)
+    targets = tiny_data().targets
+    cfg = resolve_variant(PARAMS, "a")[2]
+    weights = [Trainer("posenet", {"norm": "batch"}, cfg, TrainData(images, targets, np.zeros(12, dtype=int)),
+                       seed=0, variant="a").fit().state_dict() for images in (held, mapped)]
+    for (k, a), b in zip(weights[0].items(), weights[1].values()):
+        assert torch.equal(a, b), k

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import cv2
@@ -104,25 +105,39 @@ def covering_windows(groups: np.ndarray, length: int) -> tuple[np.ndarray, np.nd
     return win, offset
 
 
-def load_images(frames_dir: Path, names: list[str], size: int, channels: int | None = None) -> torch.Tensor:
+def load_images(frames_dir: Path, names: list[str], size: int, channels: int | None = None,
+                max_mib: float | None = None) -> torch.Tensor:
     """Frames listed by name under ``frames_dir``, as :func:`load_image_files` gives them."""
-    return load_image_files([io.resolve_inside(frames_dir, n) for n in names], size, channels)
+    return load_image_files([io.resolve_inside(frames_dir, n) for n in names], size, channels, max_mib)
 
 
-def load_image_files(paths: list[Path], size: int, channels: int | None = None) -> torch.Tensor:
+def load_image_files(paths: list[Path], size: int, channels: int | None = None,
+                     max_mib: float | None = None) -> torch.Tensor:
     """Images decoded once and resized to ``size x size``: a (N, C, size, size) uint8 tensor.
 
-    ``channels`` 3 (RGB) or 1 (grayscale); None takes it from the first image.
+    ``channels`` 3 (RGB) or 1 (grayscale); None takes it from the first image. Where the tensor would
+    exceed ``max_mib`` MiB (``train.images_in_memory_mib``) it lives in a memory-mapped temporary file
+    instead (:func:`disk_array`): the same bytes, so the same batches and results, with only the pages in
+    use resident.
     """
     if channels is None:
         channels = 1 if paths and io.read_image(paths[0], cv2.IMREAD_UNCHANGED).ndim == 2 else 3
     flags = cv2.IMREAD_COLOR if channels == 3 else cv2.IMREAD_GRAYSCALE
-    out = np.empty((len(paths), size, size, channels), dtype=np.uint8)
+    shape = (len(paths), channels, size, size)
+    fits = max_mib is None or np.prod(shape) <= max_mib * 2**20
+    out = np.empty(shape, dtype=np.uint8) if fits else disk_array(shape)
     for i, path in enumerate(paths):
         img = io.read_image(path, flags)
         img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
-        out[i] = img.reshape(size, size, channels)
-    return torch.from_numpy(out).permute(0, 3, 1, 2).contiguous()
+        out[i] = img.reshape(size, size, channels).transpose(2, 0, 1)
+    return torch.from_numpy(out)
+
+
+def disk_array(shape: tuple[int, ...]) -> np.ndarray:
+    """A writable uint8 array of ``shape`` in an anonymous temporary file (unlinked at once; the mapping
+    keeps it until the array is gone), for data larger than the memory it may take."""
+    with tempfile.TemporaryFile() as f:
+        return np.memmap(f, dtype=np.uint8, mode="w+", shape=shape)
 
 
 # Pixels enter every network centred: x / 255 in [0, 1], minus PIXEL_MEAN, over PIXEL_STD (about the

@@ -315,6 +315,7 @@ class TrainConfig(SettingsSection):
     threads: int = integer(min=0)
     cudnn_benchmark: bool = boolean()
     resume_every_s: float = number(min=0.0)
+    images_in_memory_mib: float = number(min=0.0)  # decoded training images beyond this are memory-mapped
 
 
 TRAIN_KEYS = frozenset(f.name for f in fields(TrainConfig))

@@ -199,11 +199,14 @@ def fingerprint(cfg: TrainConfig, arch: str, options: dict, data: TrainData, see
     """Identifies a training run: a resume state is only used for the same settings and data.
 
     ``epochs`` is left out: nothing before the last epoch depends on it, so a run may be resumed
-    with more epochs than it started with; nor does ``resume_every_s`` change the weights.
+    with more epochs than it started with; nor do ``resume_every_s`` and ``images_in_memory_mib`` change
+    the weights. The images are hashed a block of rows at a time (they may be memory-mapped).
     """
-    settings = {k: v for k, v in asdict(cfg).items() if k not in ("epochs", "resume_every_s")}
+    unused = ("epochs", "resume_every_s", "images_in_memory_mib")
+    settings = {k: v for k, v in asdict(cfg).items() if k not in unused}
     h = hashlib.sha256(json.dumps([settings, arch, options, seed], sort_keys=True, default=str).encode())
-    h.update(data.images.numpy().tobytes())
+    for start in range(0, len(data.images), 256):
+        h.update(data.images[start : start + 256].numpy().tobytes())
     h.update(data.targets.numpy().tobytes())
     return h.hexdigest()
 
@@ -519,7 +522,8 @@ def prepare_data(table, frames_dir: Path, labels_dir: Path, stats: dict, cfg: Tr
     """Decode the training rows once: images, targets, sequences and, when asked for, depth and SfM points."""
     names = table["image"].tolist()
     data = TrainData(
-        images=load_images(frames_dir / "frames", names, cfg.image_size + cfg.random_crop),
+        images=load_images(frames_dir / "frames", names, cfg.image_size + cfg.random_crop,
+                           max_mib=cfg.images_in_memory_mib),
         targets=pose_targets(table),
         groups=table["sequence"].to_numpy(),
         stats=PoseStats.from_dict(stats),
