@@ -40,3 +40,19 @@ def test_lstm_stack_reads_its_layers_in_turn_in_fp32_under_autocast():
     torch.testing.assert_close(out, expected)
     assert [k for k, _ in stack.named_parameters()][0] == "0.weight_ih_l0"  # checkpoint keys as a ModuleList's
     assert len(LSTMStack(())) == 0
+
+
+def test_a_pose_head_scales_what_its_weights_add_by_each_outputs_spread():
+    from posereg.models.layers import PoseHead, scale_heads, start_at
+
+    torch.manual_seed(0)
+    head = PoseHead(5)
+    x = torch.randn(3, 5)
+    plain = head(x)
+    start = torch.tensor([1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0])
+    spread = torch.tensor([1.0, 0.5, 2.0, 0.01, 0.02, 0.03, 0.04])
+    model = nn.Sequential(head)
+    start_at(model, start)
+    scale_heads(model, spread)
+    torch.testing.assert_close(head(x), start + plain * spread)  # the biases were zero: plain is W x
+    assert "scale" in head.state_dict()  # saved with the weights, so a loaded model predicts alike

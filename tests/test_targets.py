@@ -91,3 +91,11 @@ def test_a_noise_level_position_axis_is_left_out_and_predicted_at_the_mean():
     centres, quats = target.decode(raw, stats)
     np.testing.assert_allclose(centres, [[5.4, 2.0, 0.4]])  # z: whatever the network says, the mean
     np.testing.assert_allclose(quats, [[1, 0, 0, 0]])
+
+
+def test_each_outputs_spread_is_its_std_and_one_where_nothing_is_counted_or_varies():
+    target = PoseTarget.fit("euler_xyz_deg", np.array([[1.0, 0, 0, 0]] * 2))
+    train = np.array([[0.0, 5.0, 1.0, 1.0, 0.0, 2.0, 9.0], [2.0, 5.0, 3.0, 3.0, 0.0, 6.0, -9.0]])
+    stats = PoseStats([0.0] * 3, [1.0] * 3, [False, False, True], "m")
+    # x: std 1; y: no spread; z: flagged; Euler angles: 1, none, 2; the seventh output is idle
+    np.testing.assert_allclose(target.spread(train, stats), [1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 1.0])

@@ -2,13 +2,14 @@
 
 - ``l2`` / ``l1``: PoseNet's least squares and the ultrasound PoseNet thesis's least absolute deviations (§2.3,
   Table 3.2), summed over the seven elements, quaternion elements weighted by ``beta``.
-- ``beta: auto`` (the default; :func:`balanced_beta`): the weight that makes the rotation term as large as
+- ``beta: auto`` (an option; :func:`balanced_beta`): the weight that makes the rotation term as large as
   the position term for the constant prediction at the training mean, each term measured by the loss's
-  own function (squares, absolute values, norms) on the training targets. Positions are z-scored and a
-  quaternion is a unit vector, so their spreads are set by the data: on real tracked ultrasound
-  (PLUS NwirePhantom, rotations within about 2°) the quaternion elements' variance is 1/7000 of the
-  positions', and at beta 1 the rotation was 0.01 % of the loss and was not learned (2.53° against
-  the mean pose's 2.15°). A departure from every thesis, which set beta by hand.
+  own function (squares, absolute values, norms) on the training targets. Measured, it is not the
+  default: on real tracked ultrasound (PLUS NwirePhantom, rotations within about 2°, so the quaternion
+  elements' variance 1/7000 of the z-scored positions') it gave beta 7206 and posenet_bn's rotation
+  0.86° against the mean pose's 2.15°, but its position only 0.82x the mean's; on the default room it
+  gave beta 6 and posenet_bn 0.093 m against 0.069 m at beta 1. What kept that rotation from being
+  learned was the heads' step size, not the balance (models.layers.PoseHead).
 - ``scaled_l2`` / ``scaled_l1``: the same with each element weighted by 1/range, the range
   taken from the training targets only (the ultrasound PoseNet thesis §3.3). Departure: each range counts as at least
   ``train.scaled_range_floor`` (0.05) x the widest element's. Where the probe barely turns

@@ -112,6 +112,12 @@ class PoseTarget:
             start[3:] = self.reference
         return start
 
+    def spread(self, train_targets: np.ndarray, stats: PoseStats | None = None) -> np.ndarray:
+        """(7,) each output's spread over the encoded training targets (n, 7): its standard deviation, 1 for
+        an output the loss does not count (:meth:`element_mask`) or one that does not vary."""
+        std = np.asarray(train_targets, dtype=np.float64).std(axis=0)
+        return np.where((self.element_mask(stats) > 0) & (std > 1e-12), std, 1.0)
+
     def element_mask(self, stats: PoseStats | None = None) -> np.ndarray:
         """Per output (7,): 1 where the loss counts it, 0 for an idle output (the Euler target's seventh, the
         orbit target's last five) and for a position axis of zero or noise-level spread (``stats.zero_spread``:

@@ -30,7 +30,7 @@ from posereg.data import centre_crop, load_depths, load_images, pose_targets, ra
 from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import create_model, input_size_problem
-from posereg.models.layers import start_at
+from posereg.models.layers import scale_heads, start_at
 from posereg.poses import PoseStats
 from posereg.settings import TrainConfig
 from posereg.stage import atomic_file
@@ -352,6 +352,8 @@ class Trainer:
         train_targets = self.targets[train_rows]
         # every pose head starts at the training split's mean pose (the chance prediction)
         start_at(self.model, torch.from_numpy(self.pose_target.start(train_targets.numpy())).float())
+        # each output moves in steps in proportion to its target's spread (models.layers.PoseHead)
+        scale_heads(self.model, torch.from_numpy(self.pose_target.spread(train_targets.numpy(), data.stats)))
         self.loss = PoseLoss(cfg.loss, cfg.beta, train_targets, data.reprojection,
                              mask=self.pose_target.element_mask(data.stats).tolist(),
                              range_floor=cfg.scaled_range_floor).to(self.device)

@@ -55,12 +55,21 @@ class Inception(nn.Module):
 
 
 class PoseHead(nn.Module):
-    """Linear position (3) and quaternion (4) regressors, concatenated to a (B, 7) pose.
+    """Linear position (3) and quaternion (4) regressors, concatenated to a (B, 7) pose ``b + s * (W x)``.
 
     ``small_init``: weights ~ N(0, POSE_INIT_STD) (PoseNet's heads, fed 1024-2048 large ReLU
     features); otherwise PyTorch's default init, which heads on few or bounded features (an LSTM's
     50 outputs, a capsule's 16 entries) need to pass any gradient back. Biases start at zero; the
-    trainer moves them to the training split's mean pose (:meth:`start_at`).
+    trainer moves them to the training split's mean pose (:meth:`start_at`) and sets ``s``, each
+    output's scale, to its target's spread over the training split (:meth:`scale_to`; 1 until then).
+
+    Why ``s``: Adam moves every weight by about the learning rate a step, whatever its gradient's size,
+    so without it every output moves by about the same amount a step. z-scored positions spread by 1;
+    the quaternion of real tracked ultrasound (PLUS NwirePhantom) by 0.004-0.018 per element, less than
+    the steps' own jitter, and posenet_bn's rotation came out worse than the mean pose (2.53° against
+    2.15°) while its position was learned. Scaled, each output moves in steps in proportion to its spread
+    (0.44°). A departure from PoseNet and every thesis, whose heads are plain linear layers; the loss
+    and its weights are unchanged.
     """
 
     def __init__(self, in_features: int, small_init: bool = True):
@@ -68,6 +77,7 @@ class PoseHead(nn.Module):
         self.small_init = small_init
         self.position = nn.Linear(in_features, 3)
         self.orientation = nn.Linear(in_features, 4)
+        self.register_buffer("scale", torch.ones(7))  # saved with the weights: inference needs it
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -89,8 +99,15 @@ class PoseHead(nn.Module):
         self.position.bias.copy_(pose[:3].to(self.position.bias))
         self.orientation.bias.copy_(pose[3:].to(self.orientation.bias))
 
+    @torch.no_grad()
+    def scale_to(self, spread: torch.Tensor) -> None:
+        """Each output's ``W x`` multiplied by ``spread`` (7,), its target's spread (:meth:`PoseTarget.spread`)."""
+        self.scale.copy_(spread.to(self.scale))
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.cat([self.position(x), self.orientation(x)], dim=1)
+        bias = torch.cat([self.position.bias, self.orientation.bias])
+        moves = torch.cat([self.position(x), self.orientation(x)], dim=1) - bias
+        return bias + moves * self.scale
 
 
 def init_weights(module: nn.Module) -> None:
@@ -114,6 +131,13 @@ def start_at(model: nn.Module, pose: torch.Tensor) -> None:
     for part in model.modules():
         if callable(getattr(part, "start_at", None)):
             part.start_at(pose.float())
+
+
+def scale_heads(model: nn.Module, spread: torch.Tensor) -> None:
+    """:meth:`PoseHead.scale_to` on every pose head of ``model``."""
+    for part in model.modules():
+        if isinstance(part, PoseHead):
+            part.scale_to(spread.float())
 
 
 def frames(windows: torch.Tensor) -> torch.Tensor:
