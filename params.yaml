@@ -29,7 +29,7 @@ capture:
     rgb: false
   # folder / video sources: path, format, units, every (keep every k-th frame), keep_split, options (per format)
   path: null
-  format: images           # plus | cambridge | 7scenes | tum | middlebury | colmap | nerf | csv | images
+  format: images           # plus | cambridge | 7scenes | tum | middlebury | strecha | colmap | nerf | csv | images
   units: null
   every: 1
   keep_split: false

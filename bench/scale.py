@@ -63,6 +63,13 @@ def machine_gflops() -> float:
     return float(out.stdout)
 
 
+def cpu_name() -> str:
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown CPU"
+
+
 def run_stage(command: str, cwd: Path) -> tuple[float, float]:
     """(wall seconds, peak resident MiB) of one stage's process."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -105,13 +112,27 @@ def table(source: str, runs: dict[int, dict[str, tuple[float, float]]]) -> str:
     return "\n".join(lines)
 
 
+def tables(record: dict) -> str:
+    """The README's scale tables: every figure read from one record that --json wrote."""
+    out = [f"machine: {record['machine']}; fp32 1024² matmul {record['machine_gflops_before']:.0f} GFLOP/s before, "
+           f"{record['machine_gflops_after']:.0f} after ({record['date']}, commit {record['commit']})"]
+    for source, runs in record["runs"].items():
+        out.append(table(source, {int(n): {stage: (v["seconds"], v["peak_mib"]) for stage, v in run.items()}
+                                  for n, run in runs.items()}))
+    return "\n\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, nargs="+", default=[250, 500, 1000, 2000])
     ap.add_argument("--sources", nargs="+", default=["synthetic_room", "synthetic_ultrasound"])
     ap.add_argument("--json", type=Path, help="write every figure here")
     ap.add_argument("--keep", type=Path, help="run in this folder and keep it (default: a temporary one)")
+    ap.add_argument("--table", type=Path, metavar="RECORD", help="print the README tables of a --json record")
     args = ap.parse_args()
+    if args.table:
+        print(tables(json.loads(args.table.read_text())))
+        return
     record = {"machine_gflops_before": round(machine_gflops(), 1), "runs": {}}
     print(f"machine: fp32 1024² matmul {record['machine_gflops_before']:.0f} GFLOP/s", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -128,6 +149,10 @@ def main() -> None:
     record["machine_gflops_after"] = round(machine_gflops(), 1)
     print(f"machine: fp32 1024² matmul {record['machine_gflops_after']:.0f} GFLOP/s after")
     if args.json:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+        record |= {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": commit.stdout.strip(),
+                   "machine": f"{os.cpu_count()} cores, {cpu_name()}"}
+        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=1) + "\n")
 
 

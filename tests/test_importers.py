@@ -586,7 +586,7 @@ def test_bad_arguments(tmp_path):
         imported(tmp_path / "nowhere", "tum")
     with pytest.raises(PoseregError, match="rgb.txt: file not found"):
         imported(tmp_path, "tum")
-    assert len(FORMATS) == 10
+    assert len(FORMATS) == 11
 
 
 def _options_read(reader) -> set[str]:
@@ -622,7 +622,7 @@ def _options_read(reader) -> set[str]:
 
 
 def test_each_format_is_registered_once_with_the_options_its_reader_reads(tmp_path):
-    assert FORMATS == ("plus", "cambridge", "7scenes", "tum", "middlebury", "colmap", "nerf", "csv", "images",
+    assert FORMATS == ("plus", "cambridge", "7scenes", "tum", "middlebury", "strecha", "colmap", "nerf", "csv", "images",
                        "video")
     assert tuple(IMPORTERS) == FORMATS and tuple(OPTIONS) == FORMATS
     for name in FORMATS:
@@ -664,3 +664,43 @@ def test_nerf_with_windows_paths_and_distortion(tmp_path, caplog):
     assert cap.names == ["images_r_0.png", "images_r_1.png"]
     assert "lens distortion {'k1': -0.1} is not undone" in caplog.text
     assert cap.info["distortion_ignored"] == ["transforms.json"]  # and in capture.json
+
+
+# ------------------------------------------------------------------------ strecha
+
+
+def _strecha_case(root: Path, K: np.ndarray, R: np.ndarray, centre: np.ndarray, size=(32, 24), distortion="0 0 0"):
+    _png(root / "images" / "0000.jpg", size=(size[1], size[0]))
+    rows = [" ".join(map(str, r)) for r in K] + [distortion] + [" ".join(map(str, r)) for r in R]
+    rows += [" ".join(map(str, centre)), f"{size[0]} {size[1]}"]
+    (root / "gt_dense_cameras").mkdir(parents=True, exist_ok=True)
+    (root / "gt_dense_cameras" / "0000.jpg.camera").write_text("\n".join(rows) + "\n")
+
+
+def test_strecha_cameras_are_camera_to_world_rotations_and_centres(tmp_path):
+    K = np.array([[30.0, 0, 16], [0, 31, 12], [0, 0, 1]])
+    R = quat_to_rotmat(axis_angle_quat([0.3, -1.0, 0.2], 0.7))  # camera-to-world
+    centre = np.array([1.0, -2.0, 0.5])
+    _strecha_case(tmp_path, K, R, centre)
+    cap = imported(tmp_path, "strecha")
+    assert cap.names == ["0000.png"] and cap.info["units"] == "m" and cap.info["labels"] == "known"
+    np.testing.assert_allclose(cap.centres[0], centre)
+    # a point on the optical axis 2 m ahead projects to the principal point, by our pose convention
+    ahead = centre + 2.0 * R[:, 2]
+    np.testing.assert_allclose(cap.K, K)  # one camera for all: shared intrinsics
+    np.testing.assert_allclose(project(cap.K, cap.centres[0], cap.quats[0], ahead[None])[0], [16, 12], atol=1e-9)
+
+
+def test_strecha_refuses_a_camera_file_of_another_size_and_warns_of_distortion(tmp_path, caplog):
+    K, R = np.array([[30.0, 0, 16], [0, 31, 12], [0, 0, 1]]), np.eye(3)
+    _strecha_case(tmp_path, K, R, np.zeros(3), size=(32, 24))
+    (tmp_path / "gt_dense_cameras" / "0000.jpg.camera").write_text(
+        (tmp_path / "gt_dense_cameras" / "0000.jpg.camera").read_text().replace("32 24", "64 48"))
+    with pytest.raises(PoseregError, match=r"0000.jpg.camera: says 64x48, but 0000.jpg is 32x24"):
+        imported(tmp_path, "strecha")
+    _strecha_case(tmp_path, K, R, np.zeros(3), distortion="0.1 0 0")
+    with caplog.at_level("WARNING"):
+        imported(tmp_path, "strecha")
+    assert "1 of 1 cameras have radial distortion" in caplog.text
+    with pytest.raises(PoseregError, match="expected gt_dense_cameras"):
+        imported(tmp_path / "images", "strecha")

@@ -671,6 +671,36 @@ def _read_middlebury(path: Path, opts: _Options, every: int) -> _Source:
                                  "turned_cw": turned["cw"], "intrinsics": "file"})
 
 
+# --------------------------------------------------------------------------------- strecha
+
+
+@_register("strecha", poses="the laser-scanned (LIDAR) ground truth of the multi-view benchmark")
+def _read_strecha(path: Path, opts: _Options, every: int) -> _Source:
+    """Strecha et al.'s multi-view benchmark (CVPR 2008: fountain-P11, Herz-Jesus-P8, castle-P19, ...):
+    ``images/<name>`` and ``gt_dense_cameras/<name>.camera``, each holding K (3 rows), the radial distortion
+    (3 numbers), R (3 rows: camera-to-world), the camera centre and the image size, in metres."""
+    cameras = path / "gt_dense_cameras"
+    files = sorted(cameras.glob("*.camera")) if cameras.is_dir() else []
+    if not files:
+        raise PoseregError(f"{path}: expected gt_dense_cameras/<image>.camera files beside images/")
+    frames, distorted = [], 0
+    for file in files:
+        where = str(file)
+        v = _numbers(file.read_text().split(), 26, where, "K (9), distortion (3), R (9), centre (3), width height")
+        K, R, centre, size = v[:9].reshape(3, 3), v[12:21].reshape(3, 3), v[21:24], v[24:].astype(int)
+        distorted += bool(np.any(v[9:12]))
+        image_path = _image(path / "images", file.name.removesuffix(".camera"), where)
+        if _image_size(image_path) != tuple(size):
+            raise PoseregError(f"{where}: says {size[0]}x{size[1]}, but {image_path.name} is "
+                               f"{'x'.join(map(str, _image_size(image_path)))}")
+        U, _, Vt = np.linalg.svd(R)
+        frames.append(_Frame(name=_flat_name(image_path.name), image=image_path, where=where, centre=centre,
+                             quat=rotmat_to_quat(U @ Vt), K=K))
+    if distorted:
+        log.warning("strecha: %d of %d cameras have radial distortion, which is not undone", distorted, len(files))
+    return _Source(frames, "m", {"frames_listed": len(frames), "intrinsics": "file", "distorted": distorted})
+
+
 # ---------------------------------------------------------------------------------- colmap
 
 
@@ -876,5 +906,5 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     return src
 
 
-FORMATS = tuple(IMPORTERS.names())  # plus, cambridge, 7scenes, tum, middlebury, colmap, nerf, csv, images, video
+FORMATS = tuple(IMPORTERS.names())  # plus, cambridge, 7scenes, tum, middlebury, strecha, colmap, nerf, csv, images, video
 OPTIONS = {imp.name: imp.options for imp in IMPORTERS.entries()}  # derived: change the @_register lines
