@@ -57,3 +57,20 @@ def test_the_readme_is_a_guide_not_a_notebook():
     assert len(README.split()) <= 3500, len(README.split())
     before_performance = README.split("## Performance", 1)[0]
     assert not re.search(r"\b20\d\d-\d\d-\d\d\b", before_performance)
+
+
+def bench_module(name: str):
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_scale_tables_are_the_recorded_run_and_name_its_largest_n():
+    """README "Performance" scale tables are `bench/scale.py --table` of the record it names, and the largest N
+    the text says was verified is the record's."""
+    record_path = re.search(r"--json (bench/results/scale\.json)", README).group(1)
+    record = json.loads((ROOT / record_path).read_text())
+    assert bench_module("scale").tables(record) in README, "python bench/scale.py --table " + record_path
+    largest = max(int(n) for runs in record["runs"].values() for n in runs)
+    assert f"verified up to N = {largest} frames" in README
