@@ -67,10 +67,29 @@ def bench_module(name: str):
 
 
 def test_the_scale_tables_are_the_recorded_run_and_name_its_largest_n():
-    """README "Performance" scale tables are `bench/scale.py --table` of the record it names, and the largest N
-    the text says was verified is the record's."""
+    """docs/performance.md's scale tables are `bench/scale.py --table` of the record the README names, and the
+    largest N the README says was verified is the record's."""
     record_path = re.search(r"--json (bench/results/scale\.json)", README).group(1)
     record = json.loads((ROOT / record_path).read_text())
-    assert bench_module("scale").tables(record) in README, "python bench/scale.py --table " + record_path
+    performance = (ROOT / "docs" / "performance.md").read_text()
+    assert bench_module("scale").tables(record) in performance, "python bench/scale.py --table " + record_path
     largest = max(int(n) for runs in record["runs"].values() for n in runs)
     assert f"verified up to N = {largest} frames" in README
+
+
+def test_the_scale_figures_the_readme_states_are_the_records():
+    record = json.loads((ROOT / "bench" / "results" / "scale.json").read_text())
+    scale = bench_module("scale")
+
+    def growths(source: str, stage: str) -> list[float]:
+        runs = record["runs"][source]
+        sizes = sorted(runs, key=int)
+        return [scale.growth(runs[a][stage]["seconds"], runs[b][stage]["seconds"], int(b) / int(a))
+                for a, b in zip(sizes, sizes[1:])]
+
+    ultrasound = record["runs"]["synthetic_ultrasound"]
+    stages = next(iter(ultrasound.values()))
+    assert max(g for stage in stages for g in growths("synthetic_ultrasound", stage)) <= 2.2
+    assert "every stage growing at most 2.2× per doubling of N" in README
+    (room_sfm,) = growths("synthetic_room", "sfm")
+    assert f"SfM grows fastest by far ({room_sfm:.1f}× from 250 to 500 frames)" in README
