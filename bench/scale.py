@@ -14,7 +14,6 @@ from a slow stage. --json writes every figure.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import os
@@ -43,7 +42,6 @@ def scale_params(source: str, frames: int) -> dict:
     """params.yaml for one run: the shipped defaults, ``frames`` of ``source``, retrieval pairs, one variant,
     one epoch, one training seed."""
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    params = copy.deepcopy(params)
     params["capture"]["source"] = source
     if source == "synthetic_ultrasound":
         params["capture"]["ultrasound"]["frames"] = frames
