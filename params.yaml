@@ -51,6 +51,8 @@ sfm:
   max_num_features: 4096
   max_image_size: 1600     # px, the longer side: SfM and localize read the cropped frames at their own resolution up to
                            # this (as hloc's 1600; COLMAP's 3200), whatever image.size the networks take
+  max_mapped_frames: 250    # a longer capture: this many frames, evenly spaced, are reconstructed and the others
+                           # localised in their model, so that SfM grows as N, not N^2 (README "Large captures"); null: all
   min_registered_fraction: 0.8
   align_to_ground_truth: true
   seed: 0

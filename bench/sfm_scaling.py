@@ -29,7 +29,7 @@ def timed_sfm(frames: int, features: int, tmp: Path) -> tuple[float, int]:
     t = time.perf_counter()
     result = run_sfm(folder / "images", names, camera, folder / "work",
                      FeatureSettings(matching="sequential", overlap=10, retrieval_k=20, max_num_features=features,
-                                     max_image_size=1600, seed=0))
+                                     max_image_size=1600, max_mapped_frames=None, seed=0))
     return time.perf_counter() - t, result.num_registered
 
 

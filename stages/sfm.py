@@ -30,7 +30,11 @@ def label_with_sfm(cfg: Sfm, frames: Path, capture: dict, table, out: Path) -> d
         ref_q = dict(zip(names, table[io.QUATERNION].to_numpy()))
         aligned = align_to_reference(result, ref_c, ref_q)
         centres, quats = aligned.centres, aligned.quats
-        info.update(units=capture["units"], label_error=aligned.error,
+        error = dict(aligned.error)
+        if not result.mapped.all():  # the frames localised in the mapped frames' model, on their own
+            error.update(localised_position_median=float(np.nanmedian(aligned.position_errors[~result.mapped])),
+                         localised_rotation_median_deg=float(np.nanmedian(aligned.rotation_errors_deg[~result.mapped])))
+        info.update(units=capture["units"], label_error=error,
                     sim3={"scale": aligned.scale, "rotation": aligned.rotation.tolist(),
                           "translation": aligned.translation.tolist()})
     table[io.POSITION] = centres
@@ -41,7 +45,7 @@ def label_with_sfm(cfg: Sfm, frames: Path, capture: dict, table, out: Path) -> d
         total=result.num_images, registered=result.num_registered,
         unregistered=[n for n, r in zip(names, result.registered) if not r],
         points=result.num_points3d, mean_reprojection_error=result.mean_reprojection_error,
-        models=result.num_models, matching=cfg.matching,
+        models=result.num_models, matching=cfg.matching, mapped=int(result.mapped.sum()),
     )
     return info
 

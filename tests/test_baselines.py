@@ -14,7 +14,8 @@ from conftest import BASE
 
 from posereg import io
 from posereg.baselines import SplitPoses, read_split, score
-from posereg.baselines.localization import SceneMap, build_map, localize
+from posereg.baselines.localization import build_map, localize
+from posereg.scene_map import SceneMap
 from posereg.baselines.retrieval import (
     average_poses,
     average_quaternions,

@@ -18,6 +18,7 @@ def tiny_params() -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["capture"].update(frames=16, width=160, height=120)
     params["image"].update(resize="shorter", size=120)
+    params["sfm"]["max_mapped_frames"] = 12  # the other 4 frames localised in the model of these
     params["train"].update(epochs=1, batch_size=4, image_size=64)
     # one variant of each family keeps the run short; every default variant is its own stage the same way
     keep = ["posenet", "posenet_bn", "posenet_bn_l1", "contextualnet", "spaceynet_v1", "posecap", "emposecap"]
@@ -41,7 +42,7 @@ def repo(tmp_path_factory) -> Path:
 
 def test_repro_writes_real_outputs(repo):
     sfm = json.loads((repo / "data/labels/sfm.json").read_text())
-    assert sfm["total"] == 16
+    assert sfm["total"] == 16 and sfm["mapped"] == 12
     assert sfm["registered"] >= 0.8 * 16
     assert sfm["label_error"]["position_rmse"] < 0.2
     split = json.loads((repo / "data/split/split.json").read_text())

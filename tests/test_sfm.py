@@ -120,6 +120,35 @@ def test_temple_ring_registers_and_matches_calibration(temple, temple_sfm):
     assert np.all(np.isfinite(poses[0][result.registered]))
 
 
+def test_views_beyond_max_mapped_frames_are_localised_in_the_mapped_views_model(temple, temple_sfm, tmp_path):
+    """sfm.max_mapped_frames 8 of the 14 views: 8 evenly spaced are reconstructed and the other 6 localised in
+    their model, all 14 within the calibration tolerance of the full reconstruction, each view's features in
+    the database (the localize baseline reads them there)."""
+    import pycolmap
+
+    camera = temple[TEMPLE_SUBSET[0]][0]
+    result = run_sfm(TEMPLE, TEMPLE_SUBSET, camera, tmp_path, replace(FEATURES, max_mapped_frames=8))
+    assert result.mapped.sum() == 8 and result.mapped[0] and result.mapped[-1]
+    assert {result.reconstruction.images[i].name for i in result.reconstruction.reg_image_ids()} <= {
+        n for n, m in zip(TEMPLE_SUBSET, result.mapped) if m}
+    assert result.num_registered == temple_sfm.num_registered
+    alignment = _assert_labels_match_calibration(temple, result, TEMPLE_SUBSET)
+    # the localised views on their own, against the mapped ones (measured: 0.58 against 0.95 mm, 0.32 against 0.37 deg)
+    for errors in (alignment.position_errors, alignment.rotation_errors_deg):
+        assert np.nanmedian(errors[~result.mapped]) < 1.5 * np.nanmedian(errors[result.mapped])
+    with pycolmap.Database.open(tmp_path / "database.db") as db:
+        assert sorted(image.name for image in db.read_all_images()) == sorted(TEMPLE_SUBSET)
+    assert np.all(result.num_features > 0)
+
+
+@pytest.mark.parametrize("n, max_mapped, expected", [
+    (10, None, range(10)), (10, 10, range(10)), (10, 25, range(10)), (10, 4, [0, 3, 6, 9]), (9, 3, [0, 4, 8]),
+    (5, 2, [0, 4]),
+])
+def test_mapped_frames_are_evenly_spaced_with_both_ends(n, max_mapped, expected):
+    assert np.flatnonzero(sfm.mapped_frames(n, max_mapped)).tolist() == list(expected)
+
+
 def test_retrieval_matching_registers_shuffled_views_from_few_pairs(temple, tmp_path):
     """hloc's pairs from retrieval: the temple views under names in a random order (no sequence to follow),
     each matched against its 3 most similar by VLAD, register as all of them do under exhaustive matching, as
@@ -272,6 +301,7 @@ def _fake_result(centres: np.ndarray, quats: np.ndarray, registered: np.ndarray)
         num_features=np.zeros(n, dtype=int),
         num_verified_pairs=0,
         num_matched_pairs=0,
+        mapped=np.ones(n, dtype=bool),
     )
 
 

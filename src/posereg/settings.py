@@ -180,14 +180,16 @@ class Image(SettingsSection):
 
 @dataclass(frozen=True)
 class FeatureSettings:
-    """What SIFT extraction and matching take (:func:`posereg.sfm.extract_and_match`): the sfm stage and the
-    localize baseline (on data labelled without SfM) both use the ``sfm`` section's."""
+    """What SIFT extraction and matching take (:func:`posereg.sfm.extract_and_match`), and how many frames the
+    mapper takes (:func:`posereg.sfm.run_sfm`): the sfm stage and the localize baseline (on data labelled
+    without SfM) both use the ``sfm`` section's."""
 
     matching: str
     overlap: int
     retrieval_k: int
     max_num_features: int
     max_image_size: int
+    max_mapped_frames: int | None
     seed: int
 
 
@@ -200,14 +202,14 @@ class Sfm(SettingsSection):
     retrieval_k: int = integer(min=1)
     max_num_features: int = integer(min=64)
     max_image_size: int = integer(min=16)
+    max_mapped_frames: int | None = optional_integer(min=2)
     min_registered_fraction: float = number(min=0.0, max=1.0)
     align_to_ground_truth: bool = boolean()
     seed: int = integer(min=0)
 
     @property
     def features(self) -> "FeatureSettings":
-        return FeatureSettings(self.matching, self.overlap, self.retrieval_k, self.max_num_features, self.max_image_size,
-                               self.seed)
+        return FeatureSettings(**{f.name: getattr(self, f.name) for f in fields(FeatureSettings)})
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,13 @@ pycolmap reports most failures only in its log (an empty dict of models, images 
 features, pairs with no verified matches); :func:`run_sfm` checks for each of them and raises
 :class:`~posereg.errors.PoseregError` with the counts.
 
+A capture of more than ``sfm.max_mapped_frames`` frames is labelled in two steps (:func:`mapped_frames`):
+that many frames, evenly spaced in the order given, are reconstructed by the incremental mapper, and every
+other frame is localised in their model (:func:`posereg.scene_map.localize_in_map`, with the mapper's own
+registration thresholds). The mapper's bundle adjustments grow faster than N² on a dense trajectory (each
+3-D point is seen by more frames as N grows), while localising a frame in a model of fixed size costs the
+same at any N (as COLMAP's ``image_registrator`` adds new images to an existing model).
+
 SfM poses live in an arbitrary similarity frame; :func:`align_to_reference` brings them into
 the frame of ground-truth camera centres with pycolmap's Sim(3) estimator and measures the
 label error there.
@@ -32,6 +39,7 @@ import pycolmap
 from posereg.errors import PoseregError
 from posereg.settings import MATCHING, FeatureSettings
 from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, world_to_camera_from_pose
+from posereg.scene_map import Localization, SceneMap, localize_in_map
 from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
 
 logger = logging.getLogger(__name__)
@@ -40,7 +48,9 @@ logger = logging.getLogger(__name__)
 # that changes them does not change the labels
 MIN_NUM_INLIERS = 15  # of a two-view geometry, for a verified pair
 INIT_MIN_NUM_INLIERS = 100  # of the mapper's initial pair
-ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper
+ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper, or localised in its model
+ABS_POSE_MAX_ERROR = 12.0  # px, the absolute pose's RANSAC threshold, the same two ways
+MAX_RATIO = 0.8  # Lowe's ratio of SIFT matching, and of 2D-3D matching to the model
 # Retrieval matching's global descriptor, not params: a VLAD codebook of NetVLAD's 64 words, fitted on at most
 # this many SIFT descriptors (the same share of each image's), and the images whose similarities to all are held
 # at once, so that memory grows as N, not N², at N = 2000 images of 4096 features
@@ -54,7 +64,8 @@ class SfmResult:
     """Per-image SfM poses, in ``names`` order, and the summary of the kept model.
 
     ``centres`` (N, 3) and ``quats`` (N, 4, w x y z camera-to-world, ``qw >= 0``) are NaN
-    where ``registered`` is False. ``model_dir`` holds the kept model in COLMAP binary format.
+    where ``registered`` is False. ``mapped`` marks the images the mapper reconstructed; the others were
+    localised in its model. ``model_dir`` holds the kept model (the mapped images) in COLMAP binary format.
     """
 
     names: list[str]
@@ -67,6 +78,7 @@ class SfmResult:
     num_features: np.ndarray  # (N,) SIFT keypoints per image
     num_verified_pairs: int
     num_matched_pairs: int
+    mapped: np.ndarray  # (N,) bool
     model_dir: Path | None = None
     reconstruction: pycolmap.Reconstruction | None = field(default=None, repr=False)
 
@@ -228,6 +240,12 @@ def extract_and_match(
     pycolmap.set_random_seed(settings.seed)
     with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
         counts = _extract(image_dir, names, database, params, (width, height), settings, intrinsics, num_threads)
+        with_features = int(np.count_nonzero(counts))
+        if with_features < 2:
+            raise PoseregError(
+                f"sfm: SIFT found features in {with_features} of {len(names)} images "
+                f"(features per image: {_count_summary(counts)}); expected at least 2"
+            )
         _match(database, names, settings, num_threads)
     found = _database_counts(database, names)
     if found.verified_pairs == 0:
@@ -297,12 +315,6 @@ def _extract(image_dir: Path, names: list[str], database: Path, params: list[flo
         raise PoseregError(
             f"sfm: pycolmap could not read {len(unread)} of {len(names)} images, e.g. "
             f"{unread[0]} (unreadable, or not the size of the first image)"
-        )
-    with_features = int(np.count_nonzero(counts))
-    if with_features < 2:
-        raise PoseregError(
-            f"sfm: SIFT found features in {with_features} of {len(names)} images "
-            f"(features per image: {_count_summary(counts)}); expected at least 2"
         )
     return counts
 
@@ -416,6 +428,7 @@ def reconstruct(
     options = fixed_intrinsics_options(seed, num_threads)
     options.mapper.init_min_num_inliers = INIT_MIN_NUM_INLIERS
     options.mapper.abs_pose_min_num_inliers = ABS_POSE_MIN_NUM_INLIERS
+    options.mapper.abs_pose_max_error = ABS_POSE_MAX_ERROR
     if mapper_options:
         options.mergedict(dict(mapper_options))
     pycolmap.set_random_seed(seed)
@@ -460,24 +473,38 @@ def run_sfm(
 ) -> SfmResult:
     """Label ``image_names`` (files under ``image_dir``) with SfM poses; see :class:`SfmResult`.
 
-    :func:`extract_and_match` into ``work_dir/database.db``, :func:`reconstruct`, and the
-    largest model written to ``work_dir/model/`` (COLMAP binary); both are rebuilt from
-    scratch on every call. Runs on the CPU with ``num_threads`` threads and pycolmap's PRNG
-    seeded with ``settings.seed``; with one thread the result repeats exactly.
+    :func:`extract_and_match` of the :func:`mapped_frames` (at most ``settings.max_mapped_frames``) into
+    ``work_dir/database.db``, :func:`reconstruct`, the largest model written to ``work_dir/model/`` (COLMAP
+    binary), and the other images, if any, localised in it (:func:`localize_unmapped`, their features added to
+    the database); all rebuilt from scratch on every call. Runs on the CPU with ``num_threads`` threads and
+    pycolmap's PRNG seeded with ``settings.seed``; with one thread the result repeats exactly.
     """
     image_dir, work_dir = Path(image_dir), Path(work_dir)
     names = list(image_names)
+    mapped = mapped_frames(len(names), settings.max_mapped_frames)
+    if not mapped.all():  # else extract_and_match checks them all
+        _check_inputs(image_dir, names, camera, settings, intrinsics)
+    map_names = [n for n, m in zip(names, mapped) if m]
     model_dir = work_dir / "model"
     shutil.rmtree(model_dir, ignore_errors=True)
     features = extract_and_match(
-        image_dir, names, camera, work_dir / "database.db", settings, intrinsics=intrinsics, num_threads=num_threads,
-        quiet=quiet,
+        image_dir, map_names, camera, work_dir / "database.db", settings, intrinsics=intrinsics,
+        num_threads=num_threads, quiet=quiet,
     )
-    rec, num_models = reconstruct(features, image_dir, names, seed=settings.seed, num_threads=num_threads,
+    rec, num_models = reconstruct(features, image_dir, map_names, seed=settings.seed, num_threads=num_threads,
                                   mapper_options=mapper_options, quiet=quiet)
     model_dir.mkdir(parents=True)
     rec.write(model_dir)
     registered, centres, quats = poses_in(rec, names)
+    num_features = np.zeros(len(names), dtype=features.num_features.dtype)
+    num_features[mapped] = features.num_features
+    if not mapped.all():
+        rest = ~mapped
+        found, num_features[rest] = localize_unmapped(
+            rec, features, image_dir, [n for n, m in zip(names, rest) if m], camera, settings,
+            intrinsics=intrinsics, num_threads=num_threads, quiet=quiet,
+        )
+        registered[rest], centres[rest], quats[rest] = ~found.failed, found.centres, found.quats
     result = SfmResult(
         names=names,
         registered=registered,
@@ -486,19 +513,58 @@ def run_sfm(
         num_points3d=int(rec.num_points3D()),
         mean_reprojection_error=float(rec.compute_mean_reprojection_error()),
         num_models=num_models,
-        num_features=features.num_features,
+        num_features=num_features,
         num_verified_pairs=features.num_verified_pairs,
         num_matched_pairs=features.num_matched_pairs,
+        mapped=mapped,
         model_dir=model_dir,
         reconstruction=rec,
     )
     logger.info(
-        "sfm: registered %d of %d images in the largest of %d models; %d points, "
-        "mean reprojection error %.3f px",
-        result.num_registered, len(names), num_models, result.num_points3d,
+        "sfm: registered %d of %d images (%d mapped, the others localised) in the largest of %d models; "
+        "%d points, mean reprojection error %.3f px",
+        result.num_registered, len(names), len(map_names), num_models, result.num_points3d,
         result.mean_reprojection_error,
     )
     return result
+
+
+def mapped_frames(n: int, max_mapped: int | None) -> np.ndarray:
+    """(n,) bool: the frames the incremental mapper reconstructs. All of them when ``max_mapped`` is None or
+    at least ``n``; else ``max_mapped`` (>= 2) of them evenly spaced in the order given, the first and the last
+    included (a video's or a tracked sweep's time order; for an unordered photo collection an arbitrary
+    but even draw)."""
+    mapped = np.zeros(n, dtype=bool)
+    if max_mapped is None or max_mapped >= n:
+        mapped[:] = True
+    else:
+        mapped[np.linspace(0, n - 1, max_mapped).round().astype(int)] = True
+    return mapped
+
+
+def localize_unmapped(
+    rec: pycolmap.Reconstruction, features: Features, image_dir: Path, names: list[str], camera: Mapping,
+    settings: FeatureSettings, *, intrinsics: Mapping[str, Mapping] | None = None, num_threads: int = 1,
+    quiet: bool = True,
+) -> tuple[Localization, np.ndarray]:
+    """The images ``names``, which the mapper did not see, localised in its model ``rec``, and their keypoint counts.
+
+    Their SIFT features (the same extraction as the mapped images') are added to ``features.database``, so that
+    it holds every image's; each is matched to the model's points and posed with the mapper's own thresholds
+    (ratio ``MAX_RATIO``, RANSAC at ``ABS_POSE_MAX_ERROR`` px, at least ``ABS_POSE_MIN_NUM_INLIERS`` inliers).
+    An image that fails is left unregistered, as one the mapper could not register.
+    """
+    width, height, params = _pinhole_params(camera)
+    with glog_level(pycolmap.logging.WARNING if quiet else pycolmap.logging.minloglevel):
+        counts = _extract(image_dir, names, features.database, params, (width, height), settings, intrinsics,
+                          num_threads)
+    scene = SceneMap.of(rec, features.database, [rec.images[i].name for i in rec.reg_image_ids()],
+                        features.num_verified_pairs)
+    found = localize_in_map(scene, features.database, names, ratio=MAX_RATIO, max_error_px=ABS_POSE_MAX_ERROR,
+                            min_inliers=ABS_POSE_MIN_NUM_INLIERS, seed=settings.seed)
+    logger.info("sfm: localised %d of %d unmapped images in the model of %d points", int((~found.failed).sum()),
+                len(names), scene.num_points)
+    return found, counts
 
 
 def align_to_reference(

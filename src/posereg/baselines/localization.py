@@ -16,10 +16,9 @@ matches against the map and an absolute pose by LO-RANSAC and refinement (:func:
   or a NeRF file get the same baseline. No test-image observation can reach the map.
 - It needs perspective images of one pinhole camera (a ``camera.json``): on ultrasound B-mode
   frames, which have none, the baseline does not apply and says so (:data:`NOT_APPLICABLE`).
-- Each map point carries the mean of its observations' SIFT descriptors (direct 2D–3D
-  matching, Sattler et al., ICCV 2011); a test image's descriptors, read from the same
-  ``database.db``, are matched to them by exact nearest neighbours (OpenCV's BFMatcher) with
-  Lowe's ratio test.
+- Each map point carries the mean of its observations' SIFT descriptors, and a test image's
+  descriptors, read from the same ``database.db``, are matched to them
+  (:mod:`posereg.scene_map`, which SfM uses too, for the frames it does not map).
 """
 
 from __future__ import annotations
@@ -28,69 +27,21 @@ import logging
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pycolmap
 
 from posereg.baselines import SplitPoses
 from posereg.errors import PoseregError
-from posereg.geometry import pose_from_world_to_camera, world_to_camera_from_pose
+from posereg.geometry import world_to_camera_from_pose
+from posereg.scene_map import Localization, SceneMap, image_ids, localize_in_map
 from posereg.settings import FeatureSettings, Localize
 from posereg.sfm import extract_and_match, fixed_intrinsics_options, glog_level, pinhole_camera
 
 logger = logging.getLogger(__name__)
 
 NOT_APPLICABLE = "no pinhole camera (camera.json): the frames are not perspective images, e.g. ultrasound B-mode"
-
-
-@dataclass
-class SceneMap:
-    """The triangulated map: its points in the labels' frame, one SIFT descriptor each.
-
-    A point's descriptor is the mean of its observations' descriptors; ``point_ids`` are the
-    points' ids in ``reconstruction``, whose images are the training images ``names``.
-    """
-
-    reconstruction: pycolmap.Reconstruction = field(repr=False)
-    names: list[str]
-    xyz: np.ndarray  # (P, 3)
-    point_ids: np.ndarray  # (P,)
-    descriptors: np.ndarray  # (P, 128) float32
-    num_observations: int
-    num_pairs: int  # verified training pairs it was triangulated from
-
-    @property
-    def num_points(self) -> int:
-        return len(self.xyz)
-
-
-@dataclass
-class Localization:
-    """Per query image, in ``names`` order: pose (NaN where it failed), matches and inliers."""
-
-    names: list[str]
-    centres: np.ndarray  # (N, 3)
-    quats: np.ndarray  # (N, 4) w x y z, camera-to-world
-    num_matches: np.ndarray  # (N,) 2D–3D matches that passed the ratio test
-    num_inliers: np.ndarray  # (N,) RANSAC inliers (0 where no pose was found)
-
-    @property
-    def failed(self) -> np.ndarray:
-        return ~np.isfinite(self.centres).all(axis=1)
-
-
-def _image_ids(db: pycolmap.Database, names: Sequence[str], database: Path) -> dict[str, int]:
-    ids = {image.name: image.image_id for image in db.read_all_images()}
-    missing = [n for n in names if n not in ids]
-    if missing:
-        raise PoseregError(
-            f"{database}: {len(missing)} of {len(names)} images are not in the database, e.g. "
-            f"{missing[0]}; expected the database.db the sfm stage wrote for these frames"
-        )
-    return {n: ids[n] for n in names}
 
 
 def build_map(
@@ -128,7 +79,7 @@ def build_map(
     map_db.unlink(missing_ok=True)
     pose = {n: (c, q) for n, c, q in zip(names, np.asarray(centres), np.asarray(quats))}
     with pycolmap.Database.open(database) as src:
-        old_ids = _image_ids(src, names, database)
+        old_ids = image_ids(src, names, database)
         _check_image_size(src, expected, database)
         rec, new_id = _posed_images(src, names, old_ids, pose)
         pairs = _copy_training_rows(src, map_db, rec, new_id)
@@ -143,7 +94,7 @@ def build_map(
             f"localize: triangulated no 3-D point from {len(names)} training images ({pairs} verified "
             "pairs); expected training images that overlap with some baseline between them"
         )
-    scene = _with_descriptors(rec, map_db, names, pairs)
+    scene = SceneMap.of(rec, map_db, names, pairs)
     logger.info(
         "localize: map of %d points (%d observations) from %d training images, %d verified pairs",
         scene.num_points, scene.num_observations, len(names), pairs,
@@ -228,36 +179,6 @@ def _triangulate(rec: pycolmap.Reconstruction, map_db: Path, work_dir: Path, min
         return pycolmap.triangulate_points(rec, map_db, work_dir, model_dir, clear_points=True, options=options)
 
 
-def _with_descriptors(rec: pycolmap.Reconstruction, map_db: Path, names: list[str], pairs: int) -> SceneMap:
-    with pycolmap.Database.open(map_db) as db:
-        per_image = {i: db.read_descriptors(i).data for i in rec.images}
-    point_ids = np.array(sorted(rec.points3D), dtype=np.int64)
-    xyz = np.zeros((len(point_ids), 3))
-    descriptors = np.zeros((len(point_ids), 128), dtype=np.float32)
-    observations = 0
-    for k, pid in enumerate(point_ids):
-        point = rec.points3D[pid]
-        xyz[k] = point.xyz
-        track = np.array([per_image[el.image_id][el.point2D_idx] for el in point.track.elements], np.float32)
-        descriptors[k] = track.mean(axis=0)
-        observations += len(track)
-    return SceneMap(rec, names, xyz, point_ids, descriptors, observations, pairs)
-
-
-def match_to_map(query: np.ndarray, scene: SceneMap, ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    """(query rows, map points) of the query descriptors that pass Lowe's ratio test.
-
-    Exact nearest neighbours by L2 distance (OpenCV's brute-force matcher), so it repeats.
-    """
-    query = np.ascontiguousarray(query, dtype=np.float32)
-    if len(query) == 0 or scene.num_points < 2:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    pairs = cv2.BFMatcher(cv2.NORM_L2).knnMatch(query, scene.descriptors, k=2)
-    kept = np.array([(m.queryIdx, m.trainIdx) for m, n in pairs if m.distance < ratio * n.distance], np.int64)
-    kept = kept.reshape(-1, 2)
-    return kept[:, 0], kept[:, 1]
-
-
 def localize(
     scene: SceneMap,
     database: Path,
@@ -268,56 +189,14 @@ def localize(
     min_inliers: int,
     seed: int,
 ) -> Localization:
-    """Poses of the images ``names`` in ``scene``'s frame, from their features in ``database``.
-
-    Each image's SIFT descriptors are matched to the map (:func:`match_to_map`) and its pose
-    comes from ``pycolmap.estimate_and_refine_absolute_pose`` with the image's camera in
-    ``database`` held fixed (LO-RANSAC at ``max_error_px``, seeded, one thread, then
-    refinement). An image with no features, fewer matches than ``min_inliers``, or fewer
-    inliers gets a NaN pose.
-    """
-    database = Path(database)
+    """The test images ``names`` localised in the training map ``scene`` (:func:`posereg.scene_map.localize_in_map`);
+    raises if one of them is a training image."""
     names = list(names)
     in_map = sorted(set(names) & set(scene.names))
     if in_map:
         raise PoseregError(f"localize: {len(in_map)} test images are also training images, e.g. {in_map[0]}")
-    estimation = pycolmap.AbsolutePoseEstimationOptions()
-    estimation.ransac.max_error = max_error_px
-    estimation.ransac.random_seed = seed
-    estimation.ransac.num_threads = 1
-    refinement = pycolmap.AbsolutePoseRefinementOptions()
-    refinement.refine_focal_length = False
-    refinement.refine_extra_params = False
-
-    n = len(names)
-    centres, quats = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
-    num_matches, num_inliers = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
-    with pycolmap.Database.open(database) as db:
-        ids = _image_ids(db, names, database)
-        for i, name in enumerate(names):
-            keypoints = db.read_keypoints(ids[name])
-            cam = db.read_camera(db.read_image(ids[name]).camera_id)
-            rows, points = match_to_map(db.read_descriptors(ids[name]).data, scene, ratio)
-            num_matches[i] = len(rows)
-            found = None
-            if len(rows) >= max(4, min_inliers):
-                found = pycolmap.estimate_and_refine_absolute_pose(
-                    np.ascontiguousarray(keypoints[rows, :2], dtype=np.float64),
-                    np.ascontiguousarray(scene.xyz[points], dtype=np.float64),
-                    cam, estimation, refinement,
-                )
-            num_inliers[i] = 0 if found is None else int(found["num_inliers"])
-            if num_inliers[i] < min_inliers:
-                logger.warning(
-                    "localize: %s: %d features, %d matches, %d inliers (< %d); counted as a failure",
-                    name, len(keypoints), num_matches[i], num_inliers[i], min_inliers,
-                )
-                continue
-            cam_from_world = found["cam_from_world"]
-            centres[i], quats[i] = pose_from_world_to_camera(
-                cam_from_world.rotation.matrix(), cam_from_world.translation
-            )
-    return Localization(names, centres, quats, num_matches, num_inliers)
+    return localize_in_map(scene, Path(database), names, ratio=ratio, max_error_px=max_error_px, min_inliers=min_inliers,
+                           seed=seed)
 
 
 def run_localize(

@@ -284,6 +284,8 @@ def _labels_section(run: Run) -> list[str]:
         return ["", "## Labels", "", text]
     width, height = sfm["image_size"]
     rows = [["images SfM read (px, up to sfm.max_image_size)", f"{width} x {height}"],
+            ["reconstructed by the mapper (the others localised in its model; sfm.max_mapped_frames)",
+             f"{sfm['mapped']} / {sfm['total']}"],
             ["registered", f"{sfm['registered']} / {sfm['total']}"],
             ["unregistered images", ", ".join(sfm["unregistered"]) or "none"],
             ["3-D points", sfm["points"]],
@@ -293,6 +295,9 @@ def _labels_section(run: Run) -> list[str]:
                  [f"median position error ({units})", err["position_median"]],
                  ["median rotation error (deg)", err["rotation_median_deg"]],
                  ["max rotation error (deg)", err["rotation_max_deg"]]]
+        if "localised_position_median" in err:
+            rows += [[f"median position error, localised frames only ({units})", err["localised_position_median"]],
+                     ["median rotation error, localised frames only (deg)", err["localised_rotation_median_deg"]]]
     return ["", "## Labels", "", markdown_table(["SfM label quality", "value"], rows)]
 
 
