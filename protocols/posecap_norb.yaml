@@ -22,7 +22,6 @@ set:
   - +models.posecap.random_crop=8            # loadSize 56 -> fineSize 48
   - "+models.posecap.output_scale=[360, 90, 1, 1, 1, 1, 1]"
   - models.posecap.epochs=80                 # 160 steps at batch 54 (departures)
-  - "+models.emposecap.output_scale=[360, 90, 1, 1, 1, 1, 1]"   # departures: models.emposecap.output_scale
   - +models.emposecap.batch_size=32         # departures: models.emposecap.batch_size
   - +models.emposecap.lr_schedule=piecewise  # Table A.2's 250 / 100 / 100 epochs, scaled to the run's
   - "+models.emposecap.lr_steps=[[14, 0.01], [6, 0.001], [4, 0.0005]]"
@@ -68,7 +67,6 @@ thesis_settings:
   models.emposecap.lr_schedule: {value: piecewise, cite: "§A.3 (l. 728): a schedule of learning rates"}
   models.emposecap.lr_steps: {value: [[250, 0.001], [100, 0.0001], [100, 0.00005]], cite: "Table A.2 (l. 741-743)"}
   models.emposecap.epochs: {value: 450, cite: "Table A.2 (l. 741-744): 250 + 100 + 100, the least error at 445"}
-  models.emposecap.output_scale: {value: 1.0, cite: "§A.2 (l. 708): no constants; the problem overcome for EM-based PoseCap"}
   models.emposecap.primary_types: {value: 32, cite: "Table A.1 (l. 718)"}
   models.emposecap.convcaps1_types: {value: 32, cite: "Table A.1 (l. 719)"}
   models.emposecap.convcaps2_types: {value: 32, cite: "Table A.1 (l. 720-721)"}
@@ -92,13 +90,9 @@ departures:
   models.posecap.primary_types: 8 types for the CPU budget
   models.emposecap.image_size: 24 px, 4.6x fewer routed votes than 48 px; EM routing dominates its step
   models.emposecap.routing_iterations: 2, a third less routing (the thesis notes many implementations do best with 2, §A.3 l. 728)
-  models.emposecap.output_scale: >-
-    x 360 and x 90, PoseCap's constants (§4.1.1): without them EMPoseCap stayed at chance, 1.11x in position
-    (MSE 3567 deg² against the mean's 6411) at batch 3 and at 32: its regressor of 16 entries cannot move
-    ±100 deg under Adam's per-step bound in the CPU's steps; with them 0.43x (MSE 563)
   models.emposecap.batch_size: >-
-    32 with 10x the rates: at Table A.2's batch 3 and 1e-3 (864 steps, 90 s) it reached 0.60x chance in
-    position (MSE 2023), at 32 and 1e-2 (96 steps, 44 s) 0.43x (MSE 563)
+    32 with 10x the rates: at Table A.2's batch 3 and 1e-3 (864 steps) it reached an MSE of 758 deg² (0.12x
+    the mean's 6411), at 32 and 1e-2 (96 steps, in a third of the time) 321 (0.05x), one training seed
   models.emposecap.lr: 10x Table A.2's rate, with the batch of 32 (models.emposecap.batch_size)
   models.emposecap.lr_steps: 10x Table A.2's three rates over 14 / 6 / 4 of the run's 24 epochs (its 250 / 100 / 100 of 450)
   models.emposecap.epochs: 24 epochs for the CPU budget

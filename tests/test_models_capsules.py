@@ -104,24 +104,6 @@ def test_posecap_scales_the_squashed_capsule():
     assert torch.allclose(model(x)["pose"], model.net.capsule(x) * torch.tensor(seed_scales, dtype=torch.float32))
 
 
-def test_emposecap_scales_its_move_from_the_start():
-    """output_scale multiplies what the regressor's weights add to its bias (started at the training mean), as
-    PoseCap's x 360 / x 90."""
-    from posereg.models.layers import start_at
-
-    x, start, scales = _images(size=24), torch.arange(7.0), torch.tensor([360.0, 90, 1, 1, 1, 1, 1])
-    plain, scaled = _small("emposecap"), _small("emposecap", output_scale=scales.tolist())
-    assert plain.output_scale is None and set(plain.state_dict()) == set(scaled.state_dict())
-    for model in (plain, scaled):
-        start_at(model, start)
-        model.eval()
-    moved = plain(x)["pose"] - start
-    assert moved.abs().min() > 0
-    torch.testing.assert_close(scaled(x)["pose"] - start, moved * scales)
-    with pytest.raises(PoseregError, match=r"emposecap.output_scale: expected a number > 0 or a list of 7"):
-        create_model("emposecap", output_scale=[1, 2])
-
-
 def test_posecap_split_runs_two_capsule_nets():
     x = _images()
     model = _small("posecap_split", position_output_scale=100, orientation_output_scale=1.5)

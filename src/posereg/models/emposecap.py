@@ -39,7 +39,7 @@ import torch.nn.functional as F
 
 from posereg.errors import PoseregError
 from posereg.models import CAPSULE_FAMILY, register_model
-from posereg.models.layers import PoseHead, init_weights, output_scales
+from posereg.models.layers import PoseHead, init_weights
 from posereg.params import Section
 
 POSE = 16  # entries of a 4x4 pose matrix
@@ -66,7 +66,6 @@ class EMPoseCapConfig:
     coordinate_addition: bool = True
     head_norm: bool = True  # batch norm on the final capsule's 16 entries before the regressor (not in the thesis)
     relative_cost: bool = True  # activation costs centred and scaled across parents (false: Eq A.5 as written)
-    output_scale: float | tuple[float, ...] = 1.0  # W x of the regressor multiplied, not its bias (PoseCap's x 360, x 90)
 
     def __post_init__(self):
         s = Section(vars(self), "emposecap")
@@ -78,7 +77,6 @@ class EMPoseCapConfig:
         s.boolean("coordinate_addition")
         s.boolean("head_norm")
         s.boolean("relative_cost")
-        self.output_scale = output_scales(s)
 
 
 def weighted_mean(values: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -235,8 +233,6 @@ class EMPoseCap(nn.Module):
         self.pose_capsule = PoseCapsule(cfg.convcaps2_types, cfg.coordinate_addition)
         self.head_norm = nn.BatchNorm1d(POSE) if cfg.head_norm else nn.Identity()
         self.head = PoseHead(POSE, small_init=False)  # the 16 pose entries to position 3 + quaternion 4
-        scaled = any(v != 1.0 for v in cfg.output_scale)
-        self.register_buffer("output_scale", torch.tensor(cfg.output_scale) if scaled else None, persistent=False)
         init_weights(self)
 
     def forward(self, x: torch.Tensor) -> dict:
@@ -252,11 +248,7 @@ class EMPoseCap(nn.Module):
             pose, act = self.convcaps1(pose, act)  # (B, C*16, 11, 11), (B, C, 11, 11) at 48 px
             pose, act = self.convcaps2(pose, act)  # (B, D*16, 9, 9), (B, D, 9, 9)
             capsule = self.pose_capsule(pose, act)  # (B, 16): the final capsule's pose matrix
-            out = self.head(self.head_norm(capsule))  # (B, 7)
-            if self.output_scale is not None:  # W x multiplied; the bias, started at the training mean, is not
-                bias = torch.cat([self.head.position.bias, self.head.orientation.bias])
-                out = bias + (out - bias) * self.output_scale
-            return {"pose": out}
+            return {"pose": self.head(self.head_norm(capsule))}  # (B, 7)
 
 
 @register_model(family=CAPSULE_FAMILY, order=6, predicts_depth=EMPoseCap.predicts_depth,
