@@ -72,7 +72,7 @@ def number_or(word: str, *, min: float | None = None) -> Any:
         except PoseregError:
             raise s.fail(k, value, f"{word!r} or a number >= {min}") from None
 
-    return _spec(read, word=word)
+    return _spec(read)
 
 
 def choice(choices: tuple[str, ...]) -> Any:
