@@ -50,7 +50,7 @@ MIN_NUM_INLIERS = 15  # of a two-view geometry, for a verified pair
 INIT_MIN_NUM_INLIERS = 100  # of the mapper's initial pair
 ABS_POSE_MIN_NUM_INLIERS = 30  # of an image registered by the mapper, or localised in its model
 ABS_POSE_MAX_ERROR = 12.0  # px, the absolute pose's RANSAC threshold, the same two ways
-MAX_RATIO = 0.8  # Lowe's ratio of SIFT matching, and of 2D-3D matching to the model
+MAX_RATIO = 0.8  # Lowe's ratio of 2D-3D matching to the model (COLMAP's default for SIFT matching)
 # Retrieval matching's global descriptor, not params: a VLAD codebook of NetVLAD's 64 words, fitted on at most
 # this many SIFT descriptors (the same share of each image's), and the images whose similarities to all are held
 # at once, so that memory grows as N, not N², at N = 2000 images of 4096 features
