@@ -7,8 +7,7 @@ ru_maxrss) and, from the second N on, the growth factor per doubling of N: 2.0 i
 The machine's own speed (a fixed matmul's GFLOP/s) is printed before and after, so a slow hour can be told
 from a slow stage. --json writes every figure.
 
-    python bench/scale.py [--frames 250 500 1000 2000] [--sources synthetic_room synthetic_ultrasound]
-                          [--sfm-max-frames N] [--json F]
+    python bench/scale.py [--frames 250 500 1000 2000] [--sources synthetic_room synthetic_ultrasound] [--json F]
 """
 
 from __future__ import annotations
@@ -28,7 +27,6 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("capture", "crop_resize", "sfm", "standardize", "split", "scoring", "variants", "train", "evaluate")
 VARIANT = "posenet_bn"
-SFM_LABELLED = ("synthetic_room",)  # the sources whose labels come from SfM (the others bring their own poses)
 
 
 def stage_commands() -> dict[str, str]:
@@ -127,8 +125,6 @@ def main() -> None:
     ap.add_argument("--frames", type=int, nargs="+", default=[250, 500, 1000, 2000])
     ap.add_argument("--sources", nargs="+", default=["synthetic_room", "synthetic_ultrasound"])
     ap.add_argument("--json", type=Path, help="write every figure here")
-    ap.add_argument("--sfm-max-frames", type=int, default=None,
-                    help="skip the sizes above this for a source labelled by SfM (the room): its mapping grows fastest")
     ap.add_argument("--keep", type=Path, help="run in this folder and keep it (default: a temporary one)")
     ap.add_argument("--table", type=Path, metavar="RECORD", help="print the README tables of a --json record")
     args = ap.parse_args()
@@ -142,8 +138,6 @@ def main() -> None:
         for source in args.sources:
             runs = {}
             for n in args.frames:
-                if source in SFM_LABELLED and args.sfm_max_frames is not None and n > args.sfm_max_frames:
-                    continue
                 runs[n] = run_capture(source, n, base / f"{source}-{n}")
                 print(f"{source} N={n}: " + ", ".join(f"{k} {t:.1f} s {m:.0f} MiB" for k, (t, m) in runs[n].items()),
                       flush=True)

@@ -80,6 +80,7 @@ def test_the_scale_tables_are_the_recorded_run_and_name_its_largest_n():
 def test_the_scale_figures_the_readme_states_are_the_records():
     record = json.loads((ROOT / "bench" / "results" / "scale.json").read_text())
     scale = bench_module("scale")
+    text = " ".join(README.split())
 
     def growths(source: str, stage: str) -> list[float]:
         runs = record["runs"][source]
@@ -87,9 +88,17 @@ def test_the_scale_figures_the_readme_states_are_the_records():
         return [scale.growth(runs[a][stage]["seconds"], runs[b][stage]["seconds"], int(b) / int(a))
                 for a, b in zip(sizes, sizes[1:])]
 
-    ultrasound = record["runs"]["synthetic_ultrasound"]
-    stages = next(iter(ultrasound.values()))
-    assert max(g for stage in stages for g in growths("synthetic_ultrasound", stage)) <= 2.2
-    assert "every stage growing at most 2.2× per doubling of N" in README
-    (room_sfm,) = growths("synthetic_room", "sfm")
-    assert f"SfM grows fastest by far ({room_sfm:.1f}× from 250 to 500 frames)" in README
+    # from N = 500 on: the growths past the first doubling, every stage of both sources
+    worst, fastest = max((g, stage) for source, runs in record["runs"].items() for stage in next(iter(runs.values()))
+                         for g in growths(source, stage)[1:])
+    assert worst <= 2.2
+    assert fastest == "capture" and "The capture grows fastest" in text
+    seconds = sum(stage["seconds"] for runs in record["runs"].values() for run in runs.values() for stage in run.values())
+    assert f"the stages of both taking {seconds / 60:.0f} minutes in all" in text
+    room = record["runs"]["synthetic_room"].values()
+    assert all(max(run, key=lambda stage: run[stage]["seconds"]) == "sfm" for run in room)
+    assert f"every stage growing at most {worst:.1f}× per doubling of N from N = 500 on" in text
+    peak = max(stage["peak_mib"] for runs in record["runs"].values() for run in runs.values() for stage in run.values())
+    assert f"the peak memory {peak:.0f} MiB" in text
+    room_sfm = growths("synthetic_room", "sfm")
+    assert f"SfM grows {room_sfm[1]:.1f}× from 500 to 1000 frames and {room_sfm[2]:.1f}× from 1000 to 2000" in text
