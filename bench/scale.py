@@ -4,8 +4,9 @@ crop_resize, sfm with retrieval pairs, standardize, split, scoring, one epoch of
 
 Per stage it prints the wall time, the peak resident memory of the stage's process (os.wait4's
 ru_maxrss) and, from the second N on, the growth factor per doubling of N: 2.0 is linear, 4.0 quadratic.
-The machine's own speed (a fixed matmul's GFLOP/s) is printed before and after, so a slow hour can be told
-from a slow stage. --json writes every figure.
+For a source labelled by SfM it also prints how many frames SfM
+registered and mapped and the labels' median error. The machine's own speed (a fixed matmul's GFLOP/s) is
+printed before and after, so a slow hour can be told from a slow stage. --json writes every figure.
 
     python bench/scale.py [--frames 250 500 1000 2000] [--sources synthetic_room synthetic_ultrasound] [--json F]
 """
@@ -89,6 +90,25 @@ def run_capture(source: str, frames: int, work: Path) -> dict[str, tuple[float, 
     return {name: run_stage(cmd, work) for name, cmd in stage_commands().items()}
 
 
+def labels(work: Path) -> dict | None:
+    """What the sfm stage made of the capture (frames registered, mapped, the labels' median error against the
+    capture's own poses), so a fast stage can be told from one that registered nothing; None where the
+    source brings its own poses."""
+    sfm = json.loads((work / "data" / "labels" / "sfm.json").read_text())
+    if sfm["source"] != "sfm":
+        return None
+    error = sfm["label_error"]
+    return {"registered": sfm["registered"], "total": sfm["total"], "mapped": sfm["mapped"],
+            "position_median_mm": round(1000 * error["position_median"], 2),
+            "rotation_median_deg": round(error["rotation_median_deg"], 3)}
+
+
+def labels_line(source: str, by_n: dict[str, dict]) -> str:
+    return f"{source} SfM labels: " + "; ".join(
+        f"N={n}: {v['registered']}/{v['total']} registered ({v['mapped']} mapped), median error "
+        f"{v['position_median_mm']:.1f} mm / {v['rotation_median_deg']:.2f}°" for n, v in by_n.items())
+
+
 def with_total(run: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
     return {**run, "total": (sum(t for t, _ in run.values()), max(m for _, m in run.values()))}
 
@@ -117,6 +137,8 @@ def tables(record: dict) -> str:
     for source, runs in record["runs"].items():
         out.append(table(source, {int(n): {stage: (v["seconds"], v["peak_mib"]) for stage, v in run.items()}
                                   for n, run in runs.items()}))
+        if source in record.get("labels", {}):
+            out[-1] += "\n\n" + labels_line(source, record["labels"][source])
     return "\n\n".join(out)
 
 
@@ -131,19 +153,24 @@ def main() -> None:
     if args.table:
         print(tables(json.loads(args.table.read_text())))
         return
-    record = {"machine_gflops_before": round(machine_gflops(), 1), "runs": {}}
+    record = {"machine_gflops_before": round(machine_gflops(), 1), "runs": {}, "labels": {}}
     print(f"machine: fp32 1024² matmul {record['machine_gflops_before']:.0f} GFLOP/s", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         base = args.keep or Path(tmp)
         for source in args.sources:
-            runs = {}
+            runs, made = {}, {}
             for n in args.frames:
                 runs[n] = run_capture(source, n, base / f"{source}-{n}")
                 print(f"{source} N={n}: " + ", ".join(f"{k} {t:.1f} s {m:.0f} MiB" for k, (t, m) in runs[n].items()),
                       flush=True)
+                if (made_n := labels(base / f"{source}-{n}")) is not None:
+                    made[str(n)] = made_n
             record["runs"][source] = {str(n): {k: {"seconds": round(t, 2), "peak_mib": round(m, 1)}
                                                for k, (t, m) in r.items()} for n, r in runs.items()}
             print(table(source, runs), flush=True)
+            if made:
+                record["labels"][source] = made
+                print(labels_line(source, made), flush=True)
     record["machine_gflops_after"] = round(machine_gflops(), 1)
     print(f"machine: fp32 1024² matmul {record['machine_gflops_after']:.0f} GFLOP/s after")
     if args.json:
