@@ -92,7 +92,7 @@ def test_the_scale_figures_the_readme_states_are_the_records():
     worst, fastest = max((g, stage) for source, runs in record["runs"].items() for stage in next(iter(runs.values()))
                          for g in growths(source, stage)[1:])
     assert worst <= 2.2
-    assert fastest == "capture" and "The capture grows fastest" in text
+    assert fastest in ("capture", "crop_resize") and "The capture and crop_resize grow fastest" in text
     seconds = sum(stage["seconds"] for runs in record["runs"].values() for run in runs.values() for stage in run.values())
     assert f"the stages of both taking {seconds / 60:.0f} minutes in all" in text
     room = record["runs"]["synthetic_room"].values()
@@ -100,5 +100,10 @@ def test_the_scale_figures_the_readme_states_are_the_records():
     assert f"every stage growing at most {worst:.1f}× per doubling of N from N = 500 on" in text
     peak = max(stage["peak_mib"] for runs in record["runs"].values() for run in runs.values() for stage in run.values())
     assert f"the peak memory {peak:.0f} MiB" in text
+    largest = max(record["labels"]["synthetic_room"], key=int)
+    made = record["labels"]["synthetic_room"][largest]
+    assert made["registered"] == made["total"] == int(largest)
+    assert (f"at N = {largest} registers {made['registered']} of {made['total']} frames, median label error "
+            f"{made['position_median_mm']:.1f} mm / {made['rotation_median_deg']:.2f}°") in text
     room_sfm = growths("synthetic_room", "sfm")
     assert f"SfM grows {room_sfm[1]:.1f}× from 500 to 1000 frames and {room_sfm[2]:.1f}× from 1000 to 2000" in text
