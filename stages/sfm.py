@@ -30,11 +30,7 @@ def label_with_sfm(cfg: Sfm, frames: Path, capture: dict, table, out: Path) -> d
         ref_q = dict(zip(names, table[io.QUATERNION].to_numpy()))
         aligned = align_to_reference(result, ref_c, ref_q)
         centres, quats = aligned.centres, aligned.quats
-        error = dict(aligned.error)
-        if not result.mapped.all():  # the frames localised in the mapped frames' model, on their own
-            error.update(localised_position_median=float(np.nanmedian(aligned.position_errors[~result.mapped])),
-                         localised_rotation_median_deg=float(np.nanmedian(aligned.rotation_errors_deg[~result.mapped])))
-        info.update(units=capture["units"], label_error=error,
+        info.update(units=capture["units"], label_error=aligned.error,
                     sim3={"scale": aligned.scale, "rotation": aligned.rotation.tolist(),
                           "translation": aligned.translation.tolist()})
     table[io.POSITION] = centres

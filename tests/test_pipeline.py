@@ -45,6 +45,7 @@ def test_repro_writes_real_outputs(repo):
     assert sfm["total"] == 16 and sfm["mapped"] == 12
     assert sfm["registered"] >= 0.8 * 16
     assert sfm["label_error"]["position_rmse"] < 0.2
+    assert sfm["label_error"]["localised_position_median"] < 0.2  # the 4 localised frames' own
     split = json.loads((repo / "data/split/split.json").read_text())
     assert split["extent"] > 0 and 0 < split["nearest_train_position_median"] < split["extent"]
     params = yaml.safe_load((repo / "params.yaml").read_text())

@@ -134,8 +134,10 @@ def test_views_beyond_max_mapped_frames_are_localised_in_the_mapped_views_model(
     assert result.num_registered == temple_sfm.num_registered
     alignment = _assert_labels_match_calibration(temple, result, TEMPLE_SUBSET)
     # the localised views on their own, against the mapped ones (measured: 0.58 against 0.95 mm, 0.32 against 0.37 deg)
-    for errors in (alignment.position_errors, alignment.rotation_errors_deg):
+    for errors, key in ((alignment.position_errors, "localised_position_median"),
+                        (alignment.rotation_errors_deg, "localised_rotation_median_deg")):
         assert np.nanmedian(errors[~result.mapped]) < 1.5 * np.nanmedian(errors[result.mapped])
+        assert alignment.error[key] == pytest.approx(np.nanmedian(errors[~result.mapped]))
     with pycolmap.Database.open(tmp_path / "database.db") as db:
         assert sorted(image.name for image in db.read_all_images()) == sorted(TEMPLE_SUBSET)
     assert np.all(result.num_features > 0)

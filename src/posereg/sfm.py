@@ -97,8 +97,9 @@ class Alignment:
 
     ``ref = scale * rotation @ sfm + translation``. ``error`` holds ``position_rmse``,
     ``position_median``, ``position_max`` (reference units), ``rotation_median_deg``,
-    ``rotation_max_deg`` and the counts ``num_aligned``, ``num_registered``, ``num_images``;
-    ``position_errors`` / ``rotation_errors_deg`` are per image, NaN where not aligned.
+    ``rotation_max_deg`` and the counts ``num_aligned``, ``num_registered``, ``num_images``, and, where
+    some images were localised rather than mapped, their own ``localised_position_median`` and
+    ``localised_rotation_median_deg``; ``position_errors`` / ``rotation_errors_deg`` are per image, NaN where not aligned.
     """
 
     centres: np.ndarray  # (N, 3), NaN where not registered
@@ -634,6 +635,9 @@ def align_to_reference(
         "num_registered": result.num_registered,
         "num_images": result.num_images,
     }
+    if not result.mapped.all():  # the frames localised in the mapped frames' model, on their own
+        error["localised_position_median"] = float(np.nanmedian(position_errors[~result.mapped]))
+        error["localised_rotation_median_deg"] = float(np.nanmedian(rotation_errors[~result.mapped]))
     return Alignment(
         centres=centres,
         quats=quats,
