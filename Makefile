@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install repro test
+.PHONY: install browser repro test
 
 install: $(STAMP)
 
@@ -16,8 +16,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet torch==2.13.0 -e '.[test]'
 	touch $(STAMP)
 
+# Debian's Chromium for the report's browser test (tests/test_report_browser.py skips without it); needs root.
+browser:
+	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
+
 repro: $(STAMP)
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m posereg repro
 
 test: $(STAMP)
 	$(BIN)/ruff check src stages tests bench

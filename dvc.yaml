@@ -107,10 +107,11 @@ stages:
       - data/variants/${item.variant}.json
     outs:
       - models/${item.variant}/seed${item.seed}
+      - dvclive/${item.variant}/seed${item.seed}/metrics.json   # the training summary (steps, device, precision)
     plots:
-      - dvclive/${item.variant}/seed${item.seed}/plots/metrics
-    metrics:
-      - dvclive/${item.variant}/seed${item.seed}/metrics.json
+      - dvclive/${item.variant}/seed${item.seed}/plots/metrics:
+          x: step
+          x_label: epoch          # dvclive's step is one epoch here
 
   evaluate:                # every variant x every training seed in one process: the start-up (torch) paid once
     cmd: >-
@@ -131,8 +132,7 @@ stages:
       - seeds
     outs:
       - results/variants
-    metrics:
-      - results/variants.json   # {variant: {seed<s>: metrics}}: the columns of dvc exp show
+      - results/variants.json   # {variant: {seed<s>: metrics}}, every run's metrics (not a DVC metric: reports/headline.json is)
 
   mean:
     cmd: >-
@@ -147,7 +147,6 @@ stages:
       - data/raw/capture.json
     outs:
       - results/mean/predictions.csv
-    metrics:
       - results/mean/metrics.json
 
   localize:
@@ -169,7 +168,6 @@ stages:
       - sfm
     outs:
       - results/localize/predictions.csv
-    metrics:
       - results/localize/metrics.json
 
   retrieve:
@@ -189,7 +187,6 @@ stages:
       - retrieve
     outs:
       - results/retrieve/predictions.csv
-    metrics:
       - results/retrieve/metrics.json
 
   report:
@@ -218,5 +215,32 @@ stages:
       - reports/report.html
       - reports/figures
       - reports/metrics.csv
-    metrics:
       - reports/metrics.json   # per method: headline numbers, bootstrap intervals, t-intervals over seeds
+      - reports/plots
+    metrics:
+      - reports/headline.json  # what the run found in about a dozen numbers: the columns of dvc exp show
+
+# The accuracy of a run as DVC plots, so that `dvc plots diff <exp>` overlays two experiments' error CDFs
+# (the report's roles: the headline variant, report.headline, and each baseline).
+plots:
+  - position error CDF:
+      template: linear
+      x: position_error
+      y:
+        reports/plots/position_cdf.csv: [headline, retrieve, mean]
+      x_label: position error (data units)
+      y_label: share of test images
+  - rotation error CDF:
+      template: linear
+      x: rotation_error_deg
+      y:
+        reports/plots/rotation_cdf.csv: [headline, retrieve, mean]
+      x_label: rotation error (deg)
+      y_label: share of test images
+  - per-axis position error:
+      template: bar_horizontal
+      x: headline
+      y:
+        reports/plots/axis_errors.csv: axis
+      x_label: mean absolute error of the headline variant (data units)
+      y_label: axis

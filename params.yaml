@@ -212,6 +212,8 @@ report:
   chance_factor: 0.5       # a variant learned if each median error is at most this x the mean baseline's
   chance_min_rotation_deg: 2.0   # chance rotation error below this: rotation not judged (translation-only capture)
   chance_min_position: 0.0       # the same for position, in data units (rotation-only capture)
+  headline: posenet_bn_l1  # the variant the conclusion leads with, fixed in advance (the ultrasound PoseNet thesis's final
+                           # model, §5.1); null: the lowest median position error, marked as picked after the fact
   claims: theses           # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (docs/claims.md)
   claim_margin: 0.1        # a tie / no-worse claim's margin, and a better claim's "no difference that matters": this x b's statistic
   alpha: 0.05              # family-wise error rate of the claims' verdicts (Holm over the claims judged in one run)

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -47,16 +46,12 @@ def cpu_times() -> list[int]:
 
 
 def cpu_model() -> str:
-    """The CPU's model name from /proc/cpuinfo (the architecture where there is none), and whether it has
-    bf16 instructions: where it has none, training runs in fp32, about half as fast (train.precision auto)."""
+    """The CPU's model name (posereg.environment), and whether it has bf16 instructions: where it has none,
+    training runs in fp32, about half as fast (train.precision auto)."""
+    from posereg.environment import cpu_model as name
     from posereg.training import cpu_has_bf16
 
-    name = platform.machine()
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            name = line.split(":", 1)[1].strip()
-            break
-    return f"{name}, {'bf16 instructions: training in bf16' if cpu_has_bf16() else 'no bf16 instructions: training in fp32'}"
+    return f"{name()}, {'bf16 instructions: training in bf16' if cpu_has_bf16() else 'no bf16 instructions: training in fp32'}"
 
 
 def steal_share(before: list[int], after: list[int]) -> float:

@@ -4,8 +4,8 @@ import argparse
 from dataclasses import fields
 from pathlib import Path
 
-from posereg.report import (Inputs, build_report, draw_figures, load_run, to_html, write_metrics_csv,
-                            write_metrics_json)
+from posereg.report import (Inputs, build_report, draw_figures, findings, load_run, to_html, write_headline_json,
+                            write_metrics_csv, write_metrics_json, write_plots)
 from posereg.settings import load_params
 from posereg.stage import atomic_dir, atomic_file, run_stage
 
@@ -26,10 +26,13 @@ def main() -> None:
     inputs = Inputs(**{f.name: Path(getattr(args, f.name)) for f in fields(Inputs)})  # a flag per input
     run = load_run(Path("."), load_params(args.params), inputs)
     out = Path(args.out)
+    found = findings(run)
     with atomic_dir(out / "figures") as figs:
         figures = draw_figures(run, figs)
-        text = build_report(Path("."), run, figures)
+        text = build_report(Path("."), run, figures, figs, found)
         page = to_html(text, figs)
+    with atomic_dir(out / "plots") as tmp:
+        write_plots(run, found, tmp)
     with atomic_file(out / "report.md") as tmp:
         tmp.write_text(text)
     with atomic_file(out / "report.html") as tmp:
@@ -38,6 +41,8 @@ def main() -> None:
         write_metrics_csv(run, tmp)
     with atomic_file(out / "metrics.json") as tmp:
         write_metrics_json(run, tmp)
+    with atomic_file(out / "headline.json") as tmp:
+        write_headline_json(run, found, tmp)
     print(f"report: {out / 'report.md'} with {len(run.methods)} methods and {len(figures)} figures")
 
 

@@ -81,8 +81,15 @@ def test_the_summary_sets_the_listed_baselines_beside_the_best_variant():
     methods = [method("v", 0.2, 3.0), method("mean", 1.0, 30.0, "baseline"), method("localize", 0.1, 1.0, "baseline")]
     lines = summary_section(methods, "m", RULE, {}, {}, ["localize", "mean"])
     header = lines[0].splitlines()[0]  # each column the baseline's label in posereg.baselines.BASELINES
-    assert header == "| headline | best variant | chance (mean) | localize |"
+    assert header == "| headline | lowest of 1 variants (picked after the fact) | chance (mean) | localize |"
     assert lines[0].splitlines()[2].endswith(f"| {fmt(methods[2].metrics['position_error_median'])} |")
+    from posereg.report.conclusion import Headline
+
+    lead = Headline(methods[0], "in advance")  # report.headline names a variant: its column comes first
+    lines = summary_section(methods, "m", RULE, {}, {}, ["localize", "mean"], lead=lead)
+    assert lines[0].splitlines()[0].startswith("| headline | headline variant (fixed in advance) | lowest of 1 ")
+    v = fmt(methods[0].metrics["position_error_median"])
+    assert lines[0].splitlines()[2].startswith(f"| median position error (m) | v: {v} | v: {v} |")
 
 
 def test_a_part_is_not_judged_where_even_the_true_poses_would_fail_against_noisy_labels():
@@ -259,7 +266,7 @@ def pipeline_at(tmp_path, params: dict):
 
 
 def test_the_dag_expands_every_variant_and_seed(tmp_path):
-    from posereg.report import mermaid_dag, read_dag
+    from posereg.report import grouped_dag, read_dag
 
     dag = read_dag(pipeline_at(tmp_path, {"models": {"posenet": {}, "posecap": {}}, "seeds": [0, 4]}))
     # DVC's matrix order (variant, then seed), its names as in dvc.lock
@@ -267,10 +274,10 @@ def test_the_dag_expands_every_variant_and_seed(tmp_path):
                                                                  "train@posecap-4"]
     assert {("variants", "train@posecap-4"), ("train@posecap-4", "evaluate"), ("evaluate", "report")} <= set(dag.edges)
     assert ("train@posecap-4", "train@posecap-0") not in dag.edges and ("sources", "sources") not in dag.edges
-    text = mermaid_dag(dag)
-    ids = {line.split("[")[1].strip('"]'): line.split("[")[0].strip() for line in text.splitlines() if "[" in line}
-    assert list(ids) == dag.stages and text.splitlines()[0] == "flowchart TD"
-    assert f"  {ids['train@posecap-4']} --> {ids['evaluate']}" in text.splitlines()
+    drawn = grouped_dag(dag)  # the drawing: the matrix's four entries in one node
+    assert [n for n in drawn.stages if n.startswith("train")] == ["train × 4"]
+    assert len(drawn.stages) == len(dag.stages) - 3
+    assert {("variants", "train × 4"), ("train × 4", "evaluate")} <= set(drawn.edges)
 
 
 def test_a_pipeline_dvc_cannot_resolve_is_one_clear_error(tmp_path):
@@ -303,7 +310,11 @@ def test_lineage_lists_only_the_stages_of_this_runs_dag(tmp_path):
                                                         "size": 1}]}
     lock = {"schema": "2.0", "stages": {name: entry for name in ("train@kept-0", "train@removed-0", "train@kept-7")}}
     (root / "dvc.lock").write_text(yaml.safe_dump(lock))
-    text = lineage(root, [])
+    text = lineage(root, [], fig_dir=tmp_path)
     assert "| train@kept-0 | `data/split/train.csv` | `abc` |" in text
     assert "train@removed-0" not in text and "train@kept-7" not in text
-    assert '["train@kept-0"]' in text.split("```mermaid")[1]
+    assert "(figures/dag.png)" in text and (tmp_path / "dag.png").read_bytes().startswith(b"\x89PNG")
+    assert "mermaid" not in text and "-->" not in text
+    fallback = lineage(root, [])  # without a figures folder: each stage with the stages it runs after
+    assert "| stage | runs after |" in fallback and "| evaluate | " in fallback and "train@kept-0" in fallback.split(
+        "| evaluate | ")[1].splitlines()[0]

@@ -24,10 +24,11 @@ def test_the_page_renders_tables_embeds_figures_and_escapes_text(tmp_path):
     markdown = ("# posereg report\n\n| method | note |\n|---|---|\n| posenet | 1 < 2 & **best** |\n"
                 "- `localize` is not applicable here: no camera.\n\n"
                 "![Error CDFs <all>](figures/cdf.png)\n\n"
-                "A <script>alert(1)</script> & more\n\n```mermaid\nflowchart TD\n  s0 --> s1\n```\n")
+                "A <script>alert(1)</script> & more\n\n## Learning audit\n\nwords\n")
     page = to_html(markdown, tmp_path)
     assert page.startswith("<!DOCTYPE html>") and "<style>" in page and "<h1>posereg report</h1>" in page
     table = page[page.index("<table>"):page.index("</table>")]
+    assert '<div class="table"><table>' in page and "</table>\n</div>" in page  # its own box, which scrolls sideways
     assert "<th>method</th>" in table and "<td>1 &lt; 2 &amp; <strong>best</strong></td>" in table
     assert "localize" not in table and "<li><code>localize</code> is not applicable here: no camera.</li>" in page
     data = base64.b64encode(png).decode()
@@ -35,7 +36,7 @@ def test_the_page_renders_tables_embeds_figures_and_escapes_text(tmp_path):
             "<figcaption>Error CDFs &lt;all&gt;</figcaption></figure>") in page
     assert "figures/cdf.png" not in page  # self-contained: no link to the file
     assert "<script>" not in page and "<p>A &lt;script&gt;alert(1)&lt;/script&gt; &amp; more</p>" in page
-    assert '<pre class="mermaid">flowchart TD\n  s0 --&gt; s1\n</pre>' in page
+    assert '<h2 id="learning-audit">Learning audit</h2>' in page  # the anchor the contents line links to
 
 
 def write_run(folder: Path, rng: np.random.Generator, n: int = 12) -> None:

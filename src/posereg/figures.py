@@ -55,6 +55,7 @@ OTHER_BASELINE_STYLES = (
     Style("#555555", (0, (3, 1, 1, 1)), 1.3, "D"),
     Style("#c4c4c4", (0, (8, 2)), 1.3, "P"),
 )
+VARIANT_DASHES = ("-", (0, (6, 2)), (0, (1.5, 1.5)), (0, (6, 2, 1.5, 2)))
 REFERENCE = {"color": "#000000", "linestyle": "-", "linewidth": 2.2, "zorder": 1.5}
 
 
@@ -80,8 +81,14 @@ def method_styles(methods) -> dict[str, Style]:
     dropping an earlier variant shifts the ones after it. Baselines do not take palette slots:
     chance (``mean``) is black dashed, ``retrieve`` grey dash-dot, ``localize`` navy dotted, in any run.
     """
-    variants = [m.name for m in methods if _is_variant(m)]
-    styles = {name: Style(c) for name, c in zip(variants, _variant_palette(len(variants)))}
+    variants = [m for m in methods if _is_variant(m)]
+    # within a family (one panel) each variant also takes the next line style, so that neighbours in a
+    # panel differ in two ways, not only by a hue
+    place: dict[str, int] = {}
+    styles = {}
+    for m, c in zip(variants, _variant_palette(len(variants))):
+        i = place[family(m)] = place.get(family(m), -1) + 1
+        styles[m.name] = Style(c, VARIANT_DASHES[i % len(VARIANT_DASHES)], 1.3)
     others = 0
     for m in methods:
         if not _is_variant(m) and m.name in BASELINE_STYLES:
@@ -154,7 +161,7 @@ class _Grid:
             labels = sorted(entries, key=lambda label: order.index(label) if label in order else len(order))
             if labels:
                 lax.legend([entries[k] for k in labels], labels, loc="upper center", ncol=self.legend_ncol,
-                           fontsize=7, frameon=False, borderaxespad=0.0, handlelength=2.6)
+                           fontsize=8.5, frameon=False, borderaxespad=0.0, handlelength=2.6)
         return self.fig
 
 
@@ -162,8 +169,8 @@ def _grid(rows: int, cols: int, panel: tuple[float, float], legend_entries: int,
           sharex: str | None = None, sharey: str | None = None) -> _Grid:
     """``panel``: (width, height) in inches of one panel; ``share*``: "all", "row", "col" or None."""
     width = float(np.clip(panel[0] * cols, MIN_WIDTH_IN, MAX_WIDTH_IN))
-    ncol = max(1, int(width / cols // 1.7))  # legend columns: a long variant name and its line are ~1.6 in
-    legend_h = 0.15 * -(-legend_entries // ncol) + 0.15
+    ncol = max(1, int(width / cols // 2.0))  # legend columns: a long variant name and its line are ~1.9 in
+    legend_h = 0.19 * -(-legend_entries // ncol) + 0.15
     fig = Figure(figsize=(width, panel[1] * rows + legend_h), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     gs = fig.add_gridspec(rows + 1, cols, height_ratios=[panel[1]] * rows + [legend_h])
@@ -173,7 +180,7 @@ def _grid(rows: int, cols: int, panel: tuple[float, float], legend_entries: int,
             first = {"all": axes[0, 0], "col": axes[0, c], "row": axes[r, 0]}
             ax = axes[r, c] = fig.add_subplot(gs[r, c], sharex=first.get(sharex), sharey=first.get(sharey))
             ax.grid(alpha=0.3)
-            ax.tick_params(which="both", labelsize=7)
+            ax.tick_params(which="both", labelsize=9)
             if sharex in ("all", "col") and r < rows - 1:
                 ax.tick_params(labelbottom=False)
             if sharey in ("all", "row") and c > 0:
@@ -229,10 +236,10 @@ def error_cdfs_figure(methods, units: str) -> Figure:
                 ax.step(err, frac, where="post", label=m.name, zorder=_zorder(m), **styles[m.name].line())
             ax.set_xscale("symlog", linthresh=1e-2)
             ax.set_ylim(0, 1.02)
-        grid.axes[0, c].set_xlabel(f"position error ({units})", fontsize=8)
-        grid.axes[1, c].set_xlabel("rotation error (deg)", fontsize=8)
+        grid.axes[0, c].set_xlabel(f"position error ({units})", fontsize=10)
+        grid.axes[1, c].set_xlabel("rotation error (deg)", fontsize=10)
     for ax in grid.axes[:, 0]:
-        ax.set_ylabel("fraction of test images", fontsize=8)
+        ax.set_ylabel("fraction of test images", fontsize=10)
     return grid.finish(cols)
 
 
@@ -250,6 +257,19 @@ def _axis_values(pred_or_ref: str, m) -> dict[str, np.ndarray]:
     return {"x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2], "yaw": yaw}
 
 
+def unwrapped_yaw(ref: np.ndarray, pred: np.ndarray | None = None) -> np.ndarray:
+    """The reference yaw (deg) unwrapped along the sequence, or with ``pred`` the prediction drawn beside it:
+    the reference plus the prediction's difference from it wrapped to [-180, 180), so a turn through ±180°
+    is a continuous line, not a jump across the panel."""
+    ref = np.asarray(ref, float)
+    out = ref.copy()
+    ok = np.isfinite(ref)
+    out[ok] = np.degrees(np.unwrap(np.radians(ref[ok])))
+    if pred is None:
+        return out
+    return out + (np.asarray(pred, float) - ref + 180.0) % 360.0 - 180.0
+
+
 def _axis_label(a: str, units: str) -> str:
     return f"{a} ({'deg' if a == 'yaw' else units})"
 
@@ -264,8 +284,11 @@ def per_axis_figure(methods, units: str) -> Figure:
     styles, cols = method_styles(methods), panels(methods, all_baselines=False)
     grid = _grid(len(AXES), len(cols), (3.6, 1.6), _most_entries(cols, 1), sharex="all", sharey="row")
     ref = _axis_values("ref", methods[0])
+    raw_yaw, ref["yaw"] = ref["yaw"], unwrapped_yaw(ref["yaw"])
     for c, (_, shown) in enumerate(cols):
         values = [(m, _axis_values("pred", m)) for m in shown]
+        for _, v in values:
+            v["yaw"] = unwrapped_yaw(raw_yaw, v["yaw"])
         for r, a in enumerate(AXES):
             grid.axes[r, c].plot(ref[a], label="reference", **REFERENCE)
             for m, v in values:
@@ -273,9 +296,9 @@ def per_axis_figure(methods, units: str) -> Figure:
                 if _is_variant(m):
                     line.update(linewidth=0.8, marker=".", ms=2.5)
                 grid.axes[r, c].plot(v[a], label=m.name, zorder=_zorder(m), **line)
-        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=8)
+        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=10)
     for ax, a in zip(grid.axes[:, 0], AXES):
-        ax.set_ylabel(_axis_label(a, units), fontsize=8)
+        ax.set_ylabel(_axis_label(a, units), fontsize=10)
     return grid.finish(cols)
 
 
@@ -309,11 +332,11 @@ def top_view_figure(methods, units: str) -> Figure:
             s, p = styles[m.name], m.predictions
             ax.plot(p[io.PRED_POSITION[0]], p[io.PRED_POSITION[1]], linestyle="none", marker=s.marker, color=s.color,
                     ms=9 if m.name == CHANCE else 4, alpha=0.85 if _is_variant(m) else 1.0, label=m.name)
-        ax.set_xlabel(f"x ({units})", fontsize=8)
+        ax.set_xlabel(f"x ({units})", fontsize=10)
         ax.set_aspect("equal", adjustable="box")
     grid.axes[0, 0].set_xlim(*xlim)
     grid.axes[0, 0].set_ylim(*ylim)
-    grid.axes[0, 0].set_ylabel(f"y ({units})", fontsize=8)
+    grid.axes[0, 0].set_ylabel(f"y ({units})", fontsize=10)
     return grid.finish(cols)
 
 
@@ -326,14 +349,20 @@ def accumulated_error_figure(methods, errors: dict, units: str) -> Figure:
     family with every baseline; a failed image adds nothing (its error is not known)."""
     styles, cols = method_styles(methods), panels(methods)
     grid = _grid(len(AXES), len(cols), (3.6, 1.6), _most_entries(cols), sharex="all", sharey="row")
+    top = np.zeros(len(AXES))
     for c, (_, shown) in enumerate(cols):
         for r, a in enumerate(AXES):
             for m in shown:
                 total = np.cumsum(np.nan_to_num(np.asarray(errors[m.name][a], float), nan=0.0, posinf=0.0))
                 grid.axes[r, c].plot(total, label=m.name, zorder=_zorder(m), **styles[m.name].line())
-        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=8)
+                if m.name != CHANCE and total.size:
+                    top[r] = max(top[r], float(total[-1]), float(np.max(total)))
+    for r in range(len(AXES)):  # chance's line climbs out of the top rather than squash every other line
+        if top[r] > 0:
+            grid.axes[r, 0].set_ylim(0, 1.08 * top[r])
+        grid.axes[-1, c].set_xlabel("test image (sequence order)", fontsize=10)
     for ax, a in zip(grid.axes[:, 0], AXES):
-        ax.set_ylabel(f"accumulated |{_axis_label(a, units)}|", fontsize=8)
+        ax.set_ylabel(f"accumulated |{_axis_label(a, units)}|", fontsize=10)
     return grid.finish(cols)
 
 
@@ -343,10 +372,8 @@ def accumulated_error(methods, errors: dict, units: str, path: Path) -> None:
 
 def _curve_panel(ax, variants, key: str, styles: dict[str, Style]) -> None:
     drawn = [m for m in variants if key in m.curves]
-    if not drawn:
-        ax.text(0.5, 0.5, f"no {key}", ha="center", va="center", transform=ax.transAxes, fontsize=8, color="#7f7f7f")
-        ax.set_xticks([])
-        ax.set_yticks([])
+    if not drawn:  # this family logs no such curve (no depth, no validation): no panel
+        ax.set_visible(False)
         return
     values = []
     for m in drawn:
@@ -371,9 +398,9 @@ def training_curves_figure(methods) -> Figure | None:
     for c, (_, variants) in enumerate(cols):
         for r, key in enumerate(keys):
             _curve_panel(grid.axes[r, c], variants, key, styles)
-        grid.axes[-1, c].set_xlabel("epoch", fontsize=8)
+        grid.axes[-1, c].set_xlabel("epoch", fontsize=10)
     for ax, key in zip(grid.axes[:, 0], keys):
-        ax.set_ylabel(key, fontsize=8)
+        ax.set_ylabel(key, fontsize=10)
     return grid.finish(cols)
 
 
@@ -392,10 +419,11 @@ def depth_pairs(rows: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], path
         vmax = float(max(np.percentile(ref[ref > 0], 99) if (ref > 0).any() else 1.0, 1.0))
         ax[0].imshow(img, cmap="gray" if img.ndim == 2 else None)
         ax[1].imshow(ref, vmin=0, vmax=vmax, cmap="viridis")
-        ax[2].imshow(pred, vmin=0, vmax=vmax, cmap="viridis")
-        for a, t in zip(ax, (title, "ground truth (mm)", "predicted (mm)")):
-            a.set_title(t, fontsize=8)
+        shown = ax[2].imshow(pred, vmin=0, vmax=vmax, cmap="viridis")
+        for a, t in zip(ax, (title, "ground truth depth", "predicted depth")):
+            a.set_title(t, fontsize=10)
             a.axis("off")
+        fig.colorbar(shown, ax=list(ax[1:]), fraction=0.025, pad=0.02).set_label("depth (mm)", fontsize=9)
     _save(fig, path)
 
 
@@ -406,5 +434,46 @@ def image_grid(images: list[tuple[str, np.ndarray]], path: Path, cols: int = 4) 
         ax.axis("off")
     for ax, (title, img) in zip(axes.ravel(), images):
         ax.imshow(img, cmap="gray" if img.ndim == 2 else None)
-        ax.set_title(title, fontsize=7)
+        ax.set_title(title, fontsize=9)
     _save(fig, path)
+
+
+def _layers(nodes: list[str], edges: list[tuple[str, str]]) -> dict[str, int]:
+    """Each node's column: the length of the longest path reaching it (its inputs all lie to its left)."""
+    depth = dict.fromkeys(nodes, 0)
+    for _ in nodes:  # at most len(nodes) relaxations in a DAG
+        changed = False
+        for a, b in edges:
+            if depth[b] < depth[a] + 1:
+                depth[b], changed = depth[a] + 1, True
+        if not changed:
+            break
+    return depth
+
+
+def dag_figure(nodes: list[str], edges: list[tuple[str, str]]) -> Figure:
+    """The pipeline as boxes (stages, in columns by their longest path from the first) and arrows (an output
+    of one feeds the other), read left to right."""
+    depth = _layers(nodes, edges)
+    columns: dict[int, list[str]] = {}
+    for n in nodes:
+        columns.setdefault(depth[n], []).append(n)
+    tallest = max(len(c) for c in columns.values())
+    fig = Figure(figsize=(min(MAX_WIDTH_IN, 1.55 * len(columns) + 0.5), 0.62 * tallest + 0.6), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_xlim(-0.6, len(columns) - 0.4)
+    ax.set_ylim(-0.6, tallest - 0.4)
+    ax.axis("off")
+    where = {n: (x, (tallest - 1) / 2 + (len(col) - 1) / 2 - i) for x, col in columns.items() for i, n in enumerate(col)}
+    for a, b in edges:
+        ax.annotate("", xy=where[b], xytext=where[a], zorder=1, arrowprops={
+            "arrowstyle": "-|>", "color": "#777777", "lw": 0.9, "shrinkA": 30, "shrinkB": 30})
+    for n, (x, y) in where.items():
+        ax.text(x, y, n, ha="center", va="center", fontsize=9, zorder=2,
+                bbox={"boxstyle": "round,pad=0.35", "facecolor": "#eef3fa", "edgecolor": "#4c72b0"})
+    return fig
+
+
+def dag(nodes: list[str], edges: list[tuple[str, str]], path: Path) -> None:
+    _save_lines(dag_figure(nodes, edges), path)

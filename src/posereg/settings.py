@@ -273,6 +273,7 @@ class Report(SettingsSection):
     visualize: list = checked_where_used()  # each entry names a variant of models
     visualize_steps: int = integer(min=1)
     protocol: str | None = checked_where_used()
+    headline: str | None = checked_where_used()  # report.conclusion.headline: a variant of this run, or null
 
 
 def _lr_steps(s: Section, k: str) -> list:

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from posereg import io
+from posereg import environment, io
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
@@ -222,6 +222,13 @@ def device_and_precision(cfg: TrainConfig, distributed: bool) -> tuple[torch.dev
         # can differ between runs, so it is off unless asked for (results then vary in the last bits).
         torch.backends.cudnn.benchmark = cfg.cudnn_benchmark
     return device, dtype, scaler
+
+
+def clock(seconds: float) -> str:
+    """``1:05`` for 65 s, ``1:02:05`` past an hour: the elapsed time and ETA of a training log line."""
+    m, s = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
 def log_row(logger, row: dict) -> None:
@@ -453,14 +460,17 @@ class Trainer:
             log_row(logger, row)
         log.info("train %s: %s on %d samples (%d validation), %d epochs, %s, autocast %s", self.variant, self.arch,
                  len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
-        saved = time.monotonic()
+        saved = started = time.monotonic()
+        first = progress.epoch  # epochs done before a resume do not count towards the rate
         while progress.epoch < self.cfg.epochs:
             row = self.run_epoch()
             progress.epoch += 1
             progress.record(row, self.model)
             log_row(logger, row)
-            log.info("train %s: epoch %d/%d %s", self.variant, progress.epoch, self.cfg.epochs,
-                     " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
+            elapsed = time.monotonic() - started
+            eta = elapsed / (progress.epoch - first) * (self.cfg.epochs - progress.epoch)
+            log.info("train %s: epoch %d/%d %s, %s elapsed, %s to go", self.variant, progress.epoch, self.cfg.epochs,
+                     " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"), clock(elapsed), clock(eta))
             # The full state is written after an epoch once resume_every_s have passed since the last
             # write (150 MB for PoseNet: 0.7 s, a sixth of a short epoch on a CPU); a kill loses at most that.
             due = time.monotonic() - saved >= self.cfg.resume_every_s
@@ -475,12 +485,22 @@ class Trainer:
         return self.model
 
     def summary(self) -> dict:
-        out = {"epochs_run": self.progress.epoch, "steps": self.progress.step, "beta": self.loss.beta}
+        """What the run did and what it ran on: epochs, steps, beta, then the device, the precision and the
+        threads actually used, the hardware and the torch version (the report's lineage)."""
+        out = {"epochs_run": self.progress.epoch, "steps": self.progress.step, "beta": self.loss.beta,
+               **self.ran_on()}
         if self.depth_skipped:
             out["depth_loss"] = "skipped: no depth maps"
         if self.progress.best_model is not None:
             out.update(best_epoch=self.progress.best_epoch, best_val_loss=self.progress.best_loss)
         return out
+
+    def ran_on(self) -> dict:
+        """The device, autocast precision, CPU threads, hardware name and torch version of this run."""
+        name = torch.cuda.get_device_name(self.device) if self.device.type == "cuda" else environment.cpu_model()
+        precision = {None: "fp32", torch.bfloat16: "bf16", torch.float16: "fp16"}[self.dtype]
+        return {"device": self.device.type, "precision": precision, "threads": torch.get_num_threads(),
+                "hardware": name, "torch": torch.__version__}
 
     # --- resume -----------------------------------------------------------------------------------------------
 

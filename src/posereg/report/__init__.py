@@ -8,24 +8,25 @@ means and medians, further metrics, the per-axis head-to-head matrix (the SpaceY
 (the PoseCap thesis, §5.1.1)), and lineage (git commit, dvc.lock hashes and params, the DAG).
 
 Modules, each importing only those above it: ``load`` (the inputs), ``tables`` (formatting, the
-tables of results), ``audit`` (the learning audit), ``lineage`` (from DVC's own view of the pipeline),
-``sections`` (the markdown), ``figure_list`` (the figures as data), ``html`` (the page), ``export``
-(metrics.csv, metrics.json).
+tables of results), ``audit`` (the learning audit), ``conclusion`` (the first words), ``lineage`` (from
+DVC's own view of the pipeline), ``sections`` (the markdown), ``figure_list`` (the figures as data),
+``html`` (the page), ``export`` (headline.json, metrics.csv, metrics.json, the plots' tables).
 """
 
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, learning_audit
-from posereg.report.export import write_metrics_csv, write_metrics_json
+from posereg.report.export import headline_metrics, write_headline_json, write_metrics_csv, write_metrics_json, write_plots
 from posereg.report.figure_list import FIGURES, FigureSpec, draw_figures, feature_images
 from posereg.report.html import to_html
-from posereg.report.lineage import Dag, lineage, mermaid_dag, read_dag
+from posereg.report.lineage import Dag, grouped_dag, lineage, read_dag
 from posereg.report.load import (Inputs, Method, Run, depth_examples, load_methods, load_run, method_axis_errors,
                                  not_applicable)
-from posereg.report.sections import (build_report, claim_context, claims_table, published_section, summary_section,
-                                     summary_columns)
+from posereg.report.sections import (Findings, build_report, claim_context, claims_table, findings, published_section,
+                                     summary_section, summary_columns)
 from posereg.report.tables import THESES, seeds_table, thesis_title
 
 __all__ = ["PART_KEYS", "RETRIEVAL", "ChanceRule", "learning_audit", "write_metrics_csv", "write_metrics_json",
+           "headline_metrics", "write_headline_json", "write_plots", "Findings", "findings",
            "FIGURES", "FigureSpec", "draw_figures", "feature_images", "to_html", "Dag", "read_dag", "lineage",
-           "mermaid_dag", "Inputs", "Method", "Run", "depth_examples", "load_methods", "load_run",
+           "grouped_dag", "Inputs", "Method", "Run", "depth_examples", "load_methods", "load_run",
            "method_axis_errors", "not_applicable", "build_report", "claim_context", "claims_table",
            "published_section", "summary_section", "summary_columns", "THESES", "seeds_table", "thesis_title"]

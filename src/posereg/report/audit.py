@@ -99,12 +99,17 @@ def _ratio_cell(m: Method, chance: Method, column: str, shown) -> str:
     return f"({text})" if isinstance(shown, str) else text
 
 
+def median_difference(m: Method, other: Method, column: str) -> stats.Comparison:
+    """median(m) - median(other) of ``column`` on the same test images (``other``'s), a paired comparison."""
+    images = other.predictions["image"].tolist()
+    return stats.compare(errors_of(m, column, images), errors_of(other, column, images), "median")
+
+
 def _difference_cell(m: Method, other: Method | None, column: str) -> str:
     """``median(m) - median(other) [low, high]`` on the same images, or – without ``other``."""
     if other is None:
         return "–"
-    images = other.predictions["image"].tolist()
-    c = stats.compare(errors_of(m, column, images), errors_of(other, column, images), "median")
+    c = median_difference(m, other, column)
     low, high = c.interval()
     return f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}]"
 

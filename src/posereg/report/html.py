@@ -1,5 +1,7 @@
 """report.html: the report's markdown rendered by markdown-it-py (CommonMark and tables), as one
-self-contained page: every figure embedded as a data URI."""
+self-contained page: every figure embedded as a data URI, every ``##`` heading an anchor of the contents
+line (:func:`posereg.text.slug`), every table in a box of its own that scrolls sideways where it is wider
+than the text, so the page itself never is."""
 
 from __future__ import annotations
 
@@ -9,9 +11,14 @@ from pathlib import Path
 from markdown_it import MarkdownIt
 from markdown_it.common.utils import escapeHtml
 
-STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
-         "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
-         "img{max-width:100%}pre{background:#f4f4f4;padding:.5em;overflow:auto}")
+from posereg.text import slug
+
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4}"
+         ".table{overflow-x:auto;max-width:100%;margin:1em 0}"
+         "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px;vertical-align:top}"
+         "th{background:#f0f0f0}td{overflow-wrap:anywhere}figure{margin:1em 0}"
+         "img{max-width:100%;height:auto}pre,code{overflow-wrap:anywhere}pre{background:#f4f4f4;padding:.5em;"
+         "overflow:auto;white-space:pre-wrap}")
 
 
 def _image(self, tokens, idx, options, env) -> str:
@@ -23,12 +30,19 @@ def _image(self, tokens, idx, options, env) -> str:
     return f'<img alt="{alt}" src="data:image/png;base64,{data}">{caption}'
 
 
-def _fence(self, tokens, idx, options, env) -> str:
-    """A ```mermaid block as <pre class="mermaid"> (what mermaid.js draws, where a viewer loads it)."""
-    token = tokens[idx]
-    if token.info.strip() == "mermaid":
-        return f'<pre class="mermaid">{escapeHtml(token.content)}</pre>\n'
-    return self.fence(tokens, idx, options, env)
+def _table_open(self, tokens, idx, options, env) -> str:
+    return '<div class="table">' + self.renderToken(tokens, idx, options, env)
+
+
+def _table_close(self, tokens, idx, options, env) -> str:
+    return self.renderToken(tokens, idx, options, env) + "</div>\n"
+
+
+def _anchor_headings(tokens) -> None:
+    """Each ``##`` heading gets the id its contents link names."""
+    for i, token in enumerate(tokens[:-1]):
+        if token.type == "heading_open" and token.tag == "h2":
+            token.attrSet("id", slug(tokens[i + 1].content))
 
 
 def _mark_figures(tokens) -> None:
@@ -45,9 +59,11 @@ def to_html(markdown: str, fig_dir: Path) -> str:
     """The page of ``markdown`` (raw HTML in it is escaped, not passed through), figures from ``fig_dir``."""
     md = MarkdownIt("commonmark", {"html": False}).enable("table")
     md.add_render_rule("image", _image)
-    md.add_render_rule("fence", _fence)
+    md.add_render_rule("table_open", _table_open)
+    md.add_render_rule("table_close", _table_close)
     env = {"fig_dir": Path(fig_dir)}
     tokens = md.parse(markdown, env)
     _mark_figures(tokens)
+    _anchor_headings(tokens)
     return ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>posereg report</title>"
             f"<style>{STYLE}</style></head><body>\n" + md.renderer.render(tokens, md.options, env) + "</body></html>\n")

@@ -1,18 +1,26 @@
-"""The report's Lineage section: the git commit, every stage's inputs from dvc.lock, the settings behind
-each method, and the DAG, read from DVC's own view of dvc.yaml (matrix stages as DVC expands them)."""
+"""The report's Lineage section: the git commit, the date, the packages and the machine the report was made
+with; per number, the model and predictions files behind it (md5) and what each model was trained on
+(device, precision, threads, hardware); every stage's inputs from dvc.lock, the settings behind each
+method, and the DAG, read from DVC's own view of dvc.yaml (matrix stages as DVC expands them) and drawn."""
 
 from __future__ import annotations
 
 import subprocess
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 import yaml
 
-from posereg import io
+from posereg import environment, figures, io
 from posereg.errors import PoseregError
+from posereg.params import run_dir
 from posereg.report.load import Method
+from posereg.sources import md5
 from posereg.text import markdown_table
+
+
+DAG_FIGURE = "dag.png"
 
 
 @dataclass(frozen=True)
@@ -42,12 +50,22 @@ def read_dag(root: Path) -> Dag:
                                           if a is not b and graph.has_edge(b, a)])
 
 
-def mermaid_dag(dag: Dag) -> str:
-    """The stage graph as a Mermaid flowchart, as `dvc dag --mermaid` (node ids by dvc.yaml's order)."""
-    ids = {name: f"s{i}" for i, name in enumerate(dag.stages)}
-    lines = ["flowchart TD"] + [f'  {ids[n]}["{n}"]' for n in dag.stages]
-    lines += [f"  {ids[a]} --> {ids[b]}" for a, b in dag.edges]
-    return "\n".join(lines)
+def grouped_dag(dag: Dag) -> Dag:
+    """The DAG with each matrix stage's entries folded into one node, ``train × 14`` for its 14
+    ``train@<variant>-<seed>`` stages: the drawing's nodes (the lock table lists every entry)."""
+    counts: dict[str, int] = {}
+    for name in dag.stages:
+        if "@" in name:
+            base = name.split("@")[0]
+            counts[base] = counts.get(base, 0) + 1
+
+    def node(name: str) -> str:
+        base = name.split("@")[0]
+        return f"{base} × {counts[base]}" if "@" in name else name
+
+    stages = list(dict.fromkeys(node(n) for n in dag.stages))
+    edges = list(dict.fromkeys((node(a), node(b)) for a, b in dag.edges if node(a) != node(b)))
+    return Dag(stages, edges)
 
 
 def _commit_line(root: Path) -> str:
@@ -58,7 +76,41 @@ def _commit_line(root: Path) -> str:
     except (OSError, subprocess.SubprocessError):
         return "- git commit: unknown (git not available)"
     sha = commit.stdout.strip() or "unknown"
-    return f"- git commit: `{sha}`" + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+    tree = "uncommitted changes to tracked files" if dirty.stdout.strip() else "a clean tree"
+    return f"- git commit: `{sha}`, {tree}"
+
+
+def _environment_lines() -> list[str]:
+    """The date, the package versions and the machine of the process writing the report."""
+    now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    where = environment.machine()
+    packages = ", ".join(f"{k} {v}" for k, v in environment.versions().items())
+    return [f"- written: {now} on {where['cpu']} ({where['cores']} cores, {where['system']})",
+            f"- packages: {packages}"]
+
+
+def _run_rows(m: Method, models_dir: Path) -> list[list]:
+    """Per training seed of a variant (one row for a baseline): the files behind its numbers and what the
+    model was trained on (the first seed's training summary, dvclive's metrics.json)."""
+    t = m.training
+    ran = ", ".join(str(t[k]) for k in ("device", "precision") if t.get(k)) + (
+        f", {t['threads']} threads, {t['hardware']}, torch {t['torch']}" if t.get("hardware") else "")
+    rows = []
+    for i, seed in enumerate(m.seeds or [None]):
+        results = m.folder if seed is None else m.folder.parent / f"seed{seed}"
+        model = run_dir(models_dir, m.name, seed) / "model.pt" if seed is not None else None
+        files = [model, results / "predictions.csv" if results else None]
+        rows.append([m.name, "–" if seed is None else seed,
+                     *[f"`{md5(f)}`" if f is not None and f.exists() else "–" for f in files],
+                     (ran or "–") if i == 0 else "as above" if ran else "–"])
+    return rows
+
+
+def _files_table(methods: list[Method], models_dir: Path) -> list[str]:
+    rows = [row for m in methods for row in _run_rows(m, models_dir)]
+    return ["", "The files behind each method's numbers (md5) and what each model was trained on:", "",
+            markdown_table(["method", "training seed", "model.pt md5", "predictions.csv md5",
+                            "trained on (device, precision, threads, hardware)"], rows)]
 
 
 def _lock_lines(root: Path, lock: dict, methods: list[Method], dag: Dag | None) -> list[str]:
@@ -84,15 +136,24 @@ def _lock_lines(root: Path, lock: dict, methods: list[Method], dag: Dag | None) 
     return lines
 
 
-def lineage(root: Path, methods: list[Method]) -> str:
-    """The Lineage section of the repository at ``root``: what the reported numbers were computed from."""
-    lines = [_commit_line(root)]
+def lineage(root: Path, methods: list[Method], models_dir: Path | None = None, fig_dir: Path | None = None) -> str:
+    """The Lineage section of the repository at ``root``: what the reported numbers were computed from.
+    ``models_dir``: the trained models (default ``root``/models); ``fig_dir``: where the DAG's drawing goes
+    (without one the section lists each stage's upstream stages instead)."""
+    lines = [_commit_line(root), *_environment_lines(),
+             *_files_table(methods, models_dir if models_dir is not None else root / "models")]
     dag = read_dag(root) if (root / "dvc.yaml").exists() else None
     lock_path = root / "dvc.lock"
     if lock_path.exists():
         lines += _lock_lines(root, yaml.safe_load(lock_path.read_text()) or {}, methods, dag)
     else:
         lines.append("- dvc.lock: not yet written (run through `dvc repro` for the full lineage)")
-    if dag is not None:
-        lines += ["", "The pipeline (`dvc dag`):", "", "```mermaid", mermaid_dag(dag), "```"]
+    if dag is not None and fig_dir is not None:
+        drawn = grouped_dag(dag)
+        figures.dag(drawn.stages, drawn.edges, Path(fig_dir) / DAG_FIGURE)
+        lines += ["", f"![The pipeline (`dvc dag`), each matrix stage's entries in one box](figures/{DAG_FIGURE})"]
+    elif dag is not None:
+        upstream = {n: [a for a, b in dag.edges if b == n] for n in dag.stages}
+        lines += ["", "The pipeline (`dvc dag`):", "",
+                  markdown_table(["stage", "runs after"], [[n, ", ".join(upstream[n]) or "–"] for n in dag.stages])]
     return "\n".join(lines)

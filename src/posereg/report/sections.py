@@ -3,9 +3,9 @@ Claims, Published numbers beside ours, Head to head, Figures, Lineage."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from posereg import io
@@ -16,12 +16,13 @@ from posereg.claims import (AZEL_SQUARED, MIN_SEEDS, Context, Judged, judge, par
 from posereg.metrics import AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, shown_within, sphere_target
 from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
+from posereg.report.conclusion import Headline, best_variant, conclusion, headline
 from posereg.report.lineage import lineage
 from posereg.report.load import Method, Run
 from posereg.report.tables import (budget_differences, budget_text, extra_table, head_to_head_tables, seed_count_text,
                                    seeds_table, thesis_title, threshold_table, with_interval, THESES)
 from posereg.settings import Evaluate, Report
-from posereg.text import fmt, markdown_table
+from posereg.text import contents, fmt, markdown_table
 
 
 def summary_columns(baselines: list[str]) -> list[str]:
@@ -30,27 +31,34 @@ def summary_columns(baselines: list[str]) -> list[str]:
     return sorted(baselines, key=lambda name: (name != CHANCE, name != RETRIEVAL))
 
 
-def _headline_table(methods: list[Method], units: str, baselines: list[str], skipped: dict[str, str]) -> str:
+def _headline_table(methods: list[Method], units: str, baselines: list[str], skipped: dict[str, str],
+                    lead: Headline | None) -> str:
+    """The headline variant (``lead``, where there is one), the lowest of the variants per metric (picked after
+    the fact), then the baselines."""
     variants = [m for m in methods if m.kind == "variant"]
     rows = []
     for key, label in (("position_error_median", f"median position error ({units})"),
                        ("rotation_error_deg_median", "median rotation error (deg)")):
-        finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
-        best = min(finite, key=lambda m: m.metrics[key], default=None)
-        rows.append([label, f"{best.name}: {with_interval(best.metrics, key)}" if best else None,
+        best = best_variant(variants, key)
+        rows.append([label, *([f"{lead.method.name}: {with_interval(lead.method.metrics, key)}"] if lead else []),
+                     f"{best.name}: {fmt(best.metrics[key])}" if best else None,
                      *["not applicable" if name in skipped else
                        next((with_interval(b.metrics, key) for b in methods if b.name == name), None)
                        for name in baselines]])
     header = [BASELINES.entry(name, "report.baselines").label for name in baselines]
-    return markdown_table(["headline", "best variant", *header], rows)
+    lead_header = [f"headline variant ({'fixed in advance' if lead.chosen == 'in advance' else 'picked after the fact'})"
+                   ] if lead else []
+    return markdown_table(["headline", *lead_header, f"lowest of {len(variants)} variants (picked after the fact)",
+                           *header], rows)
 
 
 def summary_section(methods: list[Method], units: str, rule: ChanceRule, status: dict[str, str],
-                    verdicts: dict[str, int], baselines: list[str], skipped: dict[str, str] | None = None) -> list[str]:
-    """The report's first screen: the best variant per headline metric, the baselines for scale
-    (``baselines``: ``report.baselines``), what did not learn."""
+                    verdicts: dict[str, int], baselines: list[str], skipped: dict[str, str] | None = None,
+                    lead: Headline | None = None) -> list[str]:
+    """The headline numbers: the headline variant (``lead``), the best variant per metric, the baselines for
+    scale (``baselines``: ``report.baselines``), what did not learn."""
     skipped = skipped or {}
-    lines = [_headline_table(methods, units, summary_columns(baselines), skipped)]
+    lines = [_headline_table(methods, units, summary_columns(baselines), skipped, lead)]
     lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
     chance = find(methods, CHANCE)
     for part, key in PART_KEYS.items():
@@ -307,7 +315,7 @@ def _across_seeds_part(methods: list[Method], units: str, within: list[str]) -> 
     keys = ["position_error_median", "rotation_error_deg_median", *within]
     return [f"Each variant's numbers above are means over its {seed_count_text(methods)}. Across seeds: the mean "
             "with its 95 % Student t interval over seeds (training variation, where the bootstrap intervals give "
-            f"the test images' variation); positions in {units}.", "", seeds_table(methods, keys), ""]
+            f"the test images' variation); positions in {units}.", "", seeds_table(methods, keys, units), ""]
 
 
 def _results_section(run: Run, within: list[str], angle_error: str) -> list[str]:
@@ -322,7 +330,7 @@ def _results_section(run: Run, within: list[str], angle_error: str) -> list[str]
             "Further metrics: the lag-1 autocorrelation of each error along the test sequence (`_lag1`, Claims), "
             f"percentiles, {THESES['000']}'s Euler-angle distance (not a rotation metric; beside the "
             f"geodesic error, never instead of it), {THESES['002']}'s pose MSE, mean error per axis "
-            f"({units}; yaw in degrees).", "", extra_table(run.methods), ""]
+            f"({units}; yaw in degrees).", "", extra_table(run.methods, units), ""]
 
 
 def _claims_section(ctx: Context, claims: str) -> list[str]:
@@ -342,24 +350,47 @@ def _claims_section(ctx: Context, claims: str) -> list[str]:
             "Our data are simulated, not the theses' captures: a verdict says what holds here.", "", claims, ""]
 
 
-def build_report(root: Path, run: Run, figures: list[tuple[str, str]]) -> str:
-    """The report's markdown (``figures``: (caption, path) pairs; ``root``: the repository, for the lineage).
-    A thesis protocol's run (``run.protocol``) adds its Protocol section, and its Published section shows
-    the thesis's own tables only."""
-    r, angle_error = run.report, Evaluate.of(run.params).angle_error
-    within = shown_within(run.thresholds, angle_error)  # the threshold columns in the order params.yaml lists them
+@dataclass(frozen=True)
+class Findings:
+    """What the report concludes, computed once: the learning audit, the claims, the headline variant."""
+
+    rule: ChanceRule
+    audit: str  # the learning audit's table
+    status: dict[str, str]  # each variant's learning status
+    ctx: Context
+    claims: str  # the claims' markdown
+    verdicts: dict[str, int]
+    lead: Headline | None
+
+
+def findings(run: Run) -> Findings:
+    r = run.report
     rule = ChanceRule.of(r, run.sfm.get("label_error"))
     audit, status = learning_audit(run.methods, rule)
     ctx = claim_context(r, run.methods, run.capture, status, rule)
     claims, verdicts = claims_table(r.claims, run.methods, run.capture, ctx)
-    summary = summary_section(run.methods, run.units, rule, status, verdicts, list(r.baselines), run.skipped)
+    return Findings(rule, audit, status, ctx, claims, verdicts, headline(run))
+
+
+def build_report(root: Path, run: Run, figures: list[tuple[str, str]], fig_dir: Path | None = None,
+                 found: Findings | None = None) -> str:
+    """The report's markdown (``figures``: (caption, path) pairs; ``root``: the repository, for the lineage;
+    ``fig_dir``: the figures folder, where the lineage draws the DAG; ``found``: :func:`findings` of ``run``).
+    A thesis protocol's run (``run.protocol``) adds its Protocol section, and its Published section shows
+    the thesis's own tables only."""
+    r, angle_error = run.report, Evaluate.of(run.params).angle_error
+    within = shown_within(run.thresholds, angle_error)  # the threshold columns in the order params.yaml lists them
+    f = found or findings(run)
+    summary = summary_section(run.methods, run.units, f.rule, f.status, f.verdicts, list(r.baselines), run.skipped,
+                              f.lead)
     protocol = run.protocol
-    lines = ["# posereg report", "", "## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
-             *_audit_section(run, rule, audit), *_dataset_section(run), *_labels_section(run),
-             *_results_section(run, within, angle_error), *_claims_section(ctx, claims),
+    lines = ["## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
+             *_audit_section(run, f.rule, f.audit), *_dataset_section(run), *_labels_section(run),
+             *_results_section(run, within, angle_error), *_claims_section(f.ctx, f.claims),
              "## Published numbers beside ours", "",
              published_section(run.methods, run.capture, within, protocol["tables"] if protocol else None),
              "## Head to head", "", head_to_head_tables(run.methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
-    lines += ["## Lineage", "", lineage(root, run.methods)]
-    return "\n".join(lines) + "\n"
+    lines += ["## Lineage", "", lineage(root, run.methods, run.inputs.models, fig_dir)]
+    body = "\n".join(["## Conclusion", "", *conclusion(run, f.lead, f.status, f.verdicts, f.rule), *lines])
+    return "\n".join(["# posereg report", "", contents(body), "", body]) + "\n"

@@ -19,10 +19,50 @@ def thesis_title(thesis_file: str) -> str:
     return name[0].upper() + name[1:]
 
 
+def within_words(key: str) -> str:
+    """``% within 0.25 m and 2°`` for ``within_0.25m_2deg``, ``% within 5 % of the extent`` for
+    ``within_5pct_extent`` (an ``_euler`` suffix: the Euler-angle distance), a metric key's column header."""
+    euler = key.endswith("_euler")
+    parts = key.removeprefix("within_").removesuffix("_euler").split("_")
+    words = []
+    for i, part in enumerate(parts):
+        if part.endswith("pct") and parts[i + 1:i + 2] == ["extent"]:
+            words.append(f"{part.removesuffix('pct')} % of the extent")
+        elif part == "extent":
+            continue
+        elif part.endswith("deg"):
+            words.append(f"{part.removesuffix('deg')}°" + (" (Euler)" if euler else ""))
+        else:
+            number = part.rstrip("abcdefghijklmnopqrstuvwxyz")
+            words.append(f"{number} {part[len(number):]}")
+    return "% within " + " and ".join(words)
+
+
+METRIC_WORDS = {
+    "position_error_lag1": "position error, lag-1 autocorrelation", "rotation_error_deg_lag1":
+    "rotation error, lag-1 autocorrelation", "position_error_std": "position error SD ({u})",
+    "rotation_error_deg_std": "rotation error SD (°)", "position_error_p75": "position error, 75th pct ({u})",
+    "position_error_p90": "position error, 90th pct ({u})", "rotation_error_deg_p75": "rotation error, 75th pct (°)",
+    "rotation_error_deg_p90": "rotation error, 90th pct (°)", "euler_distance_deg_mean": "Euler distance, mean (°)",
+    "euler_distance_deg_median": "Euler distance, median (°)", "pose_mse": "pose MSE (PoseCap thesis)",
+    "axis_x_error_mean": "mean |x error| ({u})", "axis_y_error_mean": "mean |y error| ({u})",
+    "axis_z_error_mean": "mean |z error| ({u})", "axis_yaw_error_mean": "mean |yaw error| (°)",
+    "position_error_mean": "mean position error ({u})", "position_error_median": "median position error ({u})",
+    "rotation_error_deg_mean": "mean rotation error (°)", "rotation_error_deg_median": "median rotation error (°)",
+}
+
+
+def metric_words(key: str, units: str) -> str:
+    """A metric key as a column header in words with its unit; a key not listed stays as it is, its
+    underscores turned to spaces (``depth_rmse_mm`` -> ``depth rmse mm``)."""
+    if key.startswith("within_"):
+        return within_words(key)
+    return METRIC_WORDS.get(key, key.replace("_", " ")).format(u=units)
+
+
 def threshold_table(methods: list[Method], units: str, within: list[str]) -> str:
     cols = ["position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
-    header = ["method", "count", "failed", *[f"% {k}" for k in within],
-              f"mean pos ({units})", f"median pos ({units})", "mean rot (deg)", "median rot (deg)"]
+    header = ["method", "test images", "failed", *[metric_words(k, units) for k in [*within, *cols]]]
     rows = [[m.name, m.metrics.get("count"), m.metrics.get("failed"), *[m.metrics.get(k) for k in within],
              *[m.metrics.get(c) for c in cols]] for m in methods]
     return markdown_table(header, rows)
@@ -35,10 +75,13 @@ EXTRA = ["position_error_lag1", "rotation_error_deg_lag1", "position_error_std",
          "axis_x_error_mean", "axis_y_error_mean", "axis_z_error_mean", "axis_yaw_error_mean"]
 
 
-def extra_table(methods: list[Method]) -> str:
+def extra_table(methods: list[Method], units: str) -> str:
+    """The further metrics, transposed (a row per metric, a column per method) so that it fits the page's
+    column where the methods are few, and scrolls sideways in its box where they are many."""
     keys = [k for k in EXTRA if any(k in m.metrics for m in methods)]
     keys += sorted({k for m in methods for k in m.metrics if k.startswith(("depth_", "azimuth_", "elevation_"))})
-    return markdown_table(["method", *keys], [[m.name, *[m.metrics.get(k) for k in keys]] for m in methods])
+    return markdown_table(["metric", *[m.name for m in methods]],
+                          [[metric_words(k, units), *[m.metrics.get(k) for m in methods]] for k in keys])
 
 
 def with_interval(metrics: dict, key: str) -> str:
@@ -56,12 +99,12 @@ def seed_count_text(methods: list[Method]) -> str:
     return "one training seed" if n <= 1 else f"{n} training seeds"
 
 
-def seeds_table(methods: list[Method], keys: list[str]) -> str:
+def seeds_table(methods: list[Method], keys: list[str], units: str = "") -> str:
     """Each variant's headline numbers as means over its seeds with 95 % t-intervals over seeds."""
     rows = [[m.name, len(m.seeds), *[f"{fmt(m.metrics.get(k))} [{fmt(m.metrics.get(f'{k}_t_low'))}, "
                                      f"{fmt(m.metrics.get(f'{k}_t_high'))}]" for k in keys]]
             for m in methods if len(m.seeds) > 1]
-    return markdown_table(["variant", "seeds", *keys], rows)
+    return markdown_table(["variant", "seeds", *[metric_words(k, units) for k in keys]], rows)
 
 
 def head_to_head_tables(methods: list[Method]) -> str:

@@ -1,0 +1,173 @@
+"""The report's first words: what was run, what it found and how sure it is, in sentences generated from the
+numbers the rest of the report prints (nothing here is computed that a table below does not show).
+
+The headline variant is fixed before the run (``report.headline``), so its numbers are not the best of many
+picked after the fact; the best of the variants is named beside it, marked as picked after the fact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from posereg.chance import CHANCE
+from posereg.errors import PoseregError
+from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, median_difference
+from posereg.report.load import Method, Run
+from posereg.report.tables import seed_count_text, with_interval
+from posereg.text import fmt
+
+LOCALIZE = "localize"
+COLUMNS = {"position": "position_error", "rotation": "rotation_error_deg"}
+
+
+@dataclass(frozen=True)
+class Headline:
+    """The variant the report leads with and how it was chosen."""
+
+    method: Method
+    chosen: str  # "in advance" (report.headline) or "after the fact" (the lowest median position error)
+
+
+def headline(run: Run) -> Headline | None:
+    """``report.headline``'s variant, or with ``headline: null`` the variant of least median position error
+    (marked as picked after the fact). None where no variant has a finite position error."""
+    variants = [m for m in run.methods if m.kind == "variant"]
+    name = run.report.headline
+    if name is not None:
+        chosen = find(variants, name)
+        if chosen is None:
+            raise PoseregError(f"params.yaml: report.headline: {name!r} is not a variant of this run; expected one of "
+                               f"{', '.join(m.name for m in variants)} or null (the best, picked after the fact)")
+        return Headline(chosen, "in advance")
+    best = best_variant(variants, PART_KEYS["position"])
+    return Headline(best, "after the fact") if best else None
+
+
+def best_variant(variants: list[Method], key: str) -> Method | None:
+    finite = [m for m in variants if np.isfinite(m.metrics.get(key, np.inf))]
+    return min(finite, key=lambda m: m.metrics[key], default=None)
+
+
+def _unit(part: str, units: str) -> str:
+    return "°" if part == "rotation" else f" {units}"
+
+
+def _against(h: Method, other: Method, part: str, units: str, label: str) -> str:
+    """``0.011 m worse than retrieval [−0.01, 0.03]: no difference shown`` (a paired median difference)."""
+    c = median_difference(h, other, COLUMNS[part])
+    low, high = c.interval()
+    u = _unit(part, units)
+    if low > 0:
+        word = f"worse than {label} by {fmt(c.difference)}{u}"
+    elif high < 0:
+        word = f"better than {label} by {fmt(-c.difference)}{u}"
+    else:
+        word = f"not shown to differ from {label} (difference {fmt(c.difference)}{u})"
+    return f"{word} [95 %: {fmt(low)}, {fmt(high)}]"
+
+
+def _run_sentence(run: Run) -> str:
+    variants = [m for m in run.methods if m.kind == "variant"]
+    archs = sorted({m.arch for m in variants if m.arch})
+    capture, split = run.capture, run.split
+    labels = "SfM labels" if run.sfm.get("source") == "sfm" else "the capture's own poses as labels"
+    baselines = [m.name for m in run.methods if m.kind == "baseline"]
+    return (f"**What was run.** {len(variants)} variants of {len(archs)} architectures ({', '.join(archs)}) were trained "
+            f"with {seed_count_text(run.methods)} each on the `{capture['source']}` capture ({capture['frames']} "
+            f"frames, {labels}; {split.get('train')} training and {split.get('test')} test frames, "
+            f"`{split.get('strategy')}` split) and scored on the test frames beside the baselines "
+            f"{', '.join(f'`{b}`' for b in baselines) or 'none'}.")
+
+
+def _headline_sentence(run: Run, h: Headline) -> list[str]:
+    m, units = h.method, run.units
+    how = ("fixed before the run by `report.headline`" if h.chosen == "in advance" else
+           f"the lowest median position error of {sum(x.kind == 'variant' for x in run.methods)} variants, picked "
+           "after the fact, so biased low; set `report.headline` to fix it in advance")
+    text = (f"**Headline.** `{m.name}` ({how}) has a median position error of "
+            f"{with_interval(m.metrics, PART_KEYS['position'])} {units} and a median rotation error of "
+            f"{with_interval(m.metrics, PART_KEYS['rotation'])}° (95 % intervals over the test images).")
+    lines = [text]
+    retrieval = find(run.methods, RETRIEVAL)
+    if retrieval is not None:
+        lines.append(f"Against image retrieval (the nearest training image's pose) on the same test images it is "
+                     f"{_against(m, retrieval, 'position', units, 'retrieval')} in position and "
+                     f"{_against(m, retrieval, 'rotation', units, 'retrieval')} in rotation.")
+    variants = [x for x in run.methods if x.kind == "variant"]
+    best = {part: best_variant(variants, key) for part, key in PART_KEYS.items()}
+    if h.chosen == "in advance" and len(variants) > 1:
+        picks = "; ".join(f"{part} `{b.name}` {fmt(b.metrics[PART_KEYS[part]])}{_unit(part, units)}"
+                          for part, b in best.items() if b is not None)
+        lines.append(f"The lowest medians of the {len(variants)} variants ({picks}) are picked after the fact, each "
+                     "the least of many noisy runs: they are biased low and are not the headline.")
+    return lines
+
+
+def _baselines_sentence(run: Run, h: Headline | None) -> list[str]:
+    units, lines = run.units, []
+    localize, retrieval = find(run.methods, LOCALIZE), find(run.methods, RETRIEVAL)
+    key = PART_KEYS["position"]
+    if localize is not None and h is not None:
+        ratio = h.method.metrics[key] / localize.metrics[key] if localize.metrics.get(key) else np.inf
+        lines.append(f"Structure-based localisation (SIFT matched to a map of the training frames) reaches "
+                     f"{with_interval(localize.metrics, key)} {units}, "
+                     + (f"{fmt(ratio)}x more accurate than the headline in position."
+                        if ratio >= 1 else f"{fmt(1 / ratio)}x less accurate than the headline in position."))
+    elif LOCALIZE in run.skipped:
+        lines.append(f"Structure-based localisation does not apply here: {run.skipped[LOCALIZE]}.")
+    near = run.split.get("nearest_train_position_median")
+    if near is not None:
+        text = (f"A test frame's nearest training frame is a median {fmt(near)} {units} away "
+                f"({fmt(run.split.get('nearest_train_rotation_deg_median'))}°)")
+        if retrieval is not None:
+            text += (f"; retrieval's median error is {fmt(retrieval.metrics[key])} {units}: a method at that level "
+                     "has done no better than recall the nearest training view")
+        lines.append(text + ".")
+    return lines
+
+
+def _claims_sentence(run: Run, verdicts: dict[str, int]) -> str:
+    decided = {k: verdicts.get(k, 0) for k in ("supported", "reversed", "tie", "not supported")}
+    judged = sum(decided.values()) + verdicts.get("inconclusive", 0)
+    if judged:
+        parts = [f"{n} {k}" for k, n in decided.items() if n] + (
+            [f"{verdicts['inconclusive']} inconclusive"] if verdicts.get("inconclusive") else [])
+        return (f"**Claims.** Of the theses' claims made on this kind of capture, {judged} were judged: "
+                f"{', '.join(parts)} (Claims; verdicts at a family-wise error rate of {fmt(run.report.alpha)}).")
+    described = verdicts.get("descriptive", 0)
+    if described:
+        return (f"**Claims.** None was judged: {described} claims apply to this capture, but with one training seed "
+                "a method's training variation is unmeasured. `seeds: [0, 1, 2]` in params.yaml, or a thesis "
+                "protocol (`python -m posereg protocol <name>`), judges them.")
+    outside = verdicts.get("outside setting", 0)
+    return ("**Claims.** None applies to this capture" + (f" ({outside} were made on other captures)" if outside else "")
+            + ": run a thesis protocol (`python -m posereg protocol <name>`) to judge them.")
+
+
+def _learning_sentence(run: Run, status: dict[str, str], rule: ChanceRule) -> str:
+    n = sum(m.kind == "variant" for m in run.methods)
+    if find(run.methods, CHANCE) is None:
+        return "**Learning.** Not judged: the chance baseline `mean` is not in `report.baselines`."
+    flagged = sorted(name for name, s in status.items() if s == "not learned")
+    unjudged = sorted(name for name, s in status.items() if s == "not judged")
+    if flagged:
+        text = (f"**Learning.** {len(flagged)} of {n} variants did not learn (a median error above "
+                f"{rule.factor:g}x chance's): {', '.join(f'`{x}`' for x in flagged)}.")
+    else:
+        text = (f"**Learning.** All {n - len(unjudged)} variants judged learned: each median error counted is at "
+                f"most {rule.factor:g}x that of chance (the training split's mean pose).")
+    return text + (f" Not judged: {', '.join(unjudged)}." if unjudged else "")
+
+
+def conclusion(run: Run, h: Headline | None, status: dict[str, str], verdicts: dict[str, int],
+               rule: ChanceRule) -> list[str]:
+    """The report's first section: sentences on what was run and what it found (markdown paragraphs), led by
+    the headline variant ``h`` (:func:`headline`)."""
+    paragraphs = [_run_sentence(run)]
+    if h is not None:
+        paragraphs.append(" ".join(_headline_sentence(run, h)))
+    paragraphs.append(" ".join(_baselines_sentence(run, h)))
+    paragraphs += [_claims_sentence(run, verdicts), _learning_sentence(run, status, rule)]
+    return [p for para in paragraphs if para for p in (para, "")]
