@@ -125,6 +125,24 @@ def test_repro_force_is_byte_identical(repo):
         assert p.read_bytes() == before[p], f"{p.relative_to(repo)} changed between two dvc repro --force"
 
 
+def test_the_report_page_fits_a_browser_window_and_opens_on_its_conclusion(repo):
+    """Debian's Chromium (make browser), headless at 1400 x 900, as a reviewer opens reports/report.html."""
+    from browser import chromium, page_facts
+
+    if chromium() is None:
+        pytest.skip("Chromium is not installed: `make browser` (Debian's chromium package) installs it")
+    facts = page_facts(repo / "reports/report.html")
+    assert facts["scrollWidth"] <= facts["innerWidth"] == 1400, facts["scrollWidth"]  # nothing wider than the window
+    # the first screen holds the contents line and the whole generated conclusion
+    assert facts["contentsBottom"] is not None and facts["contentsBottom"] <= facts["innerHeight"]
+    assert facts["conclusionTop"] is not None and 0 < facts["conclusionBottom"] <= facts["innerHeight"], facts
+    assert [f"#{a}" for a in facts["anchors"]] == facts["contentsLinks"]  # every section linked, every link lands
+    text = facts["text"]
+    assert "What was run." in text and "Headline. posenet_bn_l1 (fixed before the run" in text
+    for raw in ("```", "flowchart", "-->", "|---", "**", "](", "!["):  # no markdown or mermaid left as text
+        assert raw not in text, raw
+
+
 def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     """Run last: it changes the workspace's params through an experiment. Two variants (one that
     takes the top-level loss, one that sets its own) keep it short; the others' stages stay as they are."""
@@ -139,17 +157,22 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     expected = {f"train@{v}-0" for v in params["models"] if "loss" not in params["models"][v]} | {"evaluate"}
     assert expected <= ran and ran <= expected | {"variants", "report"}, sorted(ran)
     assert "train@posenet_bn_l1-0" not in ran  # it sets its own loss: the top-level one is not its
-    # the declared plots render, for the workspace and against the experiment
+    # the declared plots render, for the workspace and against the experiment: the error CDFs overlaid
     run(["dvc", "plots", "show", "-o", "plots_show"], repo)
-    assert "train/loss" in (repo / "plots_show/index.html").read_text()
+    page = (repo / "plots_show/index.html").read_text()
+    assert "train/loss" in page and "position error CDF" in page and '"title": "epoch"' in page.replace("'", '"')
     exp = run(["dvc", "exp", "list", "--name-only"], repo).stdout.split()[0]
     diff = json.loads(run(["dvc", "plots", "diff", exp, "--json"], repo).stdout)
     assert not diff.get("errors"), diff["errors"][:2]
-    revs = {r for plots in diff["data"].values() for p in plots for r in p.get("revisions", [])}
-    assert {"workspace", exp} <= revs, revs
+    cdf = diff["data"]["position error CDF"]
+    assert {"workspace", exp} <= {r for p in cdf for r in p.get("revisions", [])}, cdf
+    # reports/headline.json is the one metrics file: the experiments compared at a glance
     show = run(["dvc", "exp", "show", "--csv"], repo).stdout
-    assert "posenet_bn.seed0.position_error_median" in show.splitlines()[0].split(",")  # results/variants.json
+    header = show.splitlines()[0].split(",")
+    assert "headline.position_median" in header and not any(h.startswith("posenet_bn.seed0") for h in header)
     assert len([line for line in show.splitlines()[1:] if line.strip()]) >= 2, show
+    table = run(["dvc", "exp", "show", "--only-changed", "--md"], repo).stdout
+    assert "loss" in table and max(len(line) for line in table.splitlines()) <= 200, table
 
 
 def method_metrics(repo: Path, name: str) -> dict:

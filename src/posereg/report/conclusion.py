@@ -74,7 +74,7 @@ def _run_sentence(run: Run) -> str:
     capture, split = run.capture, run.split
     labels = "SfM labels" if run.sfm.get("source") == "sfm" else "the capture's own poses as labels"
     baselines = [m.name for m in run.methods if m.kind == "baseline"]
-    return (f"**What was run.** {len(variants)} variants of {len(archs)} architectures ({', '.join(archs)}) were trained "
+    return (f"**What was run.** {len(variants)} variants of {len(archs)} architecture{'s' if len(archs) != 1 else ''} ({', '.join(archs)}) were trained "
             f"with {seed_count_text(run.methods)} each on the `{capture['source']}` capture ({capture['frames']} "
             f"frames, {labels}; {split.get('train')} training and {split.get('test')} test frames, "
             f"`{split.get('strategy')}` split) and scored on the test frames beside the baselines "
@@ -129,7 +129,7 @@ def _baselines_sentence(run: Run, h: Headline | None) -> list[str]:
 
 
 def _claims_sentence(run: Run, verdicts: dict[str, int]) -> str:
-    decided = {k: verdicts.get(k, 0) for k in ("supported", "reversed", "tie", "not supported")}
+    decided = {k: verdicts.get(k, 0) for k in ("supported", "reversed", "not supported")}
     judged = sum(decided.values()) + verdicts.get("inconclusive", 0)
     if judged:
         parts = [f"{n} {k}" for k, n in decided.items() if n] + (

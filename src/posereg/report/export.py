@@ -55,8 +55,7 @@ def headline_metrics(run: Run, found: Findings) -> dict:
         if m.kind == "baseline":
             out[m.name] = {"position_median": m.metrics.get(pos), "rotation_median": m.metrics.get(rot)}
     out["variants"] = {"trained": len(variants), "learned": sum(s == "learned" for s in found.status.values())}
-    out["claims"] = {k: found.verdicts.get(k, 0) for k in ("supported", "reversed", "tie", "not supported",
-                                                             "inconclusive")}
+    out["claims"] = {k: found.verdicts.get(k, 0) for k in ("supported", "reversed", "not supported", "inconclusive")}
     return out
 
 
