@@ -40,8 +40,8 @@ thesis_settings:
   capture.source: {value: "small NORB, the first instance (a hippopotamus), one camera", cite: "§3.4.1 (l. 305-317)"}
   capture.turntable.lightings: {value: 6, cite: "§3.4.1 (l. 307): 6 lighting conditions"}
   capture.turntable.width: {value: 96, cite: "Table 3.2 (l. 328)"}
-  capture.turntable.rgb: {value: false, cite: "§3.4.1 (l. 307): small NORB is grey"}
-  split.train_fraction: {value: 0.6667, cite: "Table 3.2 (l. 328): 648 training, 324 test"}
+  capture.turntable.rgb: {value: false, cite: "§5.1 (l. 524, 597): small NORB's images are 'in grayscale', 'grey images'"}
+  split.train_fraction: {value: 0.6667, cite: "Table 3.2 (l. 328): 648 / (648 + 324)"}
   split.seed: {value: 420, cite: "§3.4.1 (l. 323): NumPy's shuffle with a seed of 420"}
   train.target: {value: azimuth_elevation_deg, cite: "§3.4.1 (l. 305), §4.1.1 (l. 365)"}
   loss: {value: l2, cite: "Tables 4.1-4.3 (l. 367, 395, 414): MSE"}
@@ -50,14 +50,16 @@ thesis_settings:
   train.batch_size: {value: 54, cite: "Table 3.3 (l. 339)"}
   models.posenet.lr: {value: 0.0001, cite: "Table 4.1 (l. 370): the best of 1e-4, 5e-4, 1e-3"}
   models.posenet.image_size: {value: 224, cite: "Table 3.3 (l. 341): fineSize 224 for PoseNet"}
-  models.posenet.random_crop: {value: 32, cite: "Table 3.3 (l. 340): loadSize 256"}
+  models.posenet.random_crop: {value: 32, cite: "Table 3.3 (l. 340-341): loadSize 256, fineSize 224: 256 - 224"}
   models.posenet.epochs: {value: null, cite: "§4.1.1 (l. 363): not given"}
   models.posecap.lr: {value: 0.001, cite: "Table 4.2 (l. 398)"}
   models.posecap.epochs: {value: 1490, cite: "Table 4.2 (l. 398)"}
   models.posecap.image_size: {value: 48, cite: "Table 3.3 (l. 341): fineSize 48 for PoseCap"}
-  models.posecap.random_crop: {value: 8, cite: "Table 3.3 (l. 340): loadSize 56"}
+  models.posecap.random_crop: {value: 8, cite: "Table 3.3 (l. 340-341): loadSize 56, fineSize 48: 56 - 48"}
   models.posecap.output_scale: {value: [360, 90, 1, 1, 1, 1, 1], cite: "§4.1.1 (l. 393): outputs x 360 and x 90"}
   models.posecap.conv_channels: {value: 256, cite: "Table 3.1 (l. 263)"}
+  models.posecap.kernel: {value: 9, cite: "Table 3.1 (l. 263-264): kernel size 9, strides 1 and 2 (fixed, below)"}
+  models.posecap.capsule_dim: {value: 7, cite: "§3.1 (l. 251): 7D (vector) capsules"}
   models.posecap.primary_types: {value: 32, cite: "Table 3.1 (l. 264)"}
   models.posecap.routing_iterations: {value: 3, cite: "§3.1 (l. 253)"}
   models.emposecap.batch_size: {value: 3, cite: "Table A.2 (l. 737)"}
@@ -66,10 +68,14 @@ thesis_settings:
   models.emposecap.lr: {value: 0.001, cite: "Table A.2 (l. 741)"}
   models.emposecap.lr_schedule: {value: piecewise, cite: "§A.3 (l. 728): a schedule of learning rates"}
   models.emposecap.lr_steps: {value: [[250, 0.001], [100, 0.0001], [100, 0.00005]], cite: "Table A.2 (l. 741-743)"}
-  models.emposecap.epochs: {value: 450, cite: "Table A.2 (l. 741-744): 250 + 100 + 100, the least error at 445"}
-  models.emposecap.primary_types: {value: 32, cite: "Table A.1 (l. 718)"}
-  models.emposecap.convcaps1_types: {value: 32, cite: "Table A.1 (l. 719)"}
-  models.emposecap.convcaps2_types: {value: 32, cite: "Table A.1 (l. 720-721)"}
+  models.emposecap.epochs: {value: 450, cite: "Table A.2 (l. 741-744): 250 + 100 + 100, the least test error at 445 (fixed, below)"}
+  models.emposecap.conv_channels: {value: 32, cite: "§A.2 (l. 706), Table A.1 (l. 718): ReLU Conv1, 5x5, stride 2, 32 channels (fixed, below)"}
+  models.emposecap.primary_types: {value: 32, cite: "Table A.1 (l. 719): 'outputting 32 capsules'"}
+  models.emposecap.convcaps1_types: {value: 32, cite: "Table A.1 (l. 720): 3x3x32x32x4x4 parameters, 32 types out"}
+  models.emposecap.convcaps2_types: {value: 32, cite: "Table A.1 (l. 722): the pose capsule's 32x1x4x4 parameters, 32 ConvCaps2 types in"}
+  models.emposecap.lambda_step: {value: 1.0, cite: "§A.1 (l. 700): λ 'increased by 1 after each routing iteration'"}
+  models.emposecap.head_norm: {value: false, cite: "§A.2 (l. 708): the final 16D pose matrix regressed to the 2-D output, no normalisation between"}
+  models.emposecap.relative_cost: {value: false, cite: "§A.1, Eq A.5 (l. 698): cost_j^h = (ln σ_j^h + β_v) Σ_i r_ij, as written"}
 departures:
   capture.source:
     why: a rendered toy in place of small NORB's hippopotamus, the same 9 x 18 grid of views
@@ -99,7 +105,35 @@ departures:
   models.emposecap.primary_types: 8 capsule types for the CPU budget
   models.emposecap.convcaps1_types: 8 capsule types for the CPU budget
   models.emposecap.convcaps2_types: 8 capsule types for the CPU budget
+  models.emposecap.head_norm: >-
+    batch norm on the final capsule's 16 entries before the regressor (not in the thesis): without it the
+    final capsule, an activation-weighted mean of its votes, barely varies across images and the regressor
+    sees almost a constant (output spread 0.07 of the targets'; docs/learning.md)
+  models.emposecap.relative_cost: >-
+    each parent's activation cost centred and scaled across the parents at its position (Suofei Zhang's
+    implementation): Eq A.5's raw cost grows with the number of children and -log σ and drives the logistic
+    to 0 or 1, where it has no gradient (§A.3's instabilities, l. 726; models/emposecap.py)
 fixed:
+  - what: the epoch scored (a departure no setting expresses)
+    thesis: the epoch of the least test error
+    cite: "Table A.2 (l. 744-745): EMPoseCap's 'Epoch 445', 'Min Error 16.26', of 450 (Table 4.2, l. 398, does not say which epoch)"
+    ours: the last epoch, of the epochs the run trains
+    why: we never select on the test split; choosing the epoch there would score the choice on the images that made it
+  - what: Adam's β1, β2
+    thesis: 0.9, 0.999
+    cite: "Table 3.3 (l. 338)"
+    ours: 0.9, 0.999 (torch's defaults, training.py)
+    why: the same; no setting changes them
+  - what: PoseCap's convolutions
+    thesis: 9x9, stride 1, then the primary capsules' 9x9, stride 2; 8192 primary capsules of 7-D at 48 px
+    cite: "§3.1, Table 3.1 (l. 251-265)"
+    ours: the same (models/posecap.py); 16 x 16 x primary_types capsules at 48 px, 8192 at the thesis's 32 types
+    why: the same; models.posecap.kernel and primary_types are the settings
+  - what: EMPoseCap's layers
+    thesis: ReLU Conv1 5x5, stride 2; capsules of a 4x4 pose matrix and an activation; ConvCaps1 3x3 stride 2, ConvCaps2 3x3 stride 1
+    cite: "§A.2 (l. 706), Table A.1 (l. 718-722)"
+    ours: the same (models/emposecap.py)
+    why: the same; no setting changes them
   - what: the azimuth error scored
     thesis: the raw difference
     cite: "Tables 4.1-4.3 (l. 367-416): an MSE of the raw angles"

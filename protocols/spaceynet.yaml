@@ -8,7 +8,12 @@ summary: >-
   z-scored (§4.2.2, Eq 4.1); PoseNet, ContextualNet and SpaceYNet v1 / v2 (pose + depth) trained with
   Adam (AMSGrad) at lr 0.00146 (Keras' time-based decay lr / (1 + k t), k = lr / 500 epochs, at --paper; §5.1.1);
   the report's per-axis and accumulated-error figures are the thesis's Figs 5.3 and 5.4. Table 5.1's
-  four optimisers are one -S each: train.optimizer=sgd | amsgrad | adadelta | rmsprop.
+  four optimisers are one -S each: train.optimizer=sgd | amsgrad | adadelta | rmsprop (the thesis ran them
+  10 epochs on reduced data, SGD with momentum 0.9 and Nesterov, l. 1624-1629). One run stands in for
+  the thesis's two experiments, mixed: the robot's route and frame count are LaSER's (§4.2.2, l. 1396-1416:
+  a Turtlebot's 17,483 frames labelled by odometry), the SfM labelling is RGB-D Scenes v2's (§4.2.1,
+  l. 1355-1392: 14 scenes, 11,422 images, labels by VisualSfM), and the claims compare with both (SpaceYNet
+  v1 against PoseNet: Fig 5.2 on RGB-D Scenes v2, Fig 5.8 on LaSER; v2 against v1: Fig 5.19 on LaSER).
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
   - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
@@ -36,7 +41,7 @@ set:
 thesis_settings:
   capture.source: {value: "the LaSER robot tour (Turtlebot 2, Kinect RGB-D)", cite: "§4.2.2 (l. 1396-1404)"}
   capture.trajectory: {value: robot, cite: "§4.2.2 (l. 1414-1416): the robot on a flat surface, z constant"}
-  capture.frames: {value: 17483, cite: "§4.2.2 (l. 1406): 17,483 RGB and 17,483 depth images"}
+  capture.frames: {value: 17483, cite: "§4.2.2 (l. 1406-1407): LaSER's 17483 RGB and 17483 depth images (RGB-D Scenes v2 has 11422, l. 1356)"}
   sfm.labels: {value: "wheel odometry and gyroscope through an EKF", cite: "§4.2.2 (l. 1404), §5.1.3 (l. 1898)"}
   standardize.method: {value: zscore, cite: "§4.2.2, Eq 4.1 (l. 1416-1428), §5.1.1 (l. 1656)"}
   split.train_fraction: {value: 0.7, cite: "§5.1.1 (l. 1657)"}
@@ -45,21 +50,21 @@ thesis_settings:
   train.target: {value: quaternion, cite: "§4.3.2 (l. 1546-1549): position and quaternion (W, P, Q, R)"}
   loss: {value: l2, cite: "§4.3.2, Eq 4.3 (l. 1553-1557): the mean squares of position and quaternion"}
   train.beta: {value: null, cite: "§4.3.2 (l. 1555): β of Eq 4.3, its value not given"}
-  train.optimizer: {value: amsgrad, cite: "§4.3 (l. 1473-1477), Table 5.1 note (l. 1629): Adam with AMSGrad"}
-  train.lr: {value: 0.00146, cite: "§5.1.1 (l. 1673)"}
+  train.optimizer: {value: amsgrad, cite: "§4.3 (l. 1473-1477), Table 5.1 note (l. 1629): Adam with AMSGrad, at a rate whose exponent the OCR lost ('10~*')"}
+  train.lr: {value: 0.00146, cite: "§5.1.1 (l. 1678)"}
   train.lr_schedule: {value: time, cite: "§5.1.1 (l. 1675-1678) with Keras 2.0 (§4.1, l. 1291): lr / (1 + k t)"}
   train.lr_decay: {value: 0.00000292, cite: "§5.1.1 (l. 1675-1678): k = learning_rate / epochs = 0.00146 / 500"}
   train.warmup_steps: {value: 0, cite: "§5.1.1 (l. 1675-1678): lr / (1 + k t) from the first step"}
   train.batch_size: {value: null, cite: "§4.3 (l. 1477): mini-batches, no size"}
-  train.epochs: {value: 500, cite: "§5.1.1 (l. 1673)"}
-  train.patience: {value: 30, cite: "§5.1.1 (l. 1673): stops if the validation cost does not fall for 30 epochs"}
+  train.epochs: {value: 500, cite: "§5.1.1 (l. 1673); Table 5.1's optimiser test ran 10 epochs on less data (l. 1624-1626)"}
+  train.patience: {value: 30, cite: "§5.1.1 (l. 1673, 1678): stops if the validation cost does not fall for 30 epochs"}
   train.validation_fraction: {value: "a share of the 70 %, not sized", cite: "§5.1.1 (l. 1657-1661)"}
   models.contextualnet.lstm_sizes: {value: [512, 50], cite: "§2.2.5.2 (l. 983-985)"}
   models.*.sequence_window: {value: null, cite: "§2.2.5.2 (l. 981), §5.1.3.2 (l. 1940): no window length"}
   models.spaceynet_v1.partition_dropout: {value: 0.3, cite: "§4.3 (l. 1481)"}
   models.spaceynet_v2.partition_dropout: {value: 0.3, cite: "§4.3 (l. 1481)"}
-  models.*.base_width: {value: null, cite: "§4.3 (l. 1440): less than half U-Net's neurons, no count"}
-  models.spaceynet_v2.lstm_hidden: {value: null, cite: "§4.3, §4.4 (l. 1443, 1584): two LSTM layers, sizes not given"}
+  models.*.base_width: {value: 32, cite: "§4.3 (l. 1440): 'less than half neurons number' of U-Net: U-Net's 64 to 1024 filters halved (models/spaceynet.py; 64 is Ronneberger et al.'s, not in this text)"}
+  models.spaceynet_v2.lstm_hidden: {value: [512, 50], cite: "§4.4 (l. 1584): v2 'similar to ContextualNet', whose two LSTMs have 512 and 50 cells (§2.2.5.2, l. 983-985); §4.3 (l. 1443) gives no sizes"}
   models.*.depth_weight: {value: null, cite: "§4.3.1, Eq 4.2 (l. 1519-1522): α not given"}
 departures:
   capture.source:
@@ -69,11 +74,13 @@ departures:
     why: 200 frames (140 training) so that five variants at three training seeds fit the CPU
   sfm.labels:
     why: >-
-      pycolmap SfM labels the route, in place of both the robot's odometry and the thesis's VisualSfM
-      labelling of RGB-D Scenes v2 (§5.1.1, l. 1651): odometry is not simulated, and the protocol keeps
-      the SfM labelling of §4.1.1 in the run
+      pycolmap SfM labels the route, in place of LaSER's odometry: the SfM labelling is the thesis's for
+      RGB-D Scenes v2 (§4.2.1, l. 1389-1392; §5.1.1, l. 1651-1653), odometry is not simulated, and so this
+      one run mixes the two experiments (summary)
     keep: true
   train.image_size: 64 px inputs for the CPU budget
+  models.*.base_width: 8, a quarter of the thesis's widths, for the CPU budget (a scaling of both SpaceYNets alike)
+  models.spaceynet_v2.lstm_hidden: "[128, 50] for the CPU budget: 128 cells over 8-wide features (the thesis's 512 at --paper)"
   train.lr: the LRN PoseNet keeps its 3e-4 (at 1e-3 most of its ReLUs die in the first steps; README, Learning on the default run)
   train.lr_schedule: >-
     cosine to 0 over the CPU's epochs: at a near-constant rate (k t is 0.0006 at the end) the last
@@ -88,6 +95,11 @@ departures:
   models.spaceynet_v1.partition_dropout: at the thesis's 30 % the unnormalised encoder does not learn within the CPU's epochs (README, Learning on the default run)
   models.spaceynet_v2.partition_dropout: as SpaceYNet v1
 fixed:
+  - what: SGD's momentum (Table 5.1's -S train.optimizer=sgd)
+    thesis: momentum 0.9, Nesterov
+    cite: "Table 5.1 note (l. 1628)"
+    ours: momentum 0.9, Nesterov (training.py)
+    why: the same; no setting changes it
   - what: pixels
     thesis: "[0, 1]"
     cite: "§4.2 (l. 1344)"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 
@@ -14,8 +15,8 @@ import yaml
 from conftest import ROOT, dvc_checkout, run
 
 from posereg.errors import PoseregError
-from posereg.protocols import (apply, available, experiment_command, load_protocol, plan, run_value, same,
-                               shadowed)
+from posereg.protocols import (apply, available, compared_fields, experiment_command, load_protocol, plan, run_value,
+                               same, shadowed)
 from posereg.published import load_published
 
 NAMES = ["ultrasound_posenet", "spaceynet", "posecap", "posecap_norb"]
@@ -92,10 +93,10 @@ def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     assert len(judged_here) >= 3, [c.name for c in own]
 
 
-def _planted(tmp_path, edit) -> str:
-    """The one-line refusal of posecap_norb's file after ``edit`` (a function of its data)."""
+def _planted(tmp_path, edit, protocol: str = "posecap_norb") -> str:
+    """The one-line refusal of ``protocol``'s file after ``edit`` (a function of its data)."""
     (tmp_path / "protocols").mkdir(parents=True)
-    data = yaml.safe_load((ROOT / "protocols/posecap_norb.yaml").read_text())
+    data = yaml.safe_load((ROOT / f"protocols/{protocol}.yaml").read_text())
     edit(data)
     (tmp_path / "protocols/bad.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(PoseregError) as err:
@@ -138,6 +139,57 @@ def test_a_setting_no_run_can_express_is_refused(tmp_path):
     assert "departures.train.momentum: not a thesis setting of this protocol" in message
 
 
+def test_a_departure_on_what_a_claim_compares_is_refused_before_anything_runs(tmp_path):
+    """The ultrasound PoseNet thesis's plain L2 rows at beta 0.01: a reweighting of position against rotation,
+    which the scaled rows are the test of. The command refuses it in one line (exit 2), naming the file, the
+    key and the claim."""
+    (tmp_path / "protocols").mkdir()
+    shutil.copyfile(PARAMS, tmp_path / "params.yaml")
+    data = yaml.safe_load((ROOT / "protocols/ultrasound_posenet.yaml").read_text())
+    data["set"] += ["+models.posenet_bn.beta=0.01"]
+    data["departures"]["train.beta"] = "0.01 on the angles of a plain row, so that its position learns"
+    (tmp_path / "protocols/planted.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    proc = subprocess.run([sys.executable, "-m", "posereg", "protocol", "planted", "--dry-run",
+                           "--params", str(tmp_path / "params.yaml")], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stdout == "", (proc.returncode, proc.stdout, proc.stderr)
+    [line] = proc.stderr.strip().splitlines()
+    assert f"{tmp_path / 'protocols/planted.yaml'}: departures.train.beta: the claim 'posenet_bn better than posenet' " \
+           "compares beta (posenet_bn: 0.01 against posenet: 1 in this run; 1 against 1 in the thesis" in line, line
+
+
+@pytest.mark.parametrize("edit, refusal", [
+    # a uniform change of a loss's weight changes what a claim between two losses compares
+    (lambda d: (d["set"].append("train.beta=0.5"), d["departures"].update({"train.beta": "why"})),
+     "departures.train.beta: the claim 'posenet_bn_l1 better than posenet' compares beta, a weight of the loss"),
+    # an override where the thesis is silent is held to params.yaml's value: No Dropout's one difference
+    (lambda d: d["set"].append("+models.posenet_bn.dropout=0.0"),
+     "set: +models.posenet_bn.dropout=0.0: the claim 'posenet_bn better than posenet' compares dropout"),
+    # a size may scale, but not lose its order: the large row at 48 px against the others' 64
+    (lambda d: d["set"].append("models.posenet_bn_large.image_size=48"),
+     "departures.models.posenet_bn_large.image_size: the claim 'posenet_bn_large "),
+    # a rate of its own for the LRN baseline: the ablation BN against LRN would compare rates too
+    (lambda d: d["set"].append("+models.posenet.lr=0.0003"),
+     "departures.train.lr: the claim 'posenet_bn better than posenet' compares lr"),
+])
+def test_a_change_of_what_a_claim_compares_is_refused(tmp_path, edit, refusal):
+    message = _planted(tmp_path, edit, "ultrasound_posenet")
+    assert refusal in message, message
+    if "image_size" in refusal:
+        assert "compares image_size (posenet_bn_large: 48 against posenet_bn: 64 in this run; 512 against 256" in message
+
+
+def test_what_a_claim_compares():
+    """Between two variants of one architecture everything; between two architectures the architecture, the
+    objective and the optimiser, not each one's options or run size (a thesis tunes them per network)."""
+    _, variants = apply(PARAMS, [])
+    bn, lrn, caps = variants["posenet_bn"], variants["posenet"], variants["posecap"]
+    within = set(compared_fields(bn, lrn))
+    assert {"arch", "norm", "dropout", "loss", "beta", "lr", "epochs", "image_size"} <= within
+    across = set(compared_fields(caps, lrn))
+    assert {"arch", "loss", "beta", "scaled_range_floor", "target", "optimizer"} <= across
+    assert not {"lr", "epochs", "batch_size", "image_size", "random_crop", "norm", "conv_channels"} & across
+
+
 def test_run_values_are_the_resolved_settings():
     params, variants = apply(PARAMS, [])
     assert run_value("train.lr", params, variants) == {**{v: 0.001 for v in variants}, "posenet": 0.0003,
@@ -170,7 +222,8 @@ def test_the_command_line_prints_the_settings_table_and_the_experiment():
     table, command = proc.stdout.rstrip().rsplit("\n\n", 1)
     assert "| `train.batch_size` | 5 | Table 3.1 (l. 231), §2.3.1 (l. 148) | 32 | 32, so that" in table
     # the user's own override departs too, and the table says it is not the protocol's
-    assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215) | 3 | 42 epochs" in table
+    assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215): 20; §2.5 (l. 205) says 30" in table
+    assert "| 3 | 42 epochs" in table
     assert command.startswith("dvc exp run -n ultrasound_posenet -S report.protocol=ultrasound_posenet -S 'seeds=[0,1,2]'")
     assert command.endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]

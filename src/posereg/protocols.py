@@ -19,8 +19,22 @@ A protocol file holds
 Nothing here is prose about the overrides: :func:`settings_rows` computes this run's value of every
 thesis setting from the params the overrides make (refusing a key no run can express), :func:`audit`
 refuses a departure without a reason and a reason for a setting that does not depart, :func:`shadowed`
-finds an override that a variant's own key hides, and :func:`paper_overrides` derives the thesis's
-scale from ``thesis_settings`` (:func:`plan` then stores frames at the largest input any variant takes).
+finds an override that a variant's own key hides, :func:`under_test` refuses a departure (or an
+override) on what one of the protocol's claims compares, and :func:`paper_overrides` derives the
+thesis's scale from ``thesis_settings`` (:func:`plan` then stores frames at the largest input any
+variant takes).
+
+What a claim compares (:func:`compared`) is computed from the resolved settings of its two methods'
+variants (a ``combine`` entry stands for both of its variants; a baseline has none): its architecture;
+between two variants of one architecture (an ablation: the ultrasound PoseNet thesis's Table 3.2),
+every training setting and architecture option; between two architectures, the architecture's own
+options and the run's size (:data:`RUN_SIZE`: the epochs, batch, steps, learning-rate schedule and
+input size each network was trained with) are the architecture's, and every other training setting
+(the target, the loss and its weights, the optimiser) is compared. A claim varies a setting it
+compares where its variants take different values of it in this run or in the thesis (``thesis_settings``,
+else params.yaml as shipped), and, for the loss's weights (:data:`LOSS_WEIGHTS`), wherever it varies the
+loss. The protocol may not change a varied setting of a variant of the claim, except to scale it: a run
+size that keeps the thesis's order of the two (80 px against 64 px for its 512 against 256).
 """
 
 from __future__ import annotations
@@ -41,6 +55,11 @@ from posereg.text import markdown_table
 from posereg.variants import read_combinations, resolve_settings, variant_settings
 
 FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
+# the size of a network's training: between two architectures each takes its own (a thesis tunes them per
+# network), and a departure may scale them; between two variants of one architecture only keeping their order
+RUN_SIZE = frozenset({"epochs", "batch_size", "image_size", "random_crop", "lr", "lr_schedule", "lr_decay",
+                      "decay_steps", "step_epochs", "lr_steps", "warmup_steps", "patience", "validation_fraction"})
+LOSS_WEIGHTS = frozenset({"beta", "scaled_range_floor"})  # the loss's own weights: compared wherever the loss is
 FIXED_FIELDS = {"what", "thesis", "cite", "ours", "why"}
 EVERY_VARIANT = "*"
 OVERRIDE = re.compile(r"^(?P<op>\+{0,2}|~)(?P<key>[A-Za-z0-9_.*]+)(?:=(?P<value>.*))?$")
@@ -276,6 +295,130 @@ def audit(protocol: dict, rows: list[Row]) -> None:
                                f"{show(row.thesis)}; drop the reason")
 
 
+@dataclass(frozen=True)
+class Comparison:
+    """One setting a claim compares, between a variant of its ``a`` and one of its ``b``."""
+
+    claim: str
+    field: str
+    variants: tuple[str, str]
+    run: tuple  # this run's values of the two
+    reference: tuple  # the thesis's (or params.yaml's, where the thesis is silent)
+    changed: tuple[str, ...]  # what gives a value other than the reference's: departures.<key> or set: <override>
+    of_loss: bool = False  # a weight of the loss, which the claim varies
+
+    @property
+    def varied(self) -> bool:
+        return self.of_loss or not same(*self.run) or not same(*self.reference)
+
+    @property
+    def scaled(self) -> bool:
+        """A run size whose two values keep the reference's order."""
+        return self.field in RUN_SIZE and _order(*self.run) == _order(*self.reference)
+
+
+def _order(x, y):
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
+    return (x > y) - (x < y) if numbers else same(x, y)
+
+
+def claim_sides(params: dict, variants: dict[str, dict]) -> list[tuple[str, list[str], list[str]]]:
+    """The run's claims made in its capture's setting (``report.claims``, read by posereg.claims), each named
+    as the report names it and with the variants of its a and b (a combine stands for its two; a claim with a
+    baseline or a method not in the run is left out). Only a claim's a, b, kind and settings are read: the
+    report checks the rest."""
+    from posereg.claims import SETTINGS, read_claims, setting_of
+
+    sides = {name: [name] for name in variants}
+    sides.update({name: list(dict.fromkeys(pair)) for name, pair in read_combinations(params).items()})
+    setting = setting_of(params["capture"])
+    out = []
+    for entry in read_claims(Section.of(params, "report").get("claims")):
+        if not isinstance(entry, dict) or entry.get("a") not in sides or entry.get("b") not in sides:
+            continue
+        if setting in entry.get("settings", SETTINGS):
+            relation = RELATIONS.get(entry.get("kind", "better"), entry.get("kind"))
+            out.append((f"{entry['a']} {relation} {entry['b']}", sides[entry["a"]], sides[entry["b"]]))
+    return out
+
+
+RELATIONS = {"better": "better than", "tie": "ties with", "no_worse": "no worse than"}  # as claims.Claim.name
+
+
+MISSING = object()  # a field a variant's settings do not have
+
+
+def _field(settings: dict, field: str):
+    if field == "arch":
+        return settings["arch"]
+    return settings["train"].get(field, settings["options"].get(field, MISSING))
+
+
+def compared_fields(a: dict, b: dict) -> list[str]:
+    """The settings a claim compares between resolved variant settings ``a`` and ``b`` (module docstring)."""
+    one_arch = a["arch"] == b["arch"]
+    train = [f for f in a["train"] if f in b["train"] and (one_arch or f not in RUN_SIZE)]
+    options = [f for f in a["options"] if f in b["options"]] if one_arch else []
+    return ["arch", *train, *options]
+
+
+def thesis_key(protocol: dict, variant: str, field: str) -> str | None:
+    """The thesis setting that speaks for ``field`` of ``variant`` (as :func:`run_value` resolves it)."""
+    keys = [f"models.{variant}.{field}", f"models.{EVERY_VARIANT}.{field}"]
+    keys += [f"train.{field}"] if field in TRAIN_KEYS else []
+    keys += ["loss"] if field == "loss" else []
+    return next((k for k in keys if k in protocol["thesis_settings"]), None)
+
+
+def _override(sets: list[str], variant: str, field: str) -> str:
+    """The override of ``sets`` that gives ``field`` of ``variant`` its value (the last that names it)."""
+    keys = {f"models.{variant}.{field}", f"models.{variant}", *([f"train.{field}"] if field in TRAIN_KEYS else []),
+            *(["loss"] if field == "loss" else [])}
+    return next((s for s in reversed(sets) if (m := OVERRIDE.match(s)) and m["key"] in keys),
+                f"models.{variant}.{field}")
+
+
+def _reference(protocol: dict, variant: str, field: str, shipped: dict[str, dict]) -> tuple[object, str]:
+    """The value a variant's ``field`` is held to, and what to name where the run's differs: the thesis's
+    (departures.<key>), else params.yaml's as shipped (the protocol's override); MISSING where neither says."""
+    key = thesis_key(protocol, variant, field)
+    if key is not None and protocol["thesis_settings"][key]["value"] is not None:
+        return protocol["thesis_settings"][key]["value"], f"departures.{key}"
+    shipped_value = _field(shipped[variant], field) if variant in shipped else MISSING
+    return shipped_value, f"set: {_override(protocol['set'], variant, field)}"
+
+
+def compared(protocol: dict, variants: dict[str, dict], shipped: dict[str, dict], params: dict) -> list[Comparison]:
+    """Every setting each in-setting claim of the run compares (module docstring), with this run's values, the
+    reference's (:func:`_reference`; ``shipped``: params.yaml's variants without the protocol) and what made
+    the run's differ from the reference's."""
+    out = []
+    for claim, side_a, side_b in claim_sides(params, variants):
+        for pair in ((va, vb) for va in side_a for vb in side_b if va != vb):
+            settings = [variants[v] for v in pair]
+            loss_varies = not same(*(s["train"]["loss"] for s in settings))
+            for field in compared_fields(*settings):
+                run = tuple(_field(s, field) for s in settings)
+                held = [_reference(protocol, v, field, shipped) for v in pair]
+                reference = tuple(value if value is not MISSING else r for (value, _), r in zip(held, run))
+                changed = tuple(cause for (_, cause), r, value in zip(held, run, reference) if not same(value, r))
+                out.append(Comparison(claim, field, pair, run, reference, changed,
+                                      field in LOSS_WEIGHTS and loss_varies))
+    return out
+
+
+def under_test(protocol: dict, comparisons: list[Comparison]) -> None:
+    """Refuse, in one line, a departure or override on a setting a claim of the protocol varies (module docstring)."""
+    for c in comparisons:
+        if c.changed and c.varied and not c.scaled:
+            (va, vb), (ra, rb), (ta, tb) = c.variants, c.run, c.reference
+            weight = ", a weight of the loss it compares" if c.of_loss else ""
+            raise PoseregError(f"{protocol['path']}: {c.changed[0]}: the claim '{c.claim}' compares {c.field}{weight} "
+                               f"({va}: {show(ra)} against {vb}: {show(rb)} in this run; {show(ta)} against {show(tb)} "
+                               "in the thesis, or params.yaml where it is silent); a departure may scale the run (frames, "
+                               "steps, epochs, batch, input size) but not change what a claim compares")
+
+
 def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
     """The params that ``sets`` make of ``params_path`` (on a copy), through the checks every stage runs,
     and the variants resolved from them."""
@@ -326,13 +469,14 @@ class Plan:
 
 def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: list[str] | None = None) -> Plan:
     """Check protocol ``name`` against ``params_path`` and return what it runs; refuses, in one line, an
-    override that does not apply or that a variant shadows, and a departure the file does not give a
-    reason for (the user's own ``-S`` overrides may depart: the table says so)."""
+    override that does not apply or that a variant shadows, a departure the file does not give a reason
+    for, and one on what a claim compares (the user's own ``-S`` overrides may depart: the table says so)."""
     protocol = load_protocol(root, name)
     sets = [f"report.protocol={name}", *protocol["set"]]
     params, variants = apply(params_path, sets)
     _refuse_shadowed(name, sets, params)
     audit(protocol, settings_rows(protocol, params, variants))
+    under_test(protocol, compared(protocol, variants, resolved_variants(load_params(params_path)), params))
     if paper:
         sets = sets + paper_overrides(protocol, params, variants)
         params, variants = _applied(params_path, sets, f"protocol {name} --paper")
