@@ -1,12 +1,13 @@
 """Claims from params.yaml: validation, verdicts on planted predictions, the defaults and the published tables."""
 
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from posereg.claims import SETTINGS, Claim, Context, compare_claim, judge, parse_claims, read_claims, setting_of
+from posereg.claims import METRICS, SETTINGS, Claim, Context, compare_claim, judge, parse_claims, read_claims, setting_of
 from posereg.errors import PoseregError
 from posereg.published import load_published
 
@@ -44,10 +45,16 @@ def claim(**changes) -> Claim:
 
 
 def test_parse_claims_reads_a_valid_entry():
-    (got,) = parse_claims([{**GOOD, "margin": 0.5, "kind": "tie", "settings": ["ultrasound"]}], METHODS)
+    (got,) = parse_claims([{**GOOD, "margin": "0.5 cm", "margin_reason": "labels", "kind": "tie",
+                            "settings": ["ultrasound"]}], METHODS)
     assert got == Claim("posenet_bn", "posenet", "position_error_median", "000 Table 3.2", "BN beats LRN", "tie",
-                        ("ultrasound",), 0.5)
-    assert claim().kind == "better" and claim().settings == SETTINGS
+                        ("ultrasound",), 0.005, "labels")
+    assert got.margin_in("cm") == pytest.approx(0.5) and got.margin_in("mm") == pytest.approx(5.0)
+    assert claim().kind == "better" and claim().settings == SETTINGS and claim().margin == 0.0
+    share = claim(metric="position_within_2cm", margin="2 pp", margin_reason="the thesis")
+    assert share.margin_in("m") == 2.0 and METRICS[share.metric].expected_sign == +1
+    assert METRICS[share.metric].statistic_for("cm").threshold == pytest.approx(2.0)
+    assert METRICS[share.metric].statistic_for("m").threshold == pytest.approx(0.02)
 
 
 @pytest.mark.parametrize("entry, message", [
@@ -59,7 +66,12 @@ def test_parse_claims_reads_a_valid_entry():
     ({**GOOD, "colour": "red"}, r"report\.claims\[1\]\.colour: unknown key"),
     ({k: v for k, v in GOOD.items() if k != "statement"}, r"report\.claims\[1\]\.statement: missing"),
     ({**GOOD, "source": ""}, r"report\.claims\[1\]\.source: expected a non-empty string"),
-    ({**GOOD, "margin": -1}, r"report\.claims\[1\]\.margin: expected a number"),
+    ({**GOOD, "margin": -1}, r"report\.claims\[1\]\.margin: expected '<number> <unit>', a positive number in m or cm"),
+    ({**GOOD, "margin": 0.1}, r"report\.claims\[1\]\.margin: expected '<number> <unit>'.*fixed in advance, got 0\.1"),
+    ({**GOOD, "margin": "2 pp"}, r"report\.claims\[1\]\.margin: expected .* in m or cm or mm"),
+    ({**GOOD, "metric": "position_within_2cm", "margin": "1 cm"}, r"margin: expected .* in pp"),
+    ({**GOOD, "margin": "1 cm"}, r"report\.claims\[1\]\.margin_reason: missing"),
+    ({**GOOD, "kind": "tie"}, r"report\.claims\[1\]\.margin: .*a tie claim needs one, got None"),
     ("posenet_bn > posenet", r"report\.claims\[1\]: expected a mapping"),
 ])
 def test_parse_claims_names_the_bad_key(entry, message):
@@ -80,21 +92,44 @@ def test_default_claims_parse_name_their_thesis_and_setting():
         thesis = next(t for t in theses if c.source.startswith(t) or t in c.source)
         assert theses[thesis] is None or c.settings == (theses[thesis],), c.name
         assert c.statement.startswith(("Position", "Rotation")) or c.metric == "azimuth_elevation_mse", c.name
-    by_pair = {(c.a, c.b, c.metric): c for c in claims}
-    assert by_pair["posenet_bn_l1", "posenet_bn_scaled_l1", "position_error_median"].kind == "tie"
-    assert by_pair["retrieve", "posenet_bn", "position_error_median"].kind == "no_worse"
-    assert by_pair["posecap", "emposecap", "azimuth_elevation_mse"].settings == ("turntable",)
-    for added in [("posenet_bn_l1", "posenet", "position_error_median"),
-                  ("posenet_bn_l1", "posenet_bn_l1_large", "rotation_error_deg_median"),
-                  ("spaceynet_v2", "contextualnet", "position_error_median"),
-                  ("posecap", "posenet", "azimuth_elevation_mse"),
-                  ("posecap_split", "posenet", "rotation_error_deg_median"),
-                  ("emposecap", "posenet", "azimuth_elevation_mse")]:
+        assert c.margin > 0 and c.margin_reason and "l. " in c.statistic_source, c.name  # fixed, with its reason
+    by_pair = {(c.a, c.b): [x for x in claims if (x.a, x.b) == (c.a, c.b)] for c in claims}
+    # the ultrasound PoseNet thesis states Table 3.2 in % within and compares BN's rotation by its mean angle
+    ultrasound = [c for c in claims if c.settings == ("ultrasound",)]
+    assert {c.metric for c in ultrasound} == {"position_within_2cm", "rotation_within_10deg", "rotation_error_deg_mean"}
+    assert [c.metric for c in by_pair["posenet_bn", "posenet"]] == ["position_within_2cm", "rotation_error_deg_mean"]
+    assert {c.metric for c in claims if "PoseCap thesis" in c.source and c.settings == ("handheld",)} <= {
+        "position_error_median", "rotation_error_deg_median"}
+    assert {c.metric for c in claims if c.settings == ("turntable",)} == {"azimuth_elevation_mse"}
+    kinds = {(c.a, c.b, c.metric): c.kind for c in claims}
+    assert kinds["posenet_bn_l1", "posenet_bn_scaled_l1", "position_within_2cm"] == "tie"
+    assert kinds["posenet_bn_l1", "posenet_bn", "rotation_within_10deg"] == "tie"
+    assert kinds["posenet_bn_large", "posenet_bn", "position_within_2cm"] == "better"  # in % within, accuracy rose
+    assert kinds["retrieve", "posenet_bn", "position_error_median"] == "no_worse"
+    assert {c.margin_in("cm") for c in ultrasound if c.metric.endswith(("2cm", "10deg"))} == {2.0}
+    for added in [("posenet_bn_l1", "posenet"), ("posenet_bn_l1", "posenet_bn_l1_large"), ("spaceynet_v2", "contextualnet"),
+                  ("posecap", "posenet"), ("posecap_split", "posenet"), ("emposecap", "posenet")]:
         assert added in by_pair, added
 
 
+@pytest.mark.skipif(not THESES.is_dir(), reason="the theses' texts (../shared/seeds) are not on this machine")
+def test_each_claims_statistic_is_cited_at_a_line_that_states_it():
+    """Every number a claim's statistic_source quotes is on a line it cites (or within 2 lines of one)."""
+    files = {"Ultrasound PoseNet thesis": "000", "SpaceYNet thesis": "001", "PoseCap thesis": "002"}
+    for c in parse_claims(read_claims("theses"), METHODS):
+        thesis = next(code for name, code in files.items() if name in c.source)
+        lines = next(THESES.glob(f"{thesis}_*.txt")).read_text().splitlines()
+        cited = set()
+        for first, last in re.findall(r"(\d+)(?:-(\d+))?", " ".join(re.findall(r"l\. ([\d, -]+)", c.statistic_source))):
+            cited |= set(range(int(first), int(last or first) + 1))
+        assert cited, c.name
+        text = " ".join(" ".join(lines[max(i - 3, 0): i + 2]) for i in sorted(cited))
+        for number in re.findall(r"\d+\.\d\d(?!\d)", c.statistic_source):
+            assert number in text, (c.name, number)
+
+
 def context(**changes) -> Context:
-    return Context(**{"setting": "handheld", "trained": {"posenet_bn", "posenet"}, "margin": 0.1, "alpha": 0.05,
+    return Context(**{"setting": "handheld", "trained": {"posenet_bn", "posenet"}, "units": "m", "alpha": 0.05,
                       **changes})
 
 
@@ -137,9 +172,16 @@ def test_a_claim_outside_its_setting_is_described_not_judged():
 def test_identical_methods_tie_and_do_not_support_a_difference():
     predictions = planted(n_seeds=3)
     predictions["posenet"] = [t.copy() for t in predictions["posenet_bn"]]
-    tie, better = judge([claim(kind="tie"), claim()], predictions, context())
+    tie, better = judge([claim(kind="tie", margin="0.1 m", margin_reason="r"), claim(margin="0.1 m", margin_reason="r")],
+                        predictions, context())
     assert (tie.verdict, better.verdict) == ("supported", "not supported")
-    assert tie.margin == pytest.approx(0.1 * np.mean([np.median(t["position_error"]) for t in predictions["posenet"]]))
+    assert tie.margin == 0.1  # fixed in advance, not a fraction of b's estimate
+    assert tie.level == pytest.approx(0.90) and better.level == pytest.approx(0.95)
+    assert tie.interval == pytest.approx(tie.comparison.interval(0.90))  # the interval the TOST reads
+    low, high = tie.interval
+    assert -0.1 < low and high < 0.1  # a supported tie: its 90 % interval inside +- margin
+    (none,) = judge([claim()], predictions, context())  # no margin: never read as a tie
+    assert none.margin == 0.0 and none.verdict == "inconclusive"
 
 
 def test_a_mean_claim_leaves_out_the_images_a_method_failed():
@@ -165,9 +207,9 @@ def test_methods_tested_on_different_images_are_an_error():
     other.loc[0, "image"] = "elsewhere.png"
     predictions["posenet"] = [other]
     with pytest.raises(PoseregError, match=r"different images \(1 only in posenet_bn, 1 only in posenet"):
-        compare_claim(claim(), predictions, 0.1)
+        compare_claim(claim(), predictions, "m")
     with pytest.raises(PoseregError, match="no predictions for 'posenet'"):
-        compare_claim(claim(), {"posenet_bn": planted(1)["posenet_bn"]}, 0.1)
+        compare_claim(claim(), {"posenet_bn": planted(1)["posenet_bn"]}, "m")
 
 
 def test_published_tables_load_with_rows():

@@ -61,45 +61,72 @@ def test_trajectory_factor_is_the_ar1_variance_ratio():
     assert stats.trajectory([0.0, 1.0] * 30).factor == 1.0
 
 
-def test_bootstrap_interval_of_the_mean_covers_the_true_mean_on_independent_images():
-    rng = np.random.default_rng(1)
-    covered = 0
-    for i in range(200):
-        sample = rng.normal(5.0, 2.0, size=40)
-        low, high = stats.bootstrap_ci(sample, np.mean, n_resamples=400, seed=i, lower_bound=None)
-        assert low < np.mean(sample) < high
-        covered += low <= 5.0 <= high
-    assert 0.90 <= covered / 200 <= 0.995
+def alternating(x: np.ndarray) -> np.ndarray:
+    """``x`` reordered low, high, low, high...: a negative lag 1, so the trajectory counts every image."""
+    order = np.argsort(x)
+    half = (len(x) + 1) // 2
+    out = np.empty(len(x), dtype=int)
+    out[0::2], out[1::2] = order[:half], order[half:][::-1][: len(x) // 2]
+    return x[out]
 
 
-def test_bootstrap_is_reproducible_and_named_statistics_match_callables():
-    x = np.random.default_rng(2).exponential(size=100)
-    assert stats.bootstrap_ci(x, "median", seed=3) == stats.bootstrap_ci(x, np.median, seed=3)
-    assert stats.bootstrap_ci(x, "median", seed=3) != stats.bootstrap_ci(x, "median", seed=4)
+def test_mean_interval_on_independent_images_is_the_t_interval():
+    x = alternating(np.random.default_rng(1).normal(5.0, 2.0, size=40))
+    assert stats.trajectory(x).rho == 0.0
+    low, high = stats.bootstrap_ci(x, np.mean, lower_bound=None)
+    assert (low, high) == pytest.approx(sps.t.interval(0.95, 39, loc=np.mean(x), scale=sps.sem(x)), rel=1e-9)
+
+
+def test_median_interval_on_independent_images_is_the_sign_test():
+    """The textbook sign-test interval: order statistics l and n + 1 - l, l - 1 the largest k with
+    P(Binomial(n, 1/2) <= k) <= 0.025 (scipy's binomial, not the incomplete beta the code uses)."""
+    for n in (20, 60, 201):
+        x = alternating(np.random.default_rng(n).exponential(size=n))
+        k = max(k for k in range(n) if sps.binom.cdf(k, n, 0.5) <= 0.025)
+        xs = np.sort(x)
+        assert stats.bootstrap_ci(x, "median") == (xs[k], xs[n - k - 1])
+        assert stats.sign_test_rank(n, 0.95) == pytest.approx(k + 1, abs=1)
+        assert math.floor(stats.sign_test_rank(n, 0.95)) == k + 1
+    assert stats.sign_test_rank(5.0, 0.95) == 0.0  # 0.5^5 > 0.025: the whole data
+    x = np.random.default_rng(0).exponential(size=30)
+    assert stats.median_interval(x, 4.0) == (x.min(), x.max())
+
+
+def test_every_interval_lies_inside_its_datas_range():
+    """Issue 37: a widened percentile interval left the data (chance's 1.386 [0.202, 2.94] with every error
+    in [0.885, 1.838]; a rotation [38.9, 180] with the largest error 179.7; [0, 3.14] with the smallest
+    0.433). A median's interval is between order statistics, a mean's between the smallest and largest
+    per-image error, a share's inside [0, 100] and around the count."""
+    rng = np.random.default_rng(2)
+    for lag in (0.0, 0.7, 0.95):
+        for n in (30, 60):
+            x = np.exp(0.5 * ar1(n, lag, rng)) + 0.885
+            for statistic in ("median", "mean"):
+                low, high = stats.bootstrap_ci(x, statistic)
+                assert x.min() <= low <= stats.point_statistic(x, statistic) <= high <= x.max(), (lag, n, statistic)
+            ok = x <= np.quantile(x, 0.1)
+            share, low, high = stats.proportion_ci(ok, errors=x)
+            assert share == 100 * ok.mean() and 0 <= low <= share <= high <= 100
+    two = np.column_stack([x, 1.1 * x])  # seeds: between the seeds' mean smallest and mean largest errors
+    low, high = stats.bootstrap_ci(two, "median")
+    assert np.mean(two.min(axis=0)) <= low and high <= np.mean(two.max(axis=0))
 
 
 def test_coverage_on_a_correlated_trajectory():
-    """Bug 7: on AR(1) errors (n = 60, lag 1 0.7), the default interval of a median covers >= 0.90, the
-    i.i.d. bootstrap about 0.65; the paired comparison's interval and "% within"'s likewise hold."""
+    """Bug 7: on AR(1) errors (n = 60, lag 1 0.7) the i.i.d. bootstrap's interval of a median covers about
+    0.65; the interval at the effective number of images covers >= 0.93 (tests/test_calibration.py: the grid)."""
     rng = np.random.default_rng(3)
-    reps, n, hits = 200, 60, {"default": 0, "iid": 0, "paired": 0, "within": 0}
+    reps, n, hits = 200, 60, {"default": 0, "iid": 0}
     for i in range(reps):
         x = np.exp(0.5 * ar1(n, 0.7, rng))  # log-normal errors, true median 1
-        low, high = stats.bootstrap_ci(x, "median", n_resamples=1000, seed=i)
+        low, high = stats.bootstrap_ci(x, "median")
         hits["default"] += low <= 1.0 <= high
         (samples,) = stats._resampled([x[:, None]], np.median, 1000, i)
-        iid_low, iid_high = stats._percentile_interval(samples, 0.95)
+        iid_low, iid_high = np.quantile(samples, [0.025, 0.975])
         hits["iid"] += iid_low <= 1.0 <= iid_high
-        common = ar1(n, 0.7, rng)  # two methods alike in the same images, no true difference
-        a, b = (np.exp(0.4 * common + 0.3 * ar1(n, 0.7, rng)) for _ in range(2))
-        lo, hi = stats.compare(a, b, "median", n_resamples=1000, seed=i).interval()
-        hits["paired"] += lo <= 0.0 <= hi
-        _, lo, hi = stats.proportion_ci(x <= 1.0)  # true share 50 %
-        hits["within"] += lo <= 50.0 <= hi
     cover = {k: v / reps for k, v in hits.items()}
-    assert cover["default"] >= 0.90, cover
+    assert cover["default"] >= 0.93, cover
     assert 0.55 <= cover["iid"] <= 0.75, cover
-    assert cover["paired"] >= 0.90 and cover["within"] >= 0.90, cover
 
 
 def test_failures_are_infinite_errors():
@@ -109,8 +136,9 @@ def test_failures_are_infinite_errors():
     assert stats.point_statistic(errors, "median") == 3.0  # fewer than half failed: finite
     assert stats.point_statistic([1.0, np.inf, np.inf], "median") == np.inf
     assert stats.point_statistic(errors, "mean") == np.inf
-    low, high = stats.bootstrap_ci([1.0, np.inf, np.inf, np.inf], "median", n_resamples=200)
-    assert high == np.inf and not math.isnan(low)
+    low, high = stats.bootstrap_ci([1.0, np.inf, np.inf, np.inf], "median")
+    assert high == np.inf and low == 1.0  # between the order statistics
+    assert stats.bootstrap_ci([1.0, 2.0, np.inf], "mean") == (np.inf, np.inf)
 
 
 def test_difference_of_two_failures_is_zero():

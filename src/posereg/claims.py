@@ -1,12 +1,14 @@
 """The theses' claims as data (params.yaml ``report.claims``) and their verdicts on our own predictions.
 
-Each claim compares methods ``a`` and ``b`` on one error statistic (lower is better) and is of one
-``kind``: ``better`` (a has the lower error), ``tie`` (a and b within the margin of each other) or
-``no_worse`` (a not worse than b by more than the margin). The margin is a fraction of b's statistic
-(``report.claim_margin``, or the claim's own ``margin``), so one file serves captures in metres and in
-centimetres. Each claim names the ``settings`` (capture kinds, :func:`setting_of`) its thesis made it
-on; elsewhere it is only described. The default list, each claim citing its thesis and table, is
-``claims.yaml`` beside this module (:func:`read_claims`).
+Each claim compares methods ``a`` and ``b`` on one statistic, the one its thesis states (:data:`METRICS`:
+a median or mean error, a "% within" share, the small-NORB MSE), and is of one ``kind``: ``better`` (a
+has the better statistic: the lower error, the higher share), ``tie`` (a and b within the margin of each
+other) or ``no_worse`` (a not worse than b by more than the margin). The margin is fixed in advance, in
+the statistic's units (``"0.5 cm"``, ``"2 pp"``, ``"1 deg"``, ``"1 deg2"``), with its reason: never
+estimated from the data it judges. Each claim names the ``settings`` (capture kinds, :func:`setting_of`)
+its thesis made it on; elsewhere it is only described. The default list, each claim citing its thesis,
+table and the line of the thesis's text that gives its statistic, is ``claims.yaml`` beside this module
+(:func:`read_claims`).
 
 How a claim is judged (:func:`judge`), in order:
 
@@ -35,27 +37,47 @@ from posereg.errors import PoseregError
 from posereg.params import Section
 
 
+METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # a length unit in metres (capture.json's units)
+
+
 @dataclass(frozen=True)
 class Metric:
     column: str  # per-image error column of a predictions table
-    statistic: str  # a name in stats.STATISTICS
+    statistic: str  # a name in stats.STATISTICS, or "within" (% of errors at most ``threshold``)
     part: str  # the part of the pose it measures: position or rotation (the learning audit's)
-    expected_sign: int = -1  # stat(a) - stat(b) < 0 when a is better: lower error is better
+    unit: str  # the statistic's unit kind, which a margin is given in: length, deg, pp (percentage points), deg2
+    threshold: float | None = None  # a "% within" bound: metres for a position, degrees for a rotation
+
+    @property
+    def expected_sign(self) -> int:
+        """-1 when a lower statistic is better (an error), +1 when a higher one is (a share within a bound)."""
+        return +1 if self.statistic == "within" else -1
+
+    def statistic_for(self, units: str):
+        """The statistic to compare on a run whose lengths are in ``units``."""
+        if self.statistic != "within":
+            return self.statistic
+        return stats.within(self.threshold / METRES[units] if self.part == "position" else self.threshold)
 
 
 AZEL_SQUARED = "azimuth_elevation_squared_error"  # per image (azimuth error² + elevation error²) / 2, deg²
 
 METRICS: dict[str, Metric] = {
-    "position_error_median": Metric("position_error", "median", "position"),
-    "rotation_error_deg_median": Metric("rotation_error_deg", "median", "rotation"),
-    "position_error_mean": Metric("position_error", "mean", "position"),
-    "rotation_error_deg_mean": Metric("rotation_error_deg", "mean", "rotation"),
+    "position_error_median": Metric("position_error", "median", "position", "length"),
+    "rotation_error_deg_median": Metric("rotation_error_deg", "median", "rotation", "deg"),
+    "position_error_mean": Metric("position_error", "mean", "position", "length"),
+    "rotation_error_deg_mean": Metric("rotation_error_deg", "mean", "rotation", "deg"),
+    # the ultrasound PoseNet thesis's Table 3.2: % of test images within 1 cm, 2 cm, 10 degrees
+    "position_within_1cm": Metric("position_error", "within", "position", "pp", 0.01),
+    "position_within_2cm": Metric("position_error", "within", "position", "pp", 0.02),
+    "rotation_within_10deg": Metric("rotation_error_deg", "within", "rotation", "pp", 10.0),
     # the PoseCap thesis's small-NORB MSE of azimuth and elevation (a viewing-sphere capture only)
-    "azimuth_elevation_mse": Metric(AZEL_SQUARED, "mean", "position"),
+    "azimuth_elevation_mse": Metric(AZEL_SQUARED, "mean", "position", "deg2"),
 }
+MARGIN_UNITS = {"length": tuple(METRES), "deg": ("deg",), "pp": ("pp",), "deg2": ("deg2",)}
 
 SETTINGS = ("ultrasound", "robot", "handheld", "turntable")
-KEYS = ("a", "b", "metric", "kind", "settings", "source", "statement", "margin")
+KEYS = ("a", "b", "metric", "kind", "settings", "source", "statement", "margin", "margin_reason", "statistic_source")
 MIN_SEEDS = 2  # training seeds of every trained method a verdict needs (the seeds' variance needs two)
 
 
@@ -72,7 +94,8 @@ def setting_of(capture: dict) -> str:
 
 @dataclass(frozen=True)
 class Claim:
-    """``a`` against ``b`` on ``metric``; ``margin``: a fraction of b's statistic, None for the default."""
+    """``a`` against ``b`` on ``metric``; ``margin`` in the statistic's units (lengths in metres), fixed in
+    advance, 0 where a ``better`` claim sets none (then it can be supported or reversed, never read as a tie)."""
 
     a: str
     b: str
@@ -81,7 +104,13 @@ class Claim:
     statement: str
     kind: str = "better"
     settings: tuple[str, ...] = SETTINGS
-    margin: float | None = None
+    margin: float = 0.0
+    margin_reason: str = ""
+    statistic_source: str = ""  # where the thesis states its result in this statistic (its text's line)
+
+    def margin_in(self, units: str) -> float:
+        """The margin in the units of a run whose lengths are in ``units``."""
+        return self.margin / METRES[units] if METRICS[self.metric].unit == "length" else self.margin
 
     @property
     def name(self) -> str:
@@ -103,6 +132,26 @@ def _settings(entry: Section) -> tuple[str, ...]:
     return tuple(value)
 
 
+def _margin(entry: Section, metric: str, kind: str) -> tuple[float, str]:
+    """The claim's margin in its statistic's units (lengths in metres) and its reason; a tie or no-worse claim
+    needs one, a better claim may leave it out (0)."""
+    value = entry.get("margin", None)
+    units = MARGIN_UNITS[METRICS[metric].unit]
+    expected = f"'<number> <unit>', a positive number in {' or '.join(units)} (the statistic's units), fixed in advance"
+    if value is None:
+        if kind != "better":
+            raise entry.fail("margin", value, expected + f": a {kind} claim needs one")
+        return 0.0, ""
+    parts = value.split() if isinstance(value, str) else []
+    try:
+        number = float(parts[0]) if len(parts) == 2 and parts[1] in units else math.nan
+    except ValueError:
+        number = math.nan
+    if not number > 0 or not math.isfinite(number):
+        raise entry.fail("margin", value, expected)
+    return number * METRES[parts[1]] if parts[1] in METRES else number, _text(entry, "margin_reason")
+
+
 def _parse_claim(entry: Section, known_methods: list[str]) -> Claim:
     unknown = sorted(set(entry.data) - set(KEYS))
     if unknown:
@@ -111,9 +160,11 @@ def _parse_claim(entry: Section, known_methods: list[str]) -> Claim:
     b = entry.choice("b", known_methods)
     if a == b:
         raise entry.fail("b", b, "a method other than a")
-    margin = None if entry.get("margin", None) is None else entry.number("margin", min=0.0, exclusive=True)
-    return Claim(a, b, entry.choice("metric", list(METRICS)), _text(entry, "source"), _text(entry, "statement"),
-                 entry.choice("kind", list(stats.KINDS), "better"), _settings(entry), margin)
+    metric, kind = entry.choice("metric", list(METRICS)), entry.choice("kind", list(stats.KINDS), "better")
+    margin, reason = _margin(entry, metric, kind)
+    cited = _text(entry, "statistic_source") if entry.get("statistic_source", None) is not None else ""
+    return Claim(a, b, metric, _text(entry, "source"), _text(entry, "statement"), kind, _settings(entry), margin,
+                 reason, cited)
 
 
 def parse_claims(entries, known_methods: set[str], name: str = "report.claims") -> list[Claim]:
@@ -175,7 +226,7 @@ class Context:
 
     setting: str  # :func:`setting_of` the run's capture
     trained: set[str]  # the methods that are trained variants (the rest are baselines, one run each)
-    margin: float  # report.claim_margin: the default margin, a fraction of b's statistic
+    units: str  # the run's length unit (capture.json): a claim's margins and thresholds are converted to it
     alpha: float  # report.alpha: the family-wise error rate of the verdicts
     not_learned: dict[str, str] = field(default_factory=dict)  # method -> why its claims are not judged
     unjudged_parts: set[str] = field(default_factory=set)  # parts the learning audit does not judge here
@@ -199,8 +250,14 @@ class Judged:
     alpha: float = 0.05
 
     @property
+    def level(self) -> float:
+        """The interval the claim's test reads: 1 - 2 alpha for a one-sided test (TOST, no worse: 90 % at alpha
+        0.05, whose ends are the two one-sided bounds), 1 - alpha for a two-sided one (better)."""
+        return 1.0 - (2.0 if self.claim.kind in ("tie", "no_worse") else 1.0) * self.alpha
+
+    @property
     def interval(self) -> tuple[float, float]:
-        return self.comparison.interval() if self.comparison else (math.nan, math.nan)
+        return self.comparison.interval(self.level) if self.comparison else (math.nan, math.nan)
 
     def mde(self) -> float:
         """The smallest |a - b| this run detects with 80 % power at Bonferroni's alpha / m (m the family)."""
@@ -217,31 +274,36 @@ class Judged:
         return c.se_seeds ** 2 / c.se ** 2
 
 
-def compare_claim(claim: Claim, predictions: dict[str, list[pd.DataFrame]], margin_fraction: float,
+def compare_claim(claim: Claim, predictions: dict[str, list[pd.DataFrame]], units: str,
                   paired_seeds: bool = True) -> Judged:
-    """The comparison behind a claim (predictions: method -> one table per training seed, in capture order)."""
+    """The comparison behind a claim (predictions: method -> one table per training seed, in capture order;
+    ``units``: the run's length unit)."""
     metric = METRICS[claim.metric]
     for method in (claim.a, claim.b):
         if method not in predictions:
             raise PoseregError(f"claim {claim.name}: no predictions for {method!r}")
+    if units not in METRES:
+        raise PoseregError(f"claim {claim.name}: the capture's units {units!r} are not one of {', '.join(METRES)}")
     if metric.column == AZEL_SQUARED and AZEL_SQUARED not in predictions[claim.a][0].columns:
         return Judged(claim, "not judged", "azimuth and elevation are only measured on a viewing-sphere capture")
     errors_a = error_matrix(claim, claim.a, predictions[claim.a], metric.column)
     errors_b = _paired_images(claim, errors_a, error_matrix(claim, claim.b, predictions[claim.b], metric.column))
-    a, b, left_out = errors_a.to_numpy(np.float64), errors_b.to_numpy(np.float64), 0
-    if metric.statistic == "mean":  # a mean has no value with a failure in it: the images both scored
-        a, b, left_out = stats.paired_complete(a, b)
-        if len(a) < 2:
+    a, b = errors_a.to_numpy(np.float64), errors_b.to_numpy(np.float64)
+    statistic = metric.statistic_for(units)
+    scored_a, scored_b = a, b
+    if statistic == "mean":  # a mean has no value with a failure in it: the images both scored (stats.compare)
+        scored_a, scored_b, left_out = stats.paired_complete(a, b)
+        if len(scored_a) < 2:
             return Judged(claim, "not judged", f"fewer than 2 images that both {claim.a} and {claim.b} scored",
                           left_out=left_out)
-    stat_b = stats.point_statistic(b, metric.statistic)
-    if not np.isfinite(stats.point_statistic(a, metric.statistic)) or not np.isfinite(stat_b):
+    stat_b = stats.point_statistic(scored_b, statistic)
+    if not np.isfinite(stats.point_statistic(scored_a, statistic)) or not np.isfinite(stat_b):
         return Judged(claim, "not judged", "a method failed on half of the test images or more")
-    margin = (claim.margin if claim.margin is not None else margin_fraction) * abs(stat_b)
-    comparison = stats.compare(a, b, metric.statistic, paired_seeds=paired_seeds)
+    comparison = stats.compare(a, b, statistic, paired_seeds=paired_seeds)
+    margin = claim.margin_in(units)
     return Judged(claim, "", comparison=comparison,
                   test=stats.claim_test(comparison, claim.kind, margin, metric.expected_sign),
-                  margin=margin, stat_b=stat_b, left_out=left_out)
+                  margin=margin, stat_b=stat_b, left_out=comparison.left_out)
 
 
 def judge(claims: list[Claim], predictions: dict[str, list[pd.DataFrame]], ctx: Context) -> list[Judged]:
@@ -252,7 +314,7 @@ def judge(claims: list[Claim], predictions: dict[str, list[pd.DataFrame]], ctx: 
         if missing:
             out.append(Judged(claim, "outside setting", f"{missing[0]} is not in this run"))
             continue
-        j = compare_claim(claim, predictions, ctx.margin)
+        j = compare_claim(claim, predictions, ctx.units)
         if ctx.setting not in claim.settings:
             j.status, j.reason = "outside setting", (f"made on {' / '.join(claim.settings)}, this run is "
                                                      f"{ctx.setting}")

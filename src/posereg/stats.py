@@ -140,21 +140,53 @@ class Trajectory:
         """Effectively independent images: n / factor**2."""
         return self.n / self.factor ** 2
 
+    @property
+    def spread_correction(self) -> float:
+        """What a variance measured about the sample's own mean (the bootstrap's, a standard deviation with
+        ddof 0) is short of: a correlated series strays less from its own mean than from the true one, by
+        1 - 1 / n_eff (for independent images Bessel's n / (n - 1)). Held at most 2 n_eff below n_eff = 1.5,
+        where the images barely measure a spread at all, so that an interval widens there but stays finite."""
+        return self.n_eff / max(self.n_eff - 1.0, 0.5)
+
 
 def trajectory(series) -> Trajectory:
-    """:class:`Trajectory` of ``series``: its rank lag-1 autocorrelation, bias-corrected for the interval.
+    """:class:`Trajectory` of ``series``: its rank lag-1 autocorrelation, corrected upwards for the interval.
 
-    The lag-1 estimate of an AR(1) series is biased low by about (1 + 3 rho) / n (Kendall 1954); the
-    correction is added before clipping at 0 (negative correlation never narrows an interval) and MAX_RHO.
+    The lag-1 estimate of an AR(1) series is biased low, by about (1 + 3 rho) / n for a Pearson lag 1
+    (Kendall 1954), more for ranks and short series: measured on Gaussian AR(1) series
+    (bench/calibration.py), the rank lag 1 falls short by 0.07-0.12 at n = 60 and 0.03-0.04 at n = 200 over
+    rho 0.5-0.95. The correction adds (2 + 8 r) / n, about that bias, and half the estimate's standard error
+    sqrt((1 - r^2) / n), so that an unluckily low estimate on a slow trajectory does not narrow its
+    intervals: without the second term a median's interval at lag 0.95, n = 60 covered 0.91 (its ceiling,
+    the data's whole range, 0.94). Then clipped at 0 (negative correlation never narrows an interval) and
+    MAX_RHO.
     """
     x = np.asarray(series, dtype=np.float64).ravel()
     r = lag1(x)
-    varies = x.size >= 3 and np.unique(x).size > 1  # a constant series has no correlation to correct
-    rho = min(max(r + (1.0 + 3.0 * r) / x.size, 0.0), MAX_RHO) if varies else 0.0
-    return Trajectory(int(x.size), r, rho)
+    if x.size < 3 or np.unique(x).size < 2:  # a constant series has no correlation to correct
+        return Trajectory(int(x.size), r, 0.0)
+    allowance = (2.0 + 8.0 * r) / x.size + 0.5 * math.sqrt(max(1.0 - r * r, 0.0) / x.size)
+    return Trajectory(int(x.size), r, min(max(r + allowance, 0.0), MAX_RHO))
 
 
 # --- one method's statistic ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Within:
+    """The statistic "% of errors at most ``threshold``" over an axis (a failure, inf, is outside); higher is better."""
+
+    threshold: float
+
+    def __call__(self, x, axis=None):
+        return 100.0 * np.mean(np.asarray(x) <= self.threshold, axis=axis)
+
+
+def within(threshold: float) -> Within:
+    """The "% within ``threshold``" statistic (percent, so that its differences are in percentage points)."""
+    if not threshold > 0:
+        raise ValueError(f"within: expected a positive threshold, got {threshold!r}")
+    return Within(float(threshold))
 
 
 def _seed_mean_stat(values: np.ndarray, statistic: Statistic) -> np.ndarray:
@@ -185,34 +217,62 @@ def point_statistic(values, statistic: str | Statistic = "median") -> float:
     return float(_seed_mean_stat(x[None], resolve_statistic(statistic))[0])
 
 
-def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, float]:
-    """Order statistics of the bootstrap distribution (never interpolating between inf and a number)."""
+def sign_test_rank(n_eff: float, level: float) -> float:
+    """The lower end's rank (1-based, real) among ``n_eff`` independent images of the sign test's interval of a
+    median: one more than the largest k with P(Binomial(n_eff, 1/2) <= k) <= (1 - level) / 2, the binomial
+    of a real size through the regularized incomplete beta; 0 where even k = 0 exceeds it (the interval is
+    then the whole data). For a whole ``n_eff`` it is the textbook order statistic of the sign test."""
+    from scipy import optimize, special
+
     tail = (1.0 - level) / 2.0
-    return float(np.quantile(samples, tail, method="lower")), float(np.quantile(samples, 1.0 - tail, method="higher"))
+    below = lambda k: float(special.betainc(n_eff - k, k + 1.0, 0.5)) - tail  # noqa: E731  P(Bin <= k) - tail
+    if n_eff <= 1.0 or below(0.0) > 0:
+        return 0.0
+    return 1.0 + float(optimize.brentq(below, 0.0, n_eff / 2.0, xtol=1e-9))
+
+
+def median_interval(values, n_eff: float, level: float = 0.95) -> tuple[float, float]:
+    """The sign test's interval of a median at ``n_eff`` effectively independent images: two order statistics of
+    the data (:func:`sign_test_rank`, its rank scaled from ``n_eff`` to the data's ``n``), never beyond the
+    smallest and largest error. (n_images, n_seeds): each seed's ends, averaged over seeds."""
+    x = np.sort(_as_columns(values), axis=0)
+    n = x.shape[0]
+    lower = min(max(int(math.floor(sign_test_rank(n_eff, level) * n / n_eff + 1e-9)), 1), (n + 1) // 2)
+    return float(np.mean(x[lower - 1])), float(np.mean(x[n - lower]))
 
 
 def bootstrap_ci(
-    values, statistic: str | Statistic, *, n_resamples: int = RESAMPLES, level: float = 0.95, seed: int = 0,
-    lower_bound: float | None = 0.0, upper_bound: float | None = None,
+    values, statistic: str | Statistic, *, level: float = 0.95, lower_bound: float | None = 0.0,
+    upper_bound: float | None = None,
 ) -> tuple[float, float]:
-    """Interval of one method's ``statistic`` over the test images (rows of ``values``, in capture order).
+    """Interval of one method's median or mean over the test images (rows of ``values``, in capture order).
 
-    The percentile bootstrap interval, each end moved away from the estimate by the trajectory's factor
-    (:func:`trajectory` of the per-image errors, averaged over seeds), then clipped to [``lower_bound``,
-    ``upper_bound``] (errors are never negative, a rotation error never above 180 degrees). ``values``:
-    (n_images,) errors, or (n_images, n_seeds) for several training runs (the statistic is the mean over
-    seeds of the per-seed statistic; images resampled jointly for all seeds; the seeds' own spread is the
-    t interval of :func:`t_interval`).
+    The images count as ``n_eff`` (:func:`trajectory` of the per-image errors, averaged over seeds). A median
+    gets the sign test's order statistics at ``n_eff`` (:func:`median_interval`); a mean the t interval with
+    the standard error widened by the trajectory's factor and n_eff - 1 degrees of freedom (at least 1), cut
+    to the smallest and largest per-image error: either way the interval lies inside the range the statistic
+    can take on these data, and then inside [``lower_bound``, ``upper_bound``]. ``values``: (n_images,)
+    errors, or (n_images, n_seeds) for several training runs (the statistic is the mean over seeds of the
+    per-seed statistic; the seeds' own spread is the t interval of :func:`t_interval`). The name is the
+    former one (the percentile bootstrap, which left the data's range once widened).
     """
     _check_level(level)
     x = _as_columns(values)
     stat = resolve_statistic(statistic)
-    (samples,) = _resampled([x], stat, n_resamples, seed)
-    low, high = _percentile_interval(samples, level)
-    est = point_statistic(x, stat)
-    if np.isfinite(est):
-        f = trajectory(np.mean(x, axis=1)).factor
-        low, high = est - f * (est - low), est + f * (high - est)
+    per_image = np.mean(x, axis=1)
+    traj = trajectory(per_image)
+    if stat is np.median:
+        low, high = median_interval(x, traj.n_eff, level)
+    elif stat is np.mean:
+        est = float(np.mean(per_image))
+        if not np.isfinite(est):
+            return est, est
+        sd = float(np.std(per_image))  # about the sample's mean: n_eff / (n_eff - 1) makes it the true spread
+        se = sd * traj.factor * math.sqrt(traj.spread_correction / len(per_image))
+        half = float(_scipy_stats().t.ppf(0.5 + level / 2.0, max(traj.n_eff - 1.0, 1.0))) * se
+        low, high = max(est - half, float(np.min(per_image))), min(est + half, float(np.max(per_image)))
+    else:
+        raise ValueError("bootstrap_ci: expected the median or the mean")
     if lower_bound is not None:
         low = max(low, lower_bound)
     if upper_bound is not None:
@@ -220,24 +280,32 @@ def bootstrap_ci(
     return float(low), float(high)
 
 
-def proportion_ci(ok, level: float = 0.95) -> tuple[float, float, float]:
+def proportion_ci(ok, level: float = 0.95, *, errors=None) -> tuple[float, float, float]:
     """(percent, low, high) of a "% within" figure: Clopper-Pearson on the effective number of images.
 
-    ``ok``: (n_images,) or (n_images, n_seeds) booleans, rows in capture order. The share over all
-    seeds and images, its interval from the beta quantiles with ``n_eff = n / f**2`` images
-    (:func:`trajectory` of the per-image share); 0 of 60 independent images gives [0, 5.96] %.
+    ``ok``: (n_images,) or (n_images, n_seeds) booleans, rows in capture order; ``errors``: the errors (or a
+    list of them, e.g. position and rotation for a pair of bounds) that ``ok`` thresholds. The share over all
+    seeds and images; its interval the beta quantiles at ``n_eff = n / f**2`` images, ``f`` the trajectory's
+    factor of the errors (the most correlated of them): a thresholded series is as correlated as the errors
+    beneath it, and its own lag 1 under-counts that (a rare share of a slow series may show no image inside
+    at all). Without ``errors``, the per-image share's own trajectory. 0 of 60 independent images gives
+    [0, 5.96] %; the interval always holds the share.
     """
     _check_level(level)
     x = np.asarray(ok, dtype=np.float64)
     x = x[:, None] if x.ndim == 1 else x
     share = float(np.mean(x))
-    n = trajectory(np.mean(x, axis=1)).n_eff
+    if errors is None:
+        n = trajectory(np.mean(x, axis=1)).n_eff
+    else:
+        series = errors if isinstance(errors, (list, tuple)) else [errors]
+        n = min(trajectory(np.mean(_as_columns(e), axis=1)).n_eff for e in series)
     k = share * n
     beta = _scipy_stats().beta
     tail = (1.0 - level) / 2.0
     low = 0.0 if k <= 0 else float(beta.ppf(tail, k, n - k + 1))
     high = 1.0 if k >= n else float(beta.ppf(1.0 - tail, k + 1, n - k))
-    return 100.0 * share, 100.0 * low, 100.0 * high
+    return 100.0 * share, 100.0 * min(low, share), 100.0 * max(high, share)
 
 
 def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
@@ -270,11 +338,11 @@ def paired_complete(a, b) -> tuple[np.ndarray, np.ndarray, int]:
 class Comparison:
     """The difference of a statistic between two methods on the same images, with its uncertainty.
 
-    ``difference`` = stat(a) - stat(b) (each the mean over its seeds); ``se`` its standard error, the
-    images' part (bootstrap, widened by the trajectory factor) and the seeds' part (variance over seeds
-    / k) combined; ``df`` the t distribution's degrees of freedom (Satterthwaite, the images' part counted
-    as normal: with n_eff - 1 degrees of freedom a strongly correlated capture, n_eff near 2, would get
-    t's 12.7 for 1.96; inf with one seed).
+    ``difference`` = stat(a) - stat(b) (each the mean over its seeds; NaN where both are infinite in a
+    seed: no difference is defined); ``se`` its standard error, the images' part (bootstrap, widened by the
+    trajectory factor) and the seeds' part (variance over seeds / k) combined; ``df`` the t distribution's
+    degrees of freedom, Satterthwaite's over both parts, the images' part with :func:`image_df`.
+    ``left_out``: images a mean comparison left out (a method failed them in some seed).
     """
 
     difference: float
@@ -285,6 +353,7 @@ class Comparison:
     n: int  # images
     seeds: tuple[int, int]  # runs of a and of b
     trajectory: Trajectory
+    left_out: int = 0
 
     def interval(self, level: float = 0.95) -> tuple[float, float]:
         _check_level(level)
@@ -297,9 +366,10 @@ class Comparison:
         return float(_scipy_stats().t.ppf(q, self.df)) if np.isfinite(self.df) else float(_scipy_stats().norm.ppf(q))
 
     def p_above(self, value: float) -> float:
-        """One-sided p for "the true difference is above ``value``" (small when the estimate is well above)."""
+        """One-sided p for "the true difference is above ``value``" (small when the estimate is well above);
+        NaN where the difference is not a number (no test)."""
         if not np.isfinite(self.difference):
-            return 1.0
+            return math.nan
         if self.se == 0 or not np.isfinite(self.se):
             return 0.0 if self.se == 0 and self.difference > value else 1.0
         z = (self.difference - value) / self.se
@@ -309,11 +379,13 @@ class Comparison:
     def p_below(self, value: float) -> float:
         """One-sided p for "the true difference is below ``value``"."""
         flipped = Comparison(-self.difference, self.se, self.df, self.se_images, self.se_seeds, self.n, self.seeds,
-                             self.trajectory)
+                             self.trajectory, self.left_out)
         return flipped.p_above(-value)
 
     def p_two_sided(self) -> float:
-        """p for "the true difference is not 0"; 1.0 where there is no difference at all."""
+        """p for "the true difference is not 0"; 1.0 where there is no difference at all, NaN where none is defined."""
+        if math.isnan(self.difference):
+            return math.nan
         if self.difference == 0:
             return 1.0
         return min(1.0, 2.0 * min(self.p_above(0.0), self.p_below(0.0)))
@@ -337,11 +409,28 @@ def _robust_se(samples: np.ndarray) -> float:
     return width / (2.0 * 1.959963984540054) if np.isfinite(width) else math.inf
 
 
-def _satterthwaite(v_images: float, v_seeds: float, df_seeds: float) -> float:
-    """Degrees of freedom of v_images + v_seeds, the images' part counted as normal (infinite df)."""
-    if not v_seeds > 0 or not np.isfinite(v_images + v_seeds):
+def share_floor(n_eff: float) -> float:
+    """The least standard error of a difference of two shares (percentage points) on ``n_eff`` images: that of
+    one image discordant each way among n_eff + 2 (Agresti and Caffo's added pairs), 100 sqrt(2) / (n_eff + 2).
+    Where no image falls inside either method's bound (a rare share along a slow trajectory) the bootstrap
+    sees no spread at all, and the interval would be [0, 0]."""
+    return 100.0 * math.sqrt(2.0) / (n_eff + 2.0)
+
+
+def image_df(traj: Trajectory) -> float:
+    """Degrees of freedom of the images' variance: those of a variance estimated from an AR(1) series,
+    n (1 - rho^2) / (1 + rho^2) (Bartlett), at least 2. Not n_eff - 1, whose t quantile (12.7 at n_eff = 2)
+    swamped a ratio to chance at lag 0.85; the estimated correlation's own error is what the df stands for."""
+    r2 = traj.rho ** 2
+    return max(traj.n * (1.0 - r2) / (1.0 + r2), 2.0)
+
+
+def _satterthwaite(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
+    """Degrees of freedom of v_images + v_seeds (Welch-Satterthwaite); inf where neither part has a finite df."""
+    if not np.isfinite(v_images + v_seeds) or v_images + v_seeds == 0:
         return math.inf
-    return (v_images + v_seeds) ** 2 / (v_seeds ** 2 / df_seeds)
+    terms = (v_images ** 2 / df_images if v_images > 0 else 0.0) + (v_seeds ** 2 / df_seeds if v_seeds > 0 else 0.0)
+    return (v_images + v_seeds) ** 2 / terms if terms > 0 else math.inf
 
 
 def _seed_variance(per_seed: np.ndarray) -> float:
@@ -361,40 +450,56 @@ def compare(
 
     ``errors_a``, ``errors_b``: (n_images,) or (n_images, n_seeds). The estimand is
     T(stat(a)) - T(stat(b)), each stat the mean over seeds of the per-seed statistic, T ``transform``
-    (identity, or e.g. ``np.log`` for a ratio). Its image part: the bootstrap spread of the
-    difference (images resampled jointly for both methods and all seeds; :func:`_robust_se`) times the
-    squared trajectory factor of the per-image differences of ranks; its seed part: with the same
-    k >= 2 seeds on both sides and ``paired_seeds`` (seed i of a with seed i of b), the variance of the
-    per-seed differences / k, else each side's variance over its seeds / k, summed (0 for a side with
-    one run).
+    (identity, or e.g. ``np.log`` for a ratio). A mean is over the images both methods scored in every
+    seed (:func:`paired_complete`; ``left_out`` counts the rest). Its image part: the bootstrap spread of
+    the difference (images resampled jointly for both methods and all seeds; :func:`_robust_se`) times the
+    squared trajectory factor of the per-image differences of ranks (each method's errors ranked, seeds
+    averaged: the per-image part of a median's or a share's difference, and robust for a mean's), with
+    :func:`image_df` degrees of freedom; its seed part: with the same k >= 2 seeds on both sides and
+    ``paired_seeds`` (seed i of a with seed i of b), the variance of the per-seed differences / k, else
+    each side's variance over its seeds / k, summed (0 for a side with one run).
     """
     a, b = _as_columns(errors_a), _as_columns(errors_b)
     if a.shape[0] != b.shape[0]:
         raise ValueError(f"compare: {a.shape[0]} images for a but {b.shape[0]} for b")
     stat = resolve_statistic(statistic)
+    left_out = 0
+    if stat is np.mean:
+        a, b, left_out = paired_complete(a, b)
+        if a.shape[0] == 0:
+            raise ValueError("compare: no image that both methods scored, so no mean to compare")
     tr = (lambda v: v) if transform is None else transform
 
-    def diff(x, y):
+    def t(x):
         with np.errstate(divide="ignore", invalid="ignore"):
-            return difference(tr(np.asarray(x, dtype=np.float64)), tr(np.asarray(y, dtype=np.float64)))
+            return tr(np.asarray(x, dtype=np.float64))
 
     per_a = np.array([point_statistic(a[:, k], stat) for k in range(a.shape[1])])
     per_b = np.array([point_statistic(b[:, k], stat) for k in range(b.shape[1])])
-    d = float(diff(np.mean(per_a), np.mean(per_b)))
+    with np.errstate(invalid="ignore"):  # inf - inf: a seed in which both failed defines no difference
+        d = float(t(np.mean(per_a)) - t(np.mean(per_b)))
     sa, sb = _resampled([a, b], stat, n_resamples, seed)
-    boot = diff(sa, sb)
-    traj = trajectory(ranks(np.mean(a, axis=1)) - ranks(np.mean(b, axis=1)))
-    v_images = (_robust_se(boot) * traj.factor) ** 2
-    if paired_seeds and a.shape[1] == b.shape[1] >= 2:
-        v_seeds, df_seeds = _seed_variance(diff(per_a, per_b)), a.shape[1] - 1
-    else:
-        v_seeds = _seed_variance(tr(per_a)) + _seed_variance(tr(per_b))
-        several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
-        df_seeds = min(several) - 1 if several else 1
-    df = _satterthwaite(v_images, v_seeds, df_seeds)
+    with np.errstate(invalid="ignore"):
+        boot = difference(t(sa), t(sb))  # a resample in which both are the same infinity: no evidence either way
+    if stat is np.mean:  # a mean's per-image part is the difference itself
+        per_image = np.mean(a, axis=1) - np.mean(b, axis=1)
+    else:  # a median's or a share's follows each method's rank (its empirical distribution function) at the image
+        per_image = np.mean(np.apply_along_axis(ranks, 0, a), axis=1) - np.mean(np.apply_along_axis(ranks, 0, b), axis=1)
+    traj = trajectory(per_image)
+    v_images = (_robust_se(boot) * traj.factor) ** 2 * traj.spread_correction
+    if isinstance(stat, Within):  # never collapsing where no image is inside (or outside) for either method
+        v_images = max(v_images, share_floor(traj.n_eff) ** 2)
+    with np.errstate(invalid="ignore"):
+        if paired_seeds and a.shape[1] == b.shape[1] >= 2:
+            v_seeds, df_seeds = _seed_variance(t(per_a) - t(per_b)), a.shape[1] - 1
+        else:
+            v_seeds = _seed_variance(t(per_a)) + _seed_variance(t(per_b))
+            several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
+            df_seeds = min(several) - 1 if several else 1
+    df = _satterthwaite(v_images, image_df(traj), v_seeds, df_seeds)
     se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
     return Comparison(d, se, df, math.sqrt(v_images) if np.isfinite(v_images) else math.inf, math.sqrt(v_seeds)
-                      if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj)
+                      if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj, left_out)
 
 
 # --- a family of claims -------------------------------------------------------------------------------------

@@ -11,8 +11,8 @@ import pandas as pd
 from posereg import io
 from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
-from posereg.claims import (AZEL_SQUARED, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims, setting_of,
-                            verdict_counts)
+from posereg.claims import (AZEL_SQUARED, METRICS, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims,
+                            setting_of, verdict_counts)
 from posereg.metrics import AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, shown_within, sphere_target
 from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
@@ -112,7 +112,7 @@ def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[
                "not judged": "could not be judged on learning (Learning audit)"}
     return Context(
         setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
-        margin=r.claim_margin, alpha=r.alpha,
+        units=capture["units"], alpha=r.alpha,
         not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
         unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
 
@@ -135,7 +135,7 @@ def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> lis
     differs = budget_differences(budgets.get(claim.a, {}), budgets.get(claim.b, {}))
     row = [i, f"{claim.name}" + (f" (**budgets differ**: {'; '.join(differs)})" if differs else ""), claim.metric,
            claim.source, budget_text(budgets.get(claim.a, {})), budget_text(budgets.get(claim.b, {})),
-           f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}]", f"±{fmt(j.margin)}",
+           f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}] ({_level_text(j)})", _margin_text(j),
            f"{fmt(c.trajectory.lag1)}, {fmt(c.trajectory.factor ** 2)}", j.test.p]
     mde = j.mde()
     power = f"{fmt(mde)} ({fmt(100 * mde / abs(j.stat_b))} % of b)" if j.stat_b else fmt(mde)
@@ -144,7 +144,21 @@ def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> lis
     return [*row, power, j.reason]
 
 
-CLAIM_HEADER = ["#", "claim", "metric", "source", "budget a", "budget b", "a − b [95 %]", "margin",
+def _level_text(j: Judged) -> str:
+    """The interval's level and what reads it: 90 % for a one-sided test (TOST, no worse) at alpha 0.05."""
+    one_sided = j.claim.kind in ("tie", "no_worse")
+    return f"{fmt(100 * j.level)} %" + (", one-sided test" if one_sided else "")
+
+
+def _margin_text(j: Judged) -> str:
+    """``±2 pp`` in the statistic's units (a length in the run's), or – where a better claim sets none."""
+    if not j.margin:
+        return "–"
+    unit = {"pp": " pp", "deg": " deg", "deg2": " deg²"}.get(METRICS[j.claim.metric].unit, "")
+    return f"±{fmt(j.margin)}{unit}"
+
+
+CLAIM_HEADER = ["#", "claim", "metric", "source", "budget a", "budget b", "a − b [interval]", "margin",
                 "lag 1, frames per independent image", "p"]
 
 
@@ -182,11 +196,11 @@ def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict]
     outside = [(i, j) for i, j in numbered if j.status == "outside setting"]
     if outside:
         rows = [[i, j.claim.name, j.claim.metric, j.claim.source, " / ".join(j.claim.settings),
-                 f"{fmt(j.comparison.difference)} [{fmt(j.interval[0])}, {fmt(j.interval[1])}]"
+                 f"{fmt(j.comparison.difference)} [{fmt(j.interval[0])}, {fmt(j.interval[1])}] ({_level_text(j)})"
                  if j.comparison else "–"] for i, j in outside]
         parts += [f"**Outside the thesis's setting** ({len(outside)} claims, made on other captures than this "
                   f"run's {ctx.setting}): shown for reference, never judged.", "",
-                  markdown_table(["#", "claim", "metric", "source", "made on", "a − b [95 %, images only]"], rows), ""]
+                  markdown_table(["#", "claim", "metric", "source", "made on", "a − b [interval, images only]"], rows), ""]
     return parts
 
 
@@ -340,9 +354,13 @@ def _claims_section(ctx: Context, claims: str) -> list[str]:
             "over its training seeds; negative: a has the lower error). Its standard error counts the test images "
             "(a paired bootstrap, widened by the trajectory's factor: test frames in capture order are correlated, "
             "so an image counts as 1 / (frames per independent image)) and, with several seeds, the training "
-            "seeds; the 95 % interval and p are both from it. Kinds: *better than* (two-sided test of 0), "
-            "*ties with* (inside ± margin, TOST), *no worse than* (not worse by more than the margin, one-sided); "
-            f"the margin is {fmt(100 * ctx.margin)} % of b's statistic unless the claim sets its own. The verdicts "
+            "seeds; the interval and p are both from it. Each claim is tested in the statistic its thesis states "
+            "(`% within` a bound, a mean or a median error, the small-NORB MSE; a share's a − b is in percentage "
+            "points, higher is better). Kinds: *better than* (two-sided test of 0, its 95 % interval), "
+            "*ties with* (inside ± margin, TOST), *no worse than* (not worse by more than the margin, one-sided): "
+            f"a one-sided test at alpha {fmt(ctx.alpha)} reads, and prints, the {fmt(100 * (1 - 2 * ctx.alpha))} % "
+            "interval. Each margin is fixed in advance in `claims.yaml`, in the statistic's units, with its reason "
+            "(the labels' own error, a gap the thesis calls no difference); none is estimated from these data. The verdicts "
             f"of one run are one family, Holm-adjusted at alpha {fmt(ctx.alpha)}: **supported**, **reversed** (b "
             "better), **not supported** (a tie where a difference was claimed, or a difference where a tie was; "
             "at Bonferroni's alpha / m), else **inconclusive**; *detectable* is the smallest difference the run "
