@@ -206,3 +206,17 @@ def test_cited_lines_reads_lists_and_ranges():
     assert cited_lines("Table A.1 (l. 720-722)") == [720, 721, 722]
     assert cited_lines("§2.1, Fig 2-2 (l. 76, 94)") == [76, 94]
     assert cited_lines("Table 3.3") == []
+
+
+def test_a_quote_is_a_phrase_not_a_possessive():
+    cite = "Table 4.1's phantom, l. 524: 'in grayscale', U-Net's 64"
+    assert [m[1] or m[2] for m in QUOTE.finditer(cite)] == ["in grayscale"]
+
+
+def test_each_value_from_outside_the_text_is_still_needed():
+    """OUTSIDE lists only values that the cited lines indeed lack (a stale entry would hide a wrong cite)."""
+    for (stem, key), (value, why) in OUTSIDE.items():
+        data = yaml.safe_load((ROOT / "protocols" / f"{stem}.yaml").read_text())
+        entry = data["thesis_settings"][key]
+        text = window(_thesis(data["thesis"]), cited_lines(entry["cite"]))
+        assert unfound(entry["value"], entry["cite"], text) == [value], (stem, key, why)

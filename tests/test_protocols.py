@@ -15,6 +15,7 @@ import yaml
 from conftest import ROOT, dvc_checkout, run
 
 from posereg.errors import PoseregError
+from posereg.training import resolve_variant
 from posereg.protocols import (apply, available, compared_fields, experiment_command, load_protocol, plan, run_value,
                                same, shadowed)
 from posereg.published import load_published
@@ -45,7 +46,6 @@ def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
 
 
 def _trains(params):
-    from posereg.training import resolve_variant
     return [vars(resolve_variant(params, v)[2]) for v in params["models"]]
 
 
@@ -55,6 +55,9 @@ def test_the_protocols_set_what_their_theses_set():
     assert (ultrasound["standardize"]["method"], ultrasound["train"]["target"], ultrasound["evaluate"]["angle_error"]) == (
         "none", "euler_xyz_deg", "euler")
     assert ultrasound["capture"]["source"] == "synthetic_ultrasound"
+    # what Table 3.2 compares is the thesis's: every row at one rate, beta 1, the scaled rows' 1 / range as written
+    rows = {v: vars(t) for v, t in zip(ultrasound["models"], [resolve_variant(ultrasound, v)[2] for v in ultrasound["models"]])}
+    assert {(t["lr"], t["beta"], t["scaled_range_floor"]) for t in rows.values()} == {(0.001, 1.0, 0.0)}
     spaceynet = plan(ROOT, "spaceynet", PARAMS).params
     assert set(spaceynet["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
     assert (spaceynet["train"]["lr"], spaceynet["train"]["optimizer"], spaceynet["capture"]["trajectory"]) == (
@@ -63,6 +66,11 @@ def test_the_protocols_set_what_their_theses_set():
     paper_train = paper_spaceynet["train"]
     assert (paper_train["lr_schedule"], paper_train["lr_decay"], paper_train["patience"]) == ("time", 0.00000292, 30)
     assert paper_spaceynet["models"]["spaceynet_v2"]["partition_dropout"] == 0.3
+    posecap_cpu = plan(ROOT, "posecap", PARAMS).params  # raw metres, each network's beta and x 100 (§4.1.2)
+    assert posecap_cpu["standardize"]["method"] == "none"
+    assert [posecap_cpu["models"][v]["beta"] for v in ("posenet", "posecap", "caps_pos", "caps_ori")] == [100, 1000, 0.0, 500.0]
+    assert posecap_cpu["models"]["posecap"]["output_scale"] == [100, 100, 100, 1, 1, 1, 1]
+    assert posecap_cpu["models"]["caps_pos"]["position_output_scale"] == 100
     posecap = plan(ROOT, "posecap", PARAMS, paper=True).params
     assert posecap["loss"] == "posenet"
     assert posecap["models"]["posecap"]["random_crop"] == 8
