@@ -35,6 +35,7 @@ set:
   - ~models.contextualnet
   - ~models.spaceynet_v1
   - ~models.spaceynet_v2
+  - report.headline=posecap                # the thesis's own model leads the report's conclusion
   - ~models.emposecap
 thesis_settings:
   capture.source: {value: "Shop Facade, Cambridge Landmarks (455 x 256 colour)", cite: "§3.4.1 (l. 295), Table 3.2 (l. 329)"}

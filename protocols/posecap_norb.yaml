@@ -35,6 +35,7 @@ set:
   - ~models.spaceynet_v1
   - ~models.spaceynet_v2
   - ~models.posecap_split
+  - report.headline=posecap                # the thesis's own model leads the report's conclusion
   - "report.visualize=[{variant: posecap, layer: net.primary, channels: [0, 5]}]"
 thesis_settings:
   capture.source: {value: "small NORB, the first instance (a hippopotamus), one camera", cite: "§3.4.1 (l. 305-317)"}

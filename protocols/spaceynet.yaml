@@ -37,6 +37,7 @@ set:
   - ~models.posecap
   - ~models.posecap_split
   - ~models.emposecap
+  - report.headline=spaceynet_v2           # the thesis's own model leads the report's conclusion
   - "report.visualize=[{variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}]"
 thesis_settings:
   capture.source: {value: "the LaSER robot tour (Turtlebot 2, Kinect RGB-D)", cite: "§4.2.2 (l. 1396-1404)"}

@@ -143,6 +143,9 @@ def test_the_report_page_fits_a_browser_window_and_opens_on_its_conclusion(repo)
         assert raw not in text, raw
 
 
+EXP_SHOW_DROP = "/|^(models|results|dvclive)$"  # README "Params": dvc exp show --only-changed --drop '…'
+
+
 def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     """Run last: it changes the workspace's params through an experiment. Two variants (one that
     takes the top-level loss, one that sets its own) keep it short; the others' stages stay as they are."""
@@ -151,6 +154,8 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     params["combine"] = {}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    run(["dvc", "repro"], repo)  # the baseline the experiment is compared with: its dvc.lock committed, as on main
+    run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "two variants"], repo)
     out = run(["dvc", "exp", "run", "-S", "loss=l1"], repo).stdout
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
@@ -171,8 +176,12 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     header = show.splitlines()[0].split(",")
     assert "headline.position_median" in header and not any(h.startswith("posenet_bn.seed0") for h in header)
     assert len([line for line in show.splitlines()[1:] if line.strip()]) >= 2, show
-    table = run(["dvc", "exp", "show", "--only-changed", "--md"], repo).stdout
-    assert "loss" in table and max(len(line) for line in table.splitlines()) <= 200, table
+    # the README's command: the changed params and headline numbers, the changed inputs' hashes dropped
+    table = run(["dvc", "exp", "show", "--only-changed", "--drop", EXP_SHOW_DROP, "--md"], repo).stdout
+    header = [c.strip() for c in table.splitlines()[0].strip("|").split("|")]
+    assert "loss" in header and any(c.startswith("headline.") or c.startswith("best_") for c in header), header
+    assert max(len(line) for line in table.splitlines()) <= 200, table
+    assert f"--drop '{EXP_SHOW_DROP}'" in (ROOT / "README.md").read_text()
 
 
 def method_metrics(repo: Path, name: str) -> dict:

@@ -428,11 +428,14 @@ def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
 
 def check(params: dict) -> None:
     """Every check the stages make of ``params``, none of which needs torch: each variant's settings, the
-    combinations, the variants the report visualises, and every section's settings."""
+    combinations, the variants the report visualises and leads with, and every section's settings."""
     variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
-    read_combinations(params)
-    for i, entry in enumerate(Section.of(params, "report").get("visualize")):
+    combined = list(read_combinations(params))
+    report = Section.of(params, "report")
+    for i, entry in enumerate(report.get("visualize")):
         Section(entry, f"report.visualize[{i}]").choice("variant", variants)
+    if report.get("headline") is not None:  # the variant the conclusion leads with (report.conclusion.headline)
+        report.choice("headline", variants + combined)
     load_settings(params)
 
 
