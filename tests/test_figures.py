@@ -239,3 +239,12 @@ def test_a_method_that_failed_on_every_image_draws_without_warnings(tmp_path):
         warnings.simplefilter("error")
         paths = write_all(methods, tmp_path)
     assert all(cv2.imread(str(p)) is not None for p in paths.values())
+
+
+def test_the_dag_drawing_keeps_only_the_arrows_no_longer_path_implies():
+    nodes = ["sources", "capture", "split", "train", "report"]
+    edges = [("sources", "capture"), ("capture", "split"), ("sources", "split"), ("split", "train"),
+             ("sources", "train"), ("train", "report"), ("capture", "report")]
+    assert figures.transitive_reduction(nodes, edges) == [("sources", "capture"), ("capture", "split"),
+                                                          ("split", "train"), ("train", "report")]
+    assert figures._layers(nodes, edges) == {"sources": 0, "capture": 1, "split": 2, "train": 3, "report": 4}

@@ -451,9 +451,30 @@ def _layers(nodes: list[str], edges: list[tuple[str, str]]) -> dict[str, int]:
     return depth
 
 
+def transitive_reduction(nodes: list[str], edges: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    """The edges no longer path also connects: the same order, drawn with far fewer arrows (every stage reads
+    its own code manifest from ``sources``, which an arrow to each would bury)."""
+    after = {n: [b for a, b in edges if a == n] for n in nodes}
+
+    def reaches(start: str, goal: str, skip: tuple[str, str]) -> bool:
+        seen, todo = set(), [start]
+        while todo:
+            n = todo.pop()
+            for b in after[n]:
+                if (n, b) != skip and b not in seen:
+                    if b == goal:
+                        return True
+                    seen.add(b)
+                    todo.append(b)
+        return False
+
+    return [(a, b) for a, b in edges if not reaches(a, b, (a, b))]
+
+
 def dag_figure(nodes: list[str], edges: list[tuple[str, str]]) -> Figure:
     """The pipeline as boxes (stages, in columns by their longest path from the first) and arrows (an output
-    of one feeds the other), read left to right."""
+    of one feeds the other; only where no longer path does too), read left to right."""
+    edges = transitive_reduction(nodes, edges)
     depth = _layers(nodes, edges)
     columns: dict[int, list[str]] = {}
     for n in nodes:

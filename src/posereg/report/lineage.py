@@ -151,7 +151,8 @@ def lineage(root: Path, methods: list[Method], models_dir: Path | None = None, f
     if dag is not None and fig_dir is not None:
         drawn = grouped_dag(dag)
         figures.dag(drawn.stages, drawn.edges, Path(fig_dir) / DAG_FIGURE)
-        lines += ["", f"![The pipeline (`dvc dag`), each matrix stage's entries in one box](figures/{DAG_FIGURE})"]
+        lines += ["", f"![The pipeline (`dvc dag`): each matrix stage's entries in one box, an arrow only where no longer "
+                  f"path joins the two stages (every stage also reads its code manifest from sources)](figures/{DAG_FIGURE})"]
     elif dag is not None:
         upstream = {n: [a for a, b in dag.edges if b == n] for n in dag.stages}
         lines += ["", "The pipeline (`dvc dag`):", "",
