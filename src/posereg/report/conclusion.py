@@ -74,7 +74,8 @@ def _run_sentence(run: Run) -> str:
     capture, split = run.capture, run.split
     labels = "SfM labels" if run.sfm.get("source") == "sfm" else "the capture's own poses as labels"
     baselines = [m.name for m in run.methods if m.kind == "baseline"]
-    return (f"**What was run.** {len(variants)} variants of {len(archs)} architecture{'s' if len(archs) != 1 else ''} ({', '.join(archs)}) were trained "
+    kinds = f"{len(archs)} architecture{'s' if len(archs) != 1 else ''} ({', '.join(archs)})"
+    return (f"**What was run.** {len(variants)} variants of {kinds} were trained "
             f"with {seed_count_text(run.methods)} each on the `{capture['source']}` capture ({capture['frames']} "
             f"frames, {labels}; {split.get('train')} training and {split.get('test')} test frames, "
             f"`{split.get('strategy')}` split) and scored on the test frames beside the baselines "
