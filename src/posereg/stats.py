@@ -4,13 +4,16 @@ Two sources of variation make a number on our test split uncertain, and every in
 
 - **Test images.** They come from one trajectory: neighbouring test frames look alike and their errors
   are correlated (lag-1 autocorrelation 0.5-0.8 on our captures). An i.i.d. bootstrap over such images
-  covers 62-80 % instead of 95 %. Each interval here is the bootstrap over images (indices resampled
-  jointly for every method and seed of a comparison, resampling seed fixed) with its spread widened by
-  the AR(1) variance factor ``f = sqrt((1 + rho) / (1 - rho))``, ``rho`` the lag-1 autocorrelation of
-  the ranks of the errors in capture order (:func:`trajectory`): ``n / f**2`` is the number of
-  effectively independent images. Measured on simulated AR(1) errors (n = 60, lag 1 = 0.7,
-  ``tests/test_stats.py``), this covers >= 0.90 where the i.i.d. bootstrap covers about 0.65 and a
-  moving-block bootstrap of 10 frames about 0.80 (too few blocks in 60 frames to see the correlation).
+  covers 62-80 % instead of 95 %. Every interval here counts the images as ``n_eff = n / f**2``
+  effectively independent ones, ``f = sqrt((1 + rho) / (1 - rho))`` the AR(1) factor and ``rho`` the
+  lag-1 autocorrelation of ranks in capture order, corrected upwards for its bias (:func:`trajectory`):
+  one method's median gets the sign test's order statistics at n_eff, its mean a t interval cut to the
+  data, a "% within" figure Clopper-Pearson at the n_eff of the errors it thresholds (all inside the
+  range the statistic can take on the data); a comparison the bootstrap over images (indices resampled
+  jointly for every method and seed, resampling seed fixed) with its variance widened by f**2 and
+  n_eff / (n_eff - 1). Measured on planted AR(1) errors at lag 0-0.95, n 60 and 200, 1-5 seeds
+  (bench/calibration.py, docs/claims.md), each covers >= 0.92, >= 0.93 but where the data's own range
+  cannot (lag 0.95, n = 60).
 - **Training seeds.** With k >= 2 training seeds, the spread of the per-seed statistic over seeds
   (on the same images) adds its variance / k (:func:`compare`): an equivalent of a two-level (seeds,
   then images) model, with Satterthwaite's degrees of freedom for the t quantile, so that 3 seeds
@@ -21,13 +24,15 @@ A comparison's estimand is the difference of the two methods' statistics (median
 each the mean over seeds of the per-seed statistic; its interval and its p-values are from one normal
 (t) approximation with the standard error above, so they cannot disagree: the 95 % interval excludes 0
 exactly when the two-sided p is under 0.05. "% within" figures of one method get a Clopper-Pearson
-interval on the effective number of images (never collapsing at 0 % or 100 %).
+interval on the effective number of images (never collapsing at 0 % or 100 %); a difference of shares a
+standard error no smaller than :func:`share_floor`.
 
 Failed images. A failure (inf or NaN error) is the worst error: a median over errors with failures is
 finite while fewer than half failed; "% within" counts it outside. A mean has no value with a failure
-in it: a mean comparison is over the images both methods scored (:func:`paired_complete`), and the
-report says how many were left out. Where both statistics of a resample are the same infinity, the
-resample's difference is 0 (no evidence either way).
+in it: a mean comparison is over the images both methods scored (:func:`paired_complete`, in
+:func:`compare` itself; ``left_out`` counts the rest). Where both statistics of a resample are the same
+infinity, the resample's difference is 0 (no evidence either way); where both are infinite on the data
+itself (a seed that failed everywhere), the difference is NaN: no p, no verdict.
 
 Claims (:func:`verdict`) are judged on the Holm-adjusted p (:func:`holm`) over the family of claims of
 one run; a secondary conclusion (a tie where a difference was claimed, a contradiction of a tie or a
