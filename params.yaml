@@ -215,7 +215,6 @@ report:
   headline: posenet_bn_l1  # the variant the conclusion leads with, fixed in advance (the ultrasound PoseNet thesis's final
                            # model, §5.1); null: the lowest median position error, marked as picked after the fact
   claims: theses           # the theses' 31 claims (src/posereg/claims.yaml, each citing its table), or a list of your own (docs/claims.md)
-  claim_margin: 0.1        # a tie / no-worse claim's margin, and a better claim's "no difference that matters": this x b's statistic
   alpha: 0.05              # family-wise error rate of the claims' verdicts (Holm over the claims judged in one run)
   visualize:               # the PoseCap thesis §5.1.1: inputs that maximally activate chosen units
     - {variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}

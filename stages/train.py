@@ -1,12 +1,14 @@
 """train@<variant>-<seed>: fit one model variant with one training seed; weights to models/<variant>/seed<seed>."""
 
 import argparse
+import time
 from pathlib import Path
 
 import torch
 
 from posereg import io
 from posereg.data import PIXELS
+from posereg.io import TIMING
 from posereg.params import Section
 from posereg.settings import load_params
 from posereg.stage import atomic_dir, run_stage
@@ -48,9 +50,13 @@ def main() -> None:
         return
     with atomic_dir(args.live) as live_dir, atomic_dir(out) as tmp:
         with Live(dir=str(live_dir), dvcyaml=False, save_dvc_exp=False, report=None) as live:
+            started = time.monotonic()
             model = trainer.fit(live, resume)
             for key, value in trainer.summary().items():
                 live.summary[key] = value
+        # the wall time, apart from the summary so that the summary is the same bytes on every run (a
+        # resumed run's time is its last part's): what a claim's plan of more seeds costs here
+        io.write_json({"seconds": round(time.monotonic() - started, 1)}, live_dir / TIMING)
         extra = {"in_channels": int(data.images.shape[1]), "image_size": cfg.image_size,
                  "load_size": cfg.image_size + cfg.random_crop, "stats": stats,
                  "sequence_window": trainer.window, "pixels": PIXELS, "target": trainer.pose_target.to_dict()}

@@ -251,3 +251,21 @@ def test_a_norb_claim_on_a_capture_without_a_viewing_sphere_is_not_compared():
     assert got.status == "outside setting" and got.comparison is None
     (got,) = judge([claim(metric="azimuth_elevation_mse")], planted(n_seeds=3), context())
     assert got.status == "not judged" and "viewing-sphere" in got.reason
+
+
+def test_an_inconclusive_claims_plan_is_the_fewest_seeds_per_capture_length_that_bring_its_mde_under_the_margin():
+    from posereg import stats
+    from posereg.claims import Judged
+
+    # 3 seeds; the images' part 0.3, the seeds' part 0.4 (one seed's variance 3 x 0.16 = 0.48); margin 1.0
+    c = stats.Comparison(0.2, 0.5, 10.0, 0.3, 0.4, 60, (3, 3), stats.trajectory(np.arange(60.0)))
+    j = Judged(claim(), "judged", comparison=c, margin=1.0, family=4, alpha=0.05)
+    z = c.quantile(1 - 0.05 / 4 / 2) + c.quantile(0.8)
+    expected = []
+    for factor in (1, 2, 4, 8):  # by hand: the first seed count whose detectable difference is under 1.0
+        seeds = next((k for k in range(3, 11) if z * np.sqrt(0.09 / factor + 0.48 / k) < 1.0), None)
+        if seeds is not None:
+            expected.append((seeds, factor))
+    assert j.plans() == expected and expected  # something decides it, and the plans are exactly these
+    assert all(z * np.sqrt(0.09 / f + 0.48 / (k - 1)) >= 1.0 for k, f in expected if k > 3)  # one seed fewer would not
+    assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4).plans() == []  # nothing within bounds

@@ -26,7 +26,7 @@ def not_learned(status: dict[str, str]) -> list[str]:
 
 def run_claims(claims: list[dict], methods: list[Method], trained: set[str] | None = None):
     ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained,
-                  margin=0.1, alpha=0.05)
+                  units="m", alpha=0.05)
     return claims_table(claims, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
 
 

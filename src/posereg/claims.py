@@ -265,6 +265,25 @@ class Judged:
             return math.nan
         return self.comparison.mde(self.alpha / max(self.family, 1))
 
+    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
+        """The (training seeds, test-frame factor) pairs that bring :meth:`mde` under the claim's margin, fewest
+        seeds per factor: the images' variance taken to fall as 1 / factor (a capture that many times as long,
+        the same correlation along it) and the seeds' as 1 / seeds (the seeds' part measured with this run's
+        seeds). Empty where no pair up to ``max_seeds`` seeds and the largest factor does, or nothing was measured."""
+        c = self.comparison
+        if c is None or not self.margin or not np.isfinite(c.se) or not np.isfinite(c.df):
+            return []
+        k = max(c.seeds)
+        z = c.quantile(1.0 - self.alpha / max(self.family, 1) / 2.0) + c.quantile(0.8)
+        v_images, v_seed = c.se_images ** 2, c.se_seeds ** 2 * k  # one seed's variance
+        out = []
+        for factor in frame_factors:
+            for seeds in range(max(k, MIN_SEEDS), max_seeds + 1):
+                if z * math.sqrt(v_images / factor + v_seed / seeds) < self.margin:
+                    out.append((seeds, factor))
+                    break
+        return out
+
     @property
     def seed_share(self) -> float:
         """The seeds' share of the standard error's variance (0 with one seed): above half, more seeds help."""

@@ -20,6 +20,7 @@ POSE_COLUMNS = POSITION + QUATERNION
 PRED_POSITION, PRED_QUATERNION = [f"pred_{c}" for c in POSITION], [f"pred_{c}" for c in QUATERNION]
 REF_POSITION, REF_QUATERNION = [f"ref_{c}" for c in POSITION], [f"ref_{c}" for c in QUATERNION]
 ERRORS = ["position_error", "rotation_error_deg"]
+TIMING = "timing.json"  # dvclive/<variant>/seed<s>/timing.json: a training run's wall time in seconds
 PREDICTION_COLUMNS = ["image", *PRED_POSITION, *PRED_QUATERNION, *REF_POSITION, *REF_QUATERNION, *ERRORS]
 FLOAT_FORMAT = "%.10g"
 

@@ -67,14 +67,16 @@ def summarize(pos_err: np.ndarray, rot_err: np.ndarray, thresholds: list) -> dic
 
 
 def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: list) -> None:
-    """% of images inside both bounds of each threshold, with its bootstrap interval; errors (n_images, n_seeds)."""
+    """% of images inside both bounds of each threshold, with its interval at the effective number of images of
+    the errors it thresholds (:func:`posereg.stats.proportion_ci`); errors (n_images, n_seeds)."""
     for position, angle, name in thresholds:
         ok = np.ones(pos_err.shape, dtype=bool)
         if position is not None:
             ok &= pos_err <= position
         if angle is not None:
             ok &= angle_err <= angle
-        out[name], out[f"{name}_ci_low"], out[f"{name}_ci_high"] = stats.proportion_ci(ok)
+        bounded = [e for e, bound in ((pos_err, position), (angle_err, angle)) if bound is not None]
+        out[name], out[f"{name}_ci_low"], out[f"{name}_ci_high"] = stats.proportion_ci(ok, errors=bounded)
 
 
 def shown_within(thresholds: list, angle_error: str) -> list[str]:

@@ -268,7 +268,6 @@ class Report(SettingsSection):
     chance_min_rotation_deg: float = number(min=0.0)
     chance_min_position: float = number(min=0.0)
     claims: Any = checked_where_used()  # claims.read_claims
-    claim_margin: float = number(min=0.0, exclusive=True)
     alpha: float = number(min=0.0, max=1.0, exclusive=True)
     visualize: list = checked_where_used()  # each entry names a variant of models
     visualize_steps: int = integer(min=1)

@@ -111,8 +111,11 @@ def _read_live(folder: Path) -> tuple[dict[str, pd.DataFrame], dict]:
     plots = folder / "plots" / "metrics"
     for tsv in sorted(plots.rglob("*.tsv")) if plots.is_dir() else []:
         curves[tsv.relative_to(plots).with_suffix("").as_posix()] = pd.read_csv(tsv, sep="\t")
-    summary = folder / "metrics.json"
-    return curves, io.read_json(summary) if summary.exists() else {}
+    summary, timing = folder / "metrics.json", folder / io.TIMING
+    training = io.read_json(summary) if summary.exists() else {}
+    if timing.exists():  # not restored with the run cache (not a DVC output): the time is then unknown
+        training["seconds"] = io.read_json(timing).get("seconds")
+    return curves, training
 
 
 def _paired_runs(name: str, folders: list[Path], tables: list[pd.DataFrame]) -> list[pd.DataFrame]:
@@ -157,7 +160,7 @@ def load_methods(results_dir: Path, variants: dict[str, str], baselines: list[st
 def budget(training: dict, model_path: Path | None) -> dict:
     """A variant's training budget: optimiser steps and epochs (dvclive's summary), parameters and input size
     (its model.pt, where there is one: a combination of two variants has none)."""
-    out = {"steps": training.get("steps"), "epochs": training.get("epochs_run")}
+    out = {"steps": training.get("steps"), "epochs": training.get("epochs_run"), "seconds": training.get("seconds")}
     if model_path is not None and Path(model_path).exists():
         import torch
 

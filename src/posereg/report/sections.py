@@ -70,13 +70,13 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, status:
                          "error, so the best variant there compares nothing (Learning audit).")
     if max(len(m.seeds) for m in methods) > 1:
         lines += ["", f"Per variant, the mean over its {seed_count_text(methods)} of the median over the test images; "
-                  "in brackets the 95 % interval over those images (a bootstrap widened for the trajectory's "
-                  "correlation, seeds averaged in each resample), then the 95 % t-interval over seeds. Baselines have "
-                  "one run: their interval over images only."]
+                  "in brackets the 95 % interval over those images (the sign test's order statistics at the effective "
+                  "number of images, neighbouring frames being correlated), then the 95 % t-interval over seeds. "
+                  "Baselines have one run: their interval over images only."]
     else:
-        lines += ["", "Medians over the test images with 95 % intervals over those images (a bootstrap widened for the "
-                  "correlation of neighbouring frames; one training seed: set `seeds` in params.yaml for intervals over "
-                  "seeds)."]
+        lines += ["", "Medians over the test images with 95 % intervals over those images (the sign test's order "
+                  "statistics at the effective number of images, neighbouring frames being correlated; one training "
+                  "seed: set `seeds` in params.yaml for intervals over seeds)."]
     if verdicts:
         lines += ["", "The theses' claims on this run: " + ", ".join(
             f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
@@ -141,7 +141,7 @@ def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> lis
     power = f"{fmt(mde)} ({fmt(100 * mde / abs(j.stat_b))} % of b)" if j.stat_b else fmt(mde)
     if judged:
         return [*row, j.p_adjusted, power, f"**{j.verdict}**"]
-    return [*row, power, j.reason]
+    return [*row[:-1], power]  # no verdict: no p either (a p of the images alone would read as one)
 
 
 def _level_text(j: Judged) -> str:
@@ -171,12 +171,29 @@ def _judged_part(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], c
                             [_claim_row(i, j, budgets, True) for i, j in judged]), ""]
     weak = [(i, j) for i, j in judged if j.verdict == "inconclusive"]
     if weak:
-        parts += ["Inconclusive, and what would help: " + "; ".join(
-            f"#{i} detects {fmt(j.mde())} ({fmt(100 * j.mde() / abs(j.stat_b))} % of b); "
-            + ("training seeds are most of its error: more seeds would help" if j.seed_share > 0.5 else
-               "the test images are most of its error: more seeds alone would help little")
-            for i, j in weak) + ".", ""]
+        parts += ["**Inconclusive, and what would decide it** (the seeds and the capture length at which the "
+                  "detectable difference falls under the margin, from this run's two parts of the error; the time "
+                  "is this run's training time per seed of both methods, scaled):", "",
+                  *[f"- #{i} detects {fmt(j.mde())}, its margin {_margin_text(j).lstrip('±')}; "
+                    + ("training seeds are most of its error" if j.seed_share > 0.5 else "the test images are most of its error")
+                    + f": {_plan_text(j, budgets)}." for i, j in weak], ""]
     return parts
+
+
+def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
+    """``6 seeds (about 12 min more training here), or 3 seeds x a 4x longer capture (…)``, or that none within
+    the plans' bounds decides it."""
+    plans = j.plans()
+    if not plans:
+        return "no plan up to 10 seeds and an 8x longer capture brings the detectable difference under the margin"
+    per_seed = sum(budgets.get(m, {}).get("seconds") or 0.0 for m in (j.claim.a, j.claim.b))
+    k = max(j.comparison.seeds)
+    texts = []
+    for seeds, factor in plans[:2]:
+        more = (seeds * factor - k) * per_seed / 60.0
+        where = f"{seeds} seeds" + (f" x a {factor}x longer capture" if factor > 1 else "")
+        texts.append(where + (f" (about {fmt(more)} min more training here)" if per_seed else ""))
+    return ", or ".join(texts)
 
 
 def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], ctx: Context) -> list[str]:
@@ -184,10 +201,13 @@ def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict]
     parts = []
     described = [(i, j) for i, j in numbered if j.status == "descriptive"]
     if described:
-        parts += [f"**Descriptive only** ({len(described)} claims): a trained method has one training seed, so "
-                  f"its training variation is unmeasured and no verdict is given; with {MIN_SEEDS} or more seeds "
-                  "(`seeds: [0, 1, 2]`) every claim here would be judged. The interval counts the test images only.", "",
-                  markdown_table([*CLAIM_HEADER, "detectable (images only)", "why no verdict"],
+        one_seed = sorted({m for _, j in described for m in (j.claim.a, j.claim.b) if m in ctx.trained})
+        parts += [f"**Descriptive only** ({len(described)} claims): no verdict, because "
+                  f"{', '.join(one_seed) if len(one_seed) <= 4 else 'every trained method'} "
+                  f"{'has' if len(one_seed) == 1 else 'have'} one training seed, so training variation is unmeasured; "
+                  f"with {MIN_SEEDS} or more seeds (`seeds: [0, 1, 2]`) every claim here would be judged. The interval "
+                  "counts the test images only, and no p is given.", "",
+                  markdown_table([*CLAIM_HEADER[:-1], "detectable (images only)"],
                                  [_claim_row(i, j, budgets, False) for i, j in described]), ""]
     unjudged = [(i, j) for i, j in numbered if j.status == "not judged"]
     if unjudged:
