@@ -21,7 +21,9 @@ set:
   - evaluate.angle_error=euler
   - train.lr_schedule=exponential
   - train.lr_decay=0.00316
-  - train.decay_steps=2341                   # the thesis's decay over this run's 294 steps (departures)
+  - capture.ultrasound.frames=900            # three times the default's, at the same optimiser steps (departures)
+  - train.epochs=15                          # 300 steps of 630 training frames, as the default's 294 of 210
+  - train.decay_steps=2389                   # the thesis's decay over this run's 300 steps (departures)
   - ~models.posenet.lr                       # every row at one rate, the LRN baseline too (Table 3.1; departures: train.lr)
   - train.scaled_range_floor=0.0             # the scaled rows' 1 / range(y_i) as written (§3.3, l. 296)
   - ~models.contextualnet
@@ -72,7 +74,11 @@ departures:
   capture.source:
     why: the recordings are not public; the simulated forearm sweep (six degrees of freedom, 555 x 555 B-mode) stands in
     keep: true
-  capture.ultrasound.frames: 300 frames (210 training) so that eight rows at three training seeds fit the CPU
+  capture.ultrasound.frames: >-
+    900 frames (630 training, 270 test) so that eight rows at three training seeds fit the CPU hour: three
+    times the default run's 300, trained for the same number of optimiser steps (train.epochs), so each
+    claim's test-images part of the error is smaller at about the same training cost (the 300-frame run's
+    claims were mostly inconclusive, the test images most of their error)
   train.image_size: 64 px inputs for the CPU budget
   models.posenet_bn_large.image_size: 80 px, 1.25x the others' 64 (the thesis's 2x would cost 4x a step)
   models.posenet_bn_l1_large.image_size: 80 px, as posenet_bn_large
@@ -83,10 +89,10 @@ departures:
     position, where its own 3e-4 reached 0.09x), and the thesis's own baseline was poor (l. 263)
   train.decay_steps: >-
     scaled with the run: the rate falls by 0.00316^(26368 / 210000) = 0.49 over the thesis's 26,368
-    steps and by the same over this run's 294 (210000 x 294 / 26368)
+    steps and by the same over this run's 300 (210000 x 300 / 26368)
   train.warmup_steps: the default run's 30-step linear warm-up, with which every row learns; not measured without it
-  train.batch_size: 32, so that an epoch is 7 steps of the CPU's fastest size
-  train.epochs: 42 epochs of 210 frames (294 steps); the thesis's 20 epochs were 26,368 steps
+  train.batch_size: 32, so that an epoch is 20 steps of the CPU's fastest size
+  train.epochs: 15 epochs of 630 frames (300 steps); the thesis's 20 epochs were 26,368 steps
 fixed:
   - what: rotation target
     thesis: the tracker's x, y, z rotations

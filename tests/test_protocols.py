@@ -231,7 +231,7 @@ def test_the_command_line_prints_the_settings_table_and_the_experiment():
     assert "| `train.batch_size` | 5 | Table 3.1 (l. 231), §2.3.1 (l. 148) | 32 | 32, so that" in table
     # the user's own override departs too, and the table says it is not the protocol's
     assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215): 20; §2.5 (l. 205) says 30" in table
-    assert "| 3 | 42 epochs" in table
+    assert "| 3 | 15 epochs" in table
     assert command.startswith("dvc exp run -n ultrasound_posenet -S report.protocol=ultrasound_posenet -S 'seeds=[0,1,2]'")
     assert command.endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]
