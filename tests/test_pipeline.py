@@ -7,6 +7,8 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from conftest import ROOT, dvc_checkout, run
@@ -141,6 +143,30 @@ def test_the_report_page_fits_a_browser_window_and_opens_on_its_conclusion(repo)
     assert "What was run." in text and "Headline. posenet_bn_l1 (fixed before the run" in text
     for raw in ("```", "flowchart", "-->", "|---", "**", "](", "!["):  # no markdown or mermaid left as text
         assert raw not in text, raw
+
+
+def test_every_interval_the_report_prints_lies_inside_its_datas_range(repo):
+    """reports/metrics.json, the intervals beside the report's numbers: each holds its estimate, a median's and a
+    mean's lie between the smallest and largest error of the test images, a share's inside [0, 100] %."""
+    summary = json.loads((repo / "reports/metrics.json").read_text())
+    checked = 0
+    for name, metrics in summary.items():
+        variant = repo / "results/variants" / name / "seed0"
+        table = pd.read_csv((variant if variant.is_dir() else repo / "results" / name) / "predictions.csv")
+        for key, value in metrics.items():
+            if not key.endswith("_ci_low") or value is None:
+                continue
+            stat = key.removesuffix("_ci_low")
+            low, high, estimate = value, metrics[f"{stat}_ci_high"], metrics[stat]
+            assert low <= estimate <= high, (name, stat, low, estimate, high)
+            if stat.startswith("within_"):
+                assert 0 <= low and high <= 100, (name, stat, low, high)
+            elif stat.rsplit("_", 1)[0] in table.columns:
+                errors = table[stat.rsplit("_", 1)[0]].to_numpy(float)
+                errors = errors[np.isfinite(errors)]
+                assert errors.min() <= low and high <= errors.max(), (name, stat, low, high, errors.min(), errors.max())
+            checked += 1
+    assert checked >= 4 * len(summary), checked
 
 
 EXP_SHOW_DROP = "/|^(models|results|dvclive)$"  # README "Params": dvc exp show --only-changed --drop '…'
