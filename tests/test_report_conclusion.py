@@ -62,7 +62,8 @@ def test_the_conclusion_leads_with_the_variant_fixed_in_advance_and_its_paired_d
     # v1's median is about twice retrieval's: worse, with the interval of the same paired comparison
     c = stats.compare(METHODS[0].predictions["position_error"], METHODS[3].predictions["position_error"], "median")
     low, high = c.interval()
-    assert low > 0 and f"worse than retrieval by {c.difference:.4g} m [95 %: {low:.4g}, {high:.4g}]" in text
+    assert low > 0 and f"{c.difference:.4g} m higher in position [95 %: {low:.4g}, {high:.4g}]" in text
+    assert "it is worse in position" in text
     # the lowest medians are named as picked after the fact, v2 in position, v1 in rotation
     assert "position `v2`" in text and "rotation `v1`" in text and "picked after the fact" in text
     assert "Structure-based localisation" in text and "x more accurate than the headline" in text

@@ -54,18 +54,21 @@ def _unit(part: str, units: str) -> str:
     return "°" if part == "rotation" else f" {units}"
 
 
-def _against(h: Method, other: Method, part: str, units: str, label: str) -> str:
-    """``0.011 m worse than retrieval [−0.01, 0.03]: no difference shown`` (a paired median difference)."""
-    c = median_difference(h, other, COLUMNS[part])
-    low, high = c.interval()
-    u = _unit(part, units)
-    if low > 0:
-        word = f"worse than {label} by {fmt(c.difference)}{u}"
-    elif high < 0:
-        word = f"better than {label} by {fmt(-c.difference)}{u}"
-    else:
-        word = f"not shown to differ from {label} (difference {fmt(c.difference)}{u})"
-    return f"{word} [95 %: {fmt(low)}, {fmt(high)}]"
+def _against(h: Method, other: Method, units: str) -> tuple[str, str]:
+    """The paired median differences to ``other`` in words, ``0.011 m higher in position [95 %: -0.012, 0.034]``
+    per part, and what they show: ``neither difference is shown at this run's precision``, or which is."""
+    phrases, shown = [], []
+    for part, column in COLUMNS.items():
+        c = median_difference(h, other, column)
+        low, high = c.interval()
+        u = _unit(part, units)
+        phrases.append(f"{fmt(abs(c.difference))}{u} {'higher' if c.difference > 0 else 'lower'} in {part} "
+                       f"[95 %: {fmt(low)}, {fmt(high)}]")
+        if low > 0 or high < 0:
+            shown.append(f"{'worse' if low > 0 else 'better'} in {part}")
+    verdict = ("neither difference is shown at this run's precision" if not shown else
+               "it is " + " and ".join(shown) + (", the other difference not shown" if len(shown) == 1 else ""))
+    return " and ".join(phrases), verdict
 
 
 def _run_sentence(run: Run) -> str:
@@ -93,9 +96,9 @@ def _headline_sentence(run: Run, h: Headline) -> list[str]:
     lines = [text]
     retrieval = find(run.methods, RETRIEVAL)
     if retrieval is not None:
-        lines.append(f"Against image retrieval (the nearest training image's pose) on the same test images it is "
-                     f"{_against(m, retrieval, 'position', units, 'retrieval')} in position and "
-                     f"{_against(m, retrieval, 'rotation', units, 'retrieval')} in rotation.")
+        differences, verdict = _against(m, retrieval, units)
+        lines.append(f"Against image retrieval (the nearest training image's pose), on the same test images its median "
+                     f"errors are {differences}: {verdict}.")
     variants = [x for x in run.methods if x.kind == "variant"]
     best = {part: best_variant(variants, key) for part, key in PART_KEYS.items()}
     if h.chosen == "in advance" and len(variants) > 1:
@@ -112,13 +115,15 @@ def _baselines_sentence(run: Run, h: Headline | None) -> list[str]:
     key = PART_KEYS["position"]
     if localize is not None and h is not None:
         ratio = h.method.metrics[key] / localize.metrics[key] if localize.metrics.get(key) else np.inf
-        lines.append(f"Structure-based localisation (SIFT matched to a map of the training frames) reaches "
+        lines.append(f"**Baselines.** Structure-based localisation (SIFT matched to a map of the training frames) reaches "
                      f"{with_interval(localize.metrics, key)} {units}, "
                      + (f"{fmt(ratio)}x more accurate than the headline in position."
                         if ratio >= 1 else f"{fmt(1 / ratio)}x less accurate than the headline in position."))
     elif LOCALIZE in run.skipped:
-        lines.append(f"Structure-based localisation does not apply here: {run.skipped[LOCALIZE]}.")
+        lines.append(f"**Baselines.** Structure-based localisation does not apply here: {run.skipped[LOCALIZE]}.")
     near = run.split.get("nearest_train_position_median")
+    if near is not None and not lines:
+        lines.append("**Baselines.**")
     if near is not None:
         text = (f"A test frame's nearest training frame is a median {fmt(near)} {units} away "
                 f"({fmt(run.split.get('nearest_train_rotation_deg_median'))}°)")
