@@ -399,8 +399,8 @@ def training_curves_figure(methods) -> Figure | None:
         for r, key in enumerate(keys):
             _curve_panel(grid.axes[r, c], variants, key, styles)
         grid.axes[-1, c].set_xlabel("epoch", fontsize=10)
-    for ax, key in zip(grid.axes[:, 0], keys):
-        ax.set_ylabel(key, fontsize=10)
+    for row, key in zip(grid.axes, keys):  # the row's label on its first panel drawn (a family may log no such curve)
+        next(ax for ax in row if ax.get_visible()).set_ylabel(key, fontsize=10)
     return grid.finish(cols)
 
 
@@ -423,7 +423,7 @@ def depth_pairs(rows: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], path
         for a, t in zip(ax, (title, "ground truth depth", "predicted depth")):
             a.set_title(t, fontsize=10)
             a.axis("off")
-        fig.colorbar(shown, ax=list(ax[1:]), fraction=0.025, pad=0.02).set_label("depth (mm)", fontsize=9)
+        fig.colorbar(shown, ax=ax[2], fraction=0.046, pad=0.04).set_label("depth (mm), both maps", fontsize=9)
     _save(fig, path)
 
 

@@ -49,6 +49,8 @@ METRIC_WORDS = {
     "axis_z_error_mean": "mean |z error| ({u})", "axis_yaw_error_mean": "mean |yaw error| (°)",
     "position_error_mean": "mean position error ({u})", "position_error_median": "median position error ({u})",
     "rotation_error_deg_mean": "mean rotation error (°)", "rotation_error_deg_median": "median rotation error (°)",
+    "depth_rmse_mm": "depth RMSE (mm)", "depth_abs_rel": "depth, mean |error| / true depth",
+    "depth_delta_1.25": "depth, % of pixels within 1.25x of the truth",
 }
 
 
