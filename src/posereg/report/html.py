@@ -15,10 +15,12 @@ from posereg.text import slug
 
 STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4}"
          ".table{overflow-x:auto;max-width:100%;margin:1em 0}"
-         "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px;vertical-align:top}"
-         "th{background:#f0f0f0}td{overflow-wrap:anywhere}figure{margin:1em 0}"
+         # a table as wide as its cells want (a long text cell wraps at 26em), in a box that scrolls sideways
+         "table{border-collapse:collapse;font-size:90%;width:max-content}"
+         "td,th{border:1px solid #bbb;padding:2px 6px;vertical-align:top;max-width:26em}"
+         "th{background:#f0f0f0}figure{margin:1em 0}"
          "img{max-width:100%;height:auto}pre,code{overflow-wrap:anywhere}pre{background:#f4f4f4;padding:.5em;"
-         "overflow:auto;white-space:pre-wrap}")
+         "overflow:auto;white-space:pre}")
 
 
 def _image(self, tokens, idx, options, env) -> str:

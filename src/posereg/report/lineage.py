@@ -125,15 +125,16 @@ def _lock_lines(root: Path, lock: dict, methods: list[Method], dag: Dag | None) 
     lines.append(markdown_table(["stage", "input", "md5"], rows))
     lines += ["", "Settings behind each method's numbers (a variant's resolved settings, "
               "`data/variants/<variant>.json`, which its train stages depend on; a baseline's params in "
-              "`dvc.lock`):", ""]
+              "`dvc.lock`), a line each in a box that scrolls sideways:", ""]
+    block = []
     for m in methods:
         resolved = root / "data" / "variants" / f"{m.name}.json"
         settings = io.read_json(resolved) if m.kind == "variant" and resolved.exists() else (
             (stages.get(m.name) or {}).get("params"))
         if settings:
             flat = yaml.safe_dump(settings, sort_keys=True, default_flow_style=True, width=10**6).strip()
-            lines.append(f"- **{m.name}**: `{flat}`")
-    return lines
+            block.append(f"{m.name}: {flat}")
+    return [*lines, "```text", *block, "```"] if block else lines
 
 
 def lineage(root: Path, methods: list[Method], models_dir: Path | None = None, fig_dir: Path | None = None) -> str:
