@@ -87,6 +87,8 @@ stages:
       - loss
       - train
       - models
+      - combine
+      - report.headline      # checked here, before any training: the report leads with one of the variants
     outs:
       - data/variants
 

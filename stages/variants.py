@@ -12,7 +12,7 @@ from posereg.params import Section
 from posereg.settings import load_params
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import resolve_variant
-from posereg.variants import variant_settings
+from posereg.variants import read_headline, variant_settings
 
 
 def main() -> None:
@@ -23,6 +23,7 @@ def main() -> None:
     params = load_params(args.params)
     names = list(Section.of(params, "models").data)
     settings = {name: variant_settings(*resolve_variant(params, name)) for name in names}
+    read_headline(params)  # the report leads with one of them: refused now, before any training
     with atomic_dir(args.out) as tmp:
         for name, entry in settings.items():
             io.write_json(entry, tmp / f"{name}.json")

@@ -61,6 +61,7 @@ def tiny_params(**overrides) -> dict:
     params["image"].update(resize="none")
     params["train"].update(epochs=1, batch_size=2, image_size=32, precision="fp32")
     params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}
+    params["report"]["headline"] = "posenet"  # the conclusion leads with one of this run's variants
     for dotted, value in overrides.items():
         node = params
         *parents, last = dotted.split(".")

@@ -184,3 +184,14 @@ def test_model_of_another_variant_is_refused(work, capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["predict", "--model", str(work / "junk.pt"), str(_frame(work, 0, "frames"))])
     assert exc.value.code == 2 and "junk.pt: not a posereg model file" in capsys.readouterr().err
+
+
+def test_a_headline_that_names_no_variant_is_refused_by_the_variants_stage_before_any_training(tmp_path, capsys):
+    params = tiny_params()
+    params["report"]["headline"] = "posenet_bn_l1"  # not among tiny_params' two variants
+    code, err = run_stage(tmp_path, "variants.py", ["--out", "data/variants"], params, capsys)
+    assert code == 2 and err.strip() == (
+        "error: report.headline: expected one of ['posenet', 'other'], got 'posenet_bn_l1'"), err
+    assert not (tmp_path / "data/variants").exists()  # nothing written
+    params["report"]["headline"] = "other"
+    assert run_stage(tmp_path, "variants.py", ["--out", "data/variants"], params, capsys)[0] == 0

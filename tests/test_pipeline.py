@@ -164,7 +164,8 @@ def test_every_interval_the_report_prints_lies_inside_its_datas_range(repo):
             elif stat.rsplit("_", 1)[0] in table.columns:
                 errors = table[stat.rsplit("_", 1)[0]].to_numpy(float)
                 errors = errors[np.isfinite(errors)]
-                assert errors.min() <= low and high <= errors.max(), (name, stat, low, high, errors.min(), errors.max())
+                slack = 1e-9 * max(1.0, abs(errors.max()))  # metrics.json keeps 10 significant digits
+                assert errors.min() - slack <= low and high <= errors.max() + slack, (name, stat, low, high)
             checked += 1
     assert checked >= 4 * len(summary), checked
 
@@ -228,23 +229,27 @@ def _table_after(text: str, marker: str) -> list[list[str]]:
 
 
 def test_report_numbers_match_the_metrics_files(repo):
+    from posereg.report.tables import metric_words
     from posereg.text import fmt
 
     text = (repo / "reports/report.md").read_text()
+    units = json.loads((repo / "data/raw/capture.json").read_text())["units"]
     header, *rows = _table_after(text, "## Results")
-    keys = ["count", "failed"] + [h[2:] for h in header if h.startswith("% ")] + [
-        "position_error_mean", "position_error_median", "rotation_error_deg_mean", "rotation_error_deg_median"]
     assert len(rows) >= 2
     for row in rows:
         metrics = method_metrics(repo, row[0])
+        words = {metric_words(k, units): k for k in metrics}  # each header in words names one metric key
+        keys = ["count", "failed", *[words[h] for h in header[3:]]]
         assert row[1:] == [fmt(metrics[k]) for k in keys], row[0]
-    header, *rows = _table_after(text, "Further metrics")
+    header, *rows = _table_after(text, "Further metrics")  # a row per metric, a column per method
+    methods = {name: method_metrics(repo, name) for name in header[1:]}
+    words = {metric_words(k, units): k for m in methods.values() for k in m}
+    assert len(rows) >= 4
     for row in rows:
-        metrics = method_metrics(repo, row[0])
-        assert row[1:] == [fmt(metrics.get(k)) for k in header[1:]], row[0]
+        assert row[1:] == [fmt(m.get(words[row[0]])) for m in methods.values()], row[0]
     html = (repo / "reports/report.html").read_text()
     assert html.count("data:image/png;base64,") >= 5 and "src=\"figures/" not in html
-    assert "flowchart TD" in text and "train@posenet" in text
+    assert "(figures/dag.png)" in text and "| train@posenet-0 |" in text  # the DAG drawn, every stage's inputs listed
     # the first section answers: best variant, chance and the baselines, and which variants did not learn
     assert text.index("## Summary") < text.index("## Learning audit") < text.index("## Dataset")
     chance = json.loads((repo / "results/mean/metrics.json").read_text())
@@ -273,6 +278,7 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     From the first run's params (the loss experiment before it changed the workspace's)."""
     params = tiny_params()
     params["models"] = {k: params["models"][k] for k in ("posecap", "emposecap")}
+    params["report"]["headline"] = "posecap"
     params["combine"] = {}
     params["report"]["visualize"] = [v for v in params["report"]["visualize"] if v["variant"] in params["models"]]
     params["seeds"] = [0, 1, 2]

@@ -21,6 +21,7 @@ def sweep_params(preset: str) -> dict:
     params["image"].update(resize="square", size=64)
     params["train"].update(epochs=1, batch_size=4, image_size=64)
     params["models"] = {"posenet_bn": {"arch": "posenet", "norm": "batch"}}
+    params["report"]["headline"] = "posenet_bn"
     params["report"].update(visualize=[], claims=[])
     return params
 

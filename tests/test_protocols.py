@@ -251,7 +251,8 @@ def test_the_readme_lists_each_protocols_departures():
 
 
 def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
-    """The protocol on a tiny forearm_1axis capture (Table 4.2's data): the eight rows, raw cm and Euler degrees."""
+    """The protocol on a tiny forearm_1axis capture (Table 4.2's data): the eight rows, raw cm and Euler degrees.
+    The protocol sets its own frames and epochs, so the tiny ones are overrides of the command."""
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["capture"]["ultrasound"].update(frames=16)
     params["image"].update(resize="square", size=40)
@@ -259,7 +260,7 @@ def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     params["report"].update(visualize_steps=2)
     repo = dvc_checkout(tmp_path / "repo", params)
     tiny = ["capture.preset=forearm_1axis", "models.posenet_bn_large.image_size=32",
-            "models.posenet_bn_l1_large.image_size=32"]
+            "models.posenet_bn_l1_large.image_size=32", "capture.ultrasound.frames=16", "train.epochs=1"]
     overrides = [a for s in tiny for a in ("-S", s)]
     out = run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", *overrides], repo).stdout
     assert "Running stage 'report'" in out

@@ -39,7 +39,8 @@ def planted(name: str, pos: float, rot: float, kind: str = "variant", seed: int 
 
 
 def run_of(methods: list[Method], headline_name: str | None = "v1", **split) -> Run:
-    params = {**BASE, "report": {**BASE["report"], "headline": headline_name}}
+    params = {**BASE, "report": {**BASE["report"], "headline": headline_name}, "combine": {},
+              "models": {m.name: {"arch": m.arch} for m in methods if m.kind == "variant"}}
     return Run(params, None, {"source": "synthetic_room", "frames": 200, "units": "m"}, {"source": "sfm"},
                {"train": 140, "test": N, "strategy": "random", "nearest_train_position_median": 0.05,
                 "nearest_train_rotation_deg_median": 2.0, **split}, [], methods, {}, Report.of(params))
@@ -79,8 +80,7 @@ def test_without_a_fixed_headline_the_best_is_led_with_and_said_to_be_picked_aft
 
 
 def test_a_headline_that_is_not_a_variant_of_the_run_is_one_line_naming_the_param():
-    with pytest.raises(PoseregError, match=r"report.headline: 'nope' is not a variant of this run; expected one of "
-                                           r"v1, v2 or null"):
+    with pytest.raises(PoseregError, match=r"report.headline: expected one of \['v1', 'v2'\], got 'nope'"):
         headline(run_of(METHODS, "nope"))
     with pytest.raises(PoseregError, match="report.headline"):
         headline(run_of(METHODS, "mean"))  # a baseline is not a variant

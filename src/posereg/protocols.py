@@ -52,7 +52,7 @@ from posereg.errors import PoseregError
 from posereg.params import Section
 from posereg.settings import load_params, load_settings, TRAIN_KEYS
 from posereg.text import markdown_table
-from posereg.variants import read_combinations, resolve_settings, variant_settings
+from posereg.variants import read_combinations, read_headline, resolve_settings, variant_settings
 
 FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
 # the size of a network's training: between two architectures each takes its own (a thesis tunes them per
@@ -430,12 +430,10 @@ def check(params: dict) -> None:
     """Every check the stages make of ``params``, none of which needs torch: each variant's settings, the
     combinations, the variants the report visualises and leads with, and every section's settings."""
     variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
-    combined = list(read_combinations(params))
-    report = Section.of(params, "report")
-    for i, entry in enumerate(report.get("visualize")):
+    read_combinations(params)
+    for i, entry in enumerate(Section.of(params, "report").get("visualize")):
         Section(entry, f"report.visualize[{i}]").choice("variant", variants)
-    if report.get("headline") is not None:  # the variant the conclusion leads with (report.conclusion.headline)
-        report.choice("headline", variants + combined)
+    read_headline(params)
     load_settings(params)
 
 

@@ -67,3 +67,13 @@ def read_combinations(params: dict) -> dict[str, tuple[str, str]]:
 def variant_settings(arch: str, options: dict, cfg: TrainConfig) -> dict:
     """A variant's resolved settings as stages/variants.py writes them (data/variants/<variant>.json)."""
     return {"arch": arch, "options": options, "train": asdict(cfg)}
+
+
+def read_headline(params: dict) -> str | None:
+    """``report.headline``: the variant (or ``combine`` entry) the report's conclusion leads with, or None (the
+    lowest median position error, said to be picked after the fact). Checked by the variants stage, before any
+    training, and by a protocol's check."""
+    report = Section.of(params, "report")
+    if report.get("headline") is None:
+        return None
+    return report.choice("headline", [*Section.of(params, "models").data, *read_combinations(params)])

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from posereg.chance import CHANCE
-from posereg.errors import PoseregError
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, median_difference
 from posereg.report.load import Method, Run
 from posereg.report.tables import seed_count_text, with_interval
 from posereg.text import fmt
+from posereg.variants import read_headline
 
 LOCALIZE = "localize"
 COLUMNS = {"position": "position_error", "rotation": "rotation_error_deg"}
@@ -34,13 +34,9 @@ def headline(run: Run) -> Headline | None:
     """``report.headline``'s variant, or with ``headline: null`` the variant of least median position error
     (marked as picked after the fact). None where no variant has a finite position error."""
     variants = [m for m in run.methods if m.kind == "variant"]
-    name = run.report.headline
+    name = read_headline(run.params)  # one of the run's variants (the variants stage refused any other)
     if name is not None:
-        chosen = find(variants, name)
-        if chosen is None:
-            raise PoseregError(f"params.yaml: report.headline: {name!r} is not a variant of this run; expected one of "
-                               f"{', '.join(m.name for m in variants)} or null (the best, picked after the fact)")
-        return Headline(chosen, "in advance")
+        return Headline(find(variants, name), "in advance")
     best = best_variant(variants, PART_KEYS["position"])
     return Headline(best, "after the fact") if best else None
 
