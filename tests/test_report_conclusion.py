@@ -111,3 +111,12 @@ def test_the_headline_metrics_are_a_dozen_numbers_and_the_plots_share_one_grid()
     axes = axis_table(run, found)
     assert axes["axis"].tolist() == ["x", "y", "z"]
     assert axes["headline"].iloc[0] == pytest.approx(np.mean(errors / np.sqrt(3)))
+
+
+def test_every_metric_header_is_words_that_a_markdown_table_cell_can_hold():
+    from posereg.report.tables import EXTRA, METRIC_WORDS, metric_words
+
+    keys = [*METRIC_WORDS, *EXTRA, "within_0.25m_2deg", "within_5pct_extent_10deg", "within_1cm_10deg_euler"]
+    words = [metric_words(k, "m") for k in keys]
+    assert not any("|" in w for w in words) and len(set(words)) == len(set(keys))  # one header per metric
+    assert metric_words("within_0.25m_2deg", "m") == "% within 0.25 m and 2°"

@@ -45,18 +45,18 @@ METRIC_WORDS = {
     "position_error_p90": "position error, 90th pct ({u})", "rotation_error_deg_p75": "rotation error, 75th pct (°)",
     "rotation_error_deg_p90": "rotation error, 90th pct (°)", "euler_distance_deg_mean": "Euler distance, mean (°)",
     "euler_distance_deg_median": "Euler distance, median (°)", "pose_mse": "pose MSE (PoseCap thesis)",
-    "axis_x_error_mean": "mean |x error| ({u})", "axis_y_error_mean": "mean |y error| ({u})",
-    "axis_z_error_mean": "mean |z error| ({u})", "axis_yaw_error_mean": "mean |yaw error| (°)",
+    "axis_x_error_mean": "mean absolute x error ({u})", "axis_y_error_mean": "mean absolute y error ({u})",
+    "axis_z_error_mean": "mean absolute z error ({u})", "axis_yaw_error_mean": "mean absolute yaw error (°)",
     "position_error_mean": "mean position error ({u})", "position_error_median": "median position error ({u})",
     "rotation_error_deg_mean": "mean rotation error (°)", "rotation_error_deg_median": "median rotation error (°)",
-    "depth_rmse_mm": "depth RMSE (mm)", "depth_abs_rel": "depth, mean |error| / true depth",
+    "depth_rmse_mm": "depth RMSE (mm)", "depth_abs_rel": "depth, mean absolute error / true depth",
     "depth_delta_1.25": "depth, % of pixels within 1.25x of the truth",
 }
 
 
 def metric_words(key: str, units: str) -> str:
-    """A metric key as a column header in words with its unit; a key not listed stays as it is, its
-    underscores turned to spaces (``depth_rmse_mm`` -> ``depth rmse mm``)."""
+    """A metric key as a column header in words with its unit (never a ``|``: it would split a markdown table's
+    cell); a key not listed stays as it is, its underscores turned to spaces (``pose_mse`` -> ``pose mse``)."""
     if key.startswith("within_"):
         return within_words(key)
     return METRIC_WORDS.get(key, key.replace("_", " ")).format(u=units)
