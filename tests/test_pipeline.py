@@ -249,7 +249,7 @@ def test_report_numbers_match_the_metrics_files(repo):
         assert row[1:] == [fmt(m.get(words[row[0]])) for m in methods.values()], row[0]
     html = (repo / "reports/report.html").read_text()
     assert html.count("data:image/png;base64,") >= 5 and "src=\"figures/" not in html
-    assert "(figures/dag.png)" in text and "| train@posenet-0 |" in text  # the DAG drawn, every stage's inputs listed
+    assert "(figures/dag.png)" in text and "| train@posenet_bn-0 |" in text  # the DAG drawn, every stage's inputs listed
     # the first section answers: best variant, chance and the baselines, and which variants did not learn
     assert text.index("## Summary") < text.index("## Learning audit") < text.index("## Dataset")
     chance = json.loads((repo / "results/mean/metrics.json").read_text())
