@@ -24,7 +24,7 @@ def test_repro_numbers_every_stage_of_a_fresh_pipeline_and_keeps_dvcs_exit_statu
     out = subprocess.run([sys.executable, "-m", "posereg", "repro"], cwd=tmp_path, env=env, capture_output=True,
                          text=True)
     assert out.returncode == 0, out.stdout + out.stderr
-    # a fresh pipeline: the dry run stops at b (a.txt not yet written), so N is every stage
+    # N is every stage of the pipeline
     lines = [line for line in out.stdout.splitlines() if "Running stage" in line]
     assert [line.split(" ")[0] for line in lines] == ["[1/2", "[2/2"], lines
     (tmp_path / "dvc.yaml").write_text("stages:\n  a:\n    cmd: exit 3\n")
