@@ -91,7 +91,8 @@ train:
   scaled_range_floor: 0.05 # scaled_l2 / scaled_l1: each element's range at least this x the widest one's (no weight above 20x another)
   device: auto             # auto (CUDA when present) | cpu | cuda
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
-  threads: 0               # torch CPU threads; 0 = torch's default
+  threads: 1               # torch CPU threads a train stage uses (0: torch's default, every core); make repro runs
+                           # cores / threads train stages at once (two single-thread trainings gave 1.12-1.30x one on 2 threads)
   cudnn_benchmark: false   # CUDA: time cuDNN's deterministic algorithms, keep the fastest (faster; last bits may vary between runs)
   images_in_memory_mib: 4096  # decoded training images (uint8 at image_size + random_crop) beyond this many MiB are
                            # memory-mapped from a temporary file, not held in memory: the same batches and results

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -54,6 +55,13 @@ def cpu_model() -> str:
     return f"{name()}, {'bf16 instructions: training in bf16' if cpu_has_bf16() else 'no bf16 instructions: training in fp32'}"
 
 
+def jobs(dest: Path) -> int:
+    """How many stages at once ``make repro`` ran in ``dest`` (posereg.progress.default_jobs of its params.yaml)."""
+    from posereg.progress import default_jobs, variant_threads
+
+    return default_jobs(variant_threads(str(dest / "params.yaml")))
+
+
 def steal_share(before: list[int], after: list[int]) -> float:
     """The share of this VM's CPU time taken by the host for others (steal) between two cpu_times()."""
     delta = [b - a for a, b in zip(before, after)]
@@ -69,6 +77,26 @@ def noop(dest: Path, env: dict) -> dict:
     return {"noop_s": round(median, 2), "dvc_version_s": round(floor, 2)}
 
 
+STARTED = re.compile(r"Running stage '([^']+)'")
+FINISHED = re.compile(r"stage '([^']+)' finished in ([0-9.]+) s")
+
+
+def stage_times(lines, clock) -> list[tuple[str, float]]:
+    """Each stage's own seconds from a repro's output: ``python -m posereg repro --jobs J``'s ``finished in`` lines
+    where it printed them (stages overlap), else the time from one ``Running stage`` line to the next (and the
+    last to the end)."""
+    starts, finished = [], []
+    for line in lines:
+        if found := STARTED.search(line):
+            starts.append((found[1], clock()))
+        elif found := FINISHED.search(line):
+            finished.append((found[1], float(found[2])))
+    if finished:
+        return finished
+    ends = [t for _, t in starts[1:]] + [clock()]
+    return [(name, end - t) for (name, t), end in zip(starts, ends)]
+
+
 def table(record: dict) -> str:
     """The README's Performance table: every figure read from one record that --json wrote."""
     train = sum(s for name, s in record["stages"].items() if name.startswith("train@"))
@@ -79,8 +107,9 @@ def table(record: dict) -> str:
                                               f"{record['matmul_gflops_after']:.0f} after; steal {record['steal']:.1%}"),
         ("fresh-clone `make repro`", f"{record['install_s'] + record['repro_s']:.0f} s (install {record['install_s']:.0f} s, "
                                      f"`dvc repro` {record['repro_s']:.0f} s)"),
-        ("of which training", f"{train:.0f} s over {sum(n.startswith('train@') for n in record['stages'])} train stages; "
-                              f"slowest stage `{slowest[0]}` {slowest[1]:.0f} s"),
+        ("of which training", f"{train:.0f} s of stage time over {sum(n.startswith('train@') for n in record['stages'])} "
+                              f"train stages, {record.get('jobs', 1)} at a time; slowest stage `{slowest[0]}` "
+                              f"{slowest[1]:.0f} s"),
         ("no-op `dvc repro`", f"{record['noop_s']:.2f} s against `dvc version`'s {record['dvc_version_s']:.2f} s "
                               f"({record['noop_s'] / record['dvc_version_s']:.2f}×)"),
     ]
@@ -120,21 +149,14 @@ def main() -> None:
     else:
         env["PYTHONPATH"] = str(dest / "src")  # the clone's own library, not whatever this interpreter has installed
     start = time.perf_counter()
-    stages, last = [], None
     cmd = ["make", "repro"] if make else ["dvc", "repro"]
     proc = subprocess.Popen(cmd, cwd=dest, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     cpu_before = cpu_times()
-    for line in proc.stdout:
-        if line.startswith("Running stage"):
-            now = time.perf_counter() - start
-            if last:
-                stages.append((last[0], now - last[1]))
-            last = (line.split("'")[1], now)
+    stages = stage_times(proc.stdout, lambda: time.perf_counter() - start)
     if proc.wait() != 0:
         sys.exit(f"{' '.join(cmd)} failed in {dest}")
     total = time.perf_counter() - start
     steal = steal_share(cpu_before, cpu_times())
-    stages.append((last[0], total - last[1]))
     for name, seconds in stages:
         print(f"{seconds:8.1f} s  {name}")
     print(f"full dvc repro from a fresh clone: {total:.1f} s")
@@ -146,7 +168,7 @@ def main() -> None:
     if args.json:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=dest, capture_output=True, text=True).stdout
         record |= {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": commit.strip(),
-                   "machine": f"{os.cpu_count()} cores, {cpu_model()}",
+                   "machine": f"{os.cpu_count()} cores, {cpu_model()}", "jobs": jobs(dest),
                    "matmul_gflops_before": round(before, 1), "matmul_gflops_after": round(after, 1),
                    "steal": round(steal, 4), "install_s": round(install, 1), "repro_s": round(total, 1),
                    "stages": {name: round(seconds, 1) for name, seconds in stages}}

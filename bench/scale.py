@@ -25,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from posereg.environment import cpu_model
+
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("capture", "crop_resize", "sfm", "standardize", "split", "scoring", "variants", "train", "evaluate")
 VARIANT = "posenet_bn"
@@ -60,13 +62,6 @@ def machine_gflops() -> float:
     out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parent, capture_output=True, text=True,
                          check=True)
     return float(out.stdout)
-
-
-def cpu_name() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown CPU"
 
 
 def run_stage(command: str, cwd: Path) -> tuple[float, float]:
@@ -176,7 +171,7 @@ def main() -> None:
     if args.json:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True)
         record |= {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "commit": commit.stdout.strip(),
-                   "machine": f"{os.cpu_count()} cores, {cpu_name()}"}
+                   "machine": f"{os.cpu_count()} cores, {cpu_model()}"}
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(record, indent=1) + "\n")
 

@@ -10,12 +10,20 @@ the CPU's own ceiling for what bf16 can give: a large matmul's bf16 / fp32 speed
 With --accuracy it also trains posenet_bn on a small synthetic room under fp32 and bf16 for
 several seeds, the same seeds under both, and tests the paired differences of the final test errors.
 
+With --processes it asks whether two trainings at once beat one on this CPU: for each params.yaml
+variant named, at its own input size and batch, the total training images/s of one process on 2
+threads against two processes on 1 thread each, running at the same time, in alternating rounds.
+
     python bench/train_throughput.py [--size 64] [--batch 32] [--rounds 6] [--steps 3] [--accuracy]
+    python bench/train_throughput.py --processes posenet_bn spaceynet_v2 posecap [--rounds 3] [--window 8]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -23,6 +31,7 @@ import numpy as np
 import torch
 
 from machine import matmul_gflops
+from posereg.environment import cpu_model
 from posereg.models import create_model
 from posereg.settings import load_params
 from posereg.training import TrainConfig, TrainData, Trainer, cpu_has_bf16, deterministic_mode, pick_dtype, resolve_variant
@@ -150,7 +159,50 @@ def accuracy(seeds: int, epochs: int) -> None:
               + ("no difference at the 5 % level" if p >= 0.05 else "DIFFERENT at the 5 % level"))
 
 
+def worker(variant: str, threads: int, window_s: float) -> None:
+    """One training process: params.yaml's ``variant`` on random images at its own size and batch, ``threads``
+    torch threads; after two warm-up steps, steps for ``window_s`` seconds. Prints {"images": n, "seconds": s}."""
+    torch.set_num_threads(threads)
+    params = load_params(PARAMS)
+    arch, options, cfg = resolve_variant(params, variant)
+    data = random_data(cfg.batch_size * 8, cfg.image_size)
+    if options.get("depth_weight", cfg.depth_weight):
+        data.depth = torch.rand(len(data.images), 1, cfg.image_size, cfg.image_size)
+    trainer = Trainer(arch, options, cfg, data, seed=0)
+    deterministic_mode()
+    window = trainer.window
+
+    def steps(n: int) -> None:
+        trainer.train_samples = (np.arange(n * cfg.batch_size) % (len(data.images) - window + 1))[:, None] + np.arange(window)
+        trainer.run_epoch()
+
+    steps(2)
+    images, t = 0, time.perf_counter()
+    while time.perf_counter() - t < window_s:
+        steps(1)
+        images += cfg.batch_size
+    print(json.dumps({"images": images, "seconds": time.perf_counter() - t}))
+
+
+def processes(variants: list[str], rounds: int, window_s: float) -> None:
+    """Total images/s of 1 process x 2 threads against 2 processes x 1 thread, alternating, per variant."""
+    script = [sys.executable, __file__, "--worker"]
+    for variant in variants:
+        totals = {"1 x 2 threads": [], "2 x 1 thread": []}
+        for _ in range(rounds):
+            for label, (count, threads) in {"1 x 2 threads": (1, 2), "2 x 1 thread": (2, 1)}.items():
+                jobs = [subprocess.Popen([*script, variant, str(threads), str(window_s)], stdout=subprocess.PIPE, text=True)
+                        for _ in range(count)]
+                runs = [json.loads(job.communicate()[0].strip().splitlines()[-1]) for job in jobs]
+                totals[label].append(sum(r["images"] / r["seconds"] for r in runs))
+        one, two = np.median(totals["1 x 2 threads"]), np.median(totals["2 x 1 thread"])
+        print(f"{variant}: 1 process x 2 threads {one:.1f} img/s, 2 processes x 1 thread {two:.1f} img/s in all, "
+              f"ratio {two / one:.2f}x (median of {rounds} rounds; > 1: two at a time wins)", flush=True)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--worker"]:
+        return worker(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]))
     train = load_params(PARAMS)["train"]
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", type=int, nargs="+", default=[train["image_size"]])
@@ -160,7 +212,14 @@ def main() -> None:
     ap.add_argument("--accuracy", action="store_true")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--processes", nargs="+", metavar="VARIANT",
+                    help="compare 1 process x 2 threads with 2 processes x 1 thread for these params.yaml variants")
+    ap.add_argument("--window", type=float, default=8.0, help="--processes: seconds each process trains a round")
     args = ap.parse_args()
+    if args.processes:
+        print(f"{cpu_model()}, {torch.get_num_threads()} threads by default; 2048 x 2048 fp32 matmul "
+              f"{matmul_gflops(2048, torch.float32, runs=10):.0f} GFLOP/s")
+        return processes(args.processes, args.rounds, args.window)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     print(f"device {device}, threads {torch.get_num_threads()}, autocast {pick_dtype('auto', device)}, "
           f"{args.rounds} rounds of {args.steps} steps per loop")

@@ -38,7 +38,9 @@ def tiny_params() -> dict:
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
     dest = dvc_checkout(tmp_path_factory.mktemp("pipeline") / "repo", tiny_params())
-    run(["dvc", "repro"], dest)
+    # as make repro runs it: independent stages two at a time (test_repro_force_is_byte_identical re-runs some
+    # one at a time and compares the bytes)
+    run([sys.executable, "-m", "posereg", "repro", "--jobs", "2"], dest)
     return dest
 
 
@@ -115,7 +117,8 @@ def test_localize_beats_every_regressor(repo):
 
 
 def test_repro_force_is_byte_identical(repo):
-    """Run late: SfM, two variants and both feature baselines re-run from scratch give the first run's bytes."""
+    """Run late: SfM, two variants and both feature baselines re-run from scratch, one at a time, give the first
+    run's bytes (made two stages at a time)."""
     folders = [repo / "results/variants" / v / "seed0" for v in ("posenet_bn", "spaceynet_v1")]
     folders += [repo / "results" / v for v in ("localize", "retrieve")]
     files = [f / name for f in folders for name in ("metrics.json", "predictions.csv")]

@@ -31,3 +31,90 @@ def test_repro_numbers_every_stage_of_a_fresh_pipeline_and_keeps_dvcs_exit_statu
     failed = subprocess.run([sys.executable, "-m", "posereg", "repro"], cwd=tmp_path, env=env, capture_output=True,
                             text=True)
     assert failed.returncode != 0 and "[1/1 " in failed.stdout
+
+
+def test_schedule_runs_independent_stages_together_and_each_after_what_it_needs():
+    import threading
+    import time
+
+    from posereg.progress import schedule
+
+    events, lock = [], threading.Lock()
+
+    def run(stage):
+        with lock:
+            events.append(("start", stage))
+        time.sleep(0.2)
+        with lock:
+            events.append(("end", stage))
+        return 0
+
+    needs = {"a": set(), "b": {"a"}, "c": {"a"}, "d": {"b", "c"}}
+    assert schedule(needs, run, jobs=2) == 0
+    at = {e: i for i, e in enumerate(events)}
+    assert at[("end", "a")] < min(at[("start", "b")], at[("start", "c")])
+    assert max(at[("start", "b")], at[("start", "c")]) < min(at[("end", "b")], at[("end", "c")])  # b, c overlap
+    assert at[("start", "d")] > max(at[("end", "b")], at[("end", "c")])
+    events.clear()
+    assert schedule(needs, run, jobs=1) == 0
+    assert [e for e in events if e[0] == "start"] == [("start", s) for s in "abcd"]  # one at a time, in order
+
+
+def test_schedule_starts_nothing_after_a_failure_and_returns_its_status():
+    from posereg.progress import schedule
+
+    ran = []
+
+    def run(stage):
+        ran.append(stage)
+        return 3 if stage == "b" else 0
+
+    assert schedule({"a": set(), "b": {"a"}, "c": {"b"}, "d": {"a"}}, run, jobs=1) == 3
+    assert ran == ["a", "b"]
+
+
+def test_default_jobs_are_the_cores_over_the_most_threads_and_one_for_torchs_default():
+    from posereg.progress import default_jobs
+
+    assert default_jobs([1, 1], cpus=2) == 2
+    assert default_jobs([1, 2], cpus=8) == 4
+    assert default_jobs([1, 0], cpus=8) == 1
+    assert default_jobs([4], cpus=2) == 1
+
+
+PARALLEL = """stages:
+  a:
+    cmd: python -c "import time; open('a.t', 'w').write(repr(time.time())); time.sleep(2); open('a.txt', 'w').write('a')"
+    outs: [a.txt]
+  b:
+    cmd: python -c "import time; open('b.t', 'w').write(repr(time.time())); time.sleep(2); open('b.txt', 'w').write('b')"
+    outs: [b.txt]
+  c:
+    cmd: cat a.txt b.txt > c.txt
+    deps: [a.txt, b.txt]
+    outs: [c.txt]
+"""
+
+
+def test_repro_with_two_jobs_runs_independent_stages_at_once_through_dvc_and_leaves_status_clean(tmp_path):
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    (tmp_path / "dvc.yaml").write_text(PARALLEL)
+    (tmp_path / ".gitignore").write_text("*.t\n")
+    for cmd in (["git", "init", "-q"], ["dvc", "init", "-q"]):
+        subprocess.run(cmd, cwd=tmp_path, env=env, check=True)
+    out = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "2"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    started = [float((tmp_path / f"{s}.t").read_text()) for s in "ab"]
+    assert abs(started[0] - started[1]) < 1.5, started  # b started while a slept
+    assert (tmp_path / "c.txt").read_text() == "ab"
+    assert sorted(line.split("] ")[1] for line in out.stdout.splitlines() if "Running stage" in line) == [
+        f"Running stage '{s}':" for s in "abc"]
+    status = subprocess.run(["dvc", "status"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert "up to date" in status.stdout, status.stdout
+    again = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "2"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True)
+    assert again.returncode == 0 and "Running stage" not in again.stdout, again.stdout
+    bad = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "two"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.strip() == "error: --jobs: expected a whole number >= 1, got 'two'"

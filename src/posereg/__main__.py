@@ -2,7 +2,8 @@
 
 ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``: poses of new images.
 ``python -m posereg protocol ultrasound_posenet [--paper] [--dry-run] [-S key=value ...]``: a thesis protocol as a DVC experiment.
-``python -m posereg repro [dvc repro's arguments]``: ``dvc repro`` with each stage numbered (k of N) and timed.
+``python -m posereg repro [--jobs J] [dvc repro's arguments]``: ``dvc repro`` with each stage numbered (k of N) and
+timed, J independent stages at a time (default: the cores over train.threads).
 """
 
 from __future__ import annotations
@@ -43,10 +44,10 @@ def _protocol(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["repro"]:  # every further argument is dvc repro's own
-        from posereg.progress import repro
+    if argv[:1] == ["repro"]:  # every further argument but --jobs is dvc repro's own
+        from posereg.progress import main as repro
 
-        sys.exit(repro(argv[1:]))
+        run_stage(lambda: sys.exit(repro(argv[1:])))
     ap = argparse.ArgumentParser(prog="posereg", description="posereg command line")
     sub = ap.add_subparsers(dest="command", required=True)
     predict = sub.add_parser("predict", help="poses, in real units, of new images")
@@ -60,7 +61,8 @@ def main(argv: list[str] | None = None) -> None:
     protocol.add_argument("--params", default="params.yaml")
     protocol.add_argument("--dry-run", action="store_true",
                           help="check, print the settings table and the dvc exp run command, run nothing")
-    sub.add_parser("repro", help="dvc repro with each stage numbered (k of N) and timed; dvc repro's arguments follow")
+    sub.add_parser("repro", help="dvc repro with each stage numbered (k of N) and timed, --jobs J stages at a time "
+                   "(default: the cores over train.threads); dvc repro's arguments follow")
     args = ap.parse_args(argv)
     run_stage(lambda: (_protocol if args.command == "protocol" else _predict)(args))
 

@@ -1,13 +1,24 @@
 """``python -m posereg repro``: ``dvc repro`` with each stage numbered, ``[k/N 12:34]`` (the k-th stage run, of the
-pipeline's N, and the time since the start), as ``make repro`` runs it. DVC's own output passes through
-unchanged."""
+pipeline's N, and the time since the start), as ``make repro`` runs it, and with ``--jobs J`` up to J independent
+stages at once (the train matrix, the baselines), each through DVC's own ``dvc repro --single-item``.
+
+DVC releases its repository lock while a stage's command runs and locks each stage's inputs for reading and its
+outputs for writing, so stages that share no output may run in separate ``dvc repro`` processes
+(``--wait-for-lock`` waits out the moments another one holds the lock). Each stage's outputs depend only on its
+inputs, its settings and its seed, so a run with J jobs writes the same bytes as one with one job.
+"""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Callable, Iterable, Mapping
+
+from posereg.errors import PoseregError
 
 RUNNING = re.compile(r"^Running stage '([^']+)'")
 
@@ -26,15 +37,146 @@ def numbered(line: str, k: int, total: int, elapsed: float) -> str:
     return f"[{k}/{max(total, k)} {minutes}:{seconds:02d}] {line}"
 
 
-def repro(args: list[str], cwd: str | None = None) -> int:
-    """Run ``dvc repro <args>``, numbering each stage it starts; its exit status."""
-    total, k, start = len(stages_to_run(args, cwd)), 0, time.monotonic()
-    with subprocess.Popen(["dvc", "repro", *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, bufsize=1) as proc:
-        for line in proc.stdout:
+class Numbering:
+    """Numbers DVC's ``Running stage`` lines across every ``dvc repro`` process of one run, and writes each line
+    whole (two processes' lines never interleave mid-line); with ``prefix``, every other line names its stage."""
+
+    def __init__(self, total: int) -> None:
+        self.total, self.k, self.start = total, 0, time.monotonic()
+        self._lock = threading.Lock()
+
+    def write(self, line: str, stage: str | None = None) -> None:
+        with self._lock:
             if RUNNING.match(line):
-                k += 1
-                line = numbered(line, k, total, time.monotonic() - start)
+                self.k += 1
+                line = numbered(line, self.k, self.total, time.monotonic() - self.start)
+            elif stage:
+                line = f"  {stage}| {line}"
             sys.stdout.write(line)
             sys.stdout.flush()
+
+    def finished(self, stage: str, seconds: float, status: int) -> None:
+        """``[2:10] stage 'x' finished in 63.2 s``: where stages overlap, the only place a stage's own time shows."""
+        minutes, secs = divmod(int(time.monotonic() - self.start), 60)
+        outcome = f"finished in {seconds:.1f} s" if not status else f"failed (exit {status}) after {seconds:.1f} s"
+        self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}\n")
+
+
+def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> int:
+    with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          bufsize=1) as proc:
+        for line in proc.stdout:
+            out.write(line, stage)
     return proc.returncode
+
+
+def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int) -> int:
+    """Run every stage of ``needs`` (stage: the stages it waits for, within ``needs``) through ``run``, up to
+    ``jobs`` at once, each as soon as what it needs has succeeded, in the order given among those ready. Stops
+    starting stages after the first failure, waits for those running, and returns the first non-zero status."""
+    waiting, running, done, failed = dict(needs), {}, set(), 0
+    finished: list[tuple[str, int]] = []
+    changed = threading.Condition()
+
+    def work(stage: str) -> None:
+        status = run(stage)
+        with changed:
+            finished.append((stage, status))
+            changed.notify()
+
+    with changed:
+        while waiting or running:
+            if not failed:
+                for stage in [s for s, wait in waiting.items() if wait <= done][: jobs - len(running)]:
+                    del waiting[stage]
+                    running[stage] = threading.Thread(target=work, args=(stage,), daemon=True)
+                    running[stage].start()
+            if not running:
+                break
+            while not finished:
+                changed.wait()
+            stage, status = finished.pop()
+            running.pop(stage).join()
+            if status:
+                failed = failed or status
+            else:
+                done.add(stage)
+    return failed
+
+
+def pipeline(cwd: str | None = None) -> dict[str, set[str]]:
+    """Each stage that must be considered, in DVC's order (a changed stage and every stage downstream of it): the
+    stages it reads from within that set. Empty when ``dvc status`` would say the pipeline is up to date."""
+    import networkx as nx
+    from dvc.repo import Repo
+
+    with Repo(cwd or os.curdir) as repo, repo.lock:
+        graph = repo.index.graph  # edge a -> b: stage a reads an output of stage b
+        name = {stage: stage.addressing for stage in graph}
+        changed = {stage for stage in graph if stage.changed()}
+    consider = set(changed).union(*(nx.ancestors(graph, stage) for stage in changed))
+    order = [stage for stage in reversed(list(nx.topological_sort(graph))) if stage in consider]
+    return {name[stage]: {name[dep] for dep in graph.successors(stage) if dep in consider} for stage in order}
+
+
+def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
+    """Run ``dvc repro <args>`` numbering each stage it starts, or, with ``jobs`` > 1 and no arguments, the whole
+    pipeline ``jobs`` independent stages at a time; the exit status."""
+    out = Numbering(len(stages_to_run(args, cwd)))
+    if jobs <= 1 or args:
+        return _stream(["dvc", "repro", *args], cwd, out)
+    needs = pipeline(cwd)
+    if not needs:
+        print("Data and pipelines are up to date.")
+        return 0
+
+    def run(stage: str) -> int:
+        start = time.monotonic()
+        status = _stream(["dvc", "--wait-for-lock", "repro", "--single-item", stage], cwd, out, stage)
+        out.finished(stage, time.monotonic() - start, status)
+        return status
+
+    return schedule(needs, run, jobs)
+
+
+def default_jobs(threads: list[int], cpus: int | None = None) -> int:
+    """Stages at once that fill the CPU: its cores over the most ``train.threads`` of any variant; one at a time
+    where any variant takes torch's default of every core (0)."""
+    if not threads or 0 in threads:
+        return 1
+    return max(1, (cpus or os.cpu_count() or 1) // max(threads))
+
+
+def variant_threads(params_path: str = "params.yaml") -> list[int]:
+    """Each variant's ``train.threads`` (its own or the shared one), from params.yaml (none without one)."""
+    from posereg.settings import load_params, load_settings
+    from posereg.variants import resolve_settings
+
+    if not os.path.exists(params_path):
+        return []
+    params = load_params(params_path)
+    return [resolve_settings(params, name)[2].threads for name in load_settings(params).models]
+
+
+def main(argv: list[str]) -> int:
+    """``python -m posereg repro [--jobs J] [dvc repro's arguments]``; J defaults to :func:`default_jobs`."""
+    jobs, args = parse_jobs(argv)
+    return repro(args, jobs=default_jobs(variant_threads()) if jobs is None else jobs)
+
+
+def parse_jobs(args: Iterable[str]) -> tuple[int | None, list[str]]:
+    """(``--jobs J`` or ``-j J`` if given, the other arguments, for dvc repro)."""
+    rest, jobs, args = [], None, list(args)
+    while args:
+        arg = args.pop(0)
+        if arg in ("-j", "--jobs") and args:
+            value = args.pop(0)
+        elif arg.startswith("--jobs="):
+            value = arg.split("=", 1)[1]
+        else:
+            rest.append(arg)
+            continue
+        if not value.isdigit() or int(value) < 1:
+            raise PoseregError(f"--jobs: expected a whole number >= 1, got {value!r}")
+        jobs = int(value)
+    return jobs, rest
