@@ -53,8 +53,8 @@ def test_the_claim_count_is_the_claims_file():
 
 
 def test_the_readme_is_a_guide_not_a_notebook():
-    """At most 3,500 words; no dated measurement outside the Performance table the record checks."""
-    assert len(README.split()) <= 3500, len(README.split())
+    """At most 3,200 words; no dated measurement outside the Performance table the record checks."""
+    assert len(README.split()) <= 3200, len(README.split())
     before_performance = README.split("## Performance", 1)[0]
     assert not re.search(r"\b20\d\d-\d\d-\d\d\b", before_performance)
 
@@ -107,3 +107,13 @@ def test_the_scale_figures_the_readme_states_are_the_records():
             f"{made['position_median_mm']:.1f} mm / {made['rotation_median_deg']:.2f}°") in text
     room_sfm = growths("synthetic_room", "sfm")
     assert f"SfM grows {room_sfm[1]:.1f}× from 500 to 1000 frames and {room_sfm[2]:.1f}× from 1000 to 2000" in text
+
+
+def test_bench_repro_reads_each_stages_time_from_a_serial_and_from_a_parallel_run():
+    stage_times = bench_repro().stage_times
+    clock = iter([1.0, 4.0, 10.0])
+    serial = ["[1/2 0:00] Running stage 'a':\n", "> cmd\n", "[2/2 0:03] Running stage 'b':\n"]
+    assert stage_times(serial, lambda: next(clock)) == [("a", 3.0), ("b", 6.0)]
+    parallel = ["[1/2 0:00] Running stage 'a':\n", "[2/2 0:00] Running stage 'b':\n", "  b| training\n",
+                "[0:05] stage 'b' finished in 5.0 s\n", "[0:09] stage 'a' finished in 9.2 s\n"]
+    assert stage_times(parallel, lambda: 0.0) == [("b", 5.0), ("a", 9.2)]

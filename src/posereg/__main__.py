@@ -30,6 +30,7 @@ def _protocol(args: argparse.Namespace) -> None:
     import subprocess
     from pathlib import Path
 
+    from posereg.progress import default_jobs, repro, variant_threads
     from posereg.protocols import experiment_command, plan, settings_table
 
     root = Path(args.params).resolve().parent
@@ -38,8 +39,17 @@ def _protocol(args: argparse.Namespace) -> None:
     print(settings_table(ready.protocol, ready.rows) + "\n")
     cmd = experiment_command(args.name + ("-paper" if args.paper else ""), ready.sets)
     print(" ".join(shlex.quote(c) for c in cmd), flush=True)
-    if not args.dry_run:
-        sys.exit(subprocess.run(cmd, cwd=root).returncode)
+    if args.dry_run:
+        return
+    jobs = default_jobs(variant_threads(ready.params))
+    if jobs > 1:  # the stages first, J at a time, in the params dvc exp run makes; it then finds them done
+        from dvc.utils.hydra import apply_overrides
+
+        apply_overrides(root / "params.yaml", ready.sets)  # the file dvc exp run edits
+        status = repro([], cwd=str(root), jobs=jobs)
+        if status:
+            sys.exit(status)
+    sys.exit(subprocess.run(cmd, cwd=root).returncode)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -104,9 +104,10 @@ def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int
     return failed
 
 
-def pipeline(cwd: str | None = None) -> dict[str, set[str]]:
+def pipeline(cwd: str | None = None) -> tuple[dict[str, set[str]], int]:
     """Each stage that must be considered, in DVC's order (a changed stage and every stage downstream of it): the
-    stages it reads from within that set. Empty when ``dvc status`` would say the pipeline is up to date."""
+    stages it reads from within that set, empty when ``dvc status`` would say the pipeline is up to date; and how
+    many stages the pipeline has."""
     import networkx as nx
     from dvc.repo import Repo
 
@@ -116,19 +117,19 @@ def pipeline(cwd: str | None = None) -> dict[str, set[str]]:
         changed = {stage for stage in graph if stage.changed()}
     consider = set(changed).union(*(nx.ancestors(graph, stage) for stage in changed))
     order = [stage for stage in reversed(list(nx.topological_sort(graph))) if stage in consider]
-    return {name[stage]: {name[dep] for dep in graph.successors(stage) if dep in consider} for stage in order}
+    return {name[stage]: {name[dep] for dep in graph.successors(stage) if dep in consider} for stage in order}, len(graph)
 
 
 def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
     """Run ``dvc repro <args>`` numbering each stage it starts, or, with ``jobs`` > 1 and no arguments, the whole
     pipeline ``jobs`` independent stages at a time; the exit status."""
-    out = Numbering(len(stages_to_run(args, cwd)))
     if jobs <= 1 or args:
-        return _stream(["dvc", "repro", *args], cwd, out)
-    needs = pipeline(cwd)
+        return _stream(["dvc", "repro", *args], cwd, Numbering(len(stages_to_run(args, cwd))))
+    needs, total = pipeline(cwd)
     if not needs:
         print("Data and pipelines are up to date.")
         return 0
+    out = Numbering(total)
 
     def run(stage: str) -> int:
         start = time.monotonic()
@@ -147,21 +148,25 @@ def default_jobs(threads: list[int], cpus: int | None = None) -> int:
     return max(1, (cpus or os.cpu_count() or 1) // max(threads))
 
 
-def variant_threads(params_path: str = "params.yaml") -> list[int]:
-    """Each variant's ``train.threads`` (its own or the shared one), from params.yaml (none without one)."""
-    from posereg.settings import load_params, load_settings
+def variant_threads(params: dict) -> list[int]:
+    """Each variant's ``train.threads`` (its own or the shared one)."""
+    from posereg.settings import load_settings
     from posereg.variants import resolve_settings
 
-    if not os.path.exists(params_path):
-        return []
-    params = load_params(params_path)
     return [resolve_settings(params, name)[2].threads for name in load_settings(params).models]
 
 
+def jobs_for(params_path: str = "params.yaml") -> int:
+    """:func:`default_jobs` of params.yaml's variants (one without a params.yaml)."""
+    from posereg.settings import load_params
+
+    return default_jobs(variant_threads(load_params(params_path))) if os.path.exists(params_path) else 1
+
+
 def main(argv: list[str]) -> int:
-    """``python -m posereg repro [--jobs J] [dvc repro's arguments]``; J defaults to :func:`default_jobs`."""
+    """``python -m posereg repro [--jobs J] [dvc repro's arguments]``; J defaults to :func:`jobs_for`."""
     jobs, args = parse_jobs(argv)
-    return repro(args, jobs=default_jobs(variant_threads()) if jobs is None else jobs)
+    return repro(args, jobs=jobs_for() if jobs is None else jobs)
 
 
 def parse_jobs(args: Iterable[str]) -> tuple[int | None, list[str]]:
