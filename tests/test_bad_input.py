@@ -195,3 +195,22 @@ def test_a_headline_that_names_no_variant_is_refused_by_the_variants_stage_befor
     assert not (tmp_path / "data/variants").exists()  # nothing written
     params["report"]["headline"] = "other"
     assert run_stage(tmp_path, "variants.py", ["--out", "data/variants"], params, capsys)[0] == 0
+
+
+@pytest.mark.parametrize("args, where, expected", [
+    (["protocol", "spaceynet", "--params", "nope.yaml", "--dry-run"], ROOT,
+     "error: nope.yaml: no such params file; expected the project's params.yaml (--params)"),
+    (["protocol", "spaceynet", "--dry-run", "-S", "train.epocs=3"], ROOT, "-S train.epocs: did you mean 'train.epochs'?"),
+    (["protocol", "spaceynet", "--dry-run"], None, "no protocols/ folder in"),
+    (["predict", "--model", "m.pt", "--out", "/nonexistent/dir/p.csv", "x.png"], ROOT,
+     "error: --out /nonexistent/dir/p.csv: no folder /nonexistent/dir; expected an existing folder to write the CSV in"),
+    (["repro", "--jobs", "0"], ROOT, "error: --jobs: expected a whole number >= 1, got '0'"),
+])
+def test_every_command_line_error_is_one_line_and_exit_2(args, where, expected, tmp_path):
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    proc = subprocess.run([sys.executable, "-m", "posereg", *args], cwd=where or tmp_path, env=env, capture_output=True,
+                          text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert expected in proc.stderr, proc.stderr

@@ -11,6 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pathlib import Path
+
+from posereg.errors import PoseregError
 from posereg.stage import run_stage
 
 
@@ -18,6 +21,9 @@ def _predict(args: argparse.Namespace) -> None:
     from posereg import io
     from posereg.inference import predict_images
 
+    if args.out and not Path(args.out).resolve().parent.is_dir():
+        raise PoseregError(f"--out {args.out}: no folder {Path(args.out).resolve().parent}; expected an existing "
+                           "folder to write the CSV in")
     table = predict_images(args.model, args.images)
     if args.out:
         io.write_table(table, args.out)
@@ -28,7 +34,6 @@ def _predict(args: argparse.Namespace) -> None:
 def _protocol(args: argparse.Namespace) -> None:
     import shlex
     import subprocess
-    from pathlib import Path
 
     from posereg.progress import default_jobs, repro, variant_threads
     from posereg.protocols import experiment_command, plan, settings_table

@@ -44,12 +44,13 @@ import re
 import shutil
 import tempfile
 from dataclasses import dataclass
+from difflib import get_close_matches
 from pathlib import Path
 
 import yaml
 
 from posereg.errors import PoseregError
-from posereg.params import Section
+from posereg.params import Section, read_yaml
 from posereg.settings import load_params, load_settings, TRAIN_KEYS
 from posereg.text import markdown_table
 from posereg.variants import read_combinations, read_headline, resolve_settings, variant_settings
@@ -87,6 +88,9 @@ def available(root: Path) -> list[str]:
 def load_protocol(root: Path, name: str) -> dict:
     """protocols/<name>.yaml, its fields checked."""
     path = Path(root) / "protocols" / f"{name}.yaml"
+    if not path.parent.is_dir():
+        raise PoseregError(f"protocol {name!r}: no protocols/ folder in {Path(root).resolve()}; expected a posereg "
+                           "checkout (run it where params.yaml and protocols/ are, or give --params there)")
     if not path.is_file():
         raise PoseregError(f"protocol {name!r}: no {path}; expected one of {available(root)}")
     data = yaml.safe_load(path.read_text())
@@ -437,10 +441,30 @@ def check(params: dict) -> None:
     load_settings(params)
 
 
+def override_hint(params: dict, sets: list[str]) -> str:
+    """'did you mean 'train.epochs'?' for the first override whose key ``params`` lacks, where one is near; else
+    what an override may name."""
+    def keys(node, prefix=""):
+        for key, value in node.items() if isinstance(node, dict) else ():
+            yield f"{prefix}{key}"
+            yield from keys(value, f"{prefix}{key}.")
+
+    known = set(keys(params))
+    for entry in sets:
+        key = entry.split("=", 1)[0]
+        if not key.startswith(("+", "~")) and key not in known:
+            near = get_close_matches(key, sorted(known), n=1, cutoff=0.8)
+            if near:
+                return f"-S {key}: did you mean '{near[0]}'?"
+    return "a key params.yaml has, or +key=value to add one a variant may set"
+
+
 def applied_params(params_path: Path, sets: list[str]) -> dict:
     """The params that ``sets`` make of ``params_path`` (on a copy), through :func:`check`."""
     from dvc.utils.hydra import apply_overrides
 
+    if not Path(params_path).is_file():
+        raise PoseregError(f"{params_path}: no such params file; expected the project's params.yaml (--params)")
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "params.yaml"
         shutil.copyfile(params_path, copy)
@@ -448,8 +472,8 @@ def applied_params(params_path: Path, sets: list[str]) -> dict:
             apply_overrides(copy, sets)
         except Exception as exc:  # dvc's InvalidArgumentError wraps Hydra's parse errors
             cause = str(exc.__cause__ or exc).splitlines()[0]
-            raise PoseregError(f"protocol: an override does not apply to {params_path}: {cause} (a key params.yaml "
-                               "has, or +key=value to add one a variant may set)") from None
+            raise PoseregError(f"protocol: an override does not apply to {params_path}: {cause} "
+                               f"({override_hint(read_yaml(Path(params_path)), sets)})") from None
         try:
             params = load_params(copy)
             check(params)
