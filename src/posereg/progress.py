@@ -105,9 +105,10 @@ def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int
 
 
 def pipeline(cwd: str | None = None) -> tuple[dict[str, set[str]], int]:
-    """Each stage that must be considered, in DVC's order (a changed stage and every stage downstream of it): the
-    stages it reads from within that set, empty when ``dvc status`` would say the pipeline is up to date; and how
-    many stages the pipeline has."""
+    """Each stage that must be considered (a changed stage and every stage downstream of it), in dvc.yaml's order
+    (the train matrix in params.yaml's order of models, the longest PoseNet rows first; the short baselines
+    after it): the stages it reads from within that set, empty when ``dvc status`` would say the pipeline is up
+    to date; and how many stages the pipeline has."""
     import networkx as nx
     from dvc.repo import Repo
 
@@ -115,8 +116,9 @@ def pipeline(cwd: str | None = None) -> tuple[dict[str, set[str]], int]:
         graph = repo.index.graph  # edge a -> b: stage a reads an output of stage b
         name = {stage: stage.addressing for stage in graph}
         changed = {stage for stage in graph if stage.changed()}
+        listed = list(repo.index.stages)
     consider = set(changed).union(*(nx.ancestors(graph, stage) for stage in changed))
-    order = [stage for stage in reversed(list(nx.topological_sort(graph))) if stage in consider]
+    order = [stage for stage in listed if stage in consider]
     return {name[stage]: {name[dep] for dep in graph.successors(stage) if dep in consider} for stage in order}, len(graph)
 
 
