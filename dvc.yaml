@@ -2,11 +2,27 @@
 # it imports with their md5 (data/sources/<script>.json); each stage depends on its own manifest,
 # so a code change re-runs exactly the stages it can affect (tests/test_lineage.py).
 stages:
-  sources:
+  sources:                 # also checks every setting, before any other stage writes anything
     cmd: python stages/sources.py --root . --out data/sources
     deps:
       - stages
       - src/posereg
+    params:
+      - seeds
+      - loss
+      - capture
+      - crop
+      - image
+      - sfm
+      - standardize
+      - split
+      - train
+      - models
+      - combine
+      - localize
+      - retrieve
+      - evaluate
+      - report
     outs:
       - data/sources
 

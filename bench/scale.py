@@ -50,6 +50,7 @@ def scale_params(source: str, frames: int) -> dict:
         params["capture"]["frames"] = frames
     params["sfm"]["matching"] = "retrieval"
     params["models"] = {VARIANT: params["models"][VARIANT]}
+    params["report"].update(headline=VARIANT, visualize=[v for v in params["report"]["visualize"] if v["variant"] == VARIANT])
     params["train"]["epochs"] = 1
     params["seeds"] = [0]
     return params

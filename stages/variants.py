@@ -8,11 +8,10 @@ before any training starts.
 import argparse
 
 from posereg import io
-from posereg.params import Section
 from posereg.settings import load_params
 from posereg.stage import atomic_dir, run_stage
-from posereg.training import resolve_variant
-from posereg.variants import read_headline, variant_settings
+from posereg.training import check_run
+from posereg.variants import variant_settings
 
 
 def main() -> None:
@@ -20,14 +19,11 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    params = load_params(args.params)
-    names = list(Section.of(params, "models").data)
-    settings = {name: variant_settings(*resolve_variant(params, name)) for name in names}
-    read_headline(params)  # the report leads with one of them: refused now, before any training
+    settings = {name: variant_settings(*resolved) for name, resolved in check_run(load_params(args.params)).items()}
     with atomic_dir(args.out) as tmp:
         for name, entry in settings.items():
             io.write_json(entry, tmp / f"{name}.json")
-    print(f"variants: {len(names)} resolved -> {args.out}")
+    print(f"variants: {len(settings)} resolved -> {args.out}")
 
 
 if __name__ == "__main__":

@@ -62,6 +62,7 @@ def tiny_params(**overrides) -> dict:
     params["train"].update(epochs=1, batch_size=2, image_size=32, precision="fp32")
     params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}
     params["report"]["headline"] = "posenet"  # the conclusion leads with one of this run's variants
+    params["report"]["visualize"] = []  # params.yaml's name variants this run lacks
     for dotted, value in overrides.items():
         node = params
         *parents, last = dotted.split(".")

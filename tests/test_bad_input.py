@@ -214,3 +214,41 @@ def test_every_command_line_error_is_one_line_and_exit_2(args, where, expected, 
                           text=True)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert expected in proc.stderr, proc.stderr
+
+
+PLANTED = [  # (dotted key, value, the one line expected): typos get the nearest valid name
+    ("train.epochs", "ten", "error: train.epochs: expected an integer >= 1, got 'ten'"),
+    ("train.epocs", 3, "error: params.yaml: unknown key 'train.epocs'; did you mean 'train.epochs'?"),
+    ("models.posenet.dropuot", 0.1, "error: params.yaml: unknown key 'models.posenet.dropuot'; did you mean "
+                                    "'models.posenet.dropout'?"),
+    ("models.posenet.dropout", "half", "error: models.posenet.dropout: expected"),
+    ("sfm.overlapp", 3, "error: params.yaml: unknown key 'sfm.overlapp'; did you mean 'sfm.overlap'?"),
+    ("capture.ultrasound.frames", "many", "error: capture.ultrasound.frames: expected an integer >= 2, got 'many'"),
+]
+
+
+def test_dvc_repro_refuses_a_planted_setting_at_its_first_stage_before_anything_is_written(tmp_path):
+    """The sources stage checks every setting (posereg.training.check_run): a bad one stops dvc repro in one line
+    naming the key, before capture (or any stage but sources) writes anything."""
+    import subprocess
+
+    from conftest import dvc_checkout
+
+    repo = dvc_checkout(tmp_path / "repo", tiny_params())
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    good = (repo / "params.yaml").read_text()
+    for dotted, value, expected in PLANTED:
+        params = yaml.safe_load(good)
+        node = params
+        *parents, last = dotted.split(".")
+        for key in parents:
+            node = node[key]
+        node[last] = value
+        (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+        proc = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True)
+        errors = [line for line in (proc.stdout + proc.stderr).splitlines() if line.startswith("error: ")]
+        assert proc.returncode != 0 and len(errors) == 1 and errors[0].startswith(expected), (dotted, errors)
+        ran = [line for line in proc.stdout.splitlines() if line.startswith("Running stage")]
+        assert ran == ["Running stage 'sources':"], (dotted, ran)
+        written = [p for p in (repo / "data").rglob("*") if p.is_file() and not p.name.startswith(".git")]
+        assert not written, (dotted, written)  # nothing written, not even the manifests

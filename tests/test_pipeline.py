@@ -190,7 +190,7 @@ def test_exp_run_loss_l1_reruns_only_training_and_after(repo):
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
     params = yaml.safe_load((repo / "params.yaml").read_text())
     expected = {f"train@{v}-0" for v in params["models"] if "loss" not in params["models"][v]} | {"evaluate"}
-    assert expected <= ran and ran <= expected | {"variants", "report"}, sorted(ran)
+    assert expected <= ran and ran <= expected | {"sources", "variants", "report"}, sorted(ran)  # sources: the check
     assert "train@posenet_bn_l1-0" not in ran  # it sets its own loss: the top-level one is not its
     # the declared plots render, for the workspace and against the experiment: the error CDFs overlaid
     run(["dvc", "plots", "show", "-o", "plots_show"], repo)
@@ -288,7 +288,8 @@ def test_three_seeds_give_t_intervals_in_the_report(repo):
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = run(["dvc", "repro"], repo).stdout
     ran = {line.split("'")[1] for line in out.splitlines() if line.startswith("Running stage")}
-    assert ran == {f"train@{v}-{k}" for v in params["models"] for k in (1, 2)} | {"variants", "evaluate", "report"}
+    assert ran == {f"train@{v}-{k}" for v in params["models"] for k in (1, 2)} | {"sources", "variants", "evaluate",
+                                                                                  "report"}
     summary = json.loads((repo / "reports/metrics.json").read_text())
     for variant in params["models"]:
         per_seed = [json.loads((repo / f"results/variants/{variant}/seed{k}/metrics.json").read_text()) for k in (0, 1, 2)]

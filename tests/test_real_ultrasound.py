@@ -20,7 +20,8 @@ def test_posenet_bn_learns_the_rotation_of_real_tracked_ultrasound(tmp_path: Pat
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["capture"].update(source="folder", format="plus", path=str(NWIRE))
     params["models"] = {"posenet_bn": params["models"]["posenet_bn"]}
-    params["report"]["headline"] = "posenet_bn"
+    params["report"].update(headline="posenet_bn",
+                            visualize=[v for v in params["report"]["visualize"] if v["variant"] == "posenet_bn"])
     repo = dvc_checkout(tmp_path / "repo", params)
     run(["dvc", "repro", "evaluate", "mean"], repo)
     model = json.loads((repo / "results/variants/posenet_bn/seed0/metrics.json").read_text())

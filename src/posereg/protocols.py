@@ -51,9 +51,9 @@ import yaml
 
 from posereg.errors import PoseregError
 from posereg.params import Section, read_yaml
-from posereg.settings import load_params, load_settings, TRAIN_KEYS
+from posereg.settings import load_params, TRAIN_KEYS
 from posereg.text import markdown_table
-from posereg.variants import read_combinations, read_headline, resolve_settings, variant_settings
+from posereg.variants import check, read_combinations, variant_settings
 
 FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures", "fixed"}
 # the size of a network's training: between two architectures each takes its own (a thesis tunes them per
@@ -428,17 +428,6 @@ def apply(params_path: Path, sets: list[str]) -> tuple[dict, dict[str, dict]]:
     and the variants resolved from them."""
     params = applied_params(params_path, sets)
     return params, resolved_variants(params)
-
-
-def check(params: dict) -> None:
-    """Every check the stages make of ``params``, none of which needs torch: each variant's settings, the
-    combinations, the variants the report visualises and leads with, and every section's settings."""
-    variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
-    read_combinations(params)
-    for i, entry in enumerate(Section.of(params, "report").get("visualize")):
-        Section(entry, f"report.visualize[{i}]").choice("variant", variants)
-    read_headline(params)
-    load_settings(params)
 
 
 def override_hint(params: dict, sets: list[str]) -> str:

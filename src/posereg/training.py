@@ -29,13 +29,14 @@ from posereg import environment, io
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
-from posereg.models import create_model, input_size_problem
+from posereg.models import check_options, create_model, input_size_problem
 from posereg.models.layers import scale_heads, start_at
 from posereg.poses import PoseStats
-from posereg.settings import TrainConfig
+from posereg.settings import TRAIN_KEYS, TrainConfig
 from posereg.stage import atomic_file
 from posereg.targets import PoseTarget
-from posereg.variants import resolve_settings
+from posereg.params import Section
+from posereg.variants import check, resolve_settings
 
 log = logging.getLogger("posereg.training")
 
@@ -43,11 +44,19 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     """(arch, architecture options, training config) of the variant ``name`` in params.yaml
     (:func:`posereg.variants.resolve_settings`), once its architecture takes its image size."""
     arch, options, cfg = resolve_settings(params, name)
+    check_options(name, arch, options, TRAIN_KEYS)
     problem = input_size_problem(arch, options, cfg.image_size)
     if problem:
         raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "
                            f"expected {problem}")
     return arch, options, cfg
+
+
+def check_run(params: dict) -> dict[str, tuple[str, dict, TrainConfig]]:
+    """Every check of ``params`` (:func:`posereg.variants.check`), then each variant's architecture options and
+    input size: what the sources stage runs before any other stage writes anything. Each variant resolved."""
+    check(params)
+    return {name: resolve_variant(params, name) for name in Section.of(params, "models").data}
 
 
 def read_variant_settings(path: str | Path) -> tuple[str, dict, TrainConfig]:

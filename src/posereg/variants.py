@@ -11,7 +11,7 @@ from dataclasses import asdict
 
 from posereg.errors import PoseregError
 from posereg.params import Section
-from posereg.settings import TRAIN_KEYS, TrainConfig
+from posereg.settings import TRAIN_KEYS, TrainConfig, load_settings
 from posereg.targets import QUATERNION_LOSSES, TARGETS
 
 
@@ -77,3 +77,16 @@ def read_headline(params: dict) -> str | None:
     if report.get("headline") is None:
         return None
     return report.choice("headline", [*Section.of(params, "models").data, *read_combinations(params)])
+
+
+def check(params: dict) -> None:
+    """Every check the stages make of ``params``, none of which needs torch: every section's settings, the shared
+    ``train`` (named as the user wrote it, before any variant inherits it), each variant's settings, the
+    combinations, the variants the report visualises and leads with."""
+    load_settings(params)
+    TrainConfig.read(Section({**Section.of(params, "train").data, "loss": params.get("loss")}, "train"))
+    variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
+    read_combinations(params)
+    for i, entry in enumerate(Section.of(params, "report").get("visualize")):
+        Section(entry, f"report.visualize[{i}]").choice("variant", variants)
+    read_headline(params)

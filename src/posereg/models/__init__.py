@@ -72,6 +72,24 @@ def architecture_settings(name: str, options: dict) -> dict:
     return {**defaults, **options}
 
 
+def check_options(variant: str, name: str, options: dict, train_keys) -> None:
+    """Refuse, as one line naming ``models.<variant>.<key>``, an architecture ``name`` no family registers, an
+    option that neither its config nor the training settings (``train_keys``) know, with the nearest name, and a
+    value its config refuses: before any training, not minutes into a train stage."""
+    from posereg.settings import unknown_key
+
+    config = MODELS.entry(name, f"models.{variant}.arch").config
+    known = {f.name for f in dataclasses.fields(config) if f.name != "in_channels"}
+    for key in options:
+        if key not in known:
+            raise unknown_key("params.yaml", f"models.{variant}", key, known | set(train_keys) | {"arch"})
+    try:
+        config(**options)
+    except PoseregError as exc:  # a config names its keys '<arch>.<key>' or '<key>'
+        message = str(exc).removeprefix(f"{name}.")
+        raise PoseregError(f"models.{variant}.{message}") from None
+
+
 def input_size_problem(name: str, options: dict, size: int) -> str | None:
     """Why architecture ``name`` with ``options`` cannot take ``size`` x ``size`` images, or None."""
     rule = MODELS.entry(name).input_rule if name in MODELS else None
