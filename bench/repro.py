@@ -57,9 +57,9 @@ def cpu_model() -> str:
 
 def jobs(dest: Path) -> int:
     """How many stages at once ``make repro`` ran in ``dest`` (posereg.progress.default_jobs of its params.yaml)."""
-    from posereg.progress import default_jobs, variant_threads
+    from posereg.progress import jobs_for
 
-    return default_jobs(variant_threads(str(dest / "params.yaml")))
+    return jobs_for(str(dest / "params.yaml"))
 
 
 def steal_share(before: list[int], after: list[int]) -> float:
