@@ -263,7 +263,8 @@ def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
             "models.posenet_bn_l1_large.image_size=32", "capture.ultrasound.frames=16", "train.epochs=1"]
     overrides = [a for s in tiny for a in ("-S", s)]
     out = run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", *overrides], repo).stdout
-    assert "Running stage 'report'" in out
+    stages, recorded = out.split("dvc exp run records them:")  # the stages two at a time, then the experiment
+    assert "Running stage 'report'" in stages and "Running stage" not in recorded, recorded
     assert run(["dvc", "exp", "list", "--name-only"], repo).stdout.split() == ["ultrasound_posenet"]
     # raw cm; y and z move by tracker noise only (under 5 % of x's spread): flagged and centred
     stats = json.loads((repo / "data/standardized/stats.json").read_text())

@@ -35,7 +35,7 @@ def _protocol(args: argparse.Namespace) -> None:
     import shlex
     import subprocess
 
-    from posereg.progress import default_jobs, repro, variant_threads
+    from posereg.progress import default_jobs, repro, stages_to_run, variant_threads
     from posereg.protocols import experiment_command, plan, settings_table
 
     root = Path(args.params).resolve().parent
@@ -50,10 +50,16 @@ def _protocol(args: argparse.Namespace) -> None:
     if jobs > 1:  # the stages first, J at a time, in the params dvc exp run makes; it then finds them done
         from dvc.utils.hydra import apply_overrides
 
-        apply_overrides(root / "params.yaml", ready.sets)  # the file dvc exp run edits
-        status = repro([], cwd=str(root), jobs=jobs)
+        params_file = root / "params.yaml"  # the file dvc exp run edits
+        original = params_file.read_bytes()
+        try:
+            apply_overrides(params_file, ready.sets)
+            status = repro([], cwd=str(root), jobs=jobs)
+        finally:  # as the user left it: dvc exp run applies the same overrides (a deletion applies only once)
+            params_file.write_bytes(original)
         if status:
             sys.exit(status)
+        print(f"{len(stages_to_run([], str(root)))} stages done, {jobs} at a time; dvc exp run records them:", flush=True)
     sys.exit(subprocess.run(cmd, cwd=root).returncode)
 
 
