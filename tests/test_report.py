@@ -13,6 +13,7 @@ import pytest
 from conftest import BASE
 from posereg.claims import Context
 from posereg.report import ChanceRule, Method, claims_table, learning_audit, summary_section
+from posereg.report.conclusion import learning_sentence
 from posereg.text import fmt
 from posereg.settings import Report
 
@@ -51,8 +52,8 @@ def test_a_variant_above_half_of_chance_is_flagged():
     table, status = learning_audit(methods, rule)
     assert not_learned(status) == ["rot_only"] and status["good"] == "learned"
     assert "**not 2x better than chance**" in table and table.count("| learned |") == 1
-    lines = summary_section(methods, "m", rule, status, {}, BASELINES)
-    assert any("1 of 2 variants did not learn" in line and "rot_only" in line for line in lines)
+    sentence = learning_sentence(methods, rule, status)
+    assert "1 of 2 variants did not learn" in sentence and "`rot_only`" in sentence
 
 
 def test_rotation_is_not_judged_where_chance_does_not_turn():
@@ -67,7 +68,7 @@ def test_rotation_is_not_judged_where_chance_does_not_turn():
     ratio, rotation = row.split(" | ")[6:8]
     assert ratio.startswith(fmt(rule.ratios(methods[0], methods[1])[0]) + " [") and rotation.startswith("(")
     assert row.endswith("| learned |")
-    lines = summary_section(methods, "m", rule, status, {}, BASELINES)
+    lines = summary_section(methods, "m", rule, BASELINES)
     median = fmt(methods[1].metrics["rotation_error_deg_median"])
     assert any(line.startswith(f"- Rotation is not judged on this capture: chance's median ({median} deg) is at or "
                                "under the audit's floor (2 deg)") for line in lines)
@@ -79,14 +80,14 @@ def test_the_summary_sets_the_listed_baselines_beside_the_best_variant():
 
     assert summary_columns(["mean", "localize", "retrieve"]) == ["mean", "retrieve", "localize"]
     methods = [method("v", 0.2, 3.0), method("mean", 1.0, 30.0, "baseline"), method("localize", 0.1, 1.0, "baseline")]
-    lines = summary_section(methods, "m", RULE, {}, {}, ["localize", "mean"])
+    lines = summary_section(methods, "m", RULE, ["localize", "mean"])
     header = lines[0].splitlines()[0]  # each column the baseline's label in posereg.baselines.BASELINES
     assert header == "| headline | lowest of 1 variants (picked after the fact) | chance (mean) | localize |"
     assert lines[0].splitlines()[2].endswith(f"| {fmt(methods[2].metrics['position_error_median'])} |")
     from posereg.report.conclusion import Headline
 
     lead = Headline(methods[0], "in advance")  # report.headline names a variant: its column comes first
-    lines = summary_section(methods, "m", RULE, {}, {}, ["localize", "mean"], lead=lead)
+    lines = summary_section(methods, "m", RULE, ["localize", "mean"], lead=lead)
     assert lines[0].splitlines()[0].startswith("| headline | headline variant (fixed in advance) | lowest of 1 ")
     v = fmt(methods[0].metrics["position_error_median"])
     assert lines[0].splitlines()[2].startswith(f"| median position error (m) | v: {v} | v: {v} |")
@@ -113,9 +114,8 @@ def test_a_variant_with_no_part_judged_is_not_judged_never_learned():
     rule = replace(RULE, min_position=0.5)
     table, status = learning_audit([awful, chance], rule)
     assert status == {"awful": "not judged"} and "| learned |" not in table
-    lines = summary_section([awful, chance], "m", rule, status, {}, BASELINES)
-    assert any("Learning not judged for awful" in line for line in lines)
-    assert not any(line.startswith("All ") for line in lines)
+    sentence = learning_sentence([awful, chance], rule, status)
+    assert "Learning not judged for awful" in sentence and "All " not in sentence
 
 
 def test_the_audit_ratio_has_its_interval_and_the_difference_to_retrieval():
@@ -217,7 +217,7 @@ def test_several_seeds_give_means_with_t_intervals_and_claims_over_seeds(tmp_pat
         pytest.approx(low), pytest.approx(high))
     table = seeds_table(methods, ["position_error_median"])
     assert f"| good | 3 | {fmt(m.mean())} [{fmt(low)}, {fmt(high)}] |" in table and "| mean |" not in table
-    lines = summary_section(methods, "m", RULE, {}, {}, BASELINES)
+    lines = summary_section(methods, "m", RULE, BASELINES)
     assert any("3 training seeds" in line for line in lines)
     claims = [{"a": "good", "b": "bad", "metric": "position_error_median", "source": "x", "statement": "good wins"}]
     text, counts = run_claims(claims, methods)
@@ -238,7 +238,7 @@ def test_a_baseline_that_does_not_apply_is_named_not_scored(tmp_path):
     assert [m.name for m in methods] == ["v", "mean"]
     skipped = not_applicable(tmp_path / "results", baselines)
     assert skipped == {"localize": "no pinhole camera"}
-    lines = summary_section(methods, "m", RULE, {}, {}, baselines, skipped)
+    lines = summary_section(methods, "m", RULE, baselines, skipped)
     rows = lines[0].splitlines()[2:]  # the headline table: its localize column
     assert len(rows) == 2 and all(row.endswith("| not applicable |") for row in rows)
     assert "- `localize` is not applicable here: no pinhole camera." in lines

@@ -148,19 +148,26 @@ def _claims_sentence(run: Run, verdicts: dict[str, int]) -> str:
             + ": run a thesis protocol (`python -m posereg protocol <name>`) to judge them.")
 
 
-def _learning_sentence(run: Run, status: dict[str, str], rule: ChanceRule) -> str:
-    n = sum(m.kind == "variant" for m in run.methods)
-    if find(run.methods, CHANCE) is None:
+def learning_sentence(methods: list[Method], rule: ChanceRule, status: dict[str, str]) -> str:
+    """The report's one word on learning (the Conclusion's last paragraph): who did not learn, or that all
+    judged did, and who could not be judged."""
+    n = sum(m.kind == "variant" for m in methods)
+    if find(methods, CHANCE) is None:
         return "**Learning.** Not judged: the chance baseline `mean` is not in `report.baselines`."
     flagged = sorted(name for name, s in status.items() if s == "not learned")
     unjudged = sorted(name for name, s in status.items() if s == "not judged")
     if flagged:
         text = (f"**Learning.** {len(flagged)} of {n} variants did not learn (a median error above "
-                f"{rule.factor:g}x chance's): {', '.join(f'`{x}`' for x in flagged)}.")
-    else:
+                f"{rule.factor:g}x chance's): {', '.join(f'`{x}`' for x in flagged)}; their numbers compare nothing.")
+    elif n > len(unjudged):
         text = (f"**Learning.** All {n - len(unjudged)} variants judged learned: each median error counted is at "
                 f"most {rule.factor:g}x that of chance (the training split's mean pose).")
-    return text + (f" Not judged: {', '.join(unjudged)}." if unjudged else "")
+    else:
+        text = "**Learning.**"
+    if unjudged:
+        text += (f" Learning not judged for {', '.join(unjudged)}: no part of the pose they predict is judged on "
+                 "this capture (Learning audit).")
+    return text
 
 
 def conclusion(run: Run, h: Headline | None, status: dict[str, str], verdicts: dict[str, int],
@@ -171,5 +178,5 @@ def conclusion(run: Run, h: Headline | None, status: dict[str, str], verdicts: d
     if h is not None:
         paragraphs.append(" ".join(_headline_sentence(run, h)))
     paragraphs.append(" ".join(_baselines_sentence(run, h)))
-    paragraphs += [_claims_sentence(run, verdicts), _learning_sentence(run, status, rule)]
+    paragraphs += [_claims_sentence(run, verdicts), learning_sentence(run.methods, rule, status)]
     return [p for para in paragraphs if para for p in (para, "")]

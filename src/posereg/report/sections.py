@@ -52,11 +52,10 @@ def _headline_table(methods: list[Method], units: str, baselines: list[str], ski
                            *header], rows)
 
 
-def summary_section(methods: list[Method], units: str, rule: ChanceRule, status: dict[str, str],
-                    verdicts: dict[str, int], baselines: list[str], skipped: dict[str, str] | None = None,
-                    lead: Headline | None = None) -> list[str]:
+def summary_section(methods: list[Method], units: str, rule: ChanceRule, baselines: list[str],
+                    skipped: dict[str, str] | None = None, lead: Headline | None = None) -> list[str]:
     """The headline numbers: the headline variant (``lead``), the best variant per metric, the baselines for
-    scale (``baselines``: ``report.baselines``), what did not learn."""
+    scale (``baselines``: ``report.baselines``), the parts of the pose not judged on this capture."""
     skipped = skipped or {}
     lines = [_headline_table(methods, units, summary_columns(baselines), skipped, lead)]
     lines += [f"- `{name}` is not applicable here: {why}." for name, why in skipped.items()]
@@ -77,30 +76,7 @@ def summary_section(methods: list[Method], units: str, rule: ChanceRule, status:
         lines += ["", "Medians over the test images with 95 % intervals over those images (the sign test's order "
                   "statistics at the effective number of images, neighbouring frames being correlated; one training "
                   "seed: set `seeds` in params.yaml for intervals over seeds)."]
-    if verdicts:
-        lines += ["", "The theses' claims on this run: " + ", ".join(
-            f"{n} {v}" for v, n in sorted(verdicts.items(), key=lambda kv: -kv[1])) + " (Claims)."]
-    return [*lines, "", *_learning_lines(methods, rule, status)]
-
-
-def _learning_lines(methods: list[Method], rule: ChanceRule, status: dict[str, str]) -> list[str]:
-    """The Summary's word on learning: who did not learn, or that all did, and who could not be judged."""
-    lines = []
-    n = sum(m.kind == "variant" for m in methods)
-    flagged = [name for name, s in status.items() if s == "not learned"]
-    unjudged = [name for name, s in status.items() if s == "not judged"]
-    if find(methods, CHANCE) is None:
-        lines.append("Learning not judged: the chance baseline `mean` is not in `report.baselines`.")
-    elif flagged:
-        lines.append(f"**{len(flagged)} of {n} variants did not learn** (a median error above {rule.factor:g}x "
-                     f"the chance baseline's): {', '.join(flagged)}. Their numbers below compare nothing.")
-    elif not unjudged:
-        lines.append(f"All {n} variants learned: every median error counted is at most {rule.factor:g}x the "
-                     "chance baseline's (Learning audit).")
-    if unjudged:
-        lines.append(f"**Learning not judged for {', '.join(unjudged)}**: no part of the pose they predict is judged "
-                     "on this capture (Learning audit).")
-    return lines
+    return lines  # what learned and the claims' verdicts: the Conclusion says it
 
 
 def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[str, str],
@@ -419,7 +395,7 @@ def build_report(root: Path, run: Run, figures: list[tuple[str, str]], fig_dir: 
     r, angle_error = run.report, Evaluate.of(run.params).angle_error
     within = shown_within(run.thresholds, angle_error)  # the threshold columns in the order params.yaml lists them
     f = found or findings(run)
-    summary = summary_section(run.methods, run.units, f.rule, f.status, f.verdicts, list(r.baselines), run.skipped,
+    summary = summary_section(run.methods, run.units, f.rule, list(r.baselines), run.skipped,
                               f.lead)
     protocol = run.protocol
     lines = ["## Summary", "", *summary, "", *(protocol["section"] if protocol else []),
