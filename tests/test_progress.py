@@ -115,6 +115,12 @@ def test_repro_with_two_jobs_runs_independent_stages_at_once_through_dvc_and_lea
     again = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "2"], cwd=tmp_path, env=env,
                            capture_output=True, text=True)
     assert again.returncode == 0 and "Running stage" not in again.stdout, again.stdout
+    (tmp_path / "dvc.yaml").write_text(PARALLEL.replace("open('b.txt', 'w').write('b')", "open('b.txt', 'w').write('B')"))
+    edited = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "2"], cwd=tmp_path, env=env,
+                            capture_output=True, text=True)
+    ran = {line.split("'")[1] for line in edited.stdout.splitlines() if "Running stage" in line}
+    assert edited.returncode == 0 and ran == {"b", "c"}, edited.stdout  # the changed stage and what reads it
+    assert (tmp_path / "c.txt").read_text() == "aB"
     bad = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "two"], cwd=tmp_path, env=env,
                          capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.strip() == "error: --jobs: expected a whole number >= 1, got 'two'"
