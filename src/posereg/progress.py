@@ -39,7 +39,7 @@ def numbered(line: str, k: int, total: int, elapsed: float) -> str:
 
 class Numbering:
     """Numbers DVC's ``Running stage`` lines across every ``dvc repro`` process of one run, and writes each line
-    whole (two processes' lines never interleave mid-line); with ``prefix``, every other line names its stage."""
+    whole (two processes' lines never interleave mid-line); given a ``stage``, every other line names it."""
 
     def __init__(self, total: int) -> None:
         self.total, self.k, self.start = total, 0, time.monotonic()
