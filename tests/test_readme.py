@@ -38,10 +38,11 @@ def test_the_performance_table_is_the_recorded_run():
 def test_the_table_renders_every_figure_of_a_record():
     record = {"date": "2026-01-01 00:00 UTC", "commit": "abc1234", "machine": "2 cores, X", "matmul_gflops_before": 150.4,
               "matmul_gflops_after": 90.6, "steal": 0.012, "install_s": 100.2, "repro_s": 600.4, "noop_s": 1.0,
-              "dvc_version_s": 0.5, "stages": {"sfm": 40.0, "train@a-0": 300.0, "train@b-0": 200.0}}
+              "dvc_version_s": 0.5, "stages": {"sfm": 40.0, "train@a-0": 300.0, "train@b-0": 200.0}, "jobs": 2}
     table = bench_repro().table(record)
     for figure in ("150 GFLOP/s before, 91 after", "steal 1.2%", "701 s (install 100 s, `dvc repro` 600 s)",
-                   "500 s over 2 train stages", "`train@a-0` 300 s", "1.00 s against `dvc version`'s 0.50 s (2.00×)"):
+                   "500 s of stage time over 2 train stages, 2 at a time", "`train@a-0` 300 s",
+                   "1.00 s against `dvc version`'s 0.50 s (2.00×)"):
         assert figure in table, figure
 
 
