@@ -31,11 +31,11 @@ from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import check_options, create_model, input_size_problem
 from posereg.models.layers import scale_heads, start_at
+from posereg.params import Section
 from posereg.poses import PoseStats
-from posereg.settings import TRAIN_KEYS, TrainConfig
+from posereg.settings import TrainConfig
 from posereg.stage import atomic_file
 from posereg.targets import PoseTarget
-from posereg.params import Section
 from posereg.variants import check, resolve_settings
 
 log = logging.getLogger("posereg.training")
@@ -44,7 +44,7 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     """(arch, architecture options, training config) of the variant ``name`` in params.yaml
     (:func:`posereg.variants.resolve_settings`), once its architecture takes its image size."""
     arch, options, cfg = resolve_settings(params, name)
-    check_options(name, arch, options, TRAIN_KEYS)
+    check_options(name, arch, options)
     problem = input_size_problem(arch, options, cfg.image_size)
     if problem:
         raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "

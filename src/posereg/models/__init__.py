@@ -25,6 +25,7 @@ import torch.nn as nn
 
 from posereg.errors import PoseregError
 from posereg.registry import Registry
+from posereg.settings import TRAIN_KEYS, unknown_key
 
 # The theses' families of architectures, each the title of its column in the report's figures.
 POSENET_FAMILY = "PoseNet (the ultrasound PoseNet thesis)"
@@ -72,17 +73,15 @@ def architecture_settings(name: str, options: dict) -> dict:
     return {**defaults, **options}
 
 
-def check_options(variant: str, name: str, options: dict, train_keys) -> None:
+def check_options(variant: str, name: str, options: dict) -> None:
     """Refuse, as one line naming ``models.<variant>.<key>``, an architecture ``name`` no family registers, an
-    option that neither its config nor the training settings (``train_keys``) know, with the nearest name, and a
-    value its config refuses: before any training, not minutes into a train stage."""
-    from posereg.settings import unknown_key
-
+    option that neither its config nor the training settings know, with the nearest name, and a value its config
+    refuses: before any training, not minutes into a train stage."""
     config = MODELS.entry(name, f"models.{variant}.arch").config
     known = {f.name for f in dataclasses.fields(config) if f.name != "in_channels"}
     for key in options:
         if key not in known:
-            raise unknown_key("params.yaml", f"models.{variant}", key, known | set(train_keys) | {"arch"})
+            raise unknown_key("params.yaml", f"models.{variant}", key, known | TRAIN_KEYS | {"arch"})
     try:
         config(**options)
     except PoseregError as exc:  # a config names its keys '<arch>.<key>' or '<key>'
