@@ -36,10 +36,12 @@ def _protocol(args: argparse.Namespace) -> None:
 
     from posereg.progress import default_jobs, repro, stages_to_run, variant_threads
     from posereg.protocols import experiment_command, plan, settings_table
+    from posereg.published import thesis_title
 
     root = Path(args.params).resolve().parent
     ready = plan(root, args.name, Path(args.params), args.paper, args.set)
-    print(f"{args.name}{' --paper' if args.paper else ''}: {ready.protocol['thesis']}, {ready.protocol['path']}\n")
+    print(f"{args.name}{' --paper' if args.paper else ''}: {thesis_title(ready.protocol['thesis'])} "
+          f"({ready.protocol['thesis']}), {ready.protocol['path']}\n")
     print(settings_table(ready.protocol, ready.rows) + "\n")
     cmd = experiment_command(args.name + ("-paper" if args.paper else ""), ready.sets)
     print(" ".join(shlex.quote(c) for c in cmd), flush=True)

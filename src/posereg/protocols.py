@@ -51,6 +51,7 @@ import yaml
 
 from posereg.errors import PoseregError
 from posereg.params import Section, read_yaml
+from posereg.published import thesis_name
 from posereg.settings import load_params, TRAIN_KEYS
 from posereg.text import markdown_table
 from posereg.variants import check, read_combinations, variant_settings
@@ -569,7 +570,8 @@ def report_section(protocol: dict, params: dict, variants_dir: Path) -> list[str
     rows = settings_rows(protocol, params, variants)
     departing = sum(r.departs for r in rows)
     return ["## Protocol", "",
-            f"This run is the protocol `{name}` (`protocols/{name}.yaml`) of the thesis `{protocol['thesis']}`: "
+            f"This run is the protocol `{name}` (`protocols/{name}.yaml`) of {thesis_name(protocol['thesis'])} "
+            f"(`{protocol['thesis']}`): "
             f"{protocol['summary']}", "",
             f"Every setting the thesis states, with its citation (section or table, and the line of the thesis's text), "
             f"beside this run's value, computed from the params it ran with: {departing} of {len(rows)} depart, each "

@@ -13,6 +13,21 @@ import yaml
 
 from posereg.errors import PoseregError
 
+# the theses (their files in ../shared/seeds, <number>_*.txt), as the report names them
+THESES = {"000": "the ultrasound PoseNet thesis", "001": "the SpaceYNet thesis", "002": "the PoseCap thesis"}
+
+
+def thesis_name(thesis_file: str) -> str:
+    """``the ultrasound PoseNet thesis`` for ``000_….txt``: a thesis's name in a sentence."""
+    return THESES.get(thesis_file[:3], f"the thesis {thesis_file}")
+
+
+def thesis_title(thesis_file: str) -> str:
+    """``Ultrasound PoseNet thesis`` for ``000_….txt``: a thesis's name as a label (as claims.yaml's sources)."""
+    name = thesis_name(thesis_file).removeprefix("the ")
+    return name[0].upper() + name[1:]
+
+
 FILE = "published.yaml"
 TABLE_KEYS = {"thesis": str, "table": str, "caption": str, "data": str, "columns": list, "rows": list}
 OPTIONAL_KEYS = {"notes": str}

@@ -7,17 +7,8 @@ import numpy as np
 from posereg import io
 from posereg.metrics import AXES, head_to_head
 from posereg.report.load import Method, method_axis_errors
+from posereg.published import THESES, thesis_title  # noqa: F401 (the report's names)
 from posereg.text import fmt, markdown_table
-
-# the theses (their files in ../shared/seeds, <number>_*.txt), as the report names them
-THESES = {"000": "the ultrasound PoseNet thesis", "001": "the SpaceYNet thesis", "002": "the PoseCap thesis"}
-
-
-def thesis_title(thesis_file: str) -> str:
-    """``Ultrasound PoseNet thesis`` for ``000_….txt``: a thesis's name as a label (as claims.yaml's sources)."""
-    name = THESES.get(thesis_file[:3], f"the thesis {thesis_file}").removeprefix("the ")
-    return name[0].upper() + name[1:]
-
 
 def within_words(key: str) -> str:
     """``% within 0.25 m and 2°`` for ``within_0.25m_2deg``, ``% within 5 % of the extent`` for
