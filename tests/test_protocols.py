@@ -213,7 +213,7 @@ def test_a_bad_override_or_name_is_one_line_and_changes_nothing():
     before = PARAMS.read_bytes()
     with pytest.raises(PoseregError, match=r"does not apply to .*params.yaml: Could not override 'train.lr_schedul'"):
         apply(PARAMS, ["train.lr_schedul=none"])
-    with pytest.raises(PoseregError, match=r"models.posenet.lr_schedule: expected one of"):
+    with pytest.raises(PoseregError, match=r"train.lr_schedule: expected one of"):  # the key as the user wrote it
         apply(PARAMS, ["train.lr_schedule=nonee"])
     with pytest.raises(PoseregError, match=r"report.visualize\[0\].variant: expected one of"):
         apply(PARAMS, ["~models.posenet_bn"])
