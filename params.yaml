@@ -92,7 +92,7 @@ train:
   device: auto             # auto (CUDA when present) | cpu | cuda
   precision: auto          # auto (bf16 where the CPU/GPU supports it, else fp16 on a GPU) | fp32 | bf16 | fp16
   threads: 1               # torch CPU threads a train stage uses (0: torch's default, every core); make repro runs
-                           # cores / threads train stages at once (two single-thread trainings gave 1.12-1.30x one on 2 threads)
+                           # cores / threads stages at once (two 1-thread train stages: 1.43-1.54x one on 2; docs/performance.md)
   cudnn_benchmark: false   # CUDA: time cuDNN's deterministic algorithms, keep the fastest (faster; last bits may vary between runs)
   images_in_memory_mib: 4096  # decoded training images (uint8 at image_size + random_crop) beyond this many MiB are
                            # memory-mapped from a temporary file, not held in memory: the same batches and results
