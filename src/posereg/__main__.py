@@ -34,7 +34,7 @@ def _protocol(args: argparse.Namespace) -> None:
     import shlex
     import subprocess
 
-    from posereg.progress import default_jobs, repro, stages_to_run, variant_threads
+    from posereg.progress import default_jobs, repro, variant_threads
     from posereg.protocols import experiment_command, plan, settings_table
     from posereg.published import thesis_title
 
@@ -60,7 +60,7 @@ def _protocol(args: argparse.Namespace) -> None:
             params_file.write_bytes(original)
         if status:
             sys.exit(status)
-        print(f"{len(stages_to_run([], str(root)))} stages done, {jobs} at a time; dvc exp run records them:", flush=True)
+        print(f"stages done, {jobs} at a time; dvc exp run records them:", flush=True)
     sys.exit(subprocess.run(cmd, cwd=root).returncode)
 
 

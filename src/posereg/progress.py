@@ -23,7 +23,7 @@ from posereg.errors import PoseregError
 RUNNING = re.compile(r"^Running stage '([^']+)'")
 
 
-def stages_to_run(args: list[str], cwd: str | None = None) -> list[str]:
+def pipeline_stages(cwd: str | None = None) -> list[str]:
     """Every stage of the pipeline (``dvc stage list``): at most that many run. ``dvc repro --dry`` cannot say how
     many will: it stops at an input not yet written (a fresh clone) and, on a changed workspace, lists only the
     stages changed before any runs (measured: 7 listed where a code edit re-ran 16)."""
@@ -126,7 +126,7 @@ def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
     """Run ``dvc repro <args>`` numbering each stage it starts, or, with ``jobs`` > 1 and no arguments, the whole
     pipeline ``jobs`` independent stages at a time; the exit status."""
     if jobs <= 1 or args:
-        return _stream(["dvc", "repro", *args], cwd, Numbering(len(stages_to_run(args, cwd))))
+        return _stream(["dvc", "repro", *args], cwd, Numbering(len(pipeline_stages(cwd))))
     needs, total = pipeline(cwd)
     if not needs:
         print("Data and pipelines are up to date.")
