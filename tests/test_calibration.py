@@ -92,6 +92,35 @@ def test_comparisons_cover_over_the_grid(cal, name):
         assert one_sided >= 0.88, one_sided
 
 
+def test_three_seeds_that_happen_to_agree_do_not_narrow_the_test(cal):
+    """Null claims where the seeds are most of the variance (k = 3, n = 200, lag 0): p < 0.05 in at most 6.5 %
+    of 400 and p < 0.01 in at most 2.5 %. Before (the runs' own noise counted in both parts, Satterthwaite's df
+    read off the estimated parts): 7.75 % and 4.0 %, and the 90 % interval covered 0.887 over 4000."""
+    rng = np.random.default_rng(31)
+    p = np.array([cal.comparison("median", rng, 200, 3, 0.0, n_resamples=200)[0].p_two_sided() for _ in range(400)])
+    assert np.mean(p < 0.05) <= 0.065 and np.mean(p < 0.01) <= 0.025, (np.mean(p < 0.05), np.mean(p < 0.01))
+
+
+def test_degrees_of_freedom_are_satterthwaites_at_the_seeds_upper_bound():
+    bound = 0.02 * 2 / sps.chi2.ppf(0.05, 2)  # k = 3: the seeds' variance 0.02 at its one-sided 95 % bound
+    want = (0.01 + bound) ** 2 / (0.01 ** 2 / 50 + bound ** 2 / 2)
+    assert stats.degrees_of_freedom(0.01, 50, 0.02, 2) == pytest.approx(want)
+    assert 40 < stats.degrees_of_freedom(1.0, 50, 1e-4, 2) <= 52  # the images' part outweighs: near its own df
+    assert stats.degrees_of_freedom(0.0, 50, 0.02, 2) == pytest.approx(2)  # the seeds alone: theirs
+    assert stats.degrees_of_freedom(0.01, 50, 0.0, 2) == pytest.approx(50)
+
+
+def test_the_runs_own_noise_is_counted_once(cal):
+    """Each seed's resampled statistic = a common part (variance 4) + its run's own (variance 1, independent
+    between seeds): the run part of the seeds' mean is 1 / k, whatever the common part."""
+    rng = np.random.default_rng(5)
+    common = rng.normal(0, 2.0, size=(20_000, 1))
+    boot = common + rng.normal(0, 1.0, size=(20_000, 4))
+    assert stats._run_part(boot) == pytest.approx(1.0 / 4, rel=0.05)
+    assert stats._run_part(common) == 0.0
+    assert stats._run_part(np.full((100, 3), np.inf)) == 0.0  # a failure everywhere: nothing to split
+
+
 def test_family_of_24_holds_signed_false_verdicts_at_5_percent(cal, capsys):
     """Null families of m = 24 "better" claims, k = 3, n = 60, lag 0.7 (the issue measured 0.055 [0.031, 0.096]).
     60 families here (bench/calibration.py runs 2000 and prints its bounds): at most 3 with a signed false

@@ -1,9 +1,11 @@
 """Claims from params.yaml: validation, verdicts on planted predictions, the defaults and the published tables."""
 
+import dataclasses
 import re
 from pathlib import Path
 
 import numpy as np
+import scipy.stats
 import pandas as pd
 import pytest
 
@@ -257,15 +259,31 @@ def test_an_inconclusive_claims_plan_is_the_fewest_seeds_per_capture_length_that
     from posereg import stats
     from posereg.claims import Judged
 
-    # 3 seeds; the images' part 0.3, the seeds' part 0.4 (one seed's variance 3 x 0.16 = 0.48); margin 1.0
-    c = stats.Comparison(0.2, 0.5, 10.0, 0.3, 0.4, 60, (3, 3), stats.trajectory(np.arange(60.0)))
+    # 3 seeds; the images' part 0.3, the seeds' part 0.4 (one seed's variance 3 x 0.16 = 0.48), of which each
+    # run's own noise on the images 0.2 (3 x 0.04 = 0.12 of it, which more frames cut too); margin 1.0
+    c = stats.Comparison(0.2, 0.5, 2.0, 0.3, 0.4, 60, (3, 3), stats.trajectory(np.arange(60.0)), se_runs=0.2)
     j = Judged(claim(), "judged", comparison=c, margin=1.0, family=4, alpha=0.05)
-    z = c.quantile(1 - 0.05 / 4 / 2) + c.quantile(0.8)
+    t = scipy.stats.t
+
+    def mde(k, f):  # by hand: the parts scaled by frames and seeds, Satterthwaite's df at the seeds' 95 % bound
+        images, seeds = 0.09 / f, (0.36 + 0.12 / f) / k
+        bound = seeds * (k - 1) / scipy.stats.chi2.ppf(0.05, k - 1)
+        df = (images + bound) ** 2 / (images ** 2 / (stats.image_df(c.trajectory) * f) + bound ** 2 / (k - 1))
+        return (t.ppf(1 - 0.05 / 4 / 2, df) + t.ppf(0.8, df)) * np.sqrt(images + seeds)
+
     expected = []
-    for factor in (1, 2, 4, 8):  # by hand: the first seed count whose detectable difference is under 1.0
-        seeds = next((k for k in range(3, 11) if z * np.sqrt(0.09 / factor + 0.48 / k) < 1.0), None)
+    for factor in (1, 2, 4, 8):  # the first seed count whose detectable difference is under 1.0
+        seeds = next((k for k in range(3, 11) if mde(k, factor) < 1.0), None)
         if seeds is not None:
             expected.append((seeds, factor))
-    assert j.plans() == expected and expected  # something decides it, and the plans are exactly these
-    assert all(z * np.sqrt(0.09 / f + 0.48 / (k - 1)) >= 1.0 for k, f in expected if k > 3)  # one seed fewer would not
+    assert j.plans() == expected and len(expected) >= 2  # something decides it, and the plans are exactly these
+    assert all(mde(k - 1, f) >= 1.0 for k, f in expected if k > 3)  # one seed fewer would not
+    assert expected[0][0] > expected[-1][0]  # a longer capture needs fewer seeds
     assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4).plans() == []  # nothing within bounds
+    # a better claim whose measured difference is beyond its margin aims at that difference; a tie at its margin
+    far = dataclasses.replace(c, difference=-2.0)
+    assert Judged(claim(), "judged", comparison=far, margin=0.01, family=4).plan_target == 2.0
+    wide = Judged(claim(), "judged", comparison=far, margin=0.01, family=4).plans()
+    assert wide and wide[0] == (next(k for k in range(3, 11) if mde(k, 1) < 2.0), 1)
+    assert Judged(claim(kind="tie", margin="1 cm", margin_reason="r"), "judged", comparison=far, margin=0.01,
+                  family=4).plan_target == 0.01

@@ -24,6 +24,7 @@ How a claim is judged (:func:`judge`), in order:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -265,21 +266,42 @@ class Judged:
             return math.nan
         return self.comparison.mde(self.alpha / max(self.family, 1))
 
-    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
-        """The (training seeds, test-frame factor) pairs that bring :meth:`mde` under the claim's margin, fewest
-        seeds per factor: the images' variance taken to fall as 1 / factor (a capture that many times as long,
-        the same correlation along it) and the seeds' as 1 / seeds (the seeds' part measured with this run's
-        seeds). Empty where no pair up to ``max_seeds`` seeds and the largest factor does, or nothing was measured."""
+    @property
+    def plan_target(self) -> float:
+        """The detectable difference that would decide the claim: its margin (a tie, or no worse, is decided once
+        the detectable difference is under it), for a ``better`` claim the difference this run measured where
+        that is larger (the claim is decided once a difference that size is detected with 80 % power)."""
         c = self.comparison
-        if c is None or not self.margin or not np.isfinite(c.se) or not np.isfinite(c.df):
+        if self.claim.kind == "better" and c is not None and np.isfinite(c.difference):
+            return max(self.margin, abs(c.difference))
+        return self.margin
+
+    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
+        """The (training seeds, test-frame factor) pairs that bring :meth:`mde` under :attr:`plan_target`, fewest
+        seeds per factor: the images' variance taken to fall as 1 / factor (a capture that many times as long,
+        the same correlation along it), the seeds' as 1 / seeds (the seeds' part measured with this run's
+        seeds), and the runs' own noise on the images within it as 1 / (factor seeds). Empty where no pair up
+        to ``max_seeds`` seeds and the largest factor does, or nothing was measured."""
+        c = self.comparison
+        target = self.plan_target
+        if c is None or not target or not np.isfinite(c.se) or not np.isfinite(c.df):
             return []
         k = max(c.seeds)
-        z = c.quantile(1.0 - self.alpha / max(self.family, 1) / 2.0) + c.quantile(0.8)
-        v_images, v_seed = c.se_images ** 2, c.se_seeds ** 2 * k  # one seed's variance
+        q = 1.0 - self.alpha / max(self.family, 1) / 2.0
+
+        v_images, v_run = c.se_images ** 2, c.se_runs ** 2 * k  # one run's own noise on these images
+        v_seed = c.se_seeds ** 2 * k - v_run  # one seed's variance beyond it
+
+        def mde(seeds: int, factor: int) -> float:  # at that design's parts and degrees of freedom (stats.compare)
+            parts = v_images / factor, (v_seed + v_run / factor) / seeds
+            at = dataclasses.replace(c, df=stats.degrees_of_freedom(parts[0], stats.image_df(c.trajectory) * factor,
+                                                                    parts[1], seeds - 1))
+            return (at.quantile(q) + at.quantile(0.8)) * math.sqrt(sum(parts))
+
         out = []
         for factor in frame_factors:
             for seeds in range(max(k, MIN_SEEDS), max_seeds + 1):
-                if z * math.sqrt(v_images / factor + v_seed / seeds) < self.margin:
+                if mde(seeds, factor) < target:
                     out.append((seeds, factor))
                     break
         return out

@@ -16,8 +16,9 @@ Two sources of variation make a number on our test split uncertain, and every in
   cannot (lag 0.95, n = 60).
 - **Training seeds.** With k >= 2 training seeds, the spread of the per-seed statistic over seeds
   (on the same images) adds its variance / k (:func:`compare`): an equivalent of a two-level (seeds,
-  then images) model, with Satterthwaite's degrees of freedom for the t quantile, so that 3 seeds
-  give a fittingly wide interval. With one seed, training variation is unmeasured: a comparison
+  then images) model. That spread holds each run's own noise on the images, so the images' part keeps
+  only what the images share across seeds; Satterthwaite's degrees of freedom, with the seeds' variance
+  at its upper bound (:func:`degrees_of_freedom`), so that 3 seeds give a fittingly wide interval. With one seed, training variation is unmeasured: a comparison
   involving a trained method is then descriptive only (:mod:`posereg.claims`).
 
 A comparison's estimand is the difference of the two methods' statistics (median, mean, or "% within"),
@@ -41,6 +42,7 @@ non-inferiority claim) only at Bonferroni's level alpha / m, the strictest of Ho
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -200,10 +202,11 @@ def _seed_mean_stat(values: np.ndarray, statistic: Statistic) -> np.ndarray:
 
 
 def _resampled(arrays: list[np.ndarray], statistic: Statistic, n_resamples: int, seed: int) -> list[np.ndarray]:
-    """The statistic of each array over the same bootstrap resamples of its rows (images), one value per resample.
+    """The statistic of each array over the same bootstrap resamples of its rows (images): (R, n_seeds) each,
+    one value per resample and seed.
 
-    Each array is (n_images, n_seeds); one index set is drawn per resample and applied to every array,
-    which is what makes a two-method comparison paired.
+    Each array is (n_images, n_seeds); one index set is drawn per resample and applied to every array and
+    seed, which is what makes a two-method comparison paired.
     """
     n, width = arrays[0].shape[0], sum(a.shape[1] for a in arrays)
     rng = np.random.default_rng(seed)
@@ -212,7 +215,7 @@ def _resampled(arrays: list[np.ndarray], statistic: Statistic, n_resamples: int,
     for start in range(0, n_resamples, block):
         idx = rng.integers(0, n, size=(min(block, n_resamples - start), n))  # (R_block, n)
         for acc, values in zip(out, arrays):
-            acc.append(_seed_mean_stat(values[idx], statistic))  # values[idx]: (R_block, n, k)
+            acc.append(statistic(values[idx], axis=1))  # values[idx]: (R_block, n, k) -> (R_block, k)
     return [np.concatenate(acc) for acc in out]
 
 
@@ -344,9 +347,10 @@ class Comparison:
     """The difference of a statistic between two methods on the same images, with its uncertainty.
 
     ``difference`` = stat(a) - stat(b) (each the mean over its seeds; NaN where both are infinite in a
-    seed: no difference is defined); ``se`` its standard error, the images' part (bootstrap, widened by the
-    trajectory factor) and the seeds' part (variance over seeds / k) combined; ``df`` the t distribution's
-    degrees of freedom, Satterthwaite's over both parts, the images' part with :func:`image_df`.
+    seed: no difference is defined); ``se`` its standard error, the images' part (what the test images
+    share across seeds: bootstrap, widened by the trajectory factor) and the seeds' part (variance over
+    seeds / k, each run's own noise on the images included) combined; ``df`` the t distribution's degrees
+    of freedom (:func:`degrees_of_freedom`).
     ``left_out``: images a mean comparison left out (a method failed them in some seed).
     """
 
@@ -359,6 +363,7 @@ class Comparison:
     seeds: tuple[int, int]  # runs of a and of b
     trajectory: Trajectory
     left_out: int = 0
+    se_runs: float = 0.0  # the part of se_seeds that is each run's own noise on these images (falls with more images too)
 
     def interval(self, level: float = 0.95) -> tuple[float, float]:
         _check_level(level)
@@ -383,8 +388,7 @@ class Comparison:
 
     def p_below(self, value: float) -> float:
         """One-sided p for "the true difference is below ``value``"."""
-        flipped = Comparison(-self.difference, self.se, self.df, self.se_images, self.se_seeds, self.n, self.seeds,
-                             self.trajectory, self.left_out)
+        flipped = dataclasses.replace(self, difference=-self.difference)
         return flipped.p_above(-value)
 
     def p_two_sided(self) -> float:
@@ -430,12 +434,26 @@ def image_df(traj: Trajectory) -> float:
     return max(traj.n * (1.0 - r2) / (1.0 + r2), 2.0)
 
 
-def _satterthwaite(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
-    """Degrees of freedom of v_images + v_seeds (Welch-Satterthwaite); inf where neither part has a finite df."""
+SEEDS_BOUND = 0.05  # the seeds' variance enters the degrees of freedom at its one-sided 95 % upper bound
+
+
+def degrees_of_freedom(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
+    """The t quantile's degrees of freedom for v_images + v_seeds: Welch-Satterthwaite's, with the seeds' variance
+    taken at its one-sided 95 % upper bound, v_seeds df / chi2_0.05(df) (x 6.7 at k = 3); inf where neither part
+    has a finite df.
+
+    Satterthwaite's own, read off the estimated parts, rose just where a few seeds happened to agree and their
+    part came out small, and so narrowed the interval most when it was already too narrow: on planted data at
+    k = 3 (bench/calibration.py) it gave p < 0.05 / 24 in 0.4-1.0 % of null claims, against the 0.2 % a family
+    of 24 may spend, and a 90 % interval covered 0.89. At the bound, 0-0.3 % and >= 0.89 over lag 0-0.95, while
+    a difference whose images' part outweighs its seeds' keeps the images' many degrees of freedom (the seeds'
+    k - 1 alone, 2 at k = 3, made a 24-claim family need t > 22).
+    """
     if not np.isfinite(v_images + v_seeds) or v_images + v_seeds == 0:
         return math.inf
-    terms = (v_images ** 2 / df_images if v_images > 0 else 0.0) + (v_seeds ** 2 / df_seeds if v_seeds > 0 else 0.0)
-    return (v_images + v_seeds) ** 2 / terms if terms > 0 else math.inf
+    bound = v_seeds * df_seeds / float(_scipy_stats().chi2.ppf(SEEDS_BOUND, df_seeds)) if v_seeds > 0 else 0.0
+    terms = (v_images ** 2 / df_images if v_images > 0 else 0.0) + (bound ** 2 / df_seeds if bound > 0 else 0.0)
+    return (v_images + bound) ** 2 / terms if terms > 0 else math.inf
 
 
 def _seed_variance(per_seed: np.ndarray) -> float:
@@ -447,6 +465,25 @@ def _seed_variance(per_seed: np.ndarray) -> float:
     return float(np.var(per_seed, ddof=1) / per_seed.size)
 
 
+def _run_part(boot: np.ndarray) -> float:
+    """The part of the bootstrap variance of a seed-averaged statistic that is each run's own noise on the
+    images, from (R, k) per-seed resampled statistics: a seed's column varies as C + R (the images' common
+    part, the run's own), the seeds' mean as C + R / k, so R / k = (mean of the columns' variances - the
+    mean's variance) / (k - 1). 0 with one seed, or where a failure leaves no finite spread to split.
+
+    The seeds' variance counts this noise already (runs of different seeds err on different images):
+    left in the images' part too, it was counted twice, and its many degrees of freedom then narrowed the t
+    quantile most where the few seeds happened to agree (a paired median difference at k = 3 covered 0.887
+    of its nominal 0.90, n = 200, lag 0)."""
+    k = boot.shape[1]
+    if k < 2:
+        return 0.0
+    with np.errstate(invalid="ignore"):  # inf - inf between failed resamples: no spread to split
+        columns = np.mean([_robust_se(boot[:, j]) ** 2 for j in range(k)])
+        part = (columns - _robust_se(np.mean(boot, axis=1)) ** 2) / (k - 1)
+    return float(part) if np.isfinite(part) and part > 0 else 0.0
+
+
 def compare(
     errors_a, errors_b, statistic: str | Statistic = "median", *, n_resamples: int = RESAMPLES, seed: int = 0,
     paired_seeds: bool = True, transform: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -456,13 +493,17 @@ def compare(
     ``errors_a``, ``errors_b``: (n_images,) or (n_images, n_seeds). The estimand is
     T(stat(a)) - T(stat(b)), each stat the mean over seeds of the per-seed statistic, T ``transform``
     (identity, or e.g. ``np.log`` for a ratio). A mean is over the images both methods scored in every
-    seed (:func:`paired_complete`; ``left_out`` counts the rest). Its image part: the bootstrap spread of
-    the difference (images resampled jointly for both methods and all seeds; :func:`_robust_se`) times the
-    squared trajectory factor of the per-image differences of ranks (each method's errors ranked, seeds
+    seed (:func:`paired_complete`; ``left_out`` counts the rest).
+
+    Its seeds' part: with the same k >= 2 seeds on both sides and ``paired_seeds`` (seed i of a with seed
+    i of b), the variance of the per-seed differences / k, else each side's variance over its seeds / k,
+    summed (0 for a side with one run); either way it holds each run's own noise on these images too. Its
+    images' part, the variance the test images share across seeds (what another test split would change):
+    the bootstrap variance of the difference (images resampled jointly for both methods and all seeds;
+    :func:`_robust_se`) less the runs' own noise the seeds' part already holds (:func:`_run_part`), times
+    the trajectory's widening of the per-image differences of ranks (each method's errors ranked, seeds
     averaged: the per-image part of a median's or a share's difference, and robust for a mean's), with
-    :func:`image_df` degrees of freedom; its seed part: with the same k >= 2 seeds on both sides and
-    ``paired_seeds`` (seed i of a with seed i of b), the variance of the per-seed differences / k, else
-    each side's variance over its seeds / k, summed (0 for a side with one run).
+    :func:`image_df` degrees of freedom. :func:`degrees_of_freedom` combines the two.
     """
     a, b = _as_columns(errors_a), _as_columns(errors_b)
     if a.shape[0] != b.shape[0]:
@@ -483,28 +524,31 @@ def compare(
     per_b = np.array([point_statistic(b[:, k], stat) for k in range(b.shape[1])])
     with np.errstate(invalid="ignore"):  # inf - inf: a seed in which both failed defines no difference
         d = float(t(np.mean(per_a)) - t(np.mean(per_b)))
-    sa, sb = _resampled([a, b], stat, n_resamples, seed)
+    sa, sb = _resampled([a, b], stat, n_resamples, seed)  # (R, k_a), (R, k_b)
+    paired = paired_seeds and a.shape[1] == b.shape[1] >= 2
     with np.errstate(invalid="ignore"):
-        boot = difference(t(sa), t(sb))  # a resample in which both are the same infinity: no evidence either way
+        boot = difference(t(np.mean(sa, axis=1)), t(np.mean(sb, axis=1)))  # both the same infinity: no evidence
+        runs = _run_part(difference(t(sa), t(sb))) if paired else _run_part(t(sa)) + _run_part(t(sb))
     if stat is np.mean:  # a mean's per-image part is the difference itself
         per_image = np.mean(a, axis=1) - np.mean(b, axis=1)
     else:  # a median's or a share's follows each method's rank (its empirical distribution function) at the image
         per_image = np.mean(np.apply_along_axis(ranks, 0, a), axis=1) - np.mean(np.apply_along_axis(ranks, 0, b), axis=1)
     traj = trajectory(per_image)
-    v_images = (_robust_se(boot) * traj.factor) ** 2 * traj.spread_correction
+    v_images = max(_robust_se(boot) ** 2 - runs, 0.0) * traj.factor ** 2 * traj.spread_correction
     if isinstance(stat, Within):  # never collapsing where no image is inside (or outside) for either method
         v_images = max(v_images, share_floor(traj.n_eff) ** 2)
     with np.errstate(invalid="ignore"):
-        if paired_seeds and a.shape[1] == b.shape[1] >= 2:
+        if paired:
             v_seeds, df_seeds = _seed_variance(t(per_a) - t(per_b)), a.shape[1] - 1
         else:
             v_seeds = _seed_variance(t(per_a)) + _seed_variance(t(per_b))
             several = [k for k in (a.shape[1], b.shape[1]) if k >= 2]
             df_seeds = min(several) - 1 if several else 1
-    df = _satterthwaite(v_images, image_df(traj), v_seeds, df_seeds)
+    df = degrees_of_freedom(v_images, image_df(traj), v_seeds, df_seeds)
     se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
-    return Comparison(d, se, df, math.sqrt(v_images) if np.isfinite(v_images) else math.inf, math.sqrt(v_seeds)
-                      if np.isfinite(v_seeds) else math.inf, int(a.shape[0]), (a.shape[1], b.shape[1]), traj, left_out)
+    root = lambda v: math.sqrt(v) if np.isfinite(v) else math.inf  # noqa: E731
+    return Comparison(d, se, df, root(v_images), root(v_seeds), int(a.shape[0]), (a.shape[1], b.shape[1]), traj,
+                      left_out, root(min(runs * traj.factor ** 2 * traj.spread_correction, v_seeds)))
 
 
 # --- a family of claims -------------------------------------------------------------------------------------

@@ -148,9 +148,10 @@ def _judged_part(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], c
     weak = [(i, j) for i, j in judged if j.verdict == "inconclusive"]
     if weak:
         parts += ["**Inconclusive, and what would decide it** (the seeds and the capture length at which the "
-                  "detectable difference falls under the margin, from this run's two parts of the error; the time "
-                  "is this run's training time per seed of both methods, scaled):", "",
-                  *[f"- #{i} detects {fmt(j.mde())}, its margin {_margin_text(j).lstrip('±')}; "
+                  "detectable difference falls under the target: the margin, or for a *better* claim the difference "
+                  "this run measured where that is larger; from this run's parts of the error; the time is this run's "
+                  "training time per seed of both methods, scaled):", "",
+                  *[f"- #{i} detects {fmt(j.mde())}, its target {fmt(j.plan_target)}; "
                     + ("training seeds are most of its error" if j.seed_share > 0.5 else "the test images are most of its error")
                     + f": {_plan_text(j, budgets)}." for i, j in weak], ""]
     return parts
@@ -161,7 +162,7 @@ def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
     the plans' bounds decides it."""
     plans = j.plans()
     if not plans:
-        return "no plan up to 10 seeds and an 8x longer capture brings the detectable difference under the margin"
+        return "no plan up to 10 seeds and an 8x longer capture brings the detectable difference under the target"
     per_seed = sum(budgets.get(m, {}).get("seconds") or 0.0 for m in (j.claim.a, j.claim.b))
     k = max(j.comparison.seeds)
     texts = []
