@@ -18,8 +18,9 @@ Two sources of variation make a number on our test split uncertain, and every in
   (on the same images) adds its variance / k (:func:`compare`): an equivalent of a two-level (seeds,
   then images) model. That spread holds each run's own noise on the images, so the images' part keeps
   only what the images share across seeds; Satterthwaite's degrees of freedom, with the seeds' variance
-  at its upper bound (:func:`degrees_of_freedom`), so that 3 seeds give a fittingly wide interval. With one seed, training variation is unmeasured: a comparison
-  involving a trained method is then descriptive only (:mod:`posereg.claims`).
+  at its upper bound (:func:`degrees_of_freedom`), so that 3 seeds give a fittingly wide interval. With
+  one seed, training variation is unmeasured: a comparison involving a trained method is then
+  descriptive only (:mod:`posereg.claims`).
 
 A comparison's estimand is the difference of the two methods' statistics (median, mean, or "% within"),
 each the mean over seeds of the per-seed statistic; its interval and its p-values are from one normal
