@@ -440,15 +440,15 @@ SEEDS_BOUND = 0.05  # the seeds' variance enters the degrees of freedom at its o
 
 def degrees_of_freedom(v_images: float, df_images: float, v_seeds: float, df_seeds: float) -> float:
     """The t quantile's degrees of freedom for v_images + v_seeds: Welch-Satterthwaite's, with the seeds' variance
-    taken at its one-sided 95 % upper bound, v_seeds df / chi2_0.05(df) (x 6.7 at k = 3); inf where neither part
-    has a finite df.
+    taken at its one-sided 95 % upper bound, v_seeds df / chi2_0.05(df) (x 19.5 at k = 3, x 5.6 at k = 5); inf
+    where neither part has a finite df.
 
     Satterthwaite's own, read off the estimated parts, rose just where a few seeds happened to agree and their
-    part came out small, and so narrowed the interval most when it was already too narrow: on planted data at
-    k = 3 (bench/calibration.py) it gave p < 0.05 / 24 in 0.4-1.0 % of null claims, against the 0.2 % a family
-    of 24 may spend, and a 90 % interval covered 0.89. At the bound, 0-0.3 % and >= 0.89 over lag 0-0.95, while
-    a difference whose images' part outweighs its seeds' keeps the images' many degrees of freedom (the seeds'
-    k - 1 alone, 2 at k = 3, made a 24-claim family need t > 22).
+    part came out small, and so narrowed the interval most when it was already too narrow. A family of 24
+    claims spends p < 0.05 / 24 = 0.0021 per null claim; on planted data at k = 3, n = 200, lag 0 (4000 claims,
+    bench/calibration.py's model) Satterthwaite's own gave 0.75-1.03 %, at the seeds' bound 0.22-0.25 %, and the
+    seeds' k - 1 alone 0.10-0.20 %, at the cost of a 24-claim family needing t > 22 at k = 3 however small the
+    seeds' part. A difference whose images' part outweighs its seeds' many times keeps the images' degrees.
     """
     if not np.isfinite(v_images + v_seeds) or v_images + v_seeds == 0:
         return math.inf
