@@ -231,10 +231,12 @@ def main() -> None:
         lo, hi = wilson(round(c * args.reps), args.reps)
         print(f"worst {name}: {c:.3f} [{lo:.3f}, {hi:.3f}] at n, k, lag = {cell}")
     if args.families:
-        bad, total = fwer(args.families)
-        lo, hi = wilson(bad, total)
-        print(f"family-wise signed false verdicts, m = 24, k = 3, n = 60, lag 0.7: {bad} / {total} = {bad / total:.4f} "
-              f"[95 % Monte Carlo {lo:.4f}, {hi:.4f}]")
+        # the cell, and the one where three seeds are most of the variance (the test's tail, stats.degrees_of_freedom)
+        for n, lag, families in ((60, 0.7, args.families), (200, 0.0, args.families // 2)):
+            bad, total = fwer(families, n=n, lag=lag)
+            lo, hi = wilson(bad, total)
+            print(f"family-wise signed false verdicts, m = 24, k = 3, n = {n}, lag {lag:g}: {bad} / {total} = "
+                  f"{bad / total:.4f} [95 % Monte Carlo {lo:.4f}, {hi:.4f}]", flush=True)
         for k, n, lag, m in ((5, 200, 0.5, 1), (5, 200, 0.5, 24), (3, 60, 0.7, 24)):
             mde, power = mde_and_power(max(100, args.reps // 2), k, n, lag, m)
             print(f"power at 2x the reported MDE (median claim, k = {k}, n = {n}, lag {lag}, alpha / {m}; MDE "

@@ -287,3 +287,22 @@ def test_minimum_detectable_effect_by_hand():
     # (z_0.975 + z_0.8) * se = 1.959964 + 0.841621
     assert c.mde(0.05) == pytest.approx(2.801585, abs=1e-5)
     assert c.mde(0.05 / 10) > c.mde(0.05)
+
+
+def test_an_interval_stays_inside_what_the_difference_can_be_on_the_data():
+    """A ratio to chance over three seeds that disagree wildly (one barely learned): its t interval on the log
+    scale reaches past any ratio these errors allow; it is cut to [mean of a's least / chance's most, mean of
+    a's most / chance's least], and the estimate stays inside."""
+    rng = np.random.default_rng(0)
+    chance = rng.uniform(0.8, 1.2, size=(60, 1))
+    a = np.column_stack([rng.uniform(0.01, 0.02, 60), rng.uniform(0.01, 0.02, 60), rng.uniform(0.5, 0.9, 60)])
+    c = stats.compare(a, chance, "median", transform=np.log, n_resamples=400)
+    low, high = (float(np.exp(v)) for v in c.interval())
+    floor = np.mean(a.min(axis=0)) / chance.max()
+    ceiling = np.mean(a.max(axis=0)) / chance.min()
+    raw_half = c.quantile(0.975) * c.se
+    assert np.exp(c.difference + raw_half) > ceiling  # the t interval alone would leave the data's range
+    assert high == pytest.approx(ceiling) and low >= floor - 1e-12
+    assert low <= np.exp(c.difference) <= high
+    shares = stats.compare(a, chance, stats.within(0.015), n_resamples=200)  # a share's difference: within +-100 pp
+    assert shares.bounds == (-100.0, 100.0) and -100.0 <= shares.interval()[0] <= shares.interval()[1] <= 100.0

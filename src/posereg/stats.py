@@ -25,7 +25,8 @@ Two sources of variation make a number on our test split uncertain, and every in
 A comparison's estimand is the difference of the two methods' statistics (median, mean, or "% within"),
 each the mean over seeds of the per-seed statistic; its interval and its p-values are from one normal
 (t) approximation with the standard error above, so they cannot disagree: the 95 % interval excludes 0
-exactly when the two-sided p is under 0.05. "% within" figures of one method get a Clopper-Pearson
+exactly when the two-sided p is under 0.05 (save where even the data's range excludes 0: the interval is
+cut to what the difference can be on the data, :attr:`Comparison.bounds`). "% within" figures of one method get a Clopper-Pearson
 interval on the effective number of images (never collapsing at 0 % or 100 %); a difference of shares a
 standard error no smaller than :func:`share_floor`.
 
@@ -365,13 +366,18 @@ class Comparison:
     trajectory: Trajectory
     left_out: int = 0
     se_runs: float = 0.0  # the part of se_seeds that is each run's own noise on these images (falls with more images too)
+    bounds: tuple[float, float] = (-math.inf, math.inf)  # the least and the most the difference can be on these data
 
     def interval(self, level: float = 0.95) -> tuple[float, float]:
+        """The t interval at ``level``, cut to :attr:`bounds`: a ratio to a chance whose median is itself
+        uncertain would otherwise reach far past any ratio the errors allow (0.19 [0.001, 35.6] in one run)."""
         _check_level(level)
         if not np.isfinite(self.difference) or not np.isfinite(self.se):
             return -math.inf, math.inf
         half = self.quantile(0.5 + level / 2.0) * self.se
-        return self.difference - half, self.difference + half
+        low, high = self.bounds
+        return max(self.difference - half, min(low, self.difference)), min(self.difference + half, max(high, self.difference))
+
 
     def quantile(self, q: float) -> float:
         return float(_scipy_stats().t.ppf(q, self.df)) if np.isfinite(self.df) else float(_scipy_stats().norm.ppf(q))
@@ -466,6 +472,14 @@ def _seed_variance(per_seed: np.ndarray) -> float:
     return float(np.var(per_seed, ddof=1) / per_seed.size)
 
 
+def _statistic_range(x: np.ndarray, stat: Statistic) -> tuple[float, float]:
+    """The least and the most the seeds' mean of the statistic can be on errors ``x`` (n_images, n_seeds): a
+    share in [0, 100], a median or a mean between each seed's smallest and largest error."""
+    if isinstance(stat, Within):
+        return 0.0, 100.0
+    return float(np.mean(np.min(x, axis=0))), float(np.mean(np.max(x, axis=0)))
+
+
 def _run_part(boot: np.ndarray) -> float:
     """The part of the bootstrap variance of a seed-averaged statistic that is each run's own noise on the
     images, from (R, k) per-seed resampled statistics: a seed's column varies as C + R (the images' common
@@ -548,8 +562,12 @@ def compare(
     df = degrees_of_freedom(v_images, image_df(traj), v_seeds, df_seeds)
     se = math.sqrt(v_images + v_seeds) if np.isfinite(v_images + v_seeds) else math.inf
     root = lambda v: math.sqrt(v) if np.isfinite(v) else math.inf  # noqa: E731
+    (low_a, high_a), (low_b, high_b) = _statistic_range(a, stat), _statistic_range(b, stat)
+    with np.errstate(invalid="ignore"):
+        bounds = (float(t(low_a) - t(high_b)), float(t(high_a) - t(low_b)))
     return Comparison(d, se, df, root(v_images), root(v_seeds), int(a.shape[0]), (a.shape[1], b.shape[1]), traj,
-                      left_out, root(min(runs * traj.factor ** 2 * traj.spread_correction, v_seeds)))
+                      left_out, root(min(runs * traj.factor ** 2 * traj.spread_correction, v_seeds)),
+                      tuple(b if np.isfinite(b) else sign * math.inf for b, sign in zip(bounds, (-1, 1))))
 
 
 # --- a family of claims -------------------------------------------------------------------------------------
