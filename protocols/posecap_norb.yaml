@@ -10,7 +10,7 @@ summary: >-
   Table A.2's schedule; the report's small-NORB tables get our MSE of the two angles beside the thesis's.
 tables: [Table 4.1, Table 4.2, Table 4.3, Table A.3]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
+  - "seeds=[0,1,2,3,4,5]"                    # six training seeds: at three, EMPoseCap vs PoseNet's plan asked for 6 (README "Claims and several seeds")
   - capture.source=synthetic_turntable
   - image.resize=square
   - image.size=96

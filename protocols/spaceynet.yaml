@@ -16,7 +16,7 @@ summary: >-
   v1 against PoseNet: Fig 5.2 on RGB-D Scenes v2, Fig 5.8 on LaSER; v2 against v1: Fig 5.19 on LaSER).
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
+  - "seeds=[0,1,2,3,4]"                      # five training seeds: at three, v2 vs v1's seeds were most of its error and its plan asked for 5 (README "Claims and several seeds")
   - capture.trajectory=robot
   - sfm.labels=sfm
   - standardize.method=zscore
@@ -72,7 +72,7 @@ departures:
     why: the robot tour is not public; a rendered room on a robot's planar route (yaw only, constant height) stands in
     keep: true
   capture.frames:
-    why: 200 frames (140 training) so that five variants at three training seeds fit the CPU
+    why: 200 frames (140 training) so that five variants at five training seeds fit the CPU
   sfm.labels:
     why: >-
       pycolmap SfM labels the route, in place of LaSER's odometry: the SfM labelling is the thesis's for
