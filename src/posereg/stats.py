@@ -26,9 +26,9 @@ A comparison's estimand is the difference of the two methods' statistics (median
 each the mean over seeds of the per-seed statistic; its interval and its p-values are from one normal
 (t) approximation with the standard error above, so they cannot disagree: the 95 % interval excludes 0
 exactly when the two-sided p is under 0.05 (save where even the data's range excludes 0: the interval is
-cut to what the difference can be on the data, :attr:`Comparison.bounds`). "% within" figures of one method get a Clopper-Pearson
-interval on the effective number of images (never collapsing at 0 % or 100 %); a difference of shares a
-standard error no smaller than :func:`share_floor`.
+cut to what the difference can be on the data, :attr:`Comparison.bounds`). "% within" figures of one
+method get a Clopper-Pearson interval on the effective number of images (never collapsing at 0 % or
+100 %); a difference of shares a standard error no smaller than :func:`share_floor`.
 
 Failed images. A failure (inf or NaN error) is the worst error: a median over errors with failures is
 finite while fewer than half failed; "% within" counts it outside. A mean has no value with a failure
@@ -378,7 +378,6 @@ class Comparison:
         low, high = self.bounds
         return max(self.difference - half, min(low, self.difference)), min(self.difference + half, max(high, self.difference))
 
-
     def quantile(self, q: float) -> float:
         return float(_scipy_stats().t.ppf(q, self.df)) if np.isfinite(self.df) else float(_scipy_stats().norm.ppf(q))
 
@@ -567,7 +566,7 @@ def compare(
         bounds = (float(t(low_a) - t(high_b)), float(t(high_a) - t(low_b)))
     return Comparison(d, se, df, root(v_images), root(v_seeds), int(a.shape[0]), (a.shape[1], b.shape[1]), traj,
                       left_out, root(min(runs * traj.factor ** 2 * traj.spread_correction, v_seeds)),
-                      tuple(b if np.isfinite(b) else sign * math.inf for b, sign in zip(bounds, (-1, 1))))
+                      tuple(end if np.isfinite(end) else sign * math.inf for end, sign in zip(bounds, (-1, 1))))
 
 
 # --- a family of claims -------------------------------------------------------------------------------------
