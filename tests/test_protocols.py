@@ -45,6 +45,18 @@ def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
         assert ready.params["image"]["size"] >= max(sides)
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_a_smoke_run_is_the_paper_scale_at_three_steps_and_one_seed(name):
+    paper, smoke = plan(ROOT, name, PARAMS, paper=True), plan(ROOT, name, PARAMS, paper=True, smoke=True)
+    assert smoke.params["seeds"] == [0] and all(t["max_steps"] == 3 for t in _trains(smoke.params))
+    drop = {"seeds", "max_steps"}
+    assert [{k: v for k, v in t.items() if k not in drop} for t in _trains(smoke.params)] == \
+        [{k: v for k, v in t.items() if k not in drop} for t in _trains(paper.params)]  # the paper's sizes and batches
+    assert smoke.params["capture"] == paper.params["capture"] and smoke.params["image"] == paper.params["image"]
+    with pytest.raises(PoseregError, match="expected --paper"):
+        plan(ROOT, name, PARAMS, smoke=True)
+
+
 def _trains(params):
     return [vars(resolve_variant(params, v)[2]) for v in params["models"]]
 

@@ -93,6 +93,23 @@ def test_every_optimizer_takes_real_steps(optimizer):
     assert np.isfinite(trainer.progress.history[-1]["train/loss"])
 
 
+def test_max_steps_stops_a_smoke_run_mid_epoch_and_reads_from_params():
+    """train.max_steps (protocol --paper --smoke): 12 samples at batch 4 are 3 steps an epoch; a cap of 4 stops
+    in the second of 5 epochs, with that epoch's row logged; without the key every epoch runs."""
+    cfg = replace(resolve_variant(PARAMS, "a")[2], epochs=5)
+    assert cfg.max_steps is None  # absent from params: no cap
+    capped = Trainer("posenet", {"norm": "batch"}, replace(cfg, max_steps=4), tiny_data(), seed=0, variant="a")
+    capped.fit()
+    assert capped.progress.step == 4 and capped.progress.epoch == 2 and len(capped.progress.history) == 2
+    full = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")
+    full.fit()
+    assert full.progress.step == 15 and full.progress.epoch == 5
+    params = {**PARAMS, "train": {**PARAMS["train"], "max_steps": 4}}
+    assert resolve_variant(params, "a")[2].max_steps == 4
+    with pytest.raises(PoseregError, match="max_steps"):
+        resolve_variant({**PARAMS, "train": {**PARAMS["train"], "max_steps": 0}}, "a")
+
+
 def test_early_stopping_judges_a_validation_slice_of_the_training_split():
     cfg = replace(resolve_variant(PARAMS, "a")[2], epochs=6, validation_fraction=0.25, patience=1, lr=0.05)
     trainer = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")

@@ -1,7 +1,8 @@
 """Command line.
 
 ``python -m posereg predict --model models/<variant>/seed<seed>/model.pt IMAGE...``: poses of new images.
-``python -m posereg protocol ultrasound_posenet [--paper] [--dry-run] [-S key=value ...]``: a thesis protocol as a DVC experiment.
+``python -m posereg protocol ultrasound_posenet [--paper [--smoke]] [--dry-run] [-S key=value ...]``: a thesis protocol as
+a DVC experiment.
 ``python -m posereg repro [--jobs J] [dvc repro's arguments]``: ``dvc repro`` with each stage numbered (k of N) and
 timed, J independent stages at a time (default: the cores over train.threads).
 """
@@ -39,11 +40,12 @@ def _protocol(args: argparse.Namespace) -> None:
     from posereg.published import thesis_title
 
     root = Path(args.params).resolve().parent
-    ready = plan(root, args.name, Path(args.params), args.paper, args.set)
-    print(f"{args.name}{' --paper' if args.paper else ''}: {thesis_title(ready.protocol['thesis'])} "
+    ready = plan(root, args.name, Path(args.params), args.paper, args.set, args.smoke)
+    scale = (" --paper" if args.paper else "") + (" --smoke" if args.smoke else "")
+    print(f"{args.name}{scale}: {thesis_title(ready.protocol['thesis'])} "
           f"({ready.protocol['thesis']}), {ready.protocol['path']}\n")
     print(settings_table(ready.protocol, ready.rows) + "\n")
-    cmd = experiment_command(args.name + ("-paper" if args.paper else ""), ready.sets)
+    cmd = experiment_command(args.name + scale.replace(" --", "-"), ready.sets)
     print(" ".join(shlex.quote(c) for c in cmd), flush=True)
     if args.dry_run:
         return
@@ -79,6 +81,8 @@ def main(argv: list[str] | None = None) -> None:
     protocol = sub.add_parser("protocol", help="run a thesis protocol (protocols/<name>.yaml) as a DVC experiment")
     protocol.add_argument("name", help="ultrasound_posenet, spaceynet, posecap or posecap_norb (protocols/<name>.yaml)")
     protocol.add_argument("--paper", action="store_true", help="the thesis's own scale (a GPU's work)")
+    protocol.add_argument("--smoke", action="store_true",
+                          help="with --paper: every stage at the thesis's scale, each variant 3 optimiser steps, one seed")
     protocol.add_argument("-S", "--set", action="append", default=[], help="a further override, as dvc exp run -S")
     protocol.add_argument("--params", default="params.yaml")
     protocol.add_argument("--dry-run", action="store_true",

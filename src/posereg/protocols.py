@@ -482,10 +482,21 @@ class Plan:
     rows: list[Row]
 
 
-def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: list[str] | None = None) -> Plan:
+SMOKE_STEPS = 3  # optimiser steps of each variant in a smoke run (--paper --smoke)
+SMOKE = ["seeds=[0]", f"+train.max_steps={SMOKE_STEPS}"]
+
+
+def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: list[str] | None = None,
+         smoke: bool = False) -> Plan:
     """Check protocol ``name`` against ``params_path`` and return what it runs; refuses, in one line, an
     override that does not apply or that a variant shadows, a departure the file does not give a reason
-    for, and one on what a claim compares (the user's own ``-S`` overrides may depart: the table says so)."""
+    for, and one on what a claim compares (the user's own ``-S`` overrides may depart: the table says so).
+
+    ``smoke`` (with ``paper``): the thesis's scale end to end, the full frame count through every data stage,
+    each variant trained for :data:`SMOKE_STEPS` optimiser steps at its paper input size and batch, one seed:
+    what breaks at that scale shows here rather than in a GPU user's first hour."""
+    if smoke and not paper:
+        raise PoseregError(f"protocol {name}: --smoke runs the thesis's scale; expected --paper with it")
     protocol = load_protocol(root, name)
     sets = [f"report.protocol={name}", *protocol["set"]]
     params, variants = apply(params_path, sets)
@@ -499,6 +510,9 @@ def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: l
         if size > params["image"]["size"]:
             sets.append(f"image.size={size}")
             params, variants = _applied(params_path, sets, f"protocol {name} --paper")
+    if smoke:
+        sets += SMOKE
+        params, variants = _applied(params_path, sets, f"protocol {name} --paper --smoke")
     if extra:  # the user's own -S overrides
         sets += extra
         params, variants = _applied(params_path, sets, f"protocol {name}")

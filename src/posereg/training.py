@@ -429,6 +429,10 @@ class Trainer:
         self.progress.step += 1
         return mean_over_ranks(loss.detach(), self.world), parts
 
+    def done(self) -> bool:
+        """Whether ``max_steps`` optimiser steps are done (a smoke run's cap; never without it)."""
+        return self.cfg.max_steps is not None and self.progress.step >= self.cfg.max_steps
+
     # --- one epoch --------------------------------------------------------------------------------------------
 
     def run_epoch(self) -> dict:
@@ -437,6 +441,8 @@ class Trainer:
         order = torch.randperm(len(self.train_samples), generator=self.generator).numpy()
         totals, parts_sum = [], {}
         for b in self.batches.of_epoch(order):
+            if self.done():
+                break
             total, parts = self.train_step(b)
             totals.append(total)
             for k, v in parts.items():
@@ -471,7 +477,7 @@ class Trainer:
                  len(self.train_samples), len(self.val_samples), self.cfg.epochs, self.device, self.dtype)
         saved = started = time.monotonic()
         first = progress.epoch  # epochs done before a resume do not count towards the rate
-        while progress.epoch < self.cfg.epochs:
+        while progress.epoch < self.cfg.epochs and not self.done():
             row = self.run_epoch()
             progress.epoch += 1
             progress.record(row, self.model)
