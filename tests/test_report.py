@@ -175,6 +175,13 @@ def test_published_tables_print_with_our_numbers_beside_matching_rows():
     own = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [],
                             [("002_51661b95ac548bb7.txt", "Table 4.5")])
     assert re.findall(r"\*\*([^*]+) thesis, ([^*]+)\*\*", own) == [("PoseCap", "Table 4.5")]
+    # a row the audit found not learned says so, and a table with ours ends on chance by the same measures
+    flagged = published_section(methods, {"source": "synthetic_room", "frames": 200, "units": "m"}, [],
+                                [("000_61db34d65fb79272.txt", "Table 3.2")], {"posenet_bn": "not learned"})
+    rows = [line for line in flagged.splitlines() if line.startswith("| ")]
+    assert any(r.startswith("| Batch Norm | posenet_bn (**not learned**: Learning audit) |") for r in rows)
+    assert rows[-1].startswith("| chance, ours (no thesis row) | mean |")
+    assert rows[-1].rstrip(" |").endswith(f"{methods[1].metrics['rotation_error_deg_median']:.4g}")
 
 
 def write_run(folder, pos_err: np.ndarray, rot_err: np.ndarray) -> dict:

@@ -222,12 +222,15 @@ def claims_table(claims, methods: list[Method], capture: dict, ctx: Context) -> 
 
 
 def published_section(methods: list[Method], capture: dict, within: list[str],
-                      tables: list[tuple[str, str]] | None = None) -> str:
+                      tables: list[tuple[str, str]] | None = None, status: dict[str, str] | None = None) -> str:
     """Each result table of the theses (``published.yaml``), or only ``tables`` ((thesis file, table) pairs:
     a protocol's own), with this run's numbers beside its rows.
 
     A row whose ``variant`` is in this run gets our median errors and our % within figures (this run's
     thresholds, in this run's units, not the thesis's); the thesis's data and ours are named side by side.
+    A variant the learning audit (``status``) found not learned says so beside its name, and a table with
+    ours ends on chance's own row (the `mean` baseline) by the same measures: a row that stays at chance
+    under the thesis's own setting is read beside both.
     """
     ours = {m.name: m for m in methods}
     units = capture["units"]
@@ -246,8 +249,14 @@ def published_section(methods: list[Method], capture: dict, within: list[str],
         for row in table["rows"]:
             m = ours.get(row["variant"]) if row["variant"] else None
             mine = [m.metrics.get(k) for k in keys] if m else [None] * len(own)
-            rows.append([row["label"], row["variant"] or "–", *row["values"], *mine])
+            name = row["variant"] or "–"
+            if m and (status or {}).get(m.name) == "not learned":
+                name += " (**not learned**: Learning audit)"
+            rows.append([row["label"], name, *row["values"], *mine])
         with_ours = any(r["variant"] in ours for r in table["rows"])
+        if with_ours and CHANCE in ours:
+            rows.append(["chance, ours (no thesis row)", CHANCE, *[None] * len(table["columns"]),
+                         *[ours[CHANCE].metrics.get(k) for k in keys]])
         parts += [f"**{thesis_title(table['thesis'])}, {table['table']}**: {table['caption']}. Their data: {table['data']}",
                   "", markdown_table(["row", "posereg variant", *table["columns"], *(own if with_ours else [])],
                                      [r if with_ours else r[: 2 + len(table["columns"])] for r in rows]), ""]
@@ -403,7 +412,7 @@ def build_report(root: Path, run: Run, figures: list[tuple[str, str]], fig_dir: 
              *_audit_section(run, f.rule, f.audit), *_dataset_section(run), *_labels_section(run),
              *_results_section(run, within, angle_error), *_claims_section(f.ctx, f.claims),
              "## Published numbers beside ours", "",
-             published_section(run.methods, run.capture, within, protocol["tables"] if protocol else None),
+             published_section(run.methods, run.capture, within, protocol["tables"] if protocol else None, f.status),
              "## Head to head", "", head_to_head_tables(run.methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
     lines += ["## Lineage", "", lineage(root, run.methods, run.inputs.models, fig_dir)]
