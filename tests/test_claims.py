@@ -159,8 +159,11 @@ def test_one_training_seed_gives_no_verdict_between_trained_methods():
 
 
 def test_a_method_that_did_not_learn_or_a_part_not_judged_gives_no_verdict():
-    (got,) = judge([claim()], planted(n_seeds=3), context(not_learned={"posenet": "did not learn (Learning audit)"}))
-    assert got.status == "not judged" and got.reason == "posenet did not learn (Learning audit)" and not got.verdict
+    (got,) = judge([claim()], planted(n_seeds=3), context(not_learned={"posenet": "could not be judged on learning"}))
+    assert got.status == "not judged" and got.reason == "posenet could not be judged on learning" and not got.verdict
+    # a method that did not learn is judged all the same, with a note: b better than a row at chance is a finding
+    (got,) = judge([claim()], planted(n_seeds=3), context(at_chance={"posenet"}))
+    assert got.status == "judged" and got.verdict == "supported" and got.note == "posenet did not learn (Learning audit)"
     (got,) = judge([claim()], planted(n_seeds=3), context(unjudged_parts={"position"}))
     assert got.status == "not judged" and "position is not judged" in got.reason
 

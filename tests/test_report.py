@@ -25,9 +25,9 @@ def not_learned(status: dict[str, str]) -> list[str]:
     return [name for name, s in status.items() if s == "not learned"]
 
 
-def run_claims(claims: list[dict], methods: list[Method], trained: set[str] | None = None):
+def run_claims(claims: list[dict], methods: list[Method], trained: set[str] | None = None, **context):
     ctx = Context("handheld", {m.name for m in methods if m.kind == "variant"} if trained is None else trained,
-                  units="m", alpha=0.05)
+                  units="m", alpha=0.05, **context)
     return claims_table(claims, methods, {"source": "synthetic_room", "trajectory": "handheld"}, ctx)
 
 
@@ -161,6 +161,9 @@ def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
     assert "p (Holm)" in text and "frames per independent image" in text
     text, counts = run_claims(claims, methods)  # trained, one seed each: descriptive, no verdict
     assert counts == {"descriptive": 2} and "**Descriptive only** (2 claims)" in text and "supported" not in text
+    text, counts = run_claims(claims, methods, trained=set(), at_chance={"b"})  # b at chance: judged, and said
+    assert counts == {"supported": 1, "reversed": 1}
+    assert text.count("| a better than b (**b did not learn (Learning audit)**) |") == 1
 
 
 def test_published_tables_print_with_our_numbers_beside_matching_rows():

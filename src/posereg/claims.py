@@ -13,8 +13,9 @@ table and the line of the thesis's text that gives its statistic, is ``claims.ya
 How a claim is judged (:func:`judge`), in order:
 
 1. outside its setting, or a method not in this run: listed, not judged;
-2. a method that did not learn (the learning audit), or a part (position, rotation) the audit does
-   not judge on this capture: "not judged", with the reason;
+2. a method whose learning the audit could not judge, or a part (position, rotation) the audit does not
+   judge on this capture: "not judged", with the reason. A method that did not learn is still judged,
+   with a note (``at_chance``): "b better than a" where a stays at chance is a finding;
 3. a trained method with one training seed: the difference and its image-level interval are shown as
    descriptive, with no verdict (training variation is unmeasured; a verdict needs two seeds or more
    of every trained method);
@@ -230,6 +231,7 @@ class Context:
     units: str  # the run's length unit (capture.json): a claim's margins and thresholds are converted to it
     alpha: float  # report.alpha: the family-wise error rate of the verdicts
     not_learned: dict[str, str] = field(default_factory=dict)  # method -> why its claims are not judged
+    at_chance: set[str] = field(default_factory=set)  # methods that did not learn: judged, with a note
     unjudged_parts: set[str] = field(default_factory=set)  # parts the learning audit does not judge here
 
 
@@ -249,6 +251,7 @@ class Judged:
     verdict: str = ""
     family: int = 0  # claims judged together (for a descriptive one: those that would be, with seeds)
     alpha: float = 0.05
+    note: str = ""  # e.g. that a method in it did not learn (the learning audit)
 
     @property
     def level(self) -> float:
@@ -369,6 +372,8 @@ def judge(claims: list[Claim], predictions: dict[str, list[pd.DataFrame]], ctx: 
                                                  "more of each trained method (`seeds: [0, 1, 2]`)")
         else:
             j.status = "judged"
+        if j.status in ("judged", "descriptive"):
+            j.note = "; ".join(f"{m} did not learn (Learning audit)" for m in (claim.a, claim.b) if m in ctx.at_chance)
         out.append(j)
     family = [j for j in out if j.status == "judged"]
     for j in out:

@@ -158,7 +158,8 @@ def learning_sentence(methods: list[Method], rule: ChanceRule, status: dict[str,
     unjudged = sorted(name for name, s in status.items() if s == "not judged")
     if flagged:
         text = (f"**Learning.** {len(flagged)} of {n} variants did not learn (a median error above "
-                f"{rule.factor:g}x chance's): {', '.join(f'`{x}`' for x in flagged)}; their numbers compare nothing.")
+                f"{rule.factor:g}x chance's): {', '.join(f'`{x}`' for x in flagged)}; a claim with one of them "
+                "compares against a row at chance (Claims).")
     elif n > len(unjudged):
         text = (f"**Learning.** All {n - len(unjudged)} variants judged learned: each median error counted is at "
                 f"most {rule.factor:g}x that of chance (the training split's mean pose).")

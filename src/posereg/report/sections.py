@@ -84,12 +84,12 @@ def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[
     """What the claims need to know of this run (``r``: its ``report`` settings): its setting, the trained
     methods, who did not learn."""
     chance = find(methods, CHANCE)
-    reasons = {"not learned": "did not learn (Learning audit)",
-               "not judged": "could not be judged on learning (Learning audit)"}
     return Context(
         setting=setting_of(capture), trained={m.name for m in methods if m.kind == "variant"},
         units=capture["units"], alpha=r.alpha,
-        not_learned={name: reasons[s] for name, s in status.items() if s in reasons},
+        not_learned={name: "could not be judged on learning (Learning audit)"
+                     for name, s in status.items() if s == "not judged"},
+        at_chance={name for name, s in status.items() if s == "not learned"},
         unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
 
 
@@ -109,7 +109,9 @@ def _claim_row(i: int, j: Judged, budgets: dict[str, dict], judged: bool) -> lis
     c, claim = j.comparison, j.claim
     low, high = j.interval
     differs = budget_differences(budgets.get(claim.a, {}), budgets.get(claim.b, {}))
-    row = [i, f"{claim.name}" + (f" (**budgets differ**: {'; '.join(differs)})" if differs else ""), claim.metric,
+    notes = [f"**{j.note}**"] if j.note else []
+    notes += [f"**budgets differ**: {'; '.join(differs)}"] if differs else []
+    row = [i, f"{claim.name}" + (f" ({'; '.join(notes)})" if notes else ""), claim.metric,
            claim.source, budget_text(budgets.get(claim.a, {})), budget_text(budgets.get(claim.b, {})),
            f"{fmt(c.difference)} [{fmt(low)}, {fmt(high)}] ({_level_text(j)})", _margin_text(j),
            f"{fmt(c.trajectory.lag1)}, {fmt(c.trajectory.factor ** 2)}", j.test.p]
