@@ -191,7 +191,7 @@ def mde_and_power(reps: int, k: int = 5, n: int = 200, lag: float = 0.5, m: int 
                   factor: float = 2.0) -> tuple[float, float]:
     """(the median reported MDE of a median claim on null data, read at alpha / m with 80 % power; the share
     of claims whose true difference is ``factor`` x that MDE judged supported at alpha / m). NaN power where
-    a lower median by that much is not plantable (the MDE of k = 3, n = 60, lag 0.7 at alpha / 24 is 1.5x
+    a lower median by that much is not plantable (the MDE of k = 3, n = 60, lag 0.7 at alpha / 24 is 2.4x
     the median itself)."""
     rng = np.random.default_rng([seed, k, n, int(round(100 * lag)), m])
     mde = float(np.median([comparison("median", rng, n, k, lag)[0].mde(0.05 / m) for _ in range(reps)]))
