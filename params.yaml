@@ -97,6 +97,7 @@ train:
   images_in_memory_mib: 4096  # decoded training images (uint8 at image_size + random_crop) beyond this many MiB are
                            # memory-mapped from a temporary file, not held in memory: the same batches and results
   resume_every_s: 60       # the resume state (.resume/<variant>.pt) is written after an epoch once this many seconds have passed; 0 = every epoch
+  max_steps: null          # optimiser steps at most (null: every epoch); protocol --paper --smoke sets 3
 
 models:
   # The ultrasound PoseNet thesis Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)

@@ -97,7 +97,7 @@ def test_max_steps_stops_a_smoke_run_mid_epoch_and_reads_from_params():
     """train.max_steps (protocol --paper --smoke): 12 samples at batch 4 are 3 steps an epoch; a cap of 4 stops
     in the second of 5 epochs, with that epoch's row logged; without the key every epoch runs."""
     cfg = replace(resolve_variant(PARAMS, "a")[2], epochs=5)
-    assert cfg.max_steps is None  # absent from params: no cap
+    assert cfg.max_steps is None  # null in params.yaml: no cap
     capped = Trainer("posenet", {"norm": "batch"}, replace(cfg, max_steps=4), tiny_data(), seed=0, variant="a")
     capped.fit()
     assert capped.progress.step == 4 and capped.progress.epoch == 2 and len(capped.progress.history) == 2

@@ -483,7 +483,7 @@ class Plan:
 
 
 SMOKE_STEPS = 3  # optimiser steps of each variant in a smoke run (--paper --smoke)
-SMOKE = ["seeds=[0]", f"+train.max_steps={SMOKE_STEPS}"]
+SMOKE = ["seeds=[0]", f"train.max_steps={SMOKE_STEPS}"]
 
 
 def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: list[str] | None = None,

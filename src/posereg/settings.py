@@ -318,9 +318,7 @@ class TrainConfig(SettingsSection):
     cudnn_benchmark: bool = boolean()
     resume_every_s: float = number(min=0.0)
     images_in_memory_mib: float = number(min=0.0)  # decoded training images beyond this are memory-mapped
-    # optimiser steps at most (absent or null: every epoch): a smoke run's cap (protocol --paper --smoke);
-    # not in params.yaml, so that a run without it keeps its stages' params
-    max_steps: int | None = _spec(lambda s, k: None if s.get(k, None) is None else s.integer(k, min=1))
+    max_steps: int | None = optional_integer(min=1)  # null: every epoch; a smoke run's cap (protocol --paper --smoke)
 
 
 TRAIN_KEYS = frozenset(f.name for f in fields(TrainConfig))
