@@ -18,6 +18,7 @@ capture:
   preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | forearm_fan (rotation only) | phantom (CIRS-like)
   ultrasound:
     frames: 300            # 210 training frames: with 105 no variant learned rotation within the default epochs
+    passes: 1              # the preset's scanning pattern performed this many times over the frames
     noise_mm: 1.0          # tracker position noise
   # synthetic_turntable (the PoseCap thesis, small NORB): 9 elevations x 18 azimuths x lightings
   turntable:

@@ -129,6 +129,7 @@ class SettingsSection:
 class Ultrasound(SettingsSection):
     name = "capture.ultrasound"
     frames: int = integer(min=2)
+    passes: int = integer(min=1)  # the preset's scanning pattern, performed this many times over the frames
     noise_mm: float = number(min=0.0)  # tracker position noise
 
 

@@ -33,7 +33,7 @@ def _ultrasound(cfg: CaptureSettings) -> Capture:
     from posereg.capture.ultrasound import PRESETS, render_ultrasound
 
     return render_ultrasound(cfg.view().choice("preset", PRESETS), cfg.ultrasound.frames, cfg.seed,
-                             cfg.ultrasound.noise_mm)
+                             cfg.ultrasound.noise_mm, cfg.ultrasound.passes)
 
 
 @SOURCES.register("synthetic_turntable")

@@ -46,6 +46,9 @@ skin and only turns it (fanning, rocking, a turn about its axis: a rotation-only
 as for a 3-D fan acquisition; not in the theses); ``phantom`` rasters a flat phantom with wires and cysts,
 probe kept upright and turned about its axis (§4.1). Each path is a fixed list of keyframes for a
 random seed, sampled at ``frames`` evenly spaced times, so any frame count covers the same motion.
+``passes`` performs the preset's scanning pattern that many times in one recording, with fresh
+keyframes and tremor as fast per pass: more passes at the same frame count move the probe farther
+between frames, so that neighbouring test frames are less alike (more independent test images).
 """
 
 from __future__ import annotations
@@ -112,16 +115,17 @@ _PHANTOM = (1.0, 0.32, 1.54)
 _CYST = (0.002, 0.02, 1.53)
 
 
-def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float) -> Capture:
+def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float, passes: int = 1) -> Capture:
     """``frames`` machine screens of ``preset`` with tracker poses in cm; see the module doc."""
     _check_preset(preset)
     check_int("frames", frames, 2)
     check_int("seed", seed, 0)
+    check_int("passes", passes, 1)
     if not isinstance(noise_mm, numbers.Real) or isinstance(noise_mm, bool) or not 0.0 <= noise_mm <= 50.0:
         raise PoseregError(f"capture.noise_mm: expected a number in [0, 50], got {noise_mm!r}")
     settings = PRESET_SETTINGS[preset]
     tissue = _Forearm(seed) if settings["tissue"] == "forearm" else _Phantom()
-    centres_true, quats_true = probe_path(preset, frames, seed)
+    centres_true, quats_true = probe_path(preset, frames, seed, passes)
     offset = np.array(TRACKER_OFFSET_CM[settings["tissue"]])
     rotations = quat_to_rotmat(quats_true)  # render the very poses the tracker measures
     screen = _Screen(settings)
@@ -143,20 +147,22 @@ def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float) -> C
 # --- probe motion ------------------------------------------------------------------------
 
 
-def probe_path(preset: str, frames: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def probe_path(preset: str, frames: int, seed: int, passes: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """True probe poses (tracker frame, cm): centres (N, 3) and quaternions (N, 4), qw >= 0."""
-    states = probe_states(preset, frames, seed)
+    states = probe_states(preset, frames, seed, passes)
     tissue = PRESET_SETTINGS[preset]["tissue"]
     centres, rotations = _place_probe(tissue, states)
     return centres + np.array(TRACKER_OFFSET_CM[tissue]), rotmat_to_quat(rotations)
 
 
-def probe_states(preset: str, frames: int, seed: int) -> np.ndarray:
-    """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm)."""
+def probe_states(preset: str, frames: int, seed: int, passes: int = 1) -> np.ndarray:
+    """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm),
+    the preset's pattern performed ``passes`` times."""
     _check_preset(preset)
     check_int("frames", frames, 2)
+    check_int("passes", passes, 1)
     motion = {"freehand": _freehand, "one_axis": _one_axis, "fan": _fan, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
-    return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames))
+    return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames), passes)
 
 
 def tracker_readings(
@@ -186,10 +192,10 @@ def _ease(keys: np.ndarray, times: np.ndarray, t: np.ndarray) -> np.ndarray:
     return (1 - w) * keys[i] + w * keys[i + 1]
 
 
-def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: np.ndarray, cycles=(3.0, 40.0)) -> np.ndarray:
-    """Smooth hand tremor (N, D): per column, four sinusoids of ``cycles`` per path, RMS ~ amplitude."""
+def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: np.ndarray, passes: int) -> np.ndarray:
+    """Smooth hand tremor (N, D): per column, four sinusoids of 3 to 40 cycles per pass, RMS ~ amplitude."""
     amplitude = np.asarray(amplitude, dtype=np.float64)
-    freq = rng.uniform(*cycles, (4, len(amplitude)))
+    freq = rng.uniform(3.0 * passes, 40.0 * passes, (4, len(amplitude)))
     phase = rng.uniform(0, 2 * np.pi, (4, len(amplitude)))
     waves = np.sin(2 * np.pi * freq[None] * t[:, None, None] + phase[None]).sum(1)  # (N, D)
     return waves * amplitude / math.sqrt(2.0)
@@ -198,8 +204,8 @@ def _tremor(rng: np.random.Generator, t: np.ndarray, amplitude: np.ndarray, cycl
 _X, _Z, _YAW, _FAN, _ROCK, _PRESS = range(6)
 
 
-def _freehand(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """6-DoF forearm scanning (the thesis's §2.1): three cycles of six moves, 19 keyframes.
+def _freehand(rng: np.random.Generator, t: np.ndarray, passes: int) -> np.ndarray:
+    """6-DoF forearm scanning (the thesis's §2.1): per pass three cycles of six moves (19 keyframes in one pass).
 
     Each move sets a few of (x, z, yaw, fan, rock, press) and keeps the rest: a sweep along
     the arm in cross-section (yaw ~ 0; oblique in the last cycle), fanning (tilt about the
@@ -219,8 +225,8 @@ def _freehand(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
     def opposite(k: int, lo: float, hi: float) -> float:
         return -math.copysign(rng.uniform(lo, hi), s[k])
 
-    for cycle in range(3):
-        yaw = sign() * rng.uniform(30, 60) if cycle == 2 else rng.uniform(-12, 12)
+    for cycle in range(3 * passes):
+        yaw = sign() * rng.uniform(30, 60) if cycle % 3 == 2 else rng.uniform(-12, 12)
         moves = (
             lambda: {_X: other_end(), _YAW: yaw},
             lambda: {_FAN: sign() * rng.uniform(15, 25), _ROCK: rng.uniform(-4, 4)},
@@ -235,34 +241,35 @@ def _freehand(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
             keys.append(s.copy())
     keys = np.array(keys)
     states = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t)
-    states += _tremor(rng, t, np.array([0.05, 0.05, 1.5, 1.5, 1.0, 0.2]))
+    states += _tremor(rng, t, np.array([0.05, 0.05, 1.5, 1.5, 1.0, 0.2]), passes)
     return states
 
 
-def _one_axis(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """The thesis's §4.2: a cross-section probe slid along x and back, orientation held, jitter only."""
+def _one_axis(rng: np.random.Generator, t: np.ndarray, passes: int) -> np.ndarray:
+    """The thesis's §4.2: a cross-section probe slid along x and back (once per pass), orientation held,
+    jitter only."""
     z0 = rng.uniform(-0.3, 0.3)
     x0, x1 = rng.uniform(3.0, 4.0), rng.uniform(14.0, 15.0)
-    keys = np.array([[x0, z0, 0, 0, 0, 1.0], [x1, z0, 0, 0, 0, 1.0], [x0, z0, 0, 0, 0, 1.0]])
-    states = _ease(keys, np.array([0.0, 0.5, 1.0]), t)
-    states += _tremor(rng, t, np.array([0.03, 0.03, 0.5, 0.5, 0.5, 0.1]))
+    keys = np.array([[x0, z0, 0, 0, 0, 1.0]] + [[x1, z0, 0, 0, 0, 1.0], [x0, z0, 0, 0, 0, 1.0]] * passes)
+    states = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t)
+    states += _tremor(rng, t, np.array([0.03, 0.03, 0.5, 0.5, 0.5, 0.1]), passes)
     return states
 
 
-def _fan(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
+def _fan(rng: np.random.Generator, t: np.ndarray, passes: int) -> np.ndarray:
     """A rotation-only sweep: the probe face held at one point (x, z, press fixed), fanned one way
     and the other, rocked, turned about its axis and back; angular jitter only, so the centre
     does not move (the probe centre depends on x, z and press alone)."""
     x0, z0 = rng.uniform(8.0, 10.0), rng.uniform(-0.3, 0.3)
     fan, rock, yaw = rng.uniform(20, 28), rng.uniform(6, 10), rng.uniform(25, 40)
-    keys = np.array([[0, 0, 0], [0, fan, 0], [0, -fan, 0], [yaw, -0.4 * fan, rock], [-yaw, 0.4 * fan, -rock],
-                     [0, 0, 0]], dtype=np.float64)
-    angles = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t) + _tremor(rng, t, np.array([0.5, 0.5, 0.5]))
+    sweep = [[0, fan, 0], [0, -fan, 0], [yaw, -0.4 * fan, rock], [-yaw, 0.4 * fan, -rock], [0, 0, 0]]
+    keys = np.array([[0, 0, 0]] + sweep * passes, dtype=np.float64)
+    angles = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t) + _tremor(rng, t, np.array([0.5, 0.5, 0.5]), passes)
     n = len(t)
     return np.column_stack([np.full(n, x0), np.full(n, z0), angles, np.ones(n)])  # press 1 mm
 
 
-def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
+def _raster(rng: np.random.Generator, t: np.ndarray, passes: int) -> np.ndarray:
     """The thesis's §4.1: lanes across the phantom along x, stepped in z, the probe kept perpendicular
     to the surface with "minimal variation in rotation" and "minimal fanning": turned about its
     axis by up to 2 degrees either way, fanned and rocked by up to 1.5. A wider turn cannot be
@@ -270,18 +277,20 @@ def _raster(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
     and one turned by -15 degrees cut them at the same places (blurred to their structure, the two
     frames differ by less than a 1 mm slide in x does). Turned by up to 30 degrees, chance's
     median rotation error was 9.6 degrees and seven of fourteen networks did not halve it; only
-    the speckle of the nearest training frame told the turn (retrieval, 0.31x chance)."""
+    the speckle of the nearest training frame told the turn (retrieval, 0.31x chance). Each pass rasters
+    the lanes afresh."""
     lanes = 5
-    zs = np.linspace(3.0, 9.7, lanes) + rng.uniform(-0.3, 0.3, lanes)
     keys = []
-    for i, z in enumerate(zs):
-        xs = (3.5, 14.3) if i % 2 == 0 else (14.3, 3.5)
-        for x in xs:
-            keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-2, 2), rng.uniform(-1.5, 1.5),
-                         rng.uniform(-1.5, 1.5), rng.uniform(0.3, 0.8)])
+    for _ in range(passes):
+        zs = np.linspace(3.0, 9.7, lanes) + rng.uniform(-0.3, 0.3, lanes)
+        for i, z in enumerate(zs):
+            xs = (3.5, 14.3) if i % 2 == 0 else (14.3, 3.5)
+            for x in xs:
+                keys.append([x + rng.uniform(-0.4, 0.4), z, rng.uniform(-2, 2), rng.uniform(-1.5, 1.5),
+                             rng.uniform(-1.5, 1.5), rng.uniform(0.3, 0.8)])
     keys = np.array(keys)
     states = _ease(keys, np.linspace(0.0, 1.0, len(keys)), t)
-    states += _tremor(rng, t, np.array([0.03, 0.03, 0.5, 0.3, 0.3, 0.05]))
+    states += _tremor(rng, t, np.array([0.03, 0.03, 0.5, 0.3, 0.3, 0.05]), passes)
     return states
 
 
