@@ -13,7 +13,7 @@ summary: >-
   capture.preset=forearm_1axis.
 tables: [Table 3.2, Chapter 3 text, Table 4.1, Table 4.2]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
+  - "seeds=[0,1,2,3]"                        # four training seeds: at three, BN + L1 vs LRN's plan asked for 4, and five would pass the CPU hour (README "Claims and several seeds")
   - capture.source=synthetic_ultrasound
   - capture.preset=forearm
   - standardize.method=none
@@ -75,10 +75,13 @@ departures:
     why: the recordings are not public; the simulated forearm sweep (six degrees of freedom, 555 x 555 B-mode) stands in
     keep: true
   capture.ultrasound.frames: >-
-    900 frames (630 training, 270 test) so that eight rows at three training seeds fit the CPU hour: three
-    times the default run's 300, trained for the same number of optimiser steps (train.epochs), so each
-    claim's test-images part of the error is smaller at about the same training cost (the 300-frame run's
-    claims were mostly inconclusive, the test images most of their error)
+    900 frames (630 training, 270 test) so that eight rows at four training seeds fit the CPU hour, trained
+    for the default run's number of optimiser steps (train.epochs). They sample one pass of the scanning
+    pattern, as the default's 300 do: more frames of one path are more alike, not more independent test
+    images (lag 1 of the paired within-2 cm difference 0.87-0.91 at 900). The pattern performed 4 times
+    in the same frames and steps (capture.ultrasound.passes=4) moved the probe about 4x as far between
+    frames but left six of the eight rows under 2x better than chance (posenet_bn 0.69x chance in
+    position at seed 0, against 0.29x over three seeds at one pass), so the run keeps one pass
   train.image_size: 64 px inputs for the CPU budget
   models.posenet_bn_large.image_size: 80 px, 1.25x the others' 64 (the thesis's 2x would cost 4x a step)
   models.posenet_bn_l1_large.image_size: 80 px, as posenet_bn_large

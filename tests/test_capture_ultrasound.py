@@ -7,7 +7,8 @@ import pytest
 
 from posereg.capture import ultrasound as us
 from posereg.capture.ultrasound import (
-    CROP_BOX, FOV_CM, PIXEL_CM, PRESETS, TRACKER_OFFSET_CM, probe_path, render_ultrasound, tracker_readings,
+    CROP_BOX, FOV_CM, PIXEL_CM, PRESETS, TRACKER_OFFSET_CM, probe_path, probe_states, render_ultrasound,
+    tracker_readings,
 )
 from posereg.errors import PoseregError
 from posereg.geometry import quat_to_rotmat, rotation_error_deg
@@ -164,6 +165,20 @@ def test_preset_motion():
     np.testing.assert_allclose(q5, q9[::2], atol=1e-12)
 
 
+@pytest.mark.parametrize("preset", PRESETS)
+def test_passes_perform_the_pattern_again_at_the_same_frame_count(preset):
+    one, three = probe_states(preset, 1200, 3), probe_states(preset, 1200, 3, passes=3)
+    np.testing.assert_array_equal(one, probe_states(preset, 1200, 3, passes=1))
+    moving = np.ptp(one, axis=0) > 1e-9  # the fan's face, for one, stays put
+    # three passes cover about the range of one, three times as fast between frames
+    assert np.all(np.ptp(three, axis=0)[moving] > 0.6 * np.ptp(one, axis=0)[moving])
+    speed = np.abs(np.diff(three, axis=0)).mean(0)[moving] / np.abs(np.diff(one, axis=0)).mean(0)[moving]
+    assert np.all((speed > 1.8) & (speed < 6.0)) and 2.5 < speed.mean() < 4.0, speed
+    if preset == "forearm_1axis":  # one slide along the arm and back per pass
+        crossings = np.sum(np.diff(np.sign(three[:, 0] - 9.0)) != 0)
+        assert crossings == 6
+
+
 def test_tracker_noise_is_noise_mm_in_cm():
     n = 4000
     centres, quats = probe_path("forearm", n, 1)
@@ -195,6 +210,7 @@ def test_rendered_poses_are_tracker_readings_of_the_path(captures):
     ({"frames": 2.5}, "capture.frames"),
     ({"seed": -1}, "capture.seed"),
     ({"noise_mm": -0.5}, "capture.noise_mm"),
+    ({"passes": 0}, "capture.passes"),
 ])
 def test_bad_params_name_the_key(kwargs, key):
     args = dict({"preset": "phantom", "frames": 2, "seed": 0, "noise_mm": 1.0}, **kwargs)

@@ -244,7 +244,7 @@ def test_the_command_line_prints_the_settings_table_and_the_experiment():
     # the user's own override departs too, and the table says it is not the protocol's
     assert "| `train.epochs` | 20 | Table 3.1 (l. 236), §3 (l. 215): 20; §2.5 (l. 205) says 30" in table
     assert "| 3 | 15 epochs" in table
-    assert command.startswith("dvc exp run -n ultrasound_posenet -S report.protocol=ultrasound_posenet -S 'seeds=[0,1,2]'")
+    assert command.startswith("dvc exp run -n ultrasound_posenet -S report.protocol=ultrasound_posenet -S 'seeds=[0,1,2,3]'")
     assert command.endswith("-S train.epochs=3")
     assert experiment_command("x", ["a=1", "~b"]) == ["dvc", "exp", "run", "-n", "x", "-S", "a=1", "-S", "~b"]
     bad = subprocess.run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", "--dry-run", "-S", "nokey=1"],
@@ -272,7 +272,8 @@ def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     params["report"].update(visualize_steps=2)
     repo = dvc_checkout(tmp_path / "repo", params)
     tiny = ["capture.preset=forearm_1axis", "models.posenet_bn_large.image_size=32",
-            "models.posenet_bn_l1_large.image_size=32", "capture.ultrasound.frames=16", "train.epochs=1"]
+            "models.posenet_bn_l1_large.image_size=32", "capture.ultrasound.frames=16", "train.epochs=1",
+            "seeds=[0,1,2]"]
     overrides = [a for s in tiny for a in ("-S", s)]
     out = run([sys.executable, "-m", "posereg", "protocol", "ultrasound_posenet", *overrides], repo).stdout
     stages, recorded = out.split("dvc exp run records them:")  # the stages two at a time, then the experiment
