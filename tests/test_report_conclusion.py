@@ -120,3 +120,40 @@ def test_every_metric_header_is_words_that_a_markdown_table_cell_can_hold():
     words = [metric_words(k, "m") for k in keys]
     assert not any("|" in w for w in words) and len(set(words)) == len(set(keys))  # one header per metric
     assert metric_words("within_0.25m_2deg", "m") == "% within 0.25 m and 2°"
+
+
+def test_the_conclusion_says_in_words_what_each_decided_claim_found():
+    """One line per decided claim, as the Claims table has it (its number, the difference, interval and Holm p), and
+    the inconclusive ones by number; a claim outside the run's setting is not among them."""
+    from dataclasses import replace
+
+    from posereg.claims import Claim, Judged
+    from posereg.text import fmt
+
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0.05, 0.15, (N, 3))
+    b = a + 0.05 + rng.normal(0, 0.01, (N, 3))
+    better = stats.compare(a, b, "median")
+    source = "SpaceYNet thesis, Fig 5.2"
+    supported = Judged(Claim("v1", "v2", "position_error_median", source, "v1 wins"), "judged", comparison=better,
+                       p_adjusted=0.004, verdict="supported")
+    reversed_ = replace(supported, claim=Claim("v2", "v1", "position_error_median", source, "v2 wins"),
+                        comparison=stats.compare(b, a, "median"), verdict="reversed")
+    tie = replace(supported, claim=Claim("v1", "v2", "position_error_median", source, "alike", kind="tie",
+                                         margin=0.01), margin=0.01, verdict="not supported")
+    outside = replace(supported, status="outside setting", verdict="")
+    weak = replace(supported, verdict="inconclusive", note="v2 did not learn (Learning audit)")
+    verdicts = {"supported": 1, "reversed": 1, "not supported": 1, "inconclusive": 1}
+    text = "\n".join(conclusion(run_of(METHODS), None, {"v1": "learned", "v2": "learned"}, verdicts, RULE,
+                                (supported, reversed_, tie, outside, weak)))
+    low, high = better.interval(0.95)
+    assert low < better.difference < high < 0
+    assert (f"- **supported** (#1): `v1` better than `v2` in median position error ({source}). It holds here too: "
+            f"a − b = {fmt(better.difference)} m [{fmt(low)}, {fmt(high)}] (95 %), Holm p 0.004.") in text
+    assert "- **reversed** (#2): `v2` better than `v1` in median position error" in text
+    assert "The opposite holds here: `v1` is the better: a − b = " in text
+    assert ("- **not supported** (#3): `v1` ties with `v2` in median position error" in text
+            and "Here the two differ by more than the margin" in text and "(90 %, margin ±0.01 m)" in text)
+    assert "- **inconclusive**: #5 `v1` vs `v2` (median position error); for each, Claims names the seeds and test frames" in text
+    assert "#4" not in text
+    assert "4 were judged: 1 supported, 1 reversed, 1 not supported, 1 inconclusive" in text

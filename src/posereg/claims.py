@@ -115,9 +115,12 @@ class Claim:
         return self.margin / METRES[units] if METRICS[self.metric].unit == "length" else self.margin
 
     @property
+    def relation(self) -> str:
+        return {"better": "better than", "tie": "ties with", "no_worse": "no worse than"}[self.kind]
+
+    @property
     def name(self) -> str:
-        relation = {"better": "better than", "tie": "ties with", "no_worse": "no worse than"}[self.kind]
-        return f"{self.a} {relation} {self.b}"
+        return f"{self.a} {self.relation} {self.b}"
 
 
 def _text(entry: Section, key: str) -> str:

@@ -7,14 +7,16 @@ picked after the fact; the best of the variants is named beside it, marked as pi
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from posereg.chance import CHANCE
+from posereg.claims import METRICS, Judged
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, median_difference
 from posereg.report.load import Method, Run
-from posereg.report.tables import seed_count_text, with_interval
+from posereg.report.tables import metric_words, seed_count_text, with_interval
 from posereg.text import fmt
 from posereg.variants import read_headline
 
@@ -130,14 +132,46 @@ def _baselines_sentence(run: Run, h: Headline | None) -> list[str]:
     return lines
 
 
-def _claims_sentence(run: Run, verdicts: dict[str, int]) -> str:
+_CLAIM_WORDS = {"position_within_1cm": "% within 1 cm", "position_within_2cm": "% within 2 cm",
+                "rotation_within_10deg": "% within 10°", "azimuth_elevation_mse": "azimuth-elevation MSE"}
+
+
+def _found(j: Judged) -> str:
+    """What a decided claim's verdict says held here, in words."""
+    if j.verdict == "supported":
+        return "It holds here too"
+    if j.verdict == "reversed":
+        return (f"Here `{j.claim.a}` is worse by more than the margin" if j.claim.kind == "no_worse"
+                else f"The opposite holds here: `{j.claim.b}` is the better")
+    return ("Here the two differ by more than the margin" if j.claim.kind == "tie"
+            else "Here the two differ by less than the margin")
+
+
+def _metric(j: Judged, units: str) -> str:
+    """A claim's statistic in words, without its unit: ``% within 2 cm``, ``median rotation error``."""
+    return _CLAIM_WORDS.get(j.claim.metric) or re.sub(r" \([^)]*\)$", "", metric_words(j.claim.metric, units))
+
+
+def claim_words(j: Judged, units: str) -> str:
+    """One decided claim of the Claims table in sentences: ``` `a` better than `b` in % within 2 cm (its source).
+    It holds here too: a − b = 68.89 pp [30.29, 100] (95 %), Holm p 0.01.```"""
+    unit = {"pp": " pp", "deg": "°", "deg2": " deg²", "length": f" {units}"}[METRICS[j.claim.metric].unit]
+    low, high = j.interval
+    margin = f", margin ±{fmt(j.margin)}{unit}" if j.margin and j.verdict == "not supported" else ""
+    return (f"`{j.claim.a}` {j.claim.relation} `{j.claim.b}` in {_metric(j, units)} ({j.claim.source}). {_found(j)}: "
+            f"a − b = {fmt(j.comparison.difference)}{unit} [{fmt(low)}, {fmt(high)}] ({fmt(100 * j.level)} %"
+            f"{margin}), Holm p {fmt(j.p_adjusted)}" + (f"; {j.note}" if j.note else "") + ".")
+
+
+def _claims_sentence(run: Run, verdicts: dict[str, int], results: tuple[Judged, ...] = ()) -> str:
     decided = {k: verdicts.get(k, 0) for k in ("supported", "reversed", "not supported")}
     judged = sum(decided.values()) + verdicts.get("inconclusive", 0)
     if judged:
         parts = [f"{n} {k}" for k, n in decided.items() if n] + (
             [f"{verdicts['inconclusive']} inconclusive"] if verdicts.get("inconclusive") else [])
-        return (f"**Claims.** Of the theses' claims made on this kind of capture, {judged} were judged: "
+        text = (f"**Claims.** Of the theses' claims made on this kind of capture, {judged} were judged: "
                 f"{', '.join(parts)} (Claims; verdicts at a family-wise error rate of {fmt(run.report.alpha)}).")
+        return "\n".join([text, *_claims_found(run, results)])
     described = verdicts.get("descriptive", 0)
     if described:
         return (f"**Claims.** None was judged: {described} claims apply to this capture, but with one training seed "
@@ -146,6 +180,20 @@ def _claims_sentence(run: Run, verdicts: dict[str, int]) -> str:
     outside = verdicts.get("outside setting", 0)
     return ("**Claims.** None applies to this capture" + (f" ({outside} were made on other captures)" if outside else "")
             + ": run a thesis protocol (`python -m posereg protocol <name>`) to judge them.")
+
+
+def _claims_found(run: Run, results: tuple[Judged, ...]) -> list[str]:
+    """One line per decided claim, what it found, then the inconclusive ones by number: the Claims table's
+    verdicts in words."""
+    numbered = [(i, j) for i, j in enumerate(results, start=1) if j.status == "judged"]
+    lines = [f"- **{j.verdict}** (#{i}): {claim_words(j, run.units)}" for i, j in numbered
+             if j.verdict in ("supported", "reversed", "not supported")]
+    weak = [f"#{i} `{j.claim.a}` vs `{j.claim.b}` ({_metric(j, run.units)})" for i, j in numbered
+            if j.verdict == "inconclusive"]
+    if weak:
+        lines.append(f"- **inconclusive**: {', '.join(weak)}; for each, Claims names the seeds and test frames "
+                     "that would decide it.")
+    return [""] + lines if lines else []
 
 
 def learning_sentence(methods: list[Method], rule: ChanceRule, status: dict[str, str]) -> str:
@@ -172,12 +220,12 @@ def learning_sentence(methods: list[Method], rule: ChanceRule, status: dict[str,
 
 
 def conclusion(run: Run, h: Headline | None, status: dict[str, str], verdicts: dict[str, int],
-               rule: ChanceRule) -> list[str]:
+               rule: ChanceRule, results: tuple[Judged, ...] = ()) -> list[str]:
     """The report's first section: sentences on what was run and what it found (markdown paragraphs), led by
     the headline variant ``h`` (:func:`headline`)."""
     paragraphs = [_run_sentence(run)]
     if h is not None:
         paragraphs.append(" ".join(_headline_sentence(run, h)))
     paragraphs.append(" ".join(_baselines_sentence(run, h)))
-    paragraphs += [_claims_sentence(run, verdicts), learning_sentence(run.methods, rule, status)]
+    paragraphs += [_claims_sentence(run, verdicts, results), learning_sentence(run.methods, rule, status)]
     return [p for para in paragraphs if para for p in (para, "")]

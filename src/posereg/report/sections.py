@@ -203,24 +203,33 @@ def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict]
     return parts
 
 
-def claims_table(claims, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
-    """``claims`` (``report.claims``) on this run (:func:`posereg.claims.judge`): the judged family with raw and Holm p and
-    verdicts, the descriptive ones (one training seed), those not judged and those outside their setting.
-
-    Returns the markdown and the count of each verdict (and of each status that is not a verdict).
-    """
+def judge_run(claims, methods: list[Method], capture: dict, ctx: Context) -> tuple[list[Judged], list]:
+    """``claims`` (``report.claims``) on this run (:func:`posereg.claims.judge`), in the Claims table's order (its
+    ``#`` is the position plus one), and the entries left out because a method is not in the run."""
     entries = read_claims(claims)
     present = {m.name for m in methods}
     run = [e for e in entries if isinstance(e, dict) and {e.get("a"), e.get("b")} <= present]
     skipped = [e for e in entries if e not in run]
-    results = judge(parse_claims(run, present), _with_azimuth_elevation(methods, capture), ctx)
+    return judge(parse_claims(run, present), _with_azimuth_elevation(methods, capture), ctx), skipped
+
+
+def claims_markdown(results: list[Judged], skipped: list, methods: list[Method], ctx: Context) -> str:
+    """The judged family with raw and Holm p and verdicts, the descriptive ones (one training seed), those not
+    judged and those outside their setting, and those skipped."""
     budgets = {m.name: m.budget for m in methods}
     numbered = list(enumerate(results, start=1))
     parts = [*_judged_part(numbered, budgets, ctx), *_unjudged_parts(numbered, budgets, ctx)]
     if skipped:
         names = ", ".join(f"{e.get('a')} vs {e.get('b')}" if isinstance(e, dict) else repr(e) for e in skipped)
         parts += [f"Skipped (a method is not in this run): {names}.", ""]
-    return ("\n".join(parts) if parts else "No claims in `report.claims`."), verdict_counts(results)
+    return "\n".join(parts) if parts else "No claims in `report.claims`."
+
+
+def claims_table(claims, methods: list[Method], capture: dict, ctx: Context) -> tuple[str, dict[str, int]]:
+    """:func:`claims_markdown` of :func:`judge_run`, and the count of each verdict (and of each status that is
+    not a verdict)."""
+    results, skipped = judge_run(claims, methods, capture, ctx)
+    return claims_markdown(results, skipped, methods, ctx), verdict_counts(results)
 
 
 def published_section(methods: list[Method], capture: dict, within: list[str],
@@ -387,6 +396,7 @@ class Findings:
     claims: str  # the claims' markdown
     verdicts: dict[str, int]
     lead: Headline | None
+    results: tuple[Judged, ...] = ()  # every claim on this run, in the Claims table's order
 
 
 def findings(run: Run) -> Findings:
@@ -394,8 +404,9 @@ def findings(run: Run) -> Findings:
     rule = ChanceRule.of(r, run.sfm.get("label_error"))
     audit, status = learning_audit(run.methods, rule)
     ctx = claim_context(r, run.methods, run.capture, status, rule)
-    claims, verdicts = claims_table(r.claims, run.methods, run.capture, ctx)
-    return Findings(rule, audit, status, ctx, claims, verdicts, headline(run))
+    results, skipped = judge_run(r.claims, run.methods, run.capture, ctx)
+    return Findings(rule, audit, status, ctx, claims_markdown(results, skipped, run.methods, ctx),
+                    verdict_counts(results), headline(run), tuple(results))
 
 
 def build_report(root: Path, run: Run, figures: list[tuple[str, str]], fig_dir: Path | None = None,
@@ -418,5 +429,5 @@ def build_report(root: Path, run: Run, figures: list[tuple[str, str]], fig_dir: 
              "## Head to head", "", head_to_head_tables(run.methods), "## Figures", ""]
     lines += [f"![{caption}]({path})\n" for caption, path in figures]
     lines += ["## Lineage", "", lineage(root, run.methods, run.inputs.models, fig_dir)]
-    body = "\n".join(["## Conclusion", "", *conclusion(run, f.lead, f.status, f.verdicts, f.rule), *lines])
+    body = "\n".join(["## Conclusion", "", *conclusion(run, f.lead, f.status, f.verdicts, f.rule, f.results), *lines])
     return "\n".join(["# posereg report", "", contents(body), "", body]) + "\n"
