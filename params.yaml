@@ -10,7 +10,7 @@ capture:
   seed: 0
   # synthetic_room
   trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
-  frames: 200              # 1.7 loops of the room: more views, at a lower resolution, than the old 80 at 320x240
+  frames: 200              # one loop of the room (any longer sequence goes round once, more densely)
   width: 160
   height: 120
   fov_deg: 70.0

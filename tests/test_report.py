@@ -166,6 +166,17 @@ def test_claims_are_judged_paired_and_skipped_when_a_method_is_absent():
     assert text.count("| a better than b (**b did not learn (Learning audit)**) |") == 1
 
 
+def test_an_inconclusive_claim_names_what_a_longer_capture_of_its_source_is():
+    methods = [method("a", 0.5, 5.0, seed=1), method("b", 0.5, 5.0, seed=2)]
+    claims = [{"a": "a", "b": "b", "metric": "position_error_median", "source": "x", "statement": "a wins"}]
+    for source, words in (("synthetic_ultrasound", "`capture.ultrasound.frames` and `capture.ultrasound.passes` "
+                                                   "both times f at the same `train.epochs`"),
+                          ("synthetic_room", "at most one loop of the room"), ("folder", "a longer recording")):
+        text, counts = run_claims(claims, methods, trained=set(), source=source)
+        assert counts == {"inconclusive": 1} and "**Inconclusive, and what would decide it**" in text
+        assert words in text, source
+
+
 def test_published_tables_print_with_our_numbers_beside_matching_rows():
     from posereg.report import published_section
 

@@ -236,6 +236,7 @@ class Context:
     not_learned: dict[str, str] = field(default_factory=dict)  # method -> why its claims are not judged
     at_chance: set[str] = field(default_factory=set)  # methods that did not learn: judged, with a note
     unjudged_parts: set[str] = field(default_factory=set)  # parts the learning audit does not judge here
+    source: str = ""  # capture.json's source: what a longer capture of it would be (the power plans)
 
 
 @dataclass

@@ -90,7 +90,8 @@ def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[
         not_learned={name: "could not be judged on learning (Learning audit)"
                      for name, s in status.items() if s == "not judged"},
         at_chance={name for name, s in status.items() if s == "not learned"},
-        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)})
+        unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)},
+        source=capture.get("source", ""))
 
 
 def _with_azimuth_elevation(methods: list[Method], capture: dict) -> dict[str, list[pd.DataFrame]]:
@@ -152,11 +153,24 @@ def _judged_part(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], c
         parts += ["**Inconclusive, and what would decide it** (the seeds and the capture length at which the "
                   "detectable difference falls under the target: the margin, or for a *better* claim the difference "
                   "this run measured where that is larger; from this run's parts of the error; the time is this run's "
-                  "training time per seed of both methods, scaled):", "",
+                  f"training time per seed of both methods, scaled). {LONGER.get(ctx.source, LONGER[''])}", "",
                   *[f"- #{i} detects {fmt(j.mde())}, its target {fmt(j.plan_target)}; "
                     + ("training seeds are most of its error" if j.seed_share > 0.5 else "the test images are most of its error")
                     + f": {_plan_text(j, budgets)}." for i, j in weak], ""]
     return parts
+
+
+# What "an f x longer capture" of the plans is for each source: more independent test images, not denser frames.
+LONGER = {
+    "synthetic_ultrasound": "A longer capture here is `capture.ultrasound.frames` and `capture.ultrasound.passes` "
+                            "both times f at the same `train.epochs`: new poses, where more frames alone are "
+                            "denser frames of one path.",
+    "synthetic_room": "This source renders at most one loop of the room (more frames are denser views of it): a "
+                      "longer capture means a second recording, which it cannot render.",
+    "synthetic_turntable": "This source's views are its whole grid (more lightings are the same poses): a longer "
+                           "capture means more objects, which it cannot render.",
+    "": "A longer capture means a longer recording of new poses; more frames of the same path are not one.",
+}
 
 
 def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
