@@ -28,6 +28,7 @@ capture:
     lightings: 1
     distance: 0.6          # m
     rgb: false
+    fov_deg: 32.0          # the camera's horizontal field of view
   # folder / video sources: path, format, units, every (keep every k-th frame), keep_split, options (per format)
   path: null
   format: images           # plus | cambridge | 7scenes | tum | middlebury | strecha | colmap | nerf | csv | images

@@ -180,3 +180,25 @@ def test_a_network_learns_the_orbit_target_on_views_it_did_not_train_on():
     mean_az, mean_el = np.mean(ra), np.mean(re)  # chance: the mean view for every image
     chance = np.hypot(_circular_diff(np.full_like(ra, mean_az), ra), mean_el - re)
     assert np.median(err) < 0.5 * np.median(chance), (np.median(err), np.median(chance))
+
+
+def test_capture_turntable_fov_deg_sets_the_camera(tmp_path):
+    """params.yaml's capture.turntable.fov_deg reaches the camera: fx = width / 2 / tan(fov / 2)."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    import yaml
+
+    from posereg import io
+    from posereg.capture import capture_source
+    from posereg.settings import CaptureSettings
+
+    params = yaml.safe_load((Path(__file__).parents[1] / "params.yaml").read_text())
+    params["capture"].update(source="synthetic_turntable")
+    params["capture"]["turntable"].update(frames=2, width=32, height=32, fov_deg=40.0)
+    cfg = CaptureSettings.of(params)
+    capture_source(cfg, tmp_path / "raw")
+    camera = io.read_camera(tmp_path / "raw" / "camera.json")
+    assert camera["fx"] == pytest.approx(16 / np.tan(np.radians(20)))
+    capture_source(replace(cfg, turntable=replace(cfg.turntable, fov_deg=32.0)), tmp_path / "default")
+    assert io.read_camera(tmp_path / "default" / "camera.json")["fx"] == pytest.approx(16 / np.tan(np.radians(16)))

@@ -142,6 +142,7 @@ class Turntable(SettingsSection):
     lightings: int = integer(min=1)
     distance: float = number(min=0.0, exclusive=True)
     rgb: bool = boolean()
+    fov_deg: float = number(min=5.0, max=120.0)  # the camera's horizontal field of view
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ def _turntable(cfg: CaptureSettings) -> Capture:
 
     tt = cfg.turntable
     return render_turntable(tt.frames, tt.width, tt.height, cfg.seed, lightings=tt.lightings, distance=tt.distance,
-                            rgb=tt.rgb)
+                            rgb=tt.rgb, fov_deg=tt.fov_deg)
 
 
 @SOURCES.register("video")

@@ -51,7 +51,7 @@ Intrinsics, where the format has none of its own: ``options`` ``fx fy cx cy`` (a
 ``camera.json`` (io.read_camera) beside the data, else the format's published default: 7-Scenes
 585, 585, 320, 240; TUM the ROS default 525, 525 at the centre; Cambridge 744.375 px at 480 rows
 (DSAC++'s default.config for 852x480 frames) scaled to the image height, centred; images and video a
-60° horizontal field of view, centred; csv none. Where views have their own K (middlebury,
+horizontal field of view of ``options.fov_deg`` (default 60°), centred; csv none. Where views have their own K (middlebury,
 colmap), ``Capture.K`` is the most common one and, when they differ, ``extra_columns`` holds
 ``fx fy cx cy`` per frame.
 
@@ -288,7 +288,7 @@ def _K(fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 
 
-def _fov_K(width: int, height: int, fov_deg: float = DEFAULT_FOV_DEG) -> np.ndarray:
+def _fov_K(width: int, height: int, fov_deg: float) -> np.ndarray:
     f = width / 2 / math.tan(math.radians(fov_deg) / 2)
     return _K(f, f, width / 2, height / 2)
 
@@ -865,7 +865,15 @@ def _read_csv(path: Path, opts: _Options, every: int) -> _Source:
 # ------------------------------------------------------------------------- images and video
 
 
-@_register("images", _INTRINSICS, poses=None)
+def _fov_default(opts: _Options) -> Callable[[int, int], np.ndarray]:
+    """The default K of a format without intrinsics: ``options.fov_deg`` (default 60°) across the width, centred."""
+    fov = opts.number("fov_deg", DEFAULT_FOV_DEG)
+    if not fov < 180.0:
+        raise PoseregError(f"options.fov_deg: expected a horizontal field of view in (0, 180) degrees, got {fov!r}")
+    return lambda width, height: _fov_K(width, height, fov)
+
+
+@_register("images", (*_INTRINSICS, "fov_deg"), poses=None)
 def _read_images(path: Path, opts: _Options, every: int) -> _Source:
     if not path.is_dir():
         raise PoseregError(f"{path}: not a folder of images")
@@ -874,11 +882,11 @@ def _read_images(path: Path, opts: _Options, every: int) -> _Source:
         raise PoseregError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)})")
     frames = [_Frame(name=_flat_name(p.name), image=_image(path, p.name, str(p)), where=str(p)) for p in files]
     src = _Source(frames, None)
-    src.counts = {"frames_listed": len(frames), "intrinsics": _intrinsics(src, opts, path, _fov_K)}
+    src.counts = {"frames_listed": len(frames), "intrinsics": _intrinsics(src, opts, path, _fov_default(opts))}
     return src
 
 
-@_register("video", _INTRINSICS, poses=None)
+@_register("video", (*_INTRINSICS, "fov_deg"), poses=None)
 def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     if not path.is_file():
         raise PoseregError(f"{path}: not a video file")
@@ -902,7 +910,7 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     if not frames:
         raise PoseregError(f"{path}: no frames could be decoded")
     src = _Source(frames, None, source="video", subsampled=True)
-    src.counts = {"frames_listed": index, "intrinsics": _intrinsics(src, opts, path.parent, _fov_K)}
+    src.counts = {"frames_listed": index, "intrinsics": _intrinsics(src, opts, path.parent, _fov_default(opts))}
     return src
 
 
