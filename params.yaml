@@ -8,20 +8,18 @@ loss: l2           # default loss of every variant that sets none: l2 | l1 | sca
 capture:
   source: synthetic_room   # synthetic_room | synthetic_ultrasound | synthetic_turntable | folder | video (README "Sources")
   seed: 0
-  # synthetic_room
-  trajectory: handheld     # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
-  frames: 200              # one loop of the room (any longer sequence goes round once, more densely)
-  width: 160
-  height: 120
-  fov_deg: 70.0
-  # synthetic_ultrasound (the ultrasound PoseNet thesis): B-mode in an 850x649 machine screen, tracker poses in cm
-  preset: forearm          # forearm (6-DoF hand-held) | forearm_1axis (x only) | forearm_fan (rotation only) | phantom (CIRS-like)
-  ultrasound:
+  room:                    # synthetic_room
+    trajectory: handheld   # handheld (smooth 6-DoF) | robot (planar, constant height, yaw only)
+    frames: 200            # one loop of the room (any longer sequence goes round once, more densely)
+    width: 160
+    height: 120
+    fov_deg: 70.0
+  ultrasound:              # synthetic_ultrasound (the ultrasound PoseNet thesis): B-mode in an 850x649 machine screen, tracker poses in cm
+    preset: forearm        # forearm (6-DoF hand-held) | forearm_1axis (x only) | forearm_fan (rotation only) | phantom (CIRS-like)
     frames: 300            # 210 training frames: with 105 no variant learned rotation within the default epochs
     passes: 1              # the preset's scanning pattern performed this many times over the frames
     noise_mm: 1.0          # tracker position noise
-  # synthetic_turntable (the PoseCap thesis, small NORB): 9 elevations x 18 azimuths x lightings
-  turntable:
+  turntable:               # synthetic_turntable (the PoseCap thesis, small NORB): 9 elevations x 18 azimuths x lightings
     frames: null           # null = the full grid; a number picks views evenly
     width: 96
     height: 96
@@ -29,13 +27,13 @@ capture:
     distance: 0.6          # m
     rgb: false
     fov_deg: 32.0          # the camera's horizontal field of view
-  # folder / video sources: path, format, units, every (keep every k-th frame), keep_split, options (per format)
-  path: null
-  format: images           # plus | cambridge | 7scenes | tum | middlebury | strecha | colmap | nerf | csv | images
-  units: null
-  every: 1
-  keep_split: false
-  options: {}
+  folder:                  # folder and video sources: a data set you have
+    path: null
+    format: images         # plus | cambridge | 7scenes | tum | middlebury | strecha | colmap | nerf | csv | images
+    units: null
+    every: 1               # keep every k-th frame
+    keep_split: false      # the data set's own train / test split (split.strategy: given)
+    options: {}            # per format
 
 crop:
   mode: auto               # auto (the capture's image region, e.g. ultrasound's 555x555; else none) | none | center_square | box

@@ -47,7 +47,7 @@ def scale_params(source: str, frames: int) -> dict:
     if source == "synthetic_ultrasound":
         params["capture"]["ultrasound"]["frames"] = frames
     else:
-        params["capture"]["frames"] = frames
+        params["capture"]["room"]["frames"] = frames
     params["sfm"]["matching"] = "retrieval"
     params["models"] = {VARIANT: params["models"][VARIANT]}
     params["report"].update(headline=VARIANT, visualize=[v for v in params["report"]["visualize"] if v["variant"] == VARIANT])

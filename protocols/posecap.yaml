@@ -39,7 +39,7 @@ set:
   - ~models.emposecap
 thesis_settings:
   capture.source: {value: "Shop Facade, Cambridge Landmarks (455 x 256 colour)", cite: "§3.4.1 (l. 295), Table 3.2 (l. 329)"}
-  capture.frames: {value: 334, cite: "Table 3.2 (l. 329): 231 training and 103 test, 231 + 103"}
+  capture.room.frames: {value: 334, cite: "Table 3.2 (l. 329): 231 training and 103 test, 231 + 103"}
   split.train_fraction: {value: 0.6916, cite: "Table 3.2 (l. 329): 231 / (231 + 103)"}
   standardize.method: {value: none, cite: "§4.1.2 (l. 449): raw positions, the capsules' outputs x 100 to reach them"}
   loss: {value: posenet, cite: "§3.3 (l. 277-287)"}
@@ -79,10 +79,10 @@ departures:
   capture.source:
     why: >-
       Shop Facade is not shipped; the rendered room with a hand-held trajectory stands in (the real scene
-      runs with capture.source=folder, capture.format=cambridge)
+      runs with capture.source=folder, capture.folder.format=cambridge)
     keep: true
-  capture.frames: 200 frames (140 training) so that five variants at three training seeds fit the CPU
-  split.train_fraction: 0.7 of a random split (231 / 103 is the scene's own split; split.strategy=given with capture.keep_split on the real scene)
+  capture.room.frames: 200 frames (140 training) so that five variants at three training seeds fit the CPU
+  split.train_fraction: 0.7 of a random split (231 / 103 is the scene's own split; split.strategy=given with capture.folder.keep_split on the real scene)
   train.batch_size: 32, so that an epoch of 140 frames is 5 steps rather than 2
   train.lr_schedule: the default run's cosine to 0 over the CPU's epochs, with which every variant learns here; a constant rate not measured
   train.warmup_steps: the default run's 30-step warm-up, as the schedule

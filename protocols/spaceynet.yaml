@@ -17,7 +17,7 @@ summary: >-
 tables: [Table 5.1, Figure 5.2, Figure 5.8, Figure 5.19]
 set:
   - "seeds=[0,1,2,3,4]"                      # five training seeds: at three, v2 vs v1's seeds were most of its error and its plan asked for 5 (README "Claims and several seeds")
-  - capture.trajectory=robot
+  - capture.room.trajectory=robot
   - sfm.labels=sfm
   - standardize.method=zscore
   - train.target=quaternion
@@ -41,8 +41,8 @@ set:
   - "report.visualize=[{variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}]"
 thesis_settings:
   capture.source: {value: "the LaSER robot tour (Turtlebot 2, Kinect RGB-D)", cite: "§4.2.2 (l. 1396-1404)"}
-  capture.trajectory: {value: robot, cite: "§4.2.2 (l. 1414-1416): the robot on a flat surface, z constant"}
-  capture.frames: {value: 17483, cite: "§4.2.2 (l. 1406-1407): LaSER's 17483 RGB and 17483 depth images (RGB-D Scenes v2 has 11422, l. 1356)"}
+  capture.room.trajectory: {value: robot, cite: "§4.2.2 (l. 1414-1416): the robot on a flat surface, z constant"}
+  capture.room.frames: {value: 17483, cite: "§4.2.2 (l. 1406-1407): LaSER's 17483 RGB and 17483 depth images (RGB-D Scenes v2 has 11422, l. 1356)"}
   sfm.labels: {value: "wheel odometry and gyroscope through an EKF", cite: "§4.2.2 (l. 1404), §5.1.3 (l. 1898)"}
   standardize.method: {value: zscore, cite: "§4.2.2, Eq 4.1 (l. 1416-1428), §5.1.1 (l. 1656)"}
   split.train_fraction: {value: 0.7, cite: "§5.1.1 (l. 1657)"}
@@ -71,7 +71,7 @@ departures:
   capture.source:
     why: the robot tour is not public; a rendered room on a robot's planar route (yaw only, constant height) stands in
     keep: true
-  capture.frames:
+  capture.room.frames:
     why: 200 frames (140 training) so that five variants at five training seeds fit the CPU
   sfm.labels:
     why: >-

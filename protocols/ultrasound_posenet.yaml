@@ -9,13 +9,13 @@ summary: >-
   every element alike, the scaled rows 1 / range, every row at one rate), and scored as the thesis
   scored (% within 1 cm, 2 cm, 10 deg, the angle on the Euclidean distance of the Euler angles). A plain
   row that stays near chance on raw cm and degrees is the thesis's own setting, whose plain rows were
-  poor (Table 3.2, l. 248-250). For Tables 4.1 / 4.2 add -S capture.preset=phantom or -S
-  capture.preset=forearm_1axis.
+  poor (Table 3.2, l. 248-250). For Tables 4.1 / 4.2 add -S capture.ultrasound.preset=phantom or -S
+  capture.ultrasound.preset=forearm_1axis.
 tables: [Table 3.2, Chapter 3 text, Table 4.1, Table 4.2]
 set:
   - "seeds=[0,1,2,3]"                        # four training seeds: at three, BN + L1 vs LRN's plan asked for 4, and five would pass the CPU hour (README "Claims and several seeds")
   - capture.source=synthetic_ultrasound
-  - capture.preset=forearm
+  - capture.ultrasound.preset=forearm
   - standardize.method=none
   - train.target=euler_xyz_deg
   - evaluate.angle_error=euler
@@ -35,7 +35,7 @@ set:
   - "report.visualize=[{variant: posenet_bn, layer: encoder.trunk.inception.3b, channels: [0, 7]}]"
 thesis_settings:
   capture.source: {value: "GE LOGIQ 9 recordings of a forearm, OptiTrack poses", cite: "§2.1, Fig 2-2 (l. 76, 94)"}
-  capture.preset: {value: forearm, cite: "§2.1 (l. 89): the first dataset, full 6-DoF motion on a forearm; Table 4.1's phantom (4059 frames, l. 89, 385) is -S capture.preset=phantom, Table 4.2's one-axis set (1687, l. 89) -S capture.preset=forearm_1axis"}
+  capture.ultrasound.preset: {value: forearm, cite: "§2.1 (l. 89): the first dataset, full 6-DoF motion on a forearm; Table 4.1's phantom (4059 frames, l. 89, 385) is -S capture.ultrasound.preset=phantom, Table 4.2's one-axis set (1687, l. 89) -S capture.ultrasound.preset=forearm_1axis"}
   capture.ultrasound.frames: {value: 9418, cite: "§2.1 (l. 89), §3 (l. 215): 6592 training + 2826 test; l. 76 says 9,416: the file takes 9418, stated at l. 89 and the sum of l. 215's split. The phantom has 4059 (l. 89, 385), the one-axis set 1687 (l. 89; 1686 at l. 400)"}
   split.train_fraction: {value: 0.7, cite: "§2.1 (l. 89)"}
   split.strategy: {value: null, cite: "§2.1 (l. 89): 70 % / 30 %, how not stated"}

@@ -57,7 +57,7 @@ def falls_tenfold(model: torch.nn.Module, loss_fn, lr: float, max_steps: int, fl
 
 def tiny_params(**overrides) -> dict:
     params = copy.deepcopy(BASE)
-    params["capture"].update(frames=6, width=160, height=120)
+    params["capture"]["room"].update(frames=6, width=160, height=120)
     params["image"].update(resize="none")
     params["train"].update(epochs=1, batch_size=2, image_size=32, precision="fp32")
     params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}

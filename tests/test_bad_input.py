@@ -63,7 +63,7 @@ CASES = {
     # capture
     "unknown capture source": ("capture.py", ["--out", "data/raw2"], {"capture.source": "lidar"}, None,
                                r"capture.source: expected one of \['synthetic_room"),
-    "too few frames": ("capture.py", ["--out", "data/raw2"], {"capture.frames": 1}, None, r"capture.frames: expected an integer >= 2"),
+    "too few frames": ("capture.py", ["--out", "data/raw2"], {"capture.room.frames": 1}, None, r"capture.room.frames: expected an integer >= 2"),
     "a file where the output's folder should be": ("capture.py", ["--out", "out/raw"], {},
                                                    lambda w: (w / "out").write_text("not a folder"),
                                                    r"out/raw: cannot write this output \(.*\); expected a writable folder"),

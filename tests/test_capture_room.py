@@ -192,14 +192,14 @@ def test_sift_finds_and_matches_features(qvga):
 @pytest.mark.parametrize(
     ("kwargs", "key"),
     [
-        ({"trajectory": "spiral"}, "capture.trajectory"),
-        ({"frames": 0}, "capture.frames"),
-        ({"frames": 1}, "capture.frames"),
-        ({"frames": 2.5}, "capture.frames"),
-        ({"frames": True}, "capture.frames"),
-        ({"width": 0}, "capture.width"),
-        ({"height": "48"}, "capture.height"),
-        ({"fov_deg": 0.0}, "capture.fov_deg"),
+        ({"trajectory": "spiral"}, "capture.room.trajectory"),
+        ({"frames": 0}, "capture.room.frames"),
+        ({"frames": 1}, "capture.room.frames"),
+        ({"frames": 2.5}, "capture.room.frames"),
+        ({"frames": True}, "capture.room.frames"),
+        ({"width": 0}, "capture.room.width"),
+        ({"height": "48"}, "capture.room.height"),
+        ({"fov_deg": 0.0}, "capture.room.fov_deg"),
         ({"seed": -1}, "capture.seed"),
     ],
 )

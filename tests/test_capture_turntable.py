@@ -10,7 +10,7 @@ from posereg.errors import PoseregError
 from posereg.geometry import azimuth_elevation, project, quat_to_rotmat
 
 # what params.yaml ships for capture.turntable, beside the sizes each test sets
-SHIPPED = {"lightings": 1, "distance": 0.6, "rgb": False}
+SHIPPED = {"lightings": 1, "distance": 0.6, "rgb": False, "fov_deg": 32.0}  # params.yaml's
 SMALL = {**SHIPPED, "width": 40, "height": 32, "elevations": (30, 50, 70), "azimuths": (0, 20, 180, 340), "lightings": 2}
 
 
@@ -119,16 +119,16 @@ def test_frames_subsample_evenly_and_rgb():
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [
-    ({"frames": 1}, "capture.frames"),
-    ({"frames": 163}, "capture.frames"),
-    ({"lightings": 7}, "capture.lightings"),
-    ({"lightings": 0}, "capture.lightings"),
-    ({"distance": 0.2}, "capture.distance"),
+    ({"frames": 1}, "capture.turntable.frames"),
+    ({"frames": 163}, "capture.turntable.frames"),
+    ({"lightings": 7}, "capture.turntable.lightings"),
+    ({"lightings": 0}, "capture.turntable.lightings"),
+    ({"distance": 0.2}, "capture.turntable.distance"),
     ({"elevations": (30, 90)}, "capture.elevations"),
     ({"azimuths": ()}, "capture.azimuths"),
     ({"azimuths": (0, 360)}, "capture.azimuths"),
     ({"elevations": (30, 30)}, "capture.elevations"),
-    ({"width": 8}, "capture.width"),
+    ({"width": 8}, "capture.turntable.width"),
 ])
 def test_bad_params_name_the_key(kwargs, key):
     with pytest.raises(PoseregError, match="^" + key):

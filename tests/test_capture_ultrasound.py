@@ -19,7 +19,7 @@ X0, Y0, W, H = CROP_BOX
 
 @pytest.fixture(scope="module")
 def captures():
-    return {preset: render_ultrasound(preset, FRAMES, seed=3, noise_mm=1.0) for preset in PRESETS}
+    return {preset: render_ultrasound(preset, FRAMES, seed=3, noise_mm=1.0, passes=1) for preset in PRESETS}
 
 
 def _crop(image):
@@ -28,7 +28,7 @@ def _crop(image):
 
 def _tissue_pose(preset, frames, seed):
     """True probe poses in the tissue frame: centres (N, 3) cm and rotations (N, 3, 3)."""
-    centres, quats = probe_path(preset, frames, seed)
+    centres, quats = probe_path(preset, frames, seed, 1)
     return centres - np.array(TRACKER_OFFSET_CM[us.PRESET_SETTINGS[preset]["tissue"]]), quat_to_rotmat(quats)
 
 
@@ -58,11 +58,11 @@ def test_capture_layout(captures):
 
 
 def test_same_seed_same_bytes_other_seed_differs(captures):
-    again = render_ultrasound("phantom", FRAMES, seed=3, noise_mm=1.0)
+    again = render_ultrasound("phantom", FRAMES, seed=3, noise_mm=1.0, passes=1)
     for a, b in zip(captures["phantom"].images, again.images):
         assert a.tobytes() == b.tobytes()
     np.testing.assert_array_equal(captures["phantom"].centres, again.centres)
-    other = render_ultrasound("phantom", 2, seed=4, noise_mm=1.0)
+    other = render_ultrasound("phantom", 2, seed=4, noise_mm=1.0, passes=1)
     assert not np.array_equal(_crop(other.images[0]), _crop(captures["phantom"].images[0]))
 
 
@@ -159,16 +159,15 @@ def test_preset_motion():
     assert pos[0] > 9.0 and pos[2] > 1.5 and 0.05 < pos[1] < 0.5 * pos[2]
     assert rot[1] > 90.0 and rot[0] > 25.0 and rot[2] > 12.0
     # Any frame count samples the same path.
-    c5, q5 = probe_path("forearm", 5, 3)
-    c9, q9 = probe_path("forearm", 9, 3)
+    c5, q5 = probe_path("forearm", 5, 3, 1)
+    c9, q9 = probe_path("forearm", 9, 3, 1)
     np.testing.assert_allclose(c5, c9[::2], atol=1e-12)
     np.testing.assert_allclose(q5, q9[::2], atol=1e-12)
 
 
 @pytest.mark.parametrize("preset", PRESETS)
 def test_passes_perform_the_pattern_again_at_the_same_frame_count(preset):
-    one, three = probe_states(preset, 1200, 3), probe_states(preset, 1200, 3, passes=3)
-    np.testing.assert_array_equal(one, probe_states(preset, 1200, 3, passes=1))
+    one, three = probe_states(preset, 1200, 3, 1), probe_states(preset, 1200, 3, 3)
     moving = np.ptp(one, axis=0) > 1e-9  # the fan's face, for one, stays put
     # three passes cover about the range of one, three times as fast between frames
     assert np.all(np.ptp(three, axis=0)[moving] > 0.6 * np.ptp(one, axis=0)[moving])
@@ -181,7 +180,7 @@ def test_passes_perform_the_pattern_again_at_the_same_frame_count(preset):
 
 def test_tracker_noise_is_noise_mm_in_cm():
     n = 4000
-    centres, quats = probe_path("forearm", n, 1)
+    centres, quats = probe_path("forearm", n, 1, 1)
     read_c, read_q = tracker_readings(centres, quats, 1.0, seed=1)
     std = np.std(read_c - centres, axis=0)
     np.testing.assert_allclose(std, 0.1, rtol=0.06)  # 1 mm, in cm
@@ -196,7 +195,7 @@ def test_tracker_noise_is_noise_mm_in_cm():
 
 def test_rendered_poses_are_tracker_readings_of_the_path(captures):
     cap = captures["forearm"]
-    centres, quats = probe_path("forearm", FRAMES, 3)
+    centres, quats = probe_path("forearm", FRAMES, 3, 1)
     expected_c, expected_q = tracker_readings(centres, quats, 1.0, seed=3)
     np.testing.assert_allclose(cap.centres, expected_c)
     np.testing.assert_allclose(cap.quats, expected_q)
@@ -205,15 +204,15 @@ def test_rendered_poses_are_tracker_readings_of_the_path(captures):
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [
-    ({"preset": "x"}, "capture.preset: 'x' is not one of ['forearm', 'forearm_1axis', 'forearm_fan', 'phantom']"),
-    ({"frames": 1}, "capture.frames"),
-    ({"frames": 2.5}, "capture.frames"),
+    ({"preset": "x"}, "capture.ultrasound.preset: 'x' is not one of ['forearm', 'forearm_1axis', 'forearm_fan', 'phantom']"),
+    ({"frames": 1}, "capture.ultrasound.frames"),
+    ({"frames": 2.5}, "capture.ultrasound.frames"),
     ({"seed": -1}, "capture.seed"),
-    ({"noise_mm": -0.5}, "capture.noise_mm"),
-    ({"passes": 0}, "capture.passes"),
+    ({"noise_mm": -0.5}, "capture.ultrasound.noise_mm"),
+    ({"passes": 0}, "capture.ultrasound.passes"),
 ])
 def test_bad_params_name_the_key(kwargs, key):
-    args = dict({"preset": "phantom", "frames": 2, "seed": 0, "noise_mm": 1.0}, **kwargs)
+    args = dict({"preset": "phantom", "frames": 2, "seed": 0, "noise_mm": 1.0, "passes": 1}, **kwargs)
     with pytest.raises(PoseregError, match="^" + key.replace("[", r"\[").replace("]", r"\]")):
         render_ultrasound(**args)
 
@@ -234,8 +233,8 @@ def test_writes_the_raw_layout(tmp_path, captures):
 
 
 def test_the_capture_records_the_tracker_error_of_its_labels():
-    cap = render_ultrasound("forearm_fan", 40, seed=3, noise_mm=2.0)
-    true_c, true_q = probe_path("forearm_fan", 40, 3)
+    cap = render_ultrasound("forearm_fan", 40, seed=3, noise_mm=2.0, passes=1)
+    true_c, true_q = probe_path("forearm_fan", 40, 3, 1)
     err = cap.info["label_error"]
     assert err["position_median"] == pytest.approx(np.median(np.linalg.norm(cap.centres - true_c, axis=1)))
     # 2 mm per axis: the median length of a 3-D normal vector is 1.538 sigma = 0.31 cm (loosely, 40 draws)

@@ -26,7 +26,7 @@ TEMPLE = SHARED / "middlebury" / "templeRing"
 
 
 def imported(path, fmt, *, units=None, every=1, keep_split=False, options=None):
-    """:func:`import_dataset` with what a plain import of ``fmt`` takes (params.yaml's capture.units null,
+    """:func:`import_dataset` with what a plain import of ``fmt`` takes (params.yaml's capture.folder.units null,
     every 1, keep_split false, no options) unless a test sets one."""
     return import_dataset(path, fmt, units=units, every=every, keep_split=keep_split, options=options)
 

@@ -41,7 +41,7 @@ def _defaults_in_code() -> list[str]:
     where_default = {"integer": 1, "number": 1, "boolean": 1, "get": 1, "choice": 2}  # its positional index
     found = []
     for path in sorted([*(ROOT / "src/posereg").rglob("*.py"), *(ROOT / "stages").glob("*.py")]):
-        if path.name == "importers.py":  # capture.options: each format's own options, user-keyed
+        if path.name == "importers.py":  # capture.folder.options: each format's own options, user-keyed
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
@@ -74,8 +74,9 @@ def _choices() -> dict[str, tuple]:
         for f in fields(cls):
             if "choices" in f.metadata and not f.metadata.get("outside"):
                 declared[f"{name}.{f.name}" if name else f.name] = f.metadata["choices"]
-    return {**declared, "capture.source": tuple(SOURCES), "capture.trajectory": TRAJECTORIES, "capture.preset": PRESETS,
-            "capture.format": tuple(f for f in FORMATS if f != "video"),
+    return {**declared, "capture.source": tuple(SOURCES), "capture.room.trajectory": TRAJECTORIES,
+            "capture.ultrasound.preset": PRESETS,
+            "capture.folder.format": tuple(f for f in FORMATS if f != "video"),
             "train.target": TARGETS}
 
 
@@ -130,6 +131,10 @@ def test_the_choices_in_params_comments_and_docs_params_are_the_codes():
     (lambda p: p["standardize"].__setitem__("metod", "none"),
      "unknown key 'standardize.metod'; did you mean 'standardize.method'?"),
     (lambda p: p.__setitem__("zzz", 1), "unknown key 'zzz'; expected one of ['capture'"),
+    (lambda p: p["capture"].__setitem__("frames", 200),  # a key of the capture section before it was nested
+     "params.yaml: 'capture.frames' has moved to 'capture.room.frames' (the capture section is nested by source)"),
+    (lambda p: p["capture"].__setitem__("preset", "phantom"),
+     "params.yaml: 'capture.preset' has moved to 'capture.ultrasound.preset'"),
 ])
 def test_a_typo_is_refused_with_its_full_path_and_the_nearest_key(tmp_path, edit, message):
     params = copy.deepcopy(SHIPPED)
@@ -143,6 +148,6 @@ def test_a_typo_is_refused_with_its_full_path_and_the_nearest_key(tmp_path, edit
 def test_keys_chosen_by_the_user_are_free():
     params = copy.deepcopy(SHIPPED)
     params["models"]["my_variant"] = {"arch": "posenet", "norm": "batch"}
-    params["capture"]["options"] = {"anything": 1}
+    params["capture"]["folder"]["options"] = {"anything": 1}
     params["evaluate"]["thresholds"]["km"] = [[1, None]]
     settings.check_keys(params)

@@ -78,7 +78,7 @@ def test_the_wheel_carries_the_data_files_and_reads_them(installed, tmp_path):
 
 def test_a_tiny_dvc_repro_runs_on_the_installed_package(installed, tmp_path):
     venv, env = installed
-    params = tiny_params(**{"capture.source": "synthetic_ultrasound", "capture.preset": "forearm_1axis",
+    params = tiny_params(**{"capture.source": "synthetic_ultrasound", "capture.ultrasound.preset": "forearm_1axis",
                             "capture.ultrasound.frames": 12})
     repo = dvc_checkout(tmp_path / "repo", params)
     where = _run(["python", "-c", "import posereg; print(posereg.__file__)"], repo, env)  # what the stages run

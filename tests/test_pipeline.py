@@ -18,7 +18,7 @@ from posereg import io
 
 def tiny_params() -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    params["capture"].update(frames=16, width=160, height=120)
+    params["capture"]["room"].update(frames=16, width=160, height=120)
     params["image"].update(resize="shorter", size=120)
     params["sfm"]["max_mapped_frames"] = 12  # the other 4 frames localised in the model of these
     params["train"].update(epochs=1, batch_size=4, image_size=64)

@@ -15,7 +15,8 @@ from posereg.text import fmt
 
 def sweep_params(preset: str) -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    params["capture"].update(source="synthetic_ultrasound", preset=preset)
+    params["capture"].update(source="synthetic_ultrasound")
+    params["capture"]["ultrasound"].update(preset=preset)
     # the fan keeps the tracker's 1 mm of noise, so its still centre is flagged against the labels' own error
     params["capture"]["ultrasound"].update(frames=20, noise_mm=1.0 if preset == "forearm_fan" else 0.0)
     params["image"].update(resize="square", size=64)

@@ -271,7 +271,7 @@ def test_ultrasound_posenet_runs_through_dvc_exp_run_into_its_tables(tmp_path):
     params["train"].update(epochs=1, batch_size=4, image_size=32)
     params["report"].update(visualize_steps=2)
     repo = dvc_checkout(tmp_path / "repo", params)
-    tiny = ["capture.preset=forearm_1axis", "models.posenet_bn_large.image_size=32",
+    tiny = ["capture.ultrasound.preset=forearm_1axis", "models.posenet_bn_large.image_size=32",
             "models.posenet_bn_l1_large.image_size=32", "capture.ultrasound.frames=16", "train.epochs=1",
             "seeds=[0,1,2]"]
     overrides = [a for s in tiny for a in ("-S", s)]

@@ -18,7 +18,8 @@ NWIRE = ROOT.parent / "shared" / "data" / "plus" / "NwirePhantomFreehand.igs.mha
 @pytest.mark.skipif(not NWIRE.is_file(), reason=f"{NWIRE} is absent (only the development checkout has ../shared)")
 def test_posenet_bn_learns_the_rotation_of_real_tracked_ultrasound(tmp_path: Path):
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    params["capture"].update(source="folder", format="plus", path=str(NWIRE))
+    params["capture"].update(source="folder")
+    params["capture"]["folder"].update(format="plus", path=str(NWIRE))
     params["models"] = {"posenet_bn": params["models"]["posenet_bn"]}
     params["report"].update(headline="posenet_bn",
                             visualize=[v for v in params["report"]["visualize"] if v["variant"] == "posenet_bn"])

@@ -73,7 +73,7 @@ def test_every_section_of_the_shipped_params_reads():
     ("localize", "ratio", True, "localize.ratio: expected a number in (0.0, 1.0), got True"),
     ("sfm", "align_to_ground_truth", "yes", "sfm.align_to_ground_truth: expected true or false, got 'yes'"),
     ("capture.turntable", "frames", 1, "capture.turntable.frames: expected an integer >= 2, got 1"),
-    ("capture", "options", [1], "capture.options: expected a mapping of format options, got [1]"),
+    ("capture.folder", "options", [1], "capture.folder.options: expected a mapping of format options, got [1]"),
 ])
 def test_a_bad_value_is_one_line_naming_its_dotted_key(section, key, value, message):
     params = copy.deepcopy(BASE)

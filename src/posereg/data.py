@@ -55,10 +55,10 @@ def split_table(table: pd.DataFrame, settings: Split):
     strategy = settings.strategy
     registered = table["registered"].astype(bool)
     usable = table[registered].sort_values(["sequence", "t"], kind="stable").reset_index(drop=True)
-    if strategy == "given":  # the data set's own split (capture.keep_split)
+    if strategy == "given":  # the data set's own split (capture.folder.keep_split)
         if "split" not in usable.columns:
             raise PoseregError("split.strategy: 'given' needs a data set that brings its own split "
-                               "(an importer with capture.keep_split: true); this capture has none")
+                               "(an importer with capture.folder.keep_split: true); this capture has none")
         train_idx = np.flatnonzero(usable["split"].to_numpy() == "train")
         test_idx = np.flatnonzero(usable["split"].to_numpy() == "test")
         if len(train_idx) == 0 or len(test_idx) == 0:

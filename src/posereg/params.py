@@ -85,10 +85,14 @@ class Section:
             raise self.fail(key, value, f"one of {choices}")
         return value
 
-    def integer(self, key: str, default: Any = _MISSING, *, min: int | None = None) -> int:
+    def integer(self, key: str, default: Any = _MISSING, *, min: int | None = None, max: int | None = None) -> int:
         value = self._get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or (min is not None and value < min):
-            raise self.fail(key, value, "an integer" + (f" >= {min}" if min is not None else ""))
+        low = min is not None and isinstance(value, int) and value < min
+        high = max is not None and isinstance(value, int) and value > max
+        if isinstance(value, bool) or not isinstance(value, int) or low or high:
+            bound = (f" in [{min}, {max}]" if min is not None and max is not None else f" >= {min}" if min is not None
+                     else f" <= {max}" if max is not None else "")
+            raise self.fail(key, value, "an integer" + bound)
         return value
 
     def number(

@@ -52,7 +52,7 @@ import yaml
 from posereg.errors import PoseregError
 from posereg.params import Section, read_yaml
 from posereg.published import thesis_name
-from posereg.settings import load_params, TRAIN_KEYS
+from posereg.settings import CaptureSettings, load_params, TRAIN_KEYS
 from posereg.text import markdown_table
 from posereg.variants import check, read_combinations, variant_settings
 
@@ -336,7 +336,7 @@ def claim_sides(params: dict, variants: dict[str, dict]) -> list[tuple[str, list
 
     sides = {name: [name] for name in variants}
     sides.update({name: list(dict.fromkeys(pair)) for name, pair in read_combinations(params).items()})
-    setting = setting_of(params["capture"])
+    setting = setting_of(CaptureSettings.of(params).kind)
     out = []
     for entry in read_claims(Section.of(params, "report").get("claims")):
         if not isinstance(entry, dict) or entry.get("a") not in sides or entry.get("b") not in sides:

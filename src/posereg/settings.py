@@ -6,10 +6,10 @@ fails with the same one-line :class:`~posereg.errors.PoseregError` as every othe
 (``sfm.overlap: expected an integer >= 1, got 0``). The keys params.yaml may hold are these
 dataclasses' fields (:func:`check_keys`): any other key is a typo and is refused with the nearest one.
 
-Sections whose keys the user chooses (``models``, ``combine``, ``capture.options``,
+Sections whose keys the user chooses (``models``, ``combine``, ``capture.folder.options``,
 ``evaluate.thresholds``) are declared :func:`user_keyed` and validated where they are used, as is
 a value whose check needs the data (``crop.box``, a threshold in the data's units) or the source
-(``capture.trajectory`` for the room, ``capture.path`` for an import). This module imports only
+(``capture.room.trajectory`` for the room, ``capture.folder.path`` for an import). This module imports only
 :mod:`posereg.params`, so validating params needs neither torch nor pycolmap, and a stage that reads
 its settings depends on no other module's code (tests/test_lineage.py).
 """
@@ -48,8 +48,8 @@ def _spec(read: Callable[[Section, str], Any], **meta) -> Any:
     return field(metadata={"read": read, **meta})
 
 
-def integer(*, min: int | None = None) -> Any:
-    return _spec(lambda s, k: s.integer(k, min=min))
+def integer(*, min: int | None = None, max: int | None = None) -> Any:
+    return _spec(lambda s, k: s.integer(k, min=min, max=max))
 
 
 def optional_integer(*, min: int | None = None) -> Any:
@@ -126,11 +126,22 @@ class SettingsSection:
 
 
 @dataclass(frozen=True)
+class Room(SettingsSection):
+    name = "capture.room"
+    trajectory: str = checked_where_used()  # room.TRAJECTORIES
+    frames: int = integer(min=2)
+    width: int = integer(min=16)
+    height: int = integer(min=16)
+    fov_deg: float = number(min=10.0, max=150.0)
+
+
+@dataclass(frozen=True)
 class Ultrasound(SettingsSection):
     name = "capture.ultrasound"
+    preset: str = checked_where_used()  # ultrasound.PRESETS
     frames: int = integer(min=2)
     passes: int = integer(min=1)  # the preset's scanning pattern, performed this many times over the frames
-    noise_mm: float = number(min=0.0)  # tracker position noise
+    noise_mm: float = number(min=0.0, max=50.0)  # tracker position noise
 
 
 @dataclass(frozen=True)
@@ -139,10 +150,21 @@ class Turntable(SettingsSection):
     frames: int | None = optional_integer(min=2)
     width: int = integer(min=16)
     height: int = integer(min=16)
-    lightings: int = integer(min=1)
+    lightings: int = integer(min=1, max=6)  # turntable.LIGHTINGS
     distance: float = number(min=0.0, exclusive=True)
     rgb: bool = boolean()
     fov_deg: float = number(min=5.0, max=120.0)  # the camera's horizontal field of view
+
+
+@dataclass(frozen=True)
+class Folder(SettingsSection):
+    name = "capture.folder"
+    path: str | None = checked_where_used()  # an existing file or folder
+    format: str = checked_where_used()  # importers.FORMATS
+    units: str | None = checked_where_used()
+    every: int = integer(min=1)
+    keep_split: bool = boolean()
+    options: dict = user_keyed("a mapping of format options")
 
 
 @dataclass(frozen=True)
@@ -150,20 +172,21 @@ class CaptureSettings(SettingsSection):
     name = "capture"
     source: str = checked_where_used()  # capture.SOURCES
     seed: int = integer(min=0)
-    trajectory: str = checked_where_used()  # synthetic_room: room.TRAJECTORIES
-    frames: int = integer(min=2)
-    width: int = integer(min=16)
-    height: int = integer(min=16)
-    fov_deg: float = number(min=10.0, max=150.0)
-    preset: str = checked_where_used()  # synthetic_ultrasound: ultrasound.PRESETS
-    ultrasound: Ultrasound = subsection(Ultrasound)
-    turntable: Turntable = subsection(Turntable)
-    path: str | None = checked_where_used()  # folder / video: an existing file or folder
-    format: str = checked_where_used()  # folder: importers.FORMATS
-    units: str | None = checked_where_used()
-    every: int = integer(min=1)
-    keep_split: bool = boolean()
-    options: dict = user_keyed("a mapping of format options")
+    room: Room = subsection(Room)  # synthetic_room
+    ultrasound: Ultrasound = subsection(Ultrasound)  # synthetic_ultrasound
+    turntable: Turntable = subsection(Turntable)  # synthetic_turntable
+    folder: Folder = subsection(Folder)  # folder, video
+
+    @property
+    def kind(self) -> dict:
+        """What :func:`posereg.claims.setting_of` reads of a capture, from these settings before it is made."""
+        return {"source": self.source, "format": self.folder.format, "trajectory": self.room.trajectory}
+
+
+# Keys of the flat capture section before it was nested by source: each refused with its new place.
+MOVED = {f"capture.{key}": f"capture.{section}.{key}" for section, keys in (
+    ("room", ("trajectory", "frames", "width", "height", "fov_deg")), ("ultrasound", ("preset",)),
+    ("folder", ("path", "format", "units", "every", "keep_split", "options"))) for key in keys}
 
 
 @dataclass(frozen=True)
@@ -368,8 +391,11 @@ _key_tree(Settings, "", SECTIONS, USER_KEYED)
 
 
 def unknown_key(where: str, name: str, key: str, known) -> PoseregError:
-    """'<where>: unknown key '<name>'; did you mean '<nearest>'?' (or the keys allowed, when none is near)."""
+    """'<where>: unknown key '<name>'; did you mean '<nearest>'?' (or the keys allowed, when none is near); a key
+    that has moved (:data:`MOVED`) is named with its new place."""
     full = f"{name}.{key}" if name else key
+    if full in MOVED:
+        return PoseregError(f"{where}: '{full}' has moved to '{MOVED[full]}' (the capture section is nested by source)")
     near = get_close_matches(str(key), sorted(known), n=1, cutoff=0.6)
     if near:
         hint = f"did you mean '{f'{name}.{near[0]}' if name else near[0]}'?"

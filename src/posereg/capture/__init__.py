@@ -20,9 +20,10 @@ SOURCES = Registry("source")
 def _room(cfg: CaptureSettings) -> Capture:
     from posereg.capture.room import TRAJECTORIES, render_room
 
-    trajectory = cfg.view().choice("trajectory", TRAJECTORIES)
-    room = render_room(frames=cfg.frames, width=cfg.width, height=cfg.height, trajectory=trajectory, seed=cfg.seed,
-                       fov_deg=cfg.fov_deg)
+    rm = cfg.room
+    trajectory = rm.view().choice("trajectory", TRAJECTORIES)
+    room = render_room(frames=rm.frames, width=rm.width, height=rm.height, trajectory=trajectory, seed=cfg.seed,
+                       fov_deg=rm.fov_deg)
     return Capture(room.images, room.centres, room.quats,
                    {"source": cfg.source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
                    K=room.K, depths_mm=room.depths_mm)
@@ -32,8 +33,8 @@ def _room(cfg: CaptureSettings) -> Capture:
 def _ultrasound(cfg: CaptureSettings) -> Capture:
     from posereg.capture.ultrasound import PRESETS, render_ultrasound
 
-    return render_ultrasound(cfg.view().choice("preset", PRESETS), cfg.ultrasound.frames, cfg.seed,
-                             cfg.ultrasound.noise_mm, cfg.ultrasound.passes)
+    us = cfg.ultrasound
+    return render_ultrasound(us.view().choice("preset", PRESETS), us.frames, cfg.seed, us.noise_mm, us.passes)
 
 
 @SOURCES.register("synthetic_turntable")
@@ -51,13 +52,14 @@ def _import(cfg: CaptureSettings) -> Capture:
     """folder or video: a data set the user already has."""
     from posereg.capture.importers import FORMATS, import_dataset
 
-    view = cfg.view()
-    if not isinstance(cfg.path, str) or not Path(cfg.path).exists():
-        raise view.fail("path", cfg.path, "an existing file or folder to import")
+    folder = cfg.folder
+    view = folder.view()
+    if not isinstance(folder.path, str) or not Path(folder.path).exists():
+        raise view.fail("path", folder.path, "an existing file or folder to import")
     fmt = "video" if cfg.source == "video" else view.choice("format", [f for f in FORMATS if f != "video"])
-    cap = import_dataset(Path(cfg.path), fmt, units=cfg.units, every=cfg.every, keep_split=cfg.keep_split,
-                         options=cfg.options)
-    cap.info["path"] = cfg.path  # names the capture in later stages' messages
+    cap = import_dataset(Path(folder.path), fmt, units=folder.units, every=folder.every, keep_split=folder.keep_split,
+                         options=folder.options)
+    cap.info["path"] = folder.path  # names the capture in later stages' messages
     return cap
 
 

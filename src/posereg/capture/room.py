@@ -92,13 +92,13 @@ def render_room(
     frames: int, width: int, height: int, trajectory: str, seed: int, fov_deg: float,
 ) -> RoomCapture:
     """Render ``frames`` views of the room of ``seed`` along ``trajectory``; see the module doc."""
-    check_int("frames", frames, 2)
-    check_int("width", width, 16)
-    check_int("height", height, 16)
+    check_int("room.frames", frames, 2)
+    check_int("room.width", width, 16)
+    check_int("room.height", height, 16)
     check_int("seed", seed, 0)
     _check_trajectory(trajectory)
     if not isinstance(fov_deg, numbers.Real) or isinstance(fov_deg, bool) or not 10.0 <= fov_deg <= 150.0:
-        raise PoseregError(f"capture.fov_deg: expected a number in [10, 150], got {fov_deg!r}")
+        raise PoseregError(f"capture.room.fov_deg: expected a number in [10, 150], got {fov_deg!r}")
 
     scene = room_scene(seed)
     atlas = _Atlas.paint(scene, np.random.default_rng((seed, 1)))
@@ -750,4 +750,4 @@ def _render_view(
 
 def _check_trajectory(trajectory) -> None:
     if trajectory not in TRAJECTORIES:
-        raise PoseregError(f"capture.trajectory: {trajectory!r} is not one of {list(TRAJECTORIES)}")
+        raise PoseregError(f"capture.room.trajectory: {trajectory!r} is not one of {list(TRAJECTORIES)}")

@@ -76,30 +76,30 @@ class Primitive:
 
 def render_turntable(
     frames: int | None, width: int, height: int, seed: int, lightings: int, distance: float, rgb: bool,
-    elevations=ELEVATIONS, azimuths=AZIMUTHS, fov_deg: float = 32.0,
+    fov_deg: float, elevations=ELEVATIONS, azimuths=AZIMUTHS,
 ) -> Capture:
     """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the object that
     ``seed`` builds, or ``frames`` views spread evenly over it; see the module doc."""
-    check_int("width", width, 16)
-    check_int("height", height, 16)
+    check_int("turntable.width", width, 16)
+    check_int("turntable.height", height, 16)
     check_int("seed", seed, 0)
-    check_int("lightings", lightings, 1)
+    check_int("turntable.lightings", lightings, 1)
     if lightings > len(LIGHTINGS):
-        raise PoseregError(f"capture.lightings: expected an integer in [1, {len(LIGHTINGS)}], got {lightings!r}")
+        raise PoseregError(f"capture.turntable.lightings: expected an integer in [1, {len(LIGHTINGS)}], got {lightings!r}")
     elevations = _angles("elevations", elevations, -89.0, 89.0, "[-89, 89]")
     azimuths = _angles("azimuths", azimuths, 0.0, np.nextafter(360.0, 0.0), "[0, 360)")
     scene = turntable_scene(seed)
     reach = max(np.linalg.norm(p.centre) + np.max(p.size) * math.sqrt(3) for p in scene)
     if not isinstance(distance, numbers.Real) or isinstance(distance, bool) or not distance > reach + 0.05:
-        raise PoseregError(f"capture.distance: expected a number > {reach + 0.05:.2f} (metres), got {distance!r}")
+        raise PoseregError(f"capture.turntable.distance: expected a number > {reach + 0.05:.2f} (metres), got {distance!r}")
     if not isinstance(fov_deg, numbers.Real) or isinstance(fov_deg, bool) or not 5.0 <= fov_deg <= 120.0:
-        raise PoseregError(f"capture.fov_deg: expected a number in [5, 120], got {fov_deg!r}")
+        raise PoseregError(f"capture.turntable.fov_deg: expected a number in [5, 120], got {fov_deg!r}")
 
     grid = np.array([(k, el, az) for k in range(lightings) for el in elevations for az in azimuths])
     total = len(grid)
     if frames is not None:
         if not isinstance(frames, numbers.Integral) or isinstance(frames, bool) or not 2 <= frames <= total:
-            raise PoseregError(f"capture.frames: expected null or an integer in [2, {total}], got {frames!r}")
+            raise PoseregError(f"capture.turntable.frames: expected null or an integer in [2, {total}], got {frames!r}")
         grid = grid[np.rint(np.linspace(0, total - 1, frames)).astype(int)]
     lighting, el, az = grid[:, 0].astype(int), grid[:, 1], grid[:, 2]
     centres = distance * sphere_direction(az, el)

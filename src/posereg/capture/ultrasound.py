@@ -115,14 +115,14 @@ _PHANTOM = (1.0, 0.32, 1.54)
 _CYST = (0.002, 0.02, 1.53)
 
 
-def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float, passes: int = 1) -> Capture:
+def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float, passes: int) -> Capture:
     """``frames`` machine screens of ``preset`` with tracker poses in cm; see the module doc."""
     _check_preset(preset)
-    check_int("frames", frames, 2)
+    check_int("ultrasound.frames", frames, 2)
     check_int("seed", seed, 0)
-    check_int("passes", passes, 1)
+    check_int("ultrasound.passes", passes, 1)
     if not isinstance(noise_mm, numbers.Real) or isinstance(noise_mm, bool) or not 0.0 <= noise_mm <= 50.0:
-        raise PoseregError(f"capture.noise_mm: expected a number in [0, 50], got {noise_mm!r}")
+        raise PoseregError(f"capture.ultrasound.noise_mm: expected a number in [0, 50], got {noise_mm!r}")
     settings = PRESET_SETTINGS[preset]
     tissue = _Forearm(seed) if settings["tissue"] == "forearm" else _Phantom()
     centres_true, quats_true = probe_path(preset, frames, seed, passes)
@@ -147,7 +147,7 @@ def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float, pass
 # --- probe motion ------------------------------------------------------------------------
 
 
-def probe_path(preset: str, frames: int, seed: int, passes: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def probe_path(preset: str, frames: int, seed: int, passes: int) -> tuple[np.ndarray, np.ndarray]:
     """True probe poses (tracker frame, cm): centres (N, 3) and quaternions (N, 4), qw >= 0."""
     states = probe_states(preset, frames, seed, passes)
     tissue = PRESET_SETTINGS[preset]["tissue"]
@@ -155,12 +155,12 @@ def probe_path(preset: str, frames: int, seed: int, passes: int = 1) -> tuple[np
     return centres + np.array(TRACKER_OFFSET_CM[tissue]), rotmat_to_quat(rotations)
 
 
-def probe_states(preset: str, frames: int, seed: int, passes: int = 1) -> np.ndarray:
+def probe_states(preset: str, frames: int, seed: int, passes: int) -> np.ndarray:
     """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm),
     the preset's pattern performed ``passes`` times."""
     _check_preset(preset)
-    check_int("frames", frames, 2)
-    check_int("passes", passes, 1)
+    check_int("ultrasound.frames", frames, 2)
+    check_int("ultrasound.passes", passes, 1)
     motion = {"freehand": _freehand, "one_axis": _one_axis, "fan": _fan, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
     return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames), passes)
 
@@ -732,4 +732,4 @@ class _Screen:
 
 def _check_preset(preset) -> None:
     if preset not in PRESETS:
-        raise PoseregError(f"capture.preset: {preset!r} is not one of {list(PRESETS)}")
+        raise PoseregError(f"capture.ultrasound.preset: {preset!r} is not one of {list(PRESETS)}")

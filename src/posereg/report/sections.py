@@ -91,7 +91,7 @@ def claim_context(r: Report, methods: list[Method], capture: dict, status: dict[
                      for name, s in status.items() if s == "not judged"},
         at_chance={name for name, s in status.items() if s == "not learned"},
         unjudged_parts={part for part in PART_KEYS if chance is not None and not rule.counts(part, chance)},
-        source=capture.get("source", ""))
+        source=capture["source"])
 
 
 def _with_azimuth_elevation(methods: list[Method], capture: dict) -> dict[str, list[pd.DataFrame]]:
