@@ -203,7 +203,7 @@ def mde_and_power(reps: int, k: int = 5, n: int = 200, lag: float = 0.5, m: int 
     for _ in range(reps):
         c, _ = comparison("median", rng, n, k, lag, effect=effect)
         t = stats.claim_test(c, "better", 0.0)
-        hits += stats.verdict(c, "better", t, min(1.0, m * t.p), m) == "supported"
+        hits += stats.verdict(c, "better", t, min(1.0, m * t.p), m, 0.05) == "supported"
     return mde, hits / reps
 
 

@@ -153,7 +153,7 @@ def test_a_seed_both_methods_failed_defines_no_difference():
     c = stats.compare(a, b, "median", n_resamples=200)
     assert math.isnan(c.difference) and math.isnan(c.p_two_sided()) and c.interval() == (-math.inf, math.inf)
     t = stats.claim_test(c, "better", 0.01)
-    assert stats.verdict(c, "better", t, stats.holm([t.p])[0], 1) == "inconclusive"
+    assert stats.verdict(c, "better", t, stats.holm([t.p])[0], 1, 0.05) == "inconclusive"
 
 
 def test_a_mean_comparison_leaves_out_shared_failures_itself():

@@ -282,11 +282,11 @@ def test_an_inconclusive_claims_plan_is_the_fewest_seeds_per_capture_length_that
     assert j.plans() == expected and len(expected) >= 2  # something decides it, and the plans are exactly these
     assert all(mde(k - 1, f) >= 1.0 for k, f in expected if k > 3)  # one seed fewer would not
     assert expected[0][0] > expected[-1][0]  # a longer capture needs fewer seeds
-    assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4).plans() == []  # nothing within bounds
+    assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4, alpha=0.05).plans() == []  # nothing within bounds
     # a better claim whose measured difference is beyond its margin aims at that difference; a tie at its margin
     far = dataclasses.replace(c, difference=-2.0)
-    assert Judged(claim(), "judged", comparison=far, margin=0.01, family=4).plan_target == 2.0
-    wide = Judged(claim(), "judged", comparison=far, margin=0.01, family=4).plans()
+    assert Judged(claim(), "judged", comparison=far, margin=0.01, family=4, alpha=0.05).plan_target == 2.0
+    wide = Judged(claim(), "judged", comparison=far, margin=0.01, family=4, alpha=0.05).plans()
     assert wide and wide[0] == (next(k for k in range(3, 11) if mde(k, 1) < 2.0), 1)
     assert Judged(claim(kind="tie", margin="1 cm", margin_reason="r"), "judged", comparison=far, margin=0.01,
                   family=4).plan_target == 0.01

@@ -136,7 +136,7 @@ def test_the_conclusion_says_in_words_what_each_decided_claim_found():
     better = stats.compare(a, b, "median")
     source = "SpaceYNet thesis, Fig 5.2"
     supported = Judged(Claim("v1", "v2", "position_error_median", source, "v1 wins"), "judged", comparison=better,
-                       p_adjusted=0.004, verdict="supported")
+                       p_adjusted=0.004, verdict="supported", alpha=0.05)
     reversed_ = replace(supported, claim=Claim("v2", "v1", "position_error_median", source, "v2 wins"),
                         comparison=stats.compare(b, a, "median"), verdict="reversed")
     tie = replace(supported, claim=Claim("v1", "v2", "position_error_median", source, "alike", kind="tie",

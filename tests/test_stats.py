@@ -190,7 +190,7 @@ def test_interval_and_p_come_from_one_estimand():
         low, high = c.interval(level)
         assert (high < 0) == (c.p_two_sided() < 1 - level)
     t = stats.claim_test(c, "better", margin=0.01)
-    assert stats.verdict(c, "better", t, t.p, family=1) == "supported"  # a's median is the lower, significantly
+    assert stats.verdict(c, "better", t, t.p, family=1, alpha=0.05) == "supported"  # a's median is the lower, significantly
 
 
 def test_one_estimand_cannot_be_significant_with_an_interval_across_zero():
@@ -256,18 +256,18 @@ def test_kinds_and_their_verdicts():
     margin = 0.1 * np.median(x)
     for kind, expected in (("better", "not supported"), ("tie", "supported"), ("no_worse", "supported")):
         t = stats.claim_test(same, kind, margin)
-        assert stats.verdict(same, kind, t, t.p, family=5) == expected, kind
+        assert stats.verdict(same, kind, t, t.p, family=5, alpha=0.05) == expected, kind
     worse = stats.compare(x * 1.5, x, "median")  # a 50 % worse
     for kind, expected in (("better", "reversed"), ("tie", "not supported"), ("no_worse", "reversed")):
         t = stats.claim_test(worse, kind, margin)
-        assert stats.verdict(worse, kind, t, t.p, family=5) == expected, kind
+        assert stats.verdict(worse, kind, t, t.p, family=5, alpha=0.05) == expected, kind
     better = stats.compare(x * 0.5, x, "median")
     t = stats.claim_test(better, "better", margin)
-    assert stats.verdict(better, "better", t, t.p, family=5) == "supported"
+    assert stats.verdict(better, "better", t, t.p, family=5, alpha=0.05) == "supported"
     # higher is better ("% within"): a larger statistic of a is the better
     t = stats.claim_test(worse, "better", margin, expected_sign=+1)
-    assert stats.verdict(worse, "better", t, t.p, family=1, expected_sign=+1) == "supported"
-    assert stats.verdict(worse, "better", t, math.nan, family=1) == "inconclusive"
+    assert stats.verdict(worse, "better", t, t.p, family=1, alpha=0.05, expected_sign=+1) == "supported"
+    assert stats.verdict(worse, "better", t, math.nan, family=1, alpha=0.05) == "inconclusive"
     with pytest.raises(ValueError):
         stats.claim_test(same, "bigger", margin)
 
@@ -278,8 +278,8 @@ def test_holm_adjusted_p_decides_the_verdict():
     c = stats.compare(x * 0.97 + rng.normal(0, 0.02, 100), x, "median")
     t = stats.claim_test(c, "better", 0.1 * np.median(x))
     assert t.p < 0.05
-    assert stats.verdict(c, "better", t, t.p, family=1) == "supported"
-    assert stats.verdict(c, "better", t, min(1.0, 30 * t.p), family=30) != "supported"
+    assert stats.verdict(c, "better", t, t.p, family=1, alpha=0.05) == "supported"
+    assert stats.verdict(c, "better", t, min(1.0, 30 * t.p), family=30, alpha=0.05) != "supported"
 
 
 def test_minimum_detectable_effect_by_hand():

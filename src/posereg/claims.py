@@ -254,7 +254,7 @@ class Judged:
     p_adjusted: float = math.nan
     verdict: str = ""
     family: int = 0  # claims judged together (for a descriptive one: those that would be, with seeds)
-    alpha: float = 0.05
+    alpha: float = math.nan  # report.alpha, set by judge()
     note: str = ""  # e.g. that a method in it did not learn (the learning audit)
 
     @property

@@ -629,7 +629,7 @@ def claim_test(c: Comparison, kind: str, margin: float, expected_sign: int = -1)
     return Test(c.p_above(-margin), c.p_below(-margin), "reversed")
 
 
-def verdict(c: Comparison, kind: str, test: Test, p_adjusted: float, family: int, alpha: float = 0.05,
+def verdict(c: Comparison, kind: str, test: Test, p_adjusted: float, family: int, alpha: float,
             expected_sign: int = -1) -> str:
     """One of :data:`VERDICTS` for a claim, from its Holm-adjusted p (module docstring)."""
     if math.isnan(p_adjusted):
