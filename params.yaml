@@ -159,14 +159,12 @@ models:
     conv_channels: 64      # Table 3.1: 256
     primary_types: 8       # Table 3.1: 32
     image_size: 48
-    input_size: 48
     epochs: 40             # fast a step; at 20 its position is not yet learned
   posecap_split:           # Caps-Pos-Net + Caps-Ori-Net, evaluated together (Table 4.5)
     arch: posecap_split
     conv_channels: 64
     primary_types: 8
     image_size: 48
-    input_size: 48
     epochs: 40
   emposecap:               # matrix capsules with EM routing (Appendix A, Table A.1)
     arch: emposecap

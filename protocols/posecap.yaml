@@ -23,8 +23,8 @@ set:
   - "+models.posecap.output_scale=[100,100,100,1,1,1,1]"   # positions x 100 (l. 476)
   - +models.posecap.random_crop=8
   - ~models.posecap_split                    # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart, scored together
-  - "+models.caps_pos={arch: posecap_split, part: position, beta: 0.0, position_output_scale: 100, conv_channels: 64, primary_types: 8, image_size: 48, input_size: 48, random_crop: 8, epochs: 40}"
-  - "+models.caps_ori={arch: posecap_split, part: rotation, beta: 500.0, orientation_output_scale: 1, conv_channels: 64, primary_types: 8, image_size: 48, input_size: 48, random_crop: 8, epochs: 40}"
+  - "+models.caps_pos={arch: posecap_split, part: position, beta: 0.0, position_output_scale: 100, conv_channels: 64, primary_types: 8, image_size: 48, random_crop: 8, epochs: 40}"
+  - "+models.caps_ori={arch: posecap_split, part: rotation, beta: 500.0, orientation_output_scale: 1, conv_channels: 64, primary_types: 8, image_size: 48, random_crop: 8, epochs: 40}"
   - "+combine.posecap_split={position: caps_pos, rotation: caps_ori}"
   - ~models.posenet_bn_scaled_l2
   - ~models.posenet_bn_l1

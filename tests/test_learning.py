@@ -35,8 +35,8 @@ FAMILIES = {
                      "depth_weight": 1.0, "epochs": 30},
     "spaceynet_v2_temporal": {"arch": "spaceynet_v2", "base_width": 8, "lstm_hidden": [64, 50], "sequence_window": 3,
                               "partition_dropout": 0.0, "depth_weight": 1.0, "epochs": 12},
-    "posecap": {"arch": "posecap", "conv_channels": 32, "primary_types": 8, "input_size": 48, "epochs": 20},
-    "posecap_split": {"arch": "posecap_split", "conv_channels": 32, "primary_types": 8, "input_size": 48, "epochs": 20},
+    "posecap": {"arch": "posecap", "conv_channels": 32, "primary_types": 8, "epochs": 20},
+    "posecap_split": {"arch": "posecap_split", "conv_channels": 32, "primary_types": 8, "epochs": 20},
     "emposecap": {"arch": "emposecap", "primary_types": 8, "convcaps1_types": 8, "convcaps2_types": 8,
                   "image_size": 24, "routing_iterations": 2, "lr": 1e-2, "epochs": 16},
 }

@@ -198,8 +198,9 @@ def test_the_smallest_input_is_the_one_the_params_check_states():
     assert input_size_problem("posenet", {}, MIN_INPUT) is None
     assert f"at least {MIN_INPUT} px" in input_size_problem("contextualnet", {}, MIN_INPUT - 1)
     assert "multiple of 16" in input_size_problem("spaceynet_v2", {}, 40)
-    assert "input_size (48x48 px" in input_size_problem("posecap", {}, 64)
-    assert input_size_problem("posecap_split", {"input_size": 64}, 64) is None
+    assert input_size_problem("posecap", {}, 64) is None  # built for the image size it is given (models.sized)
+    assert "at least 17 px for kernel 9" in input_size_problem("posecap_split", {}, 16)
+    assert "at least 9 px for kernel 5" in input_size_problem("posecap", {"kernel": 5}, 8)
     assert "at least 13 px" in input_size_problem("emposecap", {}, 12)
 
 

@@ -48,6 +48,22 @@ def test_bad_settings_name_the_key(patch, message):
         resolve_variant({**PARAMS, **patch}, "a")
 
 
+def test_a_capsule_net_is_built_for_its_variants_image_size():
+    """One size story: the capsule grid's input_size is the variant's image_size, never a second setting."""
+    params = {**PARAMS, "models": {"caps": {"arch": "posecap", "conv_channels": 8, "primary_types": 2, "image_size": 40}}}
+    arch, options, cfg = resolve_variant(params, "caps")
+    assert options["input_size"] == cfg.image_size == 40
+    assert "input_size" not in resolve_variant(PARAMS, "a")[1]  # a GoogLeNet takes any size above its least
+    params["models"]["caps"]["input_size"] = 40
+    with pytest.raises(PoseregError, match=r"^models.caps.input_size: the network's input is the variant's image_size "
+                                           r"\(40 px: train.image_size or models.caps.image_size\); remove input_size$"):
+        resolve_variant(params, "caps")
+    params["models"]["caps"].update(input_size=None, image_size=16)
+    del params["models"]["caps"]["input_size"]
+    with pytest.raises(PoseregError, match=r"^models.caps.image_size: 16 px does not suit posecap; expected at least 17"):
+        resolve_variant(params, "caps")
+
+
 def test_unknown_variant():
     with pytest.raises(PoseregError, match=r"models.c: unknown variant"):
         resolve_variant(PARAMS, "c")

@@ -29,7 +29,7 @@ from posereg import environment, io
 from posereg.data import centre_crop, load_depths, load_images, pose_targets, random_crops, to_input, windows
 from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
-from posereg.models import check_options, create_model, input_size_problem
+from posereg.models import check_options, create_model, input_size_problem, sized
 from posereg.models.layers import scale_heads, start_at
 from posereg.params import Section
 from posereg.poses import PoseStats
@@ -44,11 +44,15 @@ def resolve_variant(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     """(arch, architecture options, training config) of the variant ``name`` in params.yaml
     (:func:`posereg.variants.resolve_settings`), once its architecture takes its image size."""
     arch, options, cfg = resolve_settings(params, name)
-    check_options(name, arch, options)
+    if "input_size" in options:
+        raise PoseregError(f"models.{name}.input_size: the network's input is the variant's image_size "
+                           f"({cfg.image_size} px: train.image_size or models.{name}.image_size); remove input_size")
     problem = input_size_problem(arch, options, cfg.image_size)
     if problem:
         raise PoseregError(f"models.{name}.image_size: {cfg.image_size} px does not suit {arch}; "
                            f"expected {problem}")
+    options = sized(arch, options, cfg.image_size)
+    check_options(name, arch, options)
     return arch, options, cfg
 
 

@@ -95,6 +95,14 @@ def input_size_problem(name: str, options: dict, size: int) -> str | None:
     return rule(options, size) if rule else None
 
 
+def sized(name: str, options: dict, size: int) -> dict:
+    """``options`` with ``input_size`` set to ``size`` for an architecture built for one input size (its config
+    has ``input_size``: the capsule nets), so that the variant's image_size is the one size it is given."""
+    config = MODELS.entry(name).config if name in MODELS else None
+    takes = config is not None and any(f.name == "input_size" for f in dataclasses.fields(config))
+    return {**options, "input_size": size} if takes else options
+
+
 def available_models() -> list[str]:
     return sorted(MODELS.names())
 

@@ -32,7 +32,7 @@ With one pose capsule, Sabour's softmax over parent capsules makes every couplin
 coefficient 1, so the routing iterations all give the same capsule; the routing is kept as
 the thesis describes it (and works for any number of parents, see :func:`dynamic_routing`).
 The pose capsule has one transformation matrix per primary capsule, so the network is built
-for one input size (``input_size``, the thesis's 48 px "fineSize" by default).
+for one input size (``input_size``, the thesis's 48 px "fineSize" by default; a variant's is its image_size).
 """
 
 from __future__ import annotations
@@ -227,11 +227,11 @@ class PoseCapSplit(nn.Module):
 
 
 def capsule_input_problem(options: dict, size: int) -> str | None:
-    built = options.get("input_size", CapsuleNetConfig.input_size)
-    built = tuple(built) if isinstance(built, (list, tuple)) else (built, built)
-    return None if built == (size, size) else (
-        f"the model's input_size ({built[0]}x{built[1]} px; the capsule grid is built for one size): "
-        "set both to the same value")
+    """The capsule grid is built for its input size (the variant's image_size, :func:`posereg.models.sized`):
+    the first conv's output must still hold one primary kernel."""
+    kernel = options.get("kernel", CapsuleNetConfig.kernel)
+    smallest = 2 * kernel - 1 if isinstance(kernel, int) else 1
+    return None if size >= smallest else f"at least {smallest} px for kernel {kernel}"
 
 
 @register_model(family=CAPSULE_FAMILY, order=4, predicts_depth=PoseCap.predicts_depth, input_rule=capsule_input_problem,
