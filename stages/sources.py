@@ -3,14 +3,15 @@ with their md5, to data/sources/<script>.json.
 
 Every other stage depends on its own manifest, so a code change re-runs exactly the stages that
 import a changed file (posereg.sources), and a bad setting is refused here, in one line, before any other
-stage writes anything (posereg.training.check_run).
+stage writes anything (posereg.training.check_run, posereg.capture.check_source).
 """
 
 import argparse
 import json
 from pathlib import Path
 
-from posereg.settings import load_params
+from posereg.capture import check_source
+from posereg.settings import CaptureSettings, load_params
 from posereg.sources import manifest
 from posereg.stage import atomic_dir, run_stage
 from posereg.training import check_run
@@ -22,7 +23,9 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    check_run(load_params(args.params))
+    params = load_params(args.params)
+    check_run(params)
+    check_source(CaptureSettings.of(params))
     root = Path(args.root).resolve()
     scripts = sorted((root / "stages").glob("*.py"))
     with atomic_dir(args.out) as tmp:

@@ -3,6 +3,7 @@ was expected, no traceback, no half-written output, and nothing the user gave is
 
 from __future__ import annotations
 
+import copy
 import os
 import re
 import runpy
@@ -17,6 +18,7 @@ import yaml
 
 from conftest import ROOT, digest, tiny_params, write_split
 from posereg import io
+from posereg.errors import PoseregError
 
 
 def dvc_flags(script: str, args: list[str]) -> list[str]:
@@ -224,7 +226,73 @@ PLANTED = [  # (dotted key, value, the one line expected): typos get the nearest
     ("models.posenet.dropout", "half", "error: models.posenet.dropout: expected"),
     ("sfm.overlapp", 3, "error: params.yaml: unknown key 'sfm.overlapp'; did you mean 'sfm.overlap'?"),
     ("capture.ultrasound.frames", "many", "error: capture.ultrasound.frames: expected an integer >= 2, got 'many'"),
+    ("capture.room.trajectory", "spiral", "error: capture.room.trajectory: expected one of ['handheld', 'robot']"),
+    ("capture.frames", 10, "error: params.yaml: 'capture.frames' has moved to 'capture.room.frames'"),
+    ({"capture.source": "folder", "capture.folder.options": {"fov": 50}},
+     None, "error: capture.folder.options: unknown key(s) ['fov'] for format 'images'; did you mean 'fov_deg'?"),
 ]
+# Every section's typo and wrong type, each source's and the import format's: checked in-process by what the
+# sources stage runs (load_params, check_run, check_source); PLANTED takes a few of them through dvc repro.
+EVERY_SECTION = [
+    ({"capture.sede": 0}, "params.yaml: unknown key 'capture.sede'; did you mean 'capture.seed'?"),
+    ({"capture.seed": -1}, "capture.seed: expected an integer >= 0, got -1"),
+    ({"capture.room.frmes": 5}, "params.yaml: unknown key 'capture.room.frmes'; did you mean 'capture.room.frames'?"),
+    ({"capture.turntable.lightings": 9}, "capture.turntable.lightings: expected an integer in [1, 6], got 9"),
+    ({"capture.ultrasound.noise_m": 1}, "params.yaml: unknown key 'capture.ultrasound.noise_m'; did you mean "
+                                        "'capture.ultrasound.noise_mm'?"),
+    ({"capture.ultrasound.noise_mm": 80}, "capture.ultrasound.noise_mm: expected a number in [0.0, 50.0], got 80"),
+    ({"capture.source": "folder", "capture.folder.format": "kitti"}, "capture.folder.format: expected one of"),
+    ({"crop.mdoe": "auto"}, "params.yaml: unknown key 'crop.mdoe'; did you mean 'crop.mode'?"),
+    ({"crop.mode": "zoom"}, "crop.mode: expected one of ['auto', 'none', 'center_square', 'box'], got 'zoom'"),
+    ({"image.sise": 10}, "params.yaml: unknown key 'image.sise'; did you mean 'image.size'?"),
+    ({"image.size": "big"}, "image.size: expected an integer >= 8, got 'big'"),
+    ({"sfm.overlap": "x"}, "sfm.overlap: expected an integer >= 1, got 'x'"),
+    ({"standardize.metod": "none"}, "params.yaml: unknown key 'standardize.metod'; did you mean 'standardize.method'?"),
+    ({"standardize.method": "minmax"}, "standardize.method: expected one of ['zscore', 'none'], got 'minmax'"),
+    ({"split.train_fration": 0.7}, "params.yaml: unknown key 'split.train_fration'; did you mean "
+                                   "'split.train_fraction'?"),
+    ({"split.train_fraction": 2.0}, "split.train_fraction: expected a number in (0.0, 1.0), got 2.0"),
+    ({"localize.ratoi": 0.8}, "params.yaml: unknown key 'localize.ratoi'; did you mean 'localize.ratio'?"),
+    ({"localize.ratio": True}, "localize.ratio: expected a number in (0.0, 1.0), got True"),
+    ({"retrieve.kk": 1}, "params.yaml: unknown key 'retrieve.kk'; did you mean 'retrieve.k'?"),
+    ({"retrieve.k": 0}, "retrieve.k: expected an integer >= 1, got 0"),
+    ({"evaluate.angel_error": "euler"}, "params.yaml: unknown key 'evaluate.angel_error'; did you mean "
+                                        "'evaluate.angle_error'?"),
+    ({"evaluate.angle_error": "x"}, "evaluate.angle_error: expected one of ['geodesic', 'euler'], got 'x'"),
+    ({"report.alpah": 0.05}, "params.yaml: unknown key 'report.alpah'; did you mean 'report.alpha'?"),
+    ({"report.alpha": 2}, "report.alpha: expected a number in (0.0, 1.0), got 2"),
+    ({"losss": "l1"}, "params.yaml: unknown key 'losss'; did you mean 'loss'?"),
+    ({"loss": "huber"}, "loss: expected one of ['l2', 'l1'"),
+    ({"models.posenet.arch": "resnet"}, "models.posenet.arch: unknown architecture 'resnet'"),
+]
+
+
+def _planted(params: dict, edits: dict) -> dict:
+    params = copy.deepcopy(params)
+    for dotted, value in edits.items():
+        node = params
+        *parents, last = dotted.split(".")
+        for key in parents:
+            node = node[key]
+        node[last] = value
+    return params
+
+
+@pytest.mark.parametrize(("edits", "expected"), EVERY_SECTION + [
+    (e if isinstance(e, dict) else {e: v}, line.removeprefix("error: ")) for e, v, line in PLANTED])
+def test_a_typo_and_a_wrong_type_in_every_section_are_refused_by_the_sources_stage_checks(edits, expected, tmp_path):
+    from posereg.capture import check_source
+    from posereg.settings import CaptureSettings, load_params
+    from posereg.training import check_run
+
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(_planted(tiny_params(), edits), sort_keys=False))
+    with pytest.raises(PoseregError) as exc:
+        params = load_params(path)  # the sources stage's three checks, in its order (stages/sources.py)
+        check_run(params)
+        check_source(CaptureSettings.of(params))
+    line = str(exc.value).replace(str(path), "params.yaml")
+    assert line.startswith(expected) and "\n" not in line, line
 
 
 def test_dvc_repro_refuses_a_planted_setting_at_its_first_stage_before_anything_is_written(tmp_path):
@@ -238,12 +306,7 @@ def test_dvc_repro_refuses_a_planted_setting_at_its_first_stage_before_anything_
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     good = (repo / "params.yaml").read_text()
     for dotted, value, expected in PLANTED:
-        params = yaml.safe_load(good)
-        node = params
-        *parents, last = dotted.split(".")
-        for key in parents:
-            node = node[key]
-        node[last] = value
+        params = _planted(yaml.safe_load(good), dotted if isinstance(dotted, dict) else {dotted: value})
         (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
         proc = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True)
         errors = [line for line in (proc.stdout + proc.stderr).splitlines() if line.startswith("error: ")]

@@ -63,6 +63,25 @@ def _import(cfg: CaptureSettings) -> Capture:
     return cap
 
 
+def check_source(cfg: CaptureSettings) -> None:
+    """What can be checked of ``capture`` before anything is captured (the sources stage): the source, and
+    its section's choices (the room's trajectory, the ultrasound preset, the import format and its options)."""
+    source = cfg.view().choice("source", SOURCES.names())
+    if source == "synthetic_room":
+        from posereg.capture.room import TRAJECTORIES
+
+        cfg.room.view().choice("trajectory", TRAJECTORIES)
+    elif source == "synthetic_ultrasound":
+        from posereg.capture.ultrasound import PRESETS
+
+        cfg.ultrasound.view().choice("preset", PRESETS)
+    elif source in ("folder", "video"):
+        from posereg.capture.importers import FORMATS, check_options
+
+        fmt = "video" if source == "video" else cfg.folder.view().choice("format", [f for f in FORMATS if f != "video"])
+        check_options(cfg.folder.options, fmt)
+
+
 def capture_source(cfg: CaptureSettings, out: Path) -> dict:
     """Capture the source configured in ``cfg`` into the folder ``out``; returns capture.json."""
     produce = SOURCES.get(cfg.view().choice("source", SOURCES.names()))

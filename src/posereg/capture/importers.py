@@ -68,6 +68,7 @@ import logging
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from difflib import get_close_matches
 from pathlib import Path, PurePosixPath
 from typing import Any, Callable
 
@@ -119,16 +120,23 @@ class _Source:
     source: str = "folder"
 
 
+def check_options(options: dict | None, fmt: str) -> None:
+    """Refuse, in one line naming ``capture.folder.options``, a key format ``fmt`` does not read."""
+    _Options(options, fmt)
+
+
 class _Options:
     """``options`` of one format: unknown keys refused, each value checked as it is read."""
 
     def __init__(self, options: dict | None, fmt: str):
         self.data = dict(options or {})
         self.fmt = fmt
-        unknown = sorted(set(self.data) - set(IMPORTERS.entry(fmt).options))
+        known = IMPORTERS.entry(fmt).options
+        unknown = sorted(set(self.data) - set(known))
         if unknown:
-            allowed = ", ".join(IMPORTERS.entry(fmt).options) or "none"
-            raise PoseregError(f"options: unknown key(s) {unknown} for format {fmt!r}; allowed: {allowed}")
+            near = get_close_matches(str(unknown[0]), known, n=1, cutoff=0.6)
+            hint = f"did you mean '{near[0]}'?" if near else f"allowed: {', '.join(known) or 'none'}"
+            raise PoseregError(f"capture.folder.options: unknown key(s) {unknown} for format {fmt!r}; {hint}")
 
     def get(self, key: str, default: Any = None) -> Any:
         return self.data.get(key, default)
