@@ -873,9 +873,8 @@ def _read_csv(path: Path, opts: _Options, every: int) -> _Source:
 # ------------------------------------------------------------------------- images and video
 
 
-def _fov_default(opts: _Options) -> Callable[[int, int], np.ndarray]:
-    """The default K of a format without intrinsics: ``options.fov_deg`` (default 60°) across the width, centred."""
-    fov = opts.number("fov_deg", DEFAULT_FOV_DEG)
+def _fov_default(fov: float) -> Callable[[int, int], np.ndarray]:
+    """The default K of a format without intrinsics: ``fov`` (``options.fov_deg``) across the width, centred."""
     if not fov < 180.0:
         raise PoseregError(f"options.fov_deg: expected a horizontal field of view in (0, 180) degrees, got {fov!r}")
     return lambda width, height: _fov_K(width, height, fov)
@@ -890,7 +889,8 @@ def _read_images(path: Path, opts: _Options, every: int) -> _Source:
         raise PoseregError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)})")
     frames = [_Frame(name=_flat_name(p.name), image=_image(path, p.name, str(p)), where=str(p)) for p in files]
     src = _Source(frames, None)
-    src.counts = {"frames_listed": len(frames), "intrinsics": _intrinsics(src, opts, path, _fov_default(opts))}
+    default = _fov_default(opts.number("fov_deg", DEFAULT_FOV_DEG))
+    src.counts = {"frames_listed": len(frames), "intrinsics": _intrinsics(src, opts, path, default)}
     return src
 
 
@@ -918,7 +918,8 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     if not frames:
         raise PoseregError(f"{path}: no frames could be decoded")
     src = _Source(frames, None, source="video", subsampled=True)
-    src.counts = {"frames_listed": index, "intrinsics": _intrinsics(src, opts, path.parent, _fov_default(opts))}
+    default = _fov_default(opts.number("fov_deg", DEFAULT_FOV_DEG))
+    src.counts = {"frames_listed": index, "intrinsics": _intrinsics(src, opts, path.parent, default)}
     return src
 
 
