@@ -72,7 +72,7 @@ def test_the_protocols_set_what_their_theses_set():
     assert {(t["lr"], t["beta"], t["scaled_range_floor"]) for t in rows.values()} == {(0.001, 1.0, 0.0)}
     spaceynet = plan(ROOT, "spaceynet", PARAMS).params
     assert set(spaceynet["models"]) == {"posenet", "posenet_bn", "contextualnet", "spaceynet_v1", "spaceynet_v2"}
-    assert (spaceynet["train"]["lr"], spaceynet["train"]["optimizer"], spaceynet["capture"]["trajectory"]) == (
+    assert (spaceynet["train"]["lr"], spaceynet["train"]["optimizer"], spaceynet["capture"]["room"]["trajectory"]) == (
         0.00146, "amsgrad", "robot")
     paper_spaceynet = plan(ROOT, "spaceynet", PARAMS, paper=True).params  # the thesis's own schedule and dropout at its scale
     paper_train = paper_spaceynet["train"]
@@ -102,10 +102,11 @@ def test_the_protocols_set_what_their_theses_set():
                                            ("posecap_norb", "turntable")])
 def test_each_protocol_trains_three_seeds_in_its_theses_setting(name, setting):
     from posereg.claims import parse_claims, read_claims, setting_of
+    from posereg.settings import CaptureSettings
 
     params = plan(ROOT, name, PARAMS).params
     assert len(params["seeds"]) >= 3  # a claim between trained methods needs seeds for a verdict
-    assert setting_of(params["capture"]) == setting
+    assert setting_of(CaptureSettings.of(params).kind) == setting
     methods = set(params["models"]) | set(params["combine"]) | set(params["report"]["baselines"])
     own = [c for c in parse_claims(read_claims("theses"), methods | {
         m for e in read_claims("theses") for m in (e["a"], e["b"])}) if setting in c.settings]
