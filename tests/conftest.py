@@ -63,6 +63,11 @@ def tiny_params(**overrides) -> dict:
     params["models"] = {"posenet": {"arch": "posenet", "norm": "batch"}, "other": {"arch": "posenet", "norm": "batch"}}
     params["report"]["headline"] = "posenet"  # the conclusion leads with one of this run's variants
     params["report"]["visualize"] = []  # params.yaml's name variants this run lacks
+    return with_dotted(params, overrides)
+
+
+def with_dotted(params: dict, overrides: dict) -> dict:
+    """``params`` with each dotted key of ``overrides`` (``capture.room.frames``) set, in place."""
     for dotted, value in overrides.items():
         node = params
         *parents, last = dotted.split(".")

@@ -3,7 +3,6 @@ was expected, no traceback, no half-written output, and nothing the user gave is
 
 from __future__ import annotations
 
-import copy
 import os
 import re
 import runpy
@@ -16,7 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import ROOT, digest, tiny_params, write_split
+from conftest import ROOT, digest, tiny_params, with_dotted, write_split
 from posereg import io
 from posereg.errors import PoseregError
 
@@ -267,17 +266,6 @@ EVERY_SECTION = [
 ]
 
 
-def _planted(params: dict, edits: dict) -> dict:
-    params = copy.deepcopy(params)
-    for dotted, value in edits.items():
-        node = params
-        *parents, last = dotted.split(".")
-        for key in parents:
-            node = node[key]
-        node[last] = value
-    return params
-
-
 @pytest.mark.parametrize(("edits", "expected"), EVERY_SECTION + [
     (e if isinstance(e, dict) else {e: v}, line.removeprefix("error: ")) for e, v, line in PLANTED])
 def test_a_typo_and_a_wrong_type_in_every_section_are_refused_by_the_sources_stage_checks(edits, expected, tmp_path):
@@ -286,7 +274,7 @@ def test_a_typo_and_a_wrong_type_in_every_section_are_refused_by_the_sources_sta
     from posereg.training import check_run
 
     path = tmp_path / "params.yaml"
-    path.write_text(yaml.safe_dump(_planted(tiny_params(), edits), sort_keys=False))
+    path.write_text(yaml.safe_dump(with_dotted(tiny_params(), edits), sort_keys=False))
     with pytest.raises(PoseregError) as exc:
         params = load_params(path)  # the sources stage's three checks, in its order (stages/sources.py)
         check_run(params)
@@ -306,7 +294,7 @@ def test_dvc_repro_refuses_a_planted_setting_at_its_first_stage_before_anything_
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     good = (repo / "params.yaml").read_text()
     for dotted, value, expected in PLANTED:
-        params = _planted(yaml.safe_load(good), dotted if isinstance(dotted, dict) else {dotted: value})
+        params = with_dotted(yaml.safe_load(good), dotted if isinstance(dotted, dict) else {dotted: value})
         (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
         proc = subprocess.run(["dvc", "repro"], cwd=repo, env=env, capture_output=True, text=True)
         errors = [line for line in (proc.stdout + proc.stderr).splitlines() if line.startswith("error: ")]
