@@ -14,7 +14,7 @@ summary: >-
   4.4-4.6); this run scores the last epoch and never selects on the test split (fixed, below).
 tables: [Table 1.1, Table 4.4, Table 4.5, Table 4.6, Table 4.7]
 set:
-  - "seeds=[0,1,2]"                          # three training seeds: the claims' verdicts count training variation (README "Claims and several seeds")
+  - "seeds=[0,1,2,3,4]"                      # five training seeds: at three, posecap_split vs posecap was inconclusive (Holm p 0.050) and its plan asked for 4 or more (README "Claims and several seeds")
   - loss=posenet
   - standardize.method=none                  # raw metres (§4.1.2, l. 449)
   - +models.posenet.beta=100                 # Table 4.4 (l. 438)

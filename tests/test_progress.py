@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from posereg.progress import numbered
+from posereg.progress import Numbering, _stream, numbered
 
 
 def test_a_stage_line_gets_its_number_of_how_many_and_the_time():
@@ -124,3 +124,17 @@ def test_repro_with_two_jobs_runs_independent_stages_at_once_through_dvc_and_lea
     bad = subprocess.run([sys.executable, "-m", "posereg", "repro", "--jobs", "two"], cwd=tmp_path, env=env,
                          capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.strip() == "error: --jobs: expected a whole number >= 1, got 'two'"
+
+
+def test_a_stage_reports_the_peak_memory_of_the_command_its_dvc_process_ran(capsys):
+    # as dvc repro runs a stage's command: a child that waits for a grandchild holding 300 MiB
+    grandchild = "b = bytearray(300 * 2**20); b[::4096] = b'x' * len(b[::4096]); print('held')"
+    child = f"import subprocess, sys; subprocess.run([sys.executable, '-c', {grandchild!r}], check=True)"
+    out = Numbering(1)
+    status, peak = _stream([sys.executable, "-c", child], None, out, "s")
+    assert status == 0 and "  s| held" in capsys.readouterr().out
+    assert 300 <= peak < 600, peak  # the grandchild's 300 MiB and its interpreter, not the sum of three processes
+    failed, _ = _stream([sys.executable, "-c", "import sys; sys.exit(3)"], None, out)
+    assert failed == 3
+    out.finished("s", 1.5, 0, peak)
+    assert capsys.readouterr().out.endswith(f"stage 's' finished in 1.5 s, peak {peak:.0f} MiB\n")

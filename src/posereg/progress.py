@@ -55,19 +55,24 @@ class Numbering:
             sys.stdout.write(line)
             sys.stdout.flush()
 
-    def finished(self, stage: str, seconds: float, status: int) -> None:
-        """``[2:10] stage 'x' finished in 63.2 s``: where stages overlap, the only place a stage's own time shows."""
+    def finished(self, stage: str, seconds: float, status: int, peak_mib: float) -> None:
+        """``[2:10] stage 'x' finished in 63.2 s, peak 812 MiB``: where stages overlap, the only place a stage's own
+        time and memory show (the peak resident memory of its ``dvc repro`` process and the command it ran)."""
         minutes, secs = divmod(int(time.monotonic() - self.start), 60)
         outcome = f"finished in {seconds:.1f} s" if not status else f"failed (exit {status}) after {seconds:.1f} s"
-        self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}\n")
+        self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}, peak {peak_mib:.0f} MiB\n")
 
 
-def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> int:
+def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> tuple[int, float]:
+    """Run ``cmd``, its output through ``out``: its exit status and its peak resident memory in MiB (the largest of
+    the process and every child it waited for, as ``os.wait4`` reports it on Linux)."""
     with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                           bufsize=1) as proc:
         for line in proc.stdout:
             out.write(line, stage)
-    return proc.returncode
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage.ru_maxrss / 1024
 
 
 def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int) -> int:
@@ -126,7 +131,7 @@ def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
     """Run ``dvc repro <args>`` numbering each stage it starts, or, with ``jobs`` > 1 and no arguments, the whole
     pipeline ``jobs`` independent stages at a time; the exit status."""
     if jobs <= 1 or args:
-        return _stream(["dvc", "repro", *args], cwd, Numbering(len(pipeline_stages(cwd))))
+        return _stream(["dvc", "repro", *args], cwd, Numbering(len(pipeline_stages(cwd))))[0]
     needs, total = pipeline(cwd)
     if not needs:
         print("Data and pipelines are up to date.")
@@ -135,8 +140,8 @@ def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
 
     def run(stage: str) -> int:
         start = time.monotonic()
-        status = _stream(["dvc", "--wait-for-lock", "repro", "--single-item", stage], cwd, out, stage)
-        out.finished(stage, time.monotonic() - start, status)
+        status, peak_mib = _stream(["dvc", "--wait-for-lock", "repro", "--single-item", stage], cwd, out, stage)
+        out.finished(stage, time.monotonic() - start, status, peak_mib)
         return status
 
     return schedule(needs, run, jobs)
