@@ -5,9 +5,9 @@ import argparse
 from posereg import io
 from posereg.evaluation import TestSplit, combine_runs, evaluate_run, write_run
 from posereg.metrics import Scoring
-from posereg.params import Section, read_seeds, run_dir
+from posereg.params import read_seeds, run_dir
 from posereg.poses import PoseStats
-from posereg.settings import load_params
+from posereg.settings import load_params, variant_names
 from posereg.stage import atomic_dir, atomic_file, run_stage
 from posereg.variants import read_combinations
 
@@ -26,7 +26,7 @@ def main() -> None:
                     help="every run's metrics in one file, {variant: {seed<s>: metrics}} (the DVC metrics file)")
     args = ap.parse_args()
     params = load_params(args.params)
-    variants, seeds = list(Section.of(params, "models").data), read_seeds(params)
+    variants, seeds = variant_names(params), read_seeds(params)
     stats = PoseStats.from_dict(io.read_json(args.stats))
     split = TestSplit.read(args.test, args.frames, stats, Scoring.read(args.scoring, args.capture))
     combinations = read_combinations(params)

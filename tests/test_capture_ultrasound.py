@@ -204,7 +204,8 @@ def test_rendered_poses_are_tracker_readings_of_the_path(captures):
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [
-    ({"preset": "x"}, "capture.ultrasound.preset: 'x' is not one of ['forearm', 'forearm_1axis', 'forearm_fan', 'phantom']"),
+    ({"preset": "x"},
+     "capture.ultrasound.preset: expected one of ['forearm', 'forearm_1axis', 'forearm_fan', 'phantom'], got 'x'"),
     ({"frames": 1}, "capture.ultrasound.frames"),
     ({"frames": 2.5}, "capture.ultrasound.frames"),
     ({"seed": -1}, "capture.seed"),

@@ -3,9 +3,11 @@ and params checked without torch."""
 
 from __future__ import annotations
 
+import ast
 import copy
 import importlib
 import inspect
+import re
 import subprocess
 import sys
 from dataclasses import fields
@@ -100,3 +102,95 @@ def test_protocols_are_checked_without_torch():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+# The settings layer: params.yaml read as YAML (params), its sections typed (settings), a variant's merged
+# settings (variants). Every other module and stage takes what these return.
+SETTINGS_LAYER = {"params.py", "settings.py", "variants.py"}
+
+
+def _code_files():
+    for path in sorted([*(ROOT / "src" / "posereg").rglob("*.py"), *(ROOT / "stages").glob("*.py")]):
+        if not (path.parent.name == "posereg" and path.name in SETTINGS_LAYER):
+            yield path
+
+
+def _raw_reads(tree: ast.AST) -> list[int]:
+    """Lines that read a params mapping directly: ``Section.of(...)``, ``params[...]``, ``params.get(...)`` (or
+    ``<x>.params[...]``)."""
+    def is_params(node):
+        return (isinstance(node, ast.Name) and node.id == "params") or (
+            isinstance(node, ast.Attribute) and node.attr == "params")
+
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript) and is_params(node.value):
+            found.append(node.lineno)
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            owner = node.func.value
+            if (node.func.attr == "of" and isinstance(owner, ast.Name) and owner.id == "Section") or (
+                    node.func.attr == "get" and is_params(owner)):
+                found.append(node.lineno)
+    return found
+
+
+def test_the_scan_finds_each_kind_of_raw_read():
+    code = "a = params['x']\nb = run.params.get('y')\nc = Section.of(params, 'models').data\nd = variant_names(params)\n"
+    assert _raw_reads(ast.parse(code)) == [1, 2, 3]
+
+
+def test_only_the_settings_layer_reads_params_yaml():
+    found = [f"{path.relative_to(ROOT)}:{line}" for path in _code_files()
+             for line in _raw_reads(ast.parse(path.read_text()))]
+    assert found == []
+
+
+def _bounded_keys(cls=settings.Settings, name: str = "") -> dict[str, str]:
+    """Each dotted key whose field here bounds it or lists its choices -> how (integer, number, choice, ...)."""
+    out = {}
+    for f in fields(cls):
+        key = f"{name}.{f.name}" if name else f.name
+        if "section" in f.metadata:
+            out.update(_bounded_keys(f.metadata["section"], key))
+        elif not (f.metadata.get("where_used") or f.metadata.get("user_keyed")):
+            out[key] = f.type
+    return out
+
+
+# A bound that depends on the data it applies to, checked there on top of its field's own: key -> why
+DATA_BOUNDS = {
+    "capture.turntable.distance": "the camera outside the object the seed builds",
+    "capture.turntable.frames": "at most the views of the grid",
+    "retrieve.k": "at most the training images",
+    "retrieve.vocabulary_size": "at most the training images' descriptors",
+    "split.block_size": "at least two blocks of the usable frames",
+    "train.validation_fraction": "both sides of the training split non-empty",
+}
+
+
+def test_no_bound_of_a_setting_is_written_outside_the_settings():
+    """A library check of a bounded key says ``<key>: expected``: that is the field's bound written twice (the
+    library calls ``<Section>.check(key=value)`` instead), unless the bound needs the data (DATA_BOUNDS)."""
+    bounded = _bounded_keys()
+    assert set(DATA_BOUNDS) <= set(bounded) | {f"train.{k}" for k in settings.TRAIN_KEYS}
+    pattern = re.compile(r"""["']((?:[a-z_]+\.)+[a-z_]+): (?:expected|\{)""")
+    found = []
+    for path in _code_files():
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            for key in pattern.findall(line):
+                train = key.startswith("train.") and key[len("train."):] in settings.TRAIN_KEYS
+                if (key in bounded or train) and key not in DATA_BOUNDS:
+                    found.append(f"{path.relative_to(ROOT)}:{n}: {key}")
+    assert found == []
+
+
+def test_a_library_function_checks_plain_values_with_the_fields_own_bounds():
+    from posereg.capture.turntable import LIGHTINGS
+
+    settings.Turntable.check(lightings=len(LIGHTINGS))  # the field's bound is the renderer's lightings
+    with pytest.raises(PoseregError, match=rf"^capture.turntable.lightings: expected an integer in \[1, {len(LIGHTINGS)}\]"):
+        settings.Turntable.check(lightings=len(LIGHTINGS) + 1)
+    with pytest.raises(PoseregError, match=r"^capture.room.fov_deg: expected a number in \[10.0, 150.0\], got 9$"):
+        settings.Room.check(fov_deg=9)
+    with pytest.raises(PoseregError, match=r"^capture.seed: expected an integer >= 0, got True$"):
+        settings.CaptureSettings.check(seed=True)

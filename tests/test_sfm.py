@@ -273,7 +273,8 @@ def test_bad_inputs_raise(tmp_path):
         run_sfm(image_dir, names + ["absent.png"], CAMERA, work, FEATURES)
     with pytest.raises(PoseregError, match="camera model 'SIMPLE_RADIAL'"):
         run_sfm(image_dir, names, dict(CAMERA, model="SIMPLE_RADIAL"), work, FEATURES)
-    with pytest.raises(PoseregError, match="matching 'vocab'"):
+    with pytest.raises(PoseregError,
+                       match=r"^sfm.matching: expected one of \['sequential', 'exhaustive', 'retrieval'\], got 'vocab'$"):
         run_sfm(image_dir, names, CAMERA, work, replace(FEATURES, matching="vocab"))
     with pytest.raises(PoseregError, match=r"^sfm.retrieval_k: expected an integer >= 1, got 0$"):
         run_sfm(image_dir, names, CAMERA, work, replace(FEATURES, matching="retrieval", retrieval_k=0))

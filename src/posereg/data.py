@@ -12,14 +12,15 @@ import torch
 
 from posereg import io
 from posereg.errors import PoseregError
-from posereg.settings import STRATEGIES, Split
+from posereg.settings import Split
 
 
 def split_indices(n: int, settings: Split) -> tuple[np.ndarray, np.ndarray]:
     """Train and test row indices (sorted) for ``n`` frames in sequence order.
 
     ``random`` shuffles frames; ``blocks`` cuts the sequence into runs of ``block_size``
-    frames and assigns whole runs, so a test frame's neighbours are mostly test frames too.
+    frames and assigns whole runs, so a test frame's neighbours are mostly test frames too (``given``, the data
+    set's own split, is :func:`split_table`'s).
     """
     train_fraction, strategy, block_size = settings.train_fraction, settings.strategy, settings.block_size
     rng = np.random.default_rng(settings.seed)
@@ -32,8 +33,6 @@ def split_indices(n: int, settings: Split) -> tuple[np.ndarray, np.ndarray]:
     if strategy == "random":
         order = rng.permutation(n)
         return np.sort(order[:n_train]), np.sort(order[n_train:])
-    if strategy != "blocks":
-        raise PoseregError(f"split.strategy: expected one of {list(STRATEGIES)}, got {strategy!r}")
     blocks = [np.arange(s, min(s + block_size, n)) for s in range(0, n, block_size)]
     if len(blocks) < 2:
         raise PoseregError(

@@ -10,7 +10,7 @@ import pandas as pd
 from posereg import io, stats
 from posereg.geometry import (azimuth_elevation, euler_xyz_deg, normalize_quat, quat_conjugate, quat_multiply,
                               quat_to_rotmat, rotation_error_deg, wrap_deg)
-from posereg.settings import ANGLE_ERRORS, Evaluate
+from posereg.settings import Evaluate
 
 
 UNIT_IN_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -82,8 +82,7 @@ def _within(out: dict, pos_err: np.ndarray, angle_err: np.ndarray, thresholds: l
 def shown_within(thresholds: list, angle_error: str) -> list[str]:
     """The % within keys that stand for ``thresholds`` when angles are ``angle_error``: a bound on an
     angle is on the Euler distance (``<name>_euler``) under ``euler``; position-only ones are the same."""
-    if angle_error not in ANGLE_ERRORS:
-        raise ValueError(f"angle_error {angle_error!r} is not one of {ANGLE_ERRORS}")
+    Evaluate.check(angle_error=angle_error)
     euler = angle_error == "euler"
     return [name + EULER_SUFFIX if euler and angle is not None else name for _, angle, name in thresholds]
 

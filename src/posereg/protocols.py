@@ -50,9 +50,9 @@ from pathlib import Path
 import yaml
 
 from posereg.errors import PoseregError
-from posereg.params import Section, read_yaml
+from posereg.params import read_yaml
 from posereg.published import thesis_name
-from posereg.settings import CaptureSettings, load_params, TRAIN_KEYS
+from posereg.settings import CaptureSettings, Image, Report, TRAIN_KEYS, load_params, variant_entries, variant_names
 from posereg.text import markdown_table
 from posereg.variants import check, read_combinations, variant_settings
 
@@ -200,7 +200,7 @@ def resolved_variants(params: dict) -> dict[str, dict]:
     from posereg.training import resolve_variant
 
     return {name: with_defaults(variant_settings(*resolve_variant(params, name)))
-            for name in Section.of(params, "models").data}
+            for name in variant_names(params)}
 
 
 def with_defaults(settings: dict) -> dict:
@@ -245,7 +245,7 @@ def setting_overrides(key: str, value, params: dict, variants: dict[str, dict], 
     v = hydra_value(value)
     covered = _covered(key, variants, own)
     if head == "train" and rest in TRAIN_KEYS:
-        shadowing = [n for n in covered if rest in params["models"][n]]
+        shadowing = [n for n in covered if rest in variant_entries(params)[n]]
         return [f"train.{rest}={v}", *[f"models.{n}.{rest}={v}" for n in shadowing]]
     if head == "models":
         name, _, field = rest.partition(".")
@@ -281,7 +281,7 @@ def shadowed(sets: list[str], params: dict) -> str | None:
         field = "loss" if key == "loss" else key[len("train."):] if key.startswith("train.") else None
         if field is None:
             continue
-        for name, entry in params["models"].items():
+        for name, entry in variant_entries(params).items():
             if isinstance(entry, dict) and field in entry and not {f"models.{name}", f"models.{name}.{field}"} & targeted:
                 return (f"{s} does not reach models.{name}, whose own {field}: {entry[field]!r} wins; set "
                         f"models.{name}.{field} as well (the thesis's value, or its own with a departure)")
@@ -338,7 +338,7 @@ def claim_sides(params: dict, variants: dict[str, dict]) -> list[tuple[str, list
     sides.update({name: list(dict.fromkeys(pair)) for name, pair in read_combinations(params).items()})
     setting = setting_of(CaptureSettings.of(params).kind)
     out = []
-    for entry in read_claims(Section.of(params, "report").get("claims")):
+    for entry in read_claims(Report.of(params).claims):
         if not isinstance(entry, dict) or entry.get("a") not in sides or entry.get("b") not in sides:
             continue
         if setting in entry.get("settings", SETTINGS):
@@ -507,7 +507,7 @@ def plan(root: Path, name: str, params_path: Path, paper: bool = False, extra: l
         sets = sets + paper_overrides(protocol, params, variants)
         params, variants = _applied(params_path, sets, f"protocol {name} --paper")
         size = largest_input(variants)
-        if size > params["image"]["size"]:
+        if size > Image.of(params).size:
             sets.append(f"image.size={size}")
             params, variants = _applied(params_path, sets, f"protocol {name} --paper")
     if smoke:
@@ -580,7 +580,7 @@ def report_section(protocol: dict, params: dict, variants_dir: Path) -> list[str
     from posereg import io
 
     name = protocol["path"].stem
-    variants = {v: with_defaults(io.read_json(Path(variants_dir) / f"{v}.json")) for v in Section.of(params, "models").data}
+    variants = {v: with_defaults(io.read_json(Path(variants_dir) / f"{v}.json")) for v in variant_names(params)}
     rows = settings_rows(protocol, params, variants)
     departing = sum(r.departs for r in rows)
     return ["## Protocol", "",

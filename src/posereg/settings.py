@@ -85,7 +85,7 @@ def boolean() -> Any:
 
 def checked_where_used() -> Any:
     """A value whose check needs the data or the source it applies to: taken as given here."""
-    return _spec(lambda s, k: s.get(k))
+    return _spec(lambda s, k: s.get(k), where_used=True)
 
 
 def _mapping(what: str) -> Callable[[Section, str], dict]:
@@ -119,6 +119,15 @@ class SettingsSection:
     @classmethod
     def of(cls, params: dict):
         return cls.read(Section.of(params, cls.name))
+
+    @classmethod
+    def check(cls, **values) -> None:
+        """Check each of ``values`` as this section's key of that name is checked in params.yaml: for a library
+        function called with plain values (a renderer, a test), so that each bound is written once, on its field."""
+        reads = {f.name: f.metadata["read"] for f in fields(cls)}
+        view = Section(values, cls.name)
+        for key in values:
+            reads[key](view, key)
 
     def view(self) -> Section:
         """The section's values as a :class:`~posereg.params.Section`, for a check made where a value is used."""
@@ -368,6 +377,16 @@ class Settings(SettingsSection):
     retrieve: Retrieve = subsection(Retrieve)
     evaluate: Evaluate = subsection(Evaluate)
     report: Report = subsection(Report)
+
+
+def variant_names(params: dict) -> list[str]:
+    """The variants of ``models``, in params.yaml's order (the train matrix's)."""
+    return list(variant_entries(params))
+
+
+def variant_entries(params: dict) -> dict[str, Any]:
+    """``models`` as params.yaml gives it: each variant's own keys, read by :mod:`posereg.variants`."""
+    return Section.of(params, "models").data
 
 
 def load_settings(params: dict) -> Settings:

@@ -37,7 +37,7 @@ import numpy as np
 import pycolmap
 
 from posereg.errors import PoseregError
-from posereg.settings import MATCHING, FeatureSettings
+from posereg.settings import FeatureSettings, Sfm
 from posereg.geometry import pose_from_world_to_camera, rotation_error_deg, world_to_camera_from_pose
 from posereg.scene_map import Localization, SceneMap, localize_in_map
 from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
@@ -125,10 +125,10 @@ def _pinhole_params(camera: Mapping) -> tuple[int, int, str]:
     missing = [k for k in ("width", "height", "fx", "fy", "cx", "cy") if k not in camera]
     if missing:
         raise PoseregError(f"sfm: camera.json lacks {', '.join(missing)}")
-    params = [float(camera[k]) for k in ("fx", "fy", "cx", "cy")]
-    if not all(np.isfinite(params)) or params[0] <= 0 or params[1] <= 0:
-        raise PoseregError(f"sfm: camera focal lengths must be positive, got fx={params[0]}, fy={params[1]}")
-    return int(camera["width"]), int(camera["height"]), ",".join(repr(p) for p in params)
+    pinhole = [float(camera[k]) for k in ("fx", "fy", "cx", "cy")]
+    if not all(np.isfinite(pinhole)) or pinhole[0] <= 0 or pinhole[1] <= 0:
+        raise PoseregError(f"sfm: camera focal lengths must be positive, got fx={pinhole[0]}, fy={pinhole[1]}")
+    return int(camera["width"]), int(camera["height"]), ",".join(repr(p) for p in pinhole)
 
 
 def pinhole_camera(camera: Mapping, camera_id: int = 1) -> pycolmap.Camera:
@@ -262,8 +262,7 @@ def _check_inputs(image_dir: Path, names: list[str], camera: Mapping, settings: 
                   intrinsics: Mapping[str, Mapping] | None) -> tuple[int, int, list[float]]:
     """The shared camera's (width, height, PINHOLE params), once the images and their intrinsics are there."""
     matching = settings.matching
-    if matching not in MATCHING:
-        raise PoseregError(f"sfm: matching {matching!r} is not one of {', '.join(MATCHING)}")
+    Sfm.check(matching=matching)
     _check_images(image_dir, names)
     width, height, params = _pinhole_params(camera)
     if intrinsics is not None:
@@ -378,8 +377,7 @@ def vlad_descriptors(database: Path, names: list[str], seed: int) -> np.ndarray:
 
 
 def _check_retrieval_k(k: int) -> None:
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise PoseregError(f"sfm.retrieval_k: expected an integer >= 1, got {k!r}")
+    Sfm.check(retrieval_k=int(k) if isinstance(k, np.integer) else k)
 
 
 def retrieval_pairs(descriptors: np.ndarray, k: int) -> list[tuple[int, int]]:

@@ -31,9 +31,8 @@ from posereg.errors import PoseregError
 from posereg.losses import PoseLoss, ReprojectionTargets, depth_loss
 from posereg.models import check_options, create_model, input_size_problem, sized
 from posereg.models.layers import scale_heads, start_at
-from posereg.params import Section
 from posereg.poses import PoseStats
-from posereg.settings import TrainConfig
+from posereg.settings import TrainConfig, variant_names
 from posereg.stage import atomic_file
 from posereg.targets import PoseTarget
 from posereg.variants import check, resolve_settings
@@ -60,7 +59,7 @@ def check_run(params: dict) -> dict[str, tuple[str, dict, TrainConfig]]:
     """Every check of ``params`` (:func:`posereg.variants.check`), then each variant's architecture options and
     input size: what the sources stage runs before any other stage writes anything. Each variant resolved."""
     check(params)
-    return {name: resolve_variant(params, name) for name in Section.of(params, "models").data}
+    return {name: resolve_variant(params, name) for name in variant_names(params)}
 
 
 def read_variant_settings(path: str | Path) -> tuple[str, dict, TrainConfig]:

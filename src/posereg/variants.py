@@ -11,13 +11,13 @@ from dataclasses import asdict
 
 from posereg.errors import PoseregError
 from posereg.params import Section
-from posereg.settings import TRAIN_KEYS, TrainConfig, load_settings
+from posereg.settings import TRAIN_KEYS, TrainConfig, load_settings, variant_entries, variant_names
 from posereg.targets import QUATERNION_LOSSES, TARGETS
 
 
 def resolve_settings(params: dict, name: str) -> tuple[str, dict, TrainConfig]:
     """(arch, architecture options, training config) of the variant ``name`` in params.yaml."""
-    models = Section.of(params, "models")
+    models = Section(variant_entries(params), "models")
     if name not in models.data:
         raise PoseregError(f"models.{name}: unknown variant; expected one of {sorted(models.data)}")
     variant = models.section(name)
@@ -51,7 +51,7 @@ def read_combinations(params: dict) -> dict[str, tuple[str, str]]:
     if not isinstance(entries, dict):
         raise PoseregError(f"params.yaml: combine: expected a mapping name -> {{position: <variant>, rotation: "
                            f"<variant>}}, got {entries!r}")
-    models = Section.of(params, "models").data
+    models = variant_names(params)
     out = {}
     for name, entry in entries.items():
         if name in models:
@@ -76,7 +76,7 @@ def read_headline(params: dict) -> str | None:
     report = Section.of(params, "report")
     if report.get("headline") is None:
         return None
-    return report.choice("headline", [*Section.of(params, "models").data, *read_combinations(params)])
+    return report.choice("headline", [*variant_names(params), *read_combinations(params)])
 
 
 def check(params: dict) -> None:
@@ -85,7 +85,7 @@ def check(params: dict) -> None:
     combinations, the variants the report visualises and leads with."""
     load_settings(params)
     TrainConfig.read(Section({**Section.of(params, "train").data, "loss": params.get("loss")}, "train"))
-    variants = [name for name in Section.of(params, "models").data if resolve_settings(params, name)]
+    variants = [name for name in variant_names(params) if resolve_settings(params, name)]
     read_combinations(params)
     for i, entry in enumerate(Section.of(params, "report").get("visualize")):
         Section(entry, f"report.visualize[{i}]").choice("variant", variants)

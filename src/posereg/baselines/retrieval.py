@@ -24,7 +24,7 @@ from posereg import io
 from posereg.baselines import SplitPoses
 from posereg.chance import chordal_mean_quaternion
 from posereg.errors import PoseregError
-from posereg.settings import DESCRIPTORS, WEIGHTINGS, Retrieve
+from posereg.settings import Retrieve
 from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
 
 logger = logging.getLogger(__name__)
@@ -108,8 +108,7 @@ def global_descriptors(
 
     The VLAD codebook is learned on the training images only.
     """
-    if descriptor not in DESCRIPTORS:
-        raise PoseregError(f"retrieve.descriptor: {descriptor!r} is not one of {', '.join(DESCRIPTORS)}")
+    Retrieve.check(descriptor=descriptor)
     if descriptor == "thumbnail":
         return np.array([thumbnail(i) for i in train]), np.array([thumbnail(i) for i in query])
     step = dense_step if descriptor == "dense_vlad" else None
@@ -150,8 +149,7 @@ def retrieve(
     if all are 0). Ties go to the earlier training row. A query whose descriptor is all zero
     (no features) fails.
     """
-    if weighting not in WEIGHTINGS:
-        raise PoseregError(f"retrieve.weighting: {weighting!r} is not one of {', '.join(WEIGHTINGS)}")
+    Retrieve.check(weighting=weighting)
     if not 1 <= k <= len(train_desc):
         raise PoseregError(f"retrieve.k: expected 1 to the {len(train_desc)} training images, got {k}")
     query_desc = np.asarray(query_desc, dtype=np.float64)

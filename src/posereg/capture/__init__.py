@@ -18,23 +18,22 @@ SOURCES = Registry("source")
 
 @SOURCES.register("synthetic_room")
 def _room(cfg: CaptureSettings) -> Capture:
-    from posereg.capture.room import TRAJECTORIES, render_room
+    from posereg.capture.room import render_room
 
     rm = cfg.room
-    trajectory = rm.view().choice("trajectory", TRAJECTORIES)
-    room = render_room(frames=rm.frames, width=rm.width, height=rm.height, trajectory=trajectory, seed=cfg.seed,
+    room = render_room(frames=rm.frames, width=rm.width, height=rm.height, trajectory=rm.trajectory, seed=cfg.seed,
                        fov_deg=rm.fov_deg)
     return Capture(room.images, room.centres, room.quats,
-                   {"source": cfg.source, "trajectory": trajectory, "units": "m", "labels": "sfm"},
+                   {"source": cfg.source, "trajectory": rm.trajectory, "units": "m", "labels": "sfm"},
                    K=room.K, depths_mm=room.depths_mm)
 
 
 @SOURCES.register("synthetic_ultrasound")
 def _ultrasound(cfg: CaptureSettings) -> Capture:
-    from posereg.capture.ultrasound import PRESETS, render_ultrasound
+    from posereg.capture.ultrasound import render_ultrasound
 
     us = cfg.ultrasound
-    return render_ultrasound(us.view().choice("preset", PRESETS), us.frames, cfg.seed, us.noise_mm, us.passes)
+    return render_ultrasound(us.preset, us.frames, cfg.seed, us.noise_mm, us.passes)
 
 
 @SOURCES.register("synthetic_turntable")
@@ -50,15 +49,13 @@ def _turntable(cfg: CaptureSettings) -> Capture:
 @SOURCES.register("folder")
 def _import(cfg: CaptureSettings) -> Capture:
     """folder or video: a data set the user already has."""
-    from posereg.capture.importers import FORMATS, import_dataset
+    from posereg.capture.importers import import_dataset
 
     folder = cfg.folder
-    view = folder.view()
     if not isinstance(folder.path, str) or not Path(folder.path).exists():
-        raise view.fail("path", folder.path, "an existing file or folder to import")
-    fmt = "video" if cfg.source == "video" else view.choice("format", [f for f in FORMATS if f != "video"])
-    cap = import_dataset(Path(folder.path), fmt, units=folder.units, every=folder.every, keep_split=folder.keep_split,
-                         options=folder.options)
+        raise folder.view().fail("path", folder.path, "an existing file or folder to import")
+    cap = import_dataset(Path(folder.path), _import_format(cfg), units=folder.units, every=folder.every,
+                         keep_split=folder.keep_split, options=folder.options)
     cap.info["path"] = folder.path  # names the capture in later stages' messages
     return cap
 
@@ -68,18 +65,26 @@ def check_source(cfg: CaptureSettings) -> None:
     its section's choices (the room's trajectory, the ultrasound preset, the import format and its options)."""
     source = cfg.view().choice("source", SOURCES.names())
     if source == "synthetic_room":
-        from posereg.capture.room import TRAJECTORIES
+        from posereg.capture.room import check_trajectory
 
-        cfg.room.view().choice("trajectory", TRAJECTORIES)
+        check_trajectory(cfg.room.trajectory)
     elif source == "synthetic_ultrasound":
-        from posereg.capture.ultrasound import PRESETS
+        from posereg.capture.ultrasound import check_preset
 
-        cfg.ultrasound.view().choice("preset", PRESETS)
+        check_preset(cfg.ultrasound.preset)
     elif source in ("folder", "video"):
-        from posereg.capture.importers import FORMATS, check_options
+        from posereg.capture.importers import check_options
 
-        fmt = "video" if source == "video" else cfg.folder.view().choice("format", [f for f in FORMATS if f != "video"])
-        check_options(cfg.folder.options, fmt)
+        check_options(cfg.folder.options, _import_format(cfg))
+
+
+def _import_format(cfg: CaptureSettings) -> str:
+    """``capture.folder.format`` of a folder import (one of the importers' FORMATS but video), or video."""
+    from posereg.capture.importers import FORMATS
+
+    if cfg.source == "video":
+        return "video"
+    return cfg.folder.view().choice("format", [f for f in FORMATS if f != "video"])
 
 
 def capture_source(cfg: CaptureSettings, out: Path) -> dict:

@@ -7,7 +7,6 @@ intrinsics, where known) and ``capture.json``. Every source module imports it fr
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,13 +15,6 @@ import pandas as pd
 from tqdm import tqdm
 
 from posereg import io
-from posereg.errors import PoseregError
-
-
-def check_int(name: str, value, minimum: int) -> None:
-    """A capture param that must be an integer >= ``minimum`` (a bool is not taken for one)."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
-        raise PoseregError(f"capture.{name}: expected an integer >= {minimum}, got {value!r}")
 
 
 @dataclass

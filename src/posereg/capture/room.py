@@ -25,15 +25,14 @@ from __future__ import annotations
 import colorsys
 import logging
 import math
-import numbers
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from posereg.capture.layout import check_int
 from posereg.errors import PoseregError
 from posereg.geometry import look_at_rotation, quat_to_rotmat, rotmat_to_quat
+from posereg.settings import CaptureSettings, Room
 
 log = logging.getLogger(__name__)
 
@@ -92,13 +91,9 @@ def render_room(
     frames: int, width: int, height: int, trajectory: str, seed: int, fov_deg: float,
 ) -> RoomCapture:
     """Render ``frames`` views of the room of ``seed`` along ``trajectory``; see the module doc."""
-    check_int("room.frames", frames, 2)
-    check_int("room.width", width, 16)
-    check_int("room.height", height, 16)
-    check_int("seed", seed, 0)
-    _check_trajectory(trajectory)
-    if not isinstance(fov_deg, numbers.Real) or isinstance(fov_deg, bool) or not 10.0 <= fov_deg <= 150.0:
-        raise PoseregError(f"capture.room.fov_deg: expected a number in [10, 150], got {fov_deg!r}")
+    Room.check(frames=frames, width=width, height=height, fov_deg=fov_deg)
+    CaptureSettings.check(seed=seed)
+    check_trajectory(trajectory)
 
     scene = room_scene(seed)
     atlas = _Atlas.paint(scene, np.random.default_rng((seed, 1)))
@@ -605,7 +600,7 @@ def _text(rng: np.random.Generator, img: np.ndarray, height_m=(0.03, 0.12), colo
 
 def camera_path(trajectory: str, frames: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Camera centres (N, 3) and quaternions (N, 4) of ``trajectory`` for the room of ``seed``."""
-    _check_trajectory(trajectory)
+    check_trajectory(trajectory)
     rng = np.random.default_rng((seed, 2))
     mid = np.array(ROOM_SIZE[:2]) / 2
     loop = _HANDHELD_LOOP if trajectory == "handheld" else _ROBOT_LOOP
@@ -748,6 +743,7 @@ def _render_view(
     return image, (t * 1000.0).astype(np.float32)
 
 
-def _check_trajectory(trajectory) -> None:
+def check_trajectory(trajectory) -> None:
+    """``capture.room.trajectory``: one of :data:`TRAJECTORIES` (also checked by the sources stage)."""
     if trajectory not in TRAJECTORIES:
-        raise PoseregError(f"capture.room.trajectory: {trajectory!r} is not one of {list(TRAJECTORIES)}")
+        raise PoseregError(f"capture.room.trajectory: expected one of {list(TRAJECTORIES)}, got {trajectory!r}")

@@ -28,16 +28,16 @@ from __future__ import annotations
 import colorsys
 import logging
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
-from posereg.capture.layout import Capture, check_int
+from posereg.capture.layout import Capture
 from posereg.capture.room import intrinsics
 from posereg.errors import PoseregError
 from posereg.geometry import axis_angle_quat, look_at_rotation, quat_to_rotmat, rotmat_to_quat, sphere_direction
+from posereg.settings import CaptureSettings, Turntable
 
 log = logging.getLogger(__name__)
 
@@ -80,26 +80,21 @@ def render_turntable(
 ) -> Capture:
     """The viewing-sphere grid (lighting, then elevation, then azimuth fastest) of the object that
     ``seed`` builds, or ``frames`` views spread evenly over it; see the module doc."""
-    check_int("turntable.width", width, 16)
-    check_int("turntable.height", height, 16)
-    check_int("seed", seed, 0)
-    check_int("turntable.lightings", lightings, 1)
-    if lightings > len(LIGHTINGS):
-        raise PoseregError(f"capture.turntable.lightings: expected an integer in [1, {len(LIGHTINGS)}], got {lightings!r}")
+    Turntable.check(frames=frames, width=width, height=height, lightings=lightings, distance=distance, rgb=rgb,
+                    fov_deg=fov_deg)
+    CaptureSettings.check(seed=seed)
     elevations = _angles("elevations", elevations, -89.0, 89.0, "[-89, 89]")
     azimuths = _angles("azimuths", azimuths, 0.0, np.nextafter(360.0, 0.0), "[0, 360)")
     scene = turntable_scene(seed)
     reach = max(np.linalg.norm(p.centre) + np.max(p.size) * math.sqrt(3) for p in scene)
-    if not isinstance(distance, numbers.Real) or isinstance(distance, bool) or not distance > reach + 0.05:
+    if not distance > reach + 0.05:  # the camera outside the object
         raise PoseregError(f"capture.turntable.distance: expected a number > {reach + 0.05:.2f} (metres), got {distance!r}")
-    if not isinstance(fov_deg, numbers.Real) or isinstance(fov_deg, bool) or not 5.0 <= fov_deg <= 120.0:
-        raise PoseregError(f"capture.turntable.fov_deg: expected a number in [5, 120], got {fov_deg!r}")
 
     grid = np.array([(k, el, az) for k in range(lightings) for el in elevations for az in azimuths])
     total = len(grid)
     if frames is not None:
-        if not isinstance(frames, numbers.Integral) or isinstance(frames, bool) or not 2 <= frames <= total:
-            raise PoseregError(f"capture.turntable.frames: expected null or an integer in [2, {total}], got {frames!r}")
+        if frames > total:
+            raise PoseregError(f"capture.turntable.frames: expected null or at most the grid's {total} views, got {frames!r}")
         grid = grid[np.rint(np.linspace(0, total - 1, frames)).astype(int)]
     lighting, el, az = grid[:, 0].astype(int), grid[:, 1], grid[:, 2]
     centres = distance * sphere_direction(az, el)

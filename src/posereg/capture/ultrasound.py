@@ -55,16 +55,16 @@ from __future__ import annotations
 
 import logging
 import math
-import numbers
 
 import cv2
 import numpy as np
 from scipy import ndimage
 from tqdm import tqdm
 
-from posereg.capture.layout import Capture, check_int
+from posereg.capture.layout import Capture
 from posereg.errors import PoseregError
 from posereg.geometry import normalize_quat, quat_multiply, quat_to_rotmat, rotation_error_deg, rotmat_to_quat
+from posereg.settings import CaptureSettings, Ultrasound
 
 log = logging.getLogger(__name__)
 
@@ -117,12 +117,9 @@ _CYST = (0.002, 0.02, 1.53)
 
 def render_ultrasound(preset: str, frames: int, seed: int, noise_mm: float, passes: int) -> Capture:
     """``frames`` machine screens of ``preset`` with tracker poses in cm; see the module doc."""
-    _check_preset(preset)
-    check_int("ultrasound.frames", frames, 2)
-    check_int("seed", seed, 0)
-    check_int("ultrasound.passes", passes, 1)
-    if not isinstance(noise_mm, numbers.Real) or isinstance(noise_mm, bool) or not 0.0 <= noise_mm <= 50.0:
-        raise PoseregError(f"capture.ultrasound.noise_mm: expected a number in [0, 50], got {noise_mm!r}")
+    check_preset(preset)
+    Ultrasound.check(frames=frames, passes=passes, noise_mm=noise_mm)
+    CaptureSettings.check(seed=seed)
     settings = PRESET_SETTINGS[preset]
     tissue = _Forearm(seed) if settings["tissue"] == "forearm" else _Phantom()
     centres_true, quats_true = probe_path(preset, frames, seed, passes)
@@ -158,9 +155,8 @@ def probe_path(preset: str, frames: int, seed: int, passes: int) -> tuple[np.nda
 def probe_states(preset: str, frames: int, seed: int, passes: int) -> np.ndarray:
     """The path's hand-held parameters (N, 6): x, z (cm, tissue frame), yaw, fan, rock (deg), press (mm),
     the preset's pattern performed ``passes`` times."""
-    _check_preset(preset)
-    check_int("ultrasound.frames", frames, 2)
-    check_int("ultrasound.passes", passes, 1)
+    check_preset(preset)
+    Ultrasound.check(frames=frames, passes=passes)
     motion = {"freehand": _freehand, "one_axis": _one_axis, "fan": _fan, "raster": _raster}[PRESET_SETTINGS[preset]["motion"]]
     return motion(np.random.default_rng((seed, 1)), np.linspace(0.0, 1.0, frames), passes)
 
@@ -730,6 +726,7 @@ class _Screen:
         return out
 
 
-def _check_preset(preset) -> None:
+def check_preset(preset) -> None:
+    """``capture.ultrasound.preset``: one of :data:`PRESETS` (also checked by the sources stage)."""
     if preset not in PRESETS:
-        raise PoseregError(f"capture.ultrasound.preset: {preset!r} is not one of {list(PRESETS)}")
+        raise PoseregError(f"capture.ultrasound.preset: expected one of {list(PRESETS)}, got {preset!r}")

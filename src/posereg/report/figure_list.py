@@ -10,6 +10,7 @@ from posereg.figures import (accumulated_error, depth_pairs, error_cdfs, image_g
                              training_curves)
 from posereg.inference import load_checkpoint
 from posereg.params import Section, read_seeds, run_dir
+from posereg.settings import variant_names
 from posereg.report.load import Run, depth_examples, depth_pngs, method_axis_errors
 from posereg.report.tables import THESES
 from posereg.visualize import maximize_activation
@@ -22,7 +23,7 @@ def _visualize(run: Run) -> list[Section]:
 
 def feature_images(run: Run) -> list[tuple[str, object]]:
     """(title, image) of each unit of ``report.visualize``, from the first training seed's model."""
-    steps, variants, seed = run.report.visualize_steps, list(Section.of(run.params, "models").data), read_seeds(run.params)[0]
+    steps, variants, seed = run.report.visualize_steps, variant_names(run.params), read_seeds(run.params)[0]
     images = []
     for item in _visualize(run):
         variant = item.choice("variant", variants)

@@ -14,9 +14,9 @@ from posereg import io
 from posereg.data import load_images
 from posereg.errors import PoseregError
 from posereg.metrics import across_seeds, axis_errors, read_thresholds
-from posereg.params import Section, read_seeds, run_dir
+from posereg.params import read_seeds, run_dir
 from posereg.protocols import report_part
-from posereg.settings import Evaluate, Report
+from posereg.settings import Evaluate, Report, variant_names
 from posereg.variants import read_combinations
 
 
@@ -86,7 +86,7 @@ def load_run(root: Path, params: dict, inputs: Inputs) -> Run:
     """Read every input of the report under ``params`` (``root``: the repository, for the protocols)."""
     r = Report.of(params)
     # each variant's arch and options as the variants stage resolved them (data/variants/<variant>.json)
-    resolved = {name: io.read_json(inputs.variants / f"{name}.json") for name in Section.of(params, "models").data}
+    resolved = {name: io.read_json(inputs.variants / f"{name}.json") for name in variant_names(params)}
     variants = {name: v["arch"] for name, v in resolved.items()}
     parts = {name: v["options"]["part"] for name, v in resolved.items() if v["options"].get("part", "both") != "both"}
     # a combination is of its position part's family (the model registry's family)
