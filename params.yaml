@@ -194,6 +194,8 @@ retrieve:                  # nearest training image by a global descriptor (Satt
   vocabulary_size: 64
   dense_step: 8            # px
   max_features: 2000       # vlad: DoG keypoints per image
+  max_image_size: 256      # px, the longer side: larger frames are described downscaled to it (dense SIFT of a
+                           # 512 px frame takes 4x the time of a 256 px one, and a paper-scale split would not fit)
   seed: 0
 
 evaluate:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pandas as pd
 import pycolmap
@@ -156,7 +157,7 @@ def test_a_featureless_image_is_a_failure_with_infinite_error(room, localized, r
 
 
 def test_retrieve_averages_the_top_k_poses(room):
-    images = read_gray(room.image_dir, room.split.train_names + room.split.test_names)
+    images = read_gray(room.image_dir, room.split.train_names + room.split.test_names, RETRIEVE.max_image_size)
     n = len(room.split.train_names)
     train_desc, test_desc = global_descriptors(images[:n], images[n:], "thumbnail", **DESCRIBE)
     split = room.split
@@ -216,3 +217,47 @@ def test_mistakes_are_one_line_errors(room, tmp_path):
     with pytest.raises(PoseregError, match="not found"):
         build_map(tmp_path / "none.db", room.split.train_names, room.split.train_centres, room.split.train_quats,
                   room.camera, tmp_path / "map", **MAP)
+
+
+def test_the_vocabulary_samples_every_images_rows_alike_however_few_descriptors_are_kept(monkeypatch):
+    from posereg.baselines import retrieval
+    from posereg.vlad import kmeans_vocabulary
+
+    rng = np.random.default_rng(4)
+    images = [rng.integers(0, 255, (40 + 8 * (i % 3), 48), dtype=np.uint8) for i in range(9)]
+    images[4] = np.full((40, 48), 9, np.uint8)  # flat: no descriptors, a zero-length run of rows
+    settings = dict(DESCRIBE, vocabulary_size=16, dense_step=6)
+    local = [retrieval.root_sift(i, dense_step=6, max_features=0) for i in images]
+    pool = np.concatenate(local)  # every row of every image at once, as a small split can afford
+    picked = np.sort(np.random.default_rng(settings["seed"]).choice(len(pool), 500, replace=False))
+    expected = kmeans_vocabulary(pool[picked], 16, settings["seed"])
+    np.testing.assert_array_equal(retrieval.learn_vocabulary(local, 16, settings["seed"], max_samples=500), expected)
+
+    calls = []
+    kept = global_descriptors(images[:6], images[6:], "dense_vlad", **settings)
+    monkeypatch.setattr(retrieval, "KEPT_DESCRIPTORS_MIB", 0)  # keep none: each pass computes them again
+    monkeypatch.setattr(retrieval, "root_sift", _counting(retrieval.root_sift, calls))
+    again = global_descriptors(images[:6], images[6:], "dense_vlad", **settings)
+    # the training images counted (6), sampled and VLAD-coded (5 each: the flat one's no rows take no memory, so
+    # they are kept), the queries once
+    assert len(calls) == 6 + 5 + 5 + 3
+    np.testing.assert_array_equal(kept[0], again[0])
+    np.testing.assert_array_equal(kept[1], again[1])
+
+
+def test_a_frame_larger_than_max_image_size_is_described_downscaled(tmp_path):
+    from posereg.baselines.retrieval import GrayImages
+
+    image = np.random.default_rng(5).integers(0, 255, (48, 64), dtype=np.uint8)
+    io.write_image(image, tmp_path / "a.png", rgb=False)
+    assert GrayImages(tmp_path, ["a.png"], 32)[0].shape == (24, 32)
+    np.testing.assert_array_equal(GrayImages(tmp_path, ["a.png"], 64)[0], image)  # at the bound: as stored
+    smaller = cv2.resize(image, (32, 24), interpolation=cv2.INTER_AREA)
+    np.testing.assert_array_equal(read_gray(tmp_path, ["a.png"], 32)[0], smaller)
+
+
+def _counting(fn, calls):
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return fn(*args, **kwargs)
+    return counted

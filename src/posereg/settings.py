@@ -283,6 +283,7 @@ class Retrieve(SettingsSection):
     vocabulary_size: int = integer(min=1)
     dense_step: int = integer(min=1)
     max_features: int = integer(min=1)
+    max_image_size: int = integer(min=16)  # the longer side frames are described at
     seed: int = integer(min=0)
 
 

@@ -30,6 +30,9 @@ from posereg.vlad import kmeans_vocabulary, to_root_sift, vlad
 logger = logging.getLogger(__name__)
 
 DENSE_BINS_PX = (4.0, 6.0, 8.0)  # spatial bin widths of dense SIFT (Torii et al. 2015 add 10)
+# The training images' local descriptors kept between the vocabulary's passes; beyond this they are computed
+# again when asked again (the same values). Dense SIFT of 6592 frames at 512 px would be 41 GB.
+KEPT_DESCRIPTORS_MIB = 2048
 
 
 @dataclass
@@ -46,8 +49,46 @@ class Retrieval:
         return ~np.isfinite(self.centres).all(axis=1)
 
 
-def read_gray(image_dir: Path, names: Sequence[str]) -> list[np.ndarray]:
-    return [io.read_image(io.resolve_inside(image_dir, n), cv2.IMREAD_GRAYSCALE) for n in names]
+def read_gray(image_dir: Path, names: Sequence[str], max_image_size: int | None) -> list[np.ndarray]:
+    return list(GrayImages(image_dir, names, max_image_size))
+
+
+class GrayImages(Sequence):
+    """The grayscale images ``names`` under ``image_dir``, each read from disk when it is used, and one whose
+    longer side exceeds ``max_image_size`` downscaled to it (area interpolation)."""
+
+    def __init__(self, image_dir: Path, names: Sequence[str], max_image_size: int | None):
+        self.image_dir, self.names, self.max_image_size = image_dir, list(names), max_image_size
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __getitem__(self, i):
+        image = io.read_image(io.resolve_inside(self.image_dir, self.names[i]), cv2.IMREAD_GRAYSCALE)
+        h, w = image.shape[:2]
+        if self.max_image_size is None or max(h, w) <= self.max_image_size:
+            return image
+        scale = self.max_image_size / max(h, w)
+        return cv2.resize(image, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
+
+
+class _Described(Sequence):
+    """Each image's local descriptors, computed when first asked and kept while all kept fit in
+    :data:`KEPT_DESCRIPTORS_MIB` (then computed again when asked again: the same values in less memory)."""
+
+    def __init__(self, images: Sequence[np.ndarray], describe):
+        self.images, self.describe, self.kept, self.kept_bytes = images, describe, {}, 0
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def __getitem__(self, i):
+        if i in self.kept:
+            return self.kept[i]
+        desc = self.describe(self.images[i])
+        if self.kept_bytes + desc.nbytes <= KEPT_DESCRIPTORS_MIB * 2**20:
+            self.kept[i], self.kept_bytes = desc, self.kept_bytes + desc.nbytes
+        return desc
 
 
 def root_sift(image: np.ndarray, *, dense_step: int | None, max_features: int) -> np.ndarray:
@@ -76,18 +117,23 @@ def root_sift(image: np.ndarray, *, dense_step: int | None, max_features: int) -
     return to_root_sift(desc)
 
 
-def learn_vocabulary(descriptors: list[np.ndarray], size: int, seed: int, max_samples: int = 20_000) -> np.ndarray:
-    """(size, 128) k-means++ centres of the descriptors, on a seeded sample of at most ``max_samples``."""
-    pool = np.concatenate([np.zeros((0, 128), np.float32), *descriptors], axis=0)
-    if len(pool) < size:
+def learn_vocabulary(descriptors: Sequence[np.ndarray], size: int, seed: int, max_samples: int = 20_000) -> np.ndarray:
+    """(size, 128) k-means++ centres of the descriptors, on a seeded sample of at most ``max_samples`` of all
+    the images' rows together. Two passes over ``descriptors`` (count, then take the sampled rows), so that
+    no more than the sample is ever held at once."""
+    counts = np.array([len(descriptors[i]) for i in range(len(descriptors))], dtype=np.int64)
+    total = int(counts.sum())
+    if total < size:
         raise PoseregError(
-            f"retrieve.vocabulary_size: {size} words but the training images give {len(pool)} "
+            f"retrieve.vocabulary_size: {size} words but the training images give {total} "
             "SIFT descriptors; expected textured images or a smaller vocabulary"
         )
     rng = np.random.default_rng(seed)
-    if len(pool) > max_samples:
-        pool = pool[np.sort(rng.choice(len(pool), max_samples, replace=False))]
-    return kmeans_vocabulary(pool, size, seed)
+    picked = np.sort(rng.choice(total, max_samples, replace=False)) if total > max_samples else np.arange(total)
+    starts = np.cumsum(counts) - counts
+    owner = np.searchsorted(starts, picked, side="right") - 1  # the image each sampled row is of
+    rows = [descriptors[i][picked[owner == i] - starts[i]] for i in np.unique(owner)]
+    return kmeans_vocabulary(np.concatenate([np.zeros((0, 128), np.float32), *rows], axis=0), size, seed)
 
 
 def thumbnail(image: np.ndarray, width: int = 32) -> np.ndarray:
@@ -112,10 +158,14 @@ def global_descriptors(
     if descriptor == "thumbnail":
         return np.array([thumbnail(i) for i in train]), np.array([thumbnail(i) for i in query])
     step = dense_step if descriptor == "dense_vlad" else None
-    local_train = [root_sift(i, dense_step=step, max_features=max_features) for i in train]
+
+    def describe(image: np.ndarray) -> np.ndarray:
+        return root_sift(image, dense_step=step, max_features=max_features)
+
+    local_train = _Described(train, describe)
     vocabulary = learn_vocabulary(local_train, vocabulary_size, seed)
-    train_desc = np.array([vlad(d, vocabulary) for d in local_train])
-    query_desc = np.array([vlad(root_sift(i, dense_step=step, max_features=max_features), vocabulary) for i in query])
+    train_desc = np.array([vlad(local_train[i], vocabulary) for i in range(len(train))])
+    query_desc = np.array([vlad(describe(query[i]), vocabulary) for i in range(len(query))])
     return train_desc, query_desc
 
 
@@ -169,7 +219,8 @@ def run_retrieve(image_dir: Path, split: SplitPoses, settings: Retrieve) -> Retr
     """The retrieve baseline: each test image of ``split`` gets the pose of its nearest training images."""
     descriptor = settings.descriptor
     train_desc, test_desc = global_descriptors(
-        read_gray(image_dir, split.train_names), read_gray(image_dir, split.test_names), descriptor,
+        GrayImages(image_dir, split.train_names, settings.max_image_size),
+        GrayImages(image_dir, split.test_names, settings.max_image_size), descriptor,
         vocabulary_size=settings.vocabulary_size, dense_step=settings.dense_step, max_features=settings.max_features,
         seed=settings.seed,
     )
