@@ -109,14 +109,18 @@ def test_every_optimizer_takes_real_steps(optimizer):
     assert np.isfinite(trainer.progress.history[-1]["train/loss"])
 
 
-def test_max_steps_stops_a_smoke_run_mid_epoch_and_reads_from_params():
+def test_max_steps_stops_a_smoke_run_mid_epoch_and_reads_from_params(caplog):
     """train.max_steps (protocol --paper --smoke): 12 samples at batch 4 are 3 steps an epoch; a cap of 4 stops
-    in the second of 5 epochs, with that epoch's row logged; without the key every epoch runs."""
+    in the second of 5 epochs, with that epoch's row logged, and its log line has nothing to go; without the key
+    every epoch runs."""
     cfg = replace(resolve_variant(PARAMS, "a")[2], epochs=5)
     assert cfg.max_steps is None  # null in params.yaml: no cap
     capped = Trainer("posenet", {"norm": "batch"}, replace(cfg, max_steps=4), tiny_data(), seed=0, variant="a")
-    capped.fit()
+    with caplog.at_level("INFO", logger="posereg.training"):
+        capped.fit()
     assert capped.progress.step == 4 and capped.progress.epoch == 2 and len(capped.progress.history) == 2
+    epochs = [r.getMessage() for r in caplog.records if ": epoch " in r.getMessage()]
+    assert len(epochs) == 2 and epochs[-1].endswith("elapsed, 0:00 to go")
     full = Trainer("posenet", {"norm": "batch"}, cfg, tiny_data(), seed=0, variant="a")
     full.fit()
     assert full.progress.step == 15 and full.progress.epoch == 5

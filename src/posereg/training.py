@@ -486,7 +486,8 @@ class Trainer:
             progress.record(row, self.model)
             log_row(logger, row)
             elapsed = time.monotonic() - started
-            eta = elapsed / (progress.epoch - first) * (self.cfg.epochs - progress.epoch)
+            # none to go once max_steps are done (a smoke run stops within its first epoch)
+            eta = 0.0 if self.done() else elapsed / (progress.epoch - first) * (self.cfg.epochs - progress.epoch)
             log.info("train %s: epoch %d/%d %s, %s elapsed, %s to go", self.variant, progress.epoch, self.cfg.epochs,
                      " ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"), clock(elapsed), clock(eta))
             # The full state is written after an epoch once resume_every_s have passed since the last
