@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from posereg.progress import Numbering, _stream, numbered
+from posereg.progress import Numbering, _measured, numbered
 
 
 def test_a_stage_line_gets_its_number_of_how_many_and_the_time():
@@ -131,10 +131,12 @@ def test_a_stage_reports_the_peak_memory_of_the_command_its_dvc_process_ran(caps
     grandchild = "b = bytearray(300 * 2**20); b[::4096] = b'x' * len(b[::4096]); print('held')"
     child = f"import subprocess, sys; subprocess.run([sys.executable, '-c', {grandchild!r}], check=True)"
     out = Numbering(1)
-    status, peak = _stream([sys.executable, "-c", child], None, out, "s")
+    status, peak = _measured([sys.executable, "-c", child], None, out, "s")
     assert status == 0 and "  s| held" in capsys.readouterr().out
-    assert 300 <= peak < 600, peak  # the grandchild's 300 MiB and its interpreter, not the sum of three processes
-    failed, _ = _stream([sys.executable, "-c", "import sys; sys.exit(3)"], None, out)
-    assert failed == 3
+    # the grandchild's 300 MiB and its interpreter: neither the sum of the processes nor this test process's size
+    assert 300 <= peak < 400, peak
+    small, _ = _measured([sys.executable, "-c", "pass"], None, out)
+    failed, floor = _measured([sys.executable, "-c", "import sys; sys.exit(3)"], None, out)
+    assert small == 0 and failed == 3 and floor < 100, floor
     out.finished("s", 1.5, 0, peak)
     assert capsys.readouterr().out.endswith(f"stage 's' finished in 1.5 s, peak {peak:.0f} MiB\n")

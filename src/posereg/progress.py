@@ -14,9 +14,11 @@ import os
 import re
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 
 from posereg.errors import PoseregError
 
@@ -57,22 +59,38 @@ class Numbering:
 
     def finished(self, stage: str, seconds: float, status: int, peak_mib: float) -> None:
         """``[2:10] stage 'x' finished in 63.2 s, peak 812 MiB``: where stages overlap, the only place a stage's own
-        time and memory show (the peak resident memory of its ``dvc repro`` process and the command it ran)."""
+        time and memory show (the peak resident memory of its ``dvc repro`` process or the command it ran)."""
         minutes, secs = divmod(int(time.monotonic() - self.start), 60)
         outcome = f"finished in {seconds:.1f} s" if not status else f"failed (exit {status}) after {seconds:.1f} s"
         self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}, peak {peak_mib:.0f} MiB\n")
 
 
-def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> tuple[int, float]:
-    """Run ``cmd``, its output through ``out``: its exit status and its peak resident memory in MiB (the largest of
-    the process and every child it waited for, as ``os.wait4`` reports it on Linux)."""
+def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> int:
+    """Run ``cmd``, its output through ``out``; its exit status."""
     with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                           bufsize=1) as proc:
         for line in proc.stdout:
             out.write(line, stage)
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-    return proc.returncode, usage.ru_maxrss / 1024
+    return proc.returncode
+
+
+# Runs the command after the file name and writes to that file the peak resident memory (KiB) of the command and
+# every process it waited for. It is a process of its own because Linux starts a child's peak at its parent's
+# (inherited across fork and exec): measured from this runner, every stage would read at least the runner's size.
+_PEAK = ("import resource, signal, subprocess, sys\n"
+         "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"  # Ctrl-C reaches the command; this reports its end
+         "code = subprocess.call(sys.argv[2:])\n"
+         "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss))\n"
+         "sys.exit(code if code >= 0 else 128 - code)\n")
+
+
+def _measured(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> tuple[int, float]:
+    """:func:`_stream` of ``cmd``, and its peak resident memory in MiB: the largest of the command and every
+    process it waited for (``dvc repro`` and the stage's own command)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        peak = Path(tmp) / "peak_kib"
+        status = _stream([sys.executable, "-c", _PEAK, str(peak), *cmd], cwd, out, stage)
+        return status, int(peak.read_text()) / 1024
 
 
 def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int) -> int:
@@ -131,7 +149,7 @@ def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
     """Run ``dvc repro <args>`` numbering each stage it starts, or, with ``jobs`` > 1 and no arguments, the whole
     pipeline ``jobs`` independent stages at a time; the exit status."""
     if jobs <= 1 or args:
-        return _stream(["dvc", "repro", *args], cwd, Numbering(len(pipeline_stages(cwd))))[0]
+        return _stream(["dvc", "repro", *args], cwd, Numbering(len(pipeline_stages(cwd))))
     needs, total = pipeline(cwd)
     if not needs:
         print("Data and pipelines are up to date.")
@@ -140,7 +158,7 @@ def repro(args: list[str], cwd: str | None = None, jobs: int = 1) -> int:
 
     def run(stage: str) -> int:
         start = time.monotonic()
-        status, peak_mib = _stream(["dvc", "--wait-for-lock", "repro", "--single-item", stage], cwd, out, stage)
+        status, peak_mib = _measured(["dvc", "--wait-for-lock", "repro", "--single-item", stage], cwd, out, stage)
         out.finished(stage, time.monotonic() - start, status, peak_mib)
         return status
 
