@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -140,3 +141,8 @@ def test_a_stage_reports_the_peak_memory_of_the_command_its_dvc_process_ran(caps
     assert small == 0 and failed == 3 and floor < 100, floor
     out.finished("s", 1.5, 0, peak)
     assert capsys.readouterr().out.endswith(f"stage 's' finished in 1.5 s, peak {peak:.0f} MiB\n")
+    killed, unknown = _measured([sys.executable, "-c", "import os, signal; os.kill(os.getppid(), signal.SIGKILL)"],
+                                None, out)
+    assert killed == -9 and math.isnan(unknown)  # the wrapper itself killed: no figure, and no traceback
+    out.finished("s", 1.5, killed, unknown)
+    assert capsys.readouterr().out.endswith("stage 's' failed (exit -9) after 1.5 s\n")

@@ -10,6 +10,7 @@ inputs, its settings and its seed, so a run with J jobs writes the same bytes as
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
@@ -62,7 +63,8 @@ class Numbering:
         time and memory show (the peak resident memory of its ``dvc repro`` process or the command it ran)."""
         minutes, secs = divmod(int(time.monotonic() - self.start), 60)
         outcome = f"finished in {seconds:.1f} s" if not status else f"failed (exit {status}) after {seconds:.1f} s"
-        self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}, peak {peak_mib:.0f} MiB\n")
+        peak = f", peak {peak_mib:.0f} MiB" if math.isfinite(peak_mib) else ""
+        self.write(f"[{minutes}:{secs:02d}] stage '{stage}' {outcome}{peak}\n")
 
 
 def _stream(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None = None) -> int:
@@ -90,7 +92,7 @@ def _measured(cmd: list[str], cwd: str | None, out: Numbering, stage: str | None
     with tempfile.TemporaryDirectory() as tmp:
         peak = Path(tmp) / "peak_kib"
         status = _stream([sys.executable, "-c", _PEAK, str(peak), *cmd], cwd, out, stage)
-        return status, int(peak.read_text()) / 1024
+        return status, int(peak.read_text()) / 1024 if peak.exists() else math.nan  # nan: the wrapper was killed
 
 
 def schedule(needs: Mapping[str, set[str]], run: Callable[[str], int], jobs: int) -> int:
