@@ -283,6 +283,15 @@ def test_an_inconclusive_claims_plan_is_the_fewest_seeds_per_capture_length_that
     assert all(mde(k - 1, f) >= 1.0 for k, f in expected if k > 3)  # one seed fewer would not
     assert expected[0][0] > expected[-1][0]  # a longer capture needs fewer seeds
     assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4, alpha=0.05).plans() == []  # nothing within bounds
+    # beyond those bounds: the design with the least training (seeds x factor) up to 100 seeds and 64x, by brute force
+    from posereg.claims import FAR_FACTORS, FAR_SEEDS
+    for margin in (0.5, 0.3):
+        far = [(k, f) for f in FAR_FACTORS for k in range(3, FAR_SEEDS + 1) if mde(k, f) < margin]
+        assert far  # the margins are reachable there
+        cheapest = min(far, key=lambda d: (d[0] * d[1], d[1]))
+        assert Judged(claim(), "judged", comparison=c, margin=margin, family=4, alpha=0.05).cheapest_plan() == cheapest
+        assert cheapest[0] > 10 or cheapest[1] > 8  # outside the report's own bounds
+    assert Judged(claim(), "judged", comparison=c, margin=0.01, family=4, alpha=0.05).cheapest_plan() is None
     # a better claim whose measured difference is beyond its margin aims at that difference; a tie at its margin
     far = dataclasses.replace(c, difference=-2.0)
     assert Judged(claim(), "judged", comparison=far, margin=0.01, family=4, alpha=0.05).plan_target == 2.0

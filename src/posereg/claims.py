@@ -81,6 +81,8 @@ MARGIN_UNITS = {"length": tuple(METRES), "deg": ("deg",), "pp": ("pp",), "deg2":
 SETTINGS = ("ultrasound", "robot", "handheld", "turntable")
 KEYS = ("a", "b", "metric", "kind", "settings", "source", "statement", "margin", "margin_reason", "statistic_source")
 MIN_SEEDS = 2  # training seeds of every trained method a verdict needs (the seeds' variance needs two)
+# how far a plan beyond the report's own bounds (10 seeds, an 8x longer capture) is searched: what a GPU could run
+FAR_SEEDS, FAR_FACTORS = 100, (1, 2, 4, 8, 16, 32, 64)
 
 
 def setting_of(capture: dict) -> str:
@@ -283,35 +285,48 @@ class Judged:
             return max(self.margin, abs(c.difference))
         return self.margin
 
-    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
-        """The (training seeds, test-frame factor) pairs that bring :meth:`mde` under :attr:`plan_target`, fewest
-        seeds per factor: the images' variance taken to fall as 1 / factor (a capture that many times as long,
-        the same correlation along it), the seeds' as 1 / seeds (the seeds' part measured with this run's
-        seeds), and the runs' own noise on the images within it as 1 / (factor seeds). Empty where no pair up
-        to ``max_seeds`` seeds and the largest factor does, or nothing was measured."""
+    def design_mde(self, seeds: int, factor: int) -> float:
+        """:meth:`mde` at another design, from this run's parts of the error: ``seeds`` training seeds and a
+        capture ``factor`` times as long. The images' variance taken to fall as 1 / factor (the same
+        correlation along a longer capture), the seeds' as 1 / seeds (the seeds' part measured with this
+        run's seeds), and the runs' own noise on the images within it as 1 / (factor seeds); the degrees of
+        freedom those of that design (stats.compare). NaN where nothing was measured."""
         c = self.comparison
-        target = self.plan_target
-        if c is None or not target or not np.isfinite(c.se) or not np.isfinite(c.df):
-            return []
+        if c is None or not np.isfinite(c.se) or not np.isfinite(c.df):
+            return math.nan
         k = max(c.seeds)
         q = 1.0 - self.alpha / max(self.family, 1) / 2.0
-
         v_images, v_run = c.se_images ** 2, c.se_runs ** 2 * k  # one run's own noise on these images
         v_seed = c.se_seeds ** 2 * k - v_run  # one seed's variance beyond it
+        parts = v_images / factor, (v_seed + v_run / factor) / seeds
+        at = dataclasses.replace(c, df=stats.degrees_of_freedom(parts[0], stats.image_df(c.trajectory) * factor,
+                                                                parts[1], seeds - 1))
+        return (at.quantile(q) + at.quantile(0.8)) * math.sqrt(sum(parts))
 
-        def mde(seeds: int, factor: int) -> float:  # at that design's parts and degrees of freedom (stats.compare)
-            parts = v_images / factor, (v_seed + v_run / factor) / seeds
-            at = dataclasses.replace(c, df=stats.degrees_of_freedom(parts[0], stats.image_df(c.trajectory) * factor,
-                                                                    parts[1], seeds - 1))
-            return (at.quantile(q) + at.quantile(0.8)) * math.sqrt(sum(parts))
-
+    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
+        """The (training seeds, test-frame factor) pairs that bring :meth:`design_mde` under
+        :attr:`plan_target`, fewest seeds per factor. Empty where no pair up to ``max_seeds`` seeds and the
+        largest factor does, or nothing was measured."""
+        c, target = self.comparison, self.plan_target
+        if c is None or not target or not np.isfinite(c.se) or not np.isfinite(c.df):
+            return []
         out = []
         for factor in frame_factors:
-            for seeds in range(max(k, MIN_SEEDS), max_seeds + 1):
-                if mde(seeds, factor) < target:
+            if not self.design_mde(max_seeds, factor) < target:  # the most seeds do not: no fewer will
+                continue
+            for seeds in range(max(max(c.seeds), MIN_SEEDS), max_seeds + 1):
+                if self.design_mde(seeds, factor) < target:
                     out.append((seeds, factor))
                     break
         return out
+
+    def cheapest_plan(self, max_seeds: int = FAR_SEEDS, frame_factors: tuple[int, ...] = FAR_FACTORS
+                      ) -> tuple[int, int] | None:
+        """Where :meth:`plans` finds none within its bounds: the (seeds, factor) up to ``max_seeds`` and the
+        largest factor with the least training (seeds x factor runs' worth, the time a plan costs at the same
+        epochs), its first seed count per factor; None where none there decides it either."""
+        found = self.plans(max_seeds, frame_factors)
+        return min(found, key=lambda design: (design[0] * design[1], design[1])) if found else None
 
     @property
     def seed_share(self) -> float:

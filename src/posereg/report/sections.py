@@ -11,8 +11,8 @@ import pandas as pd
 from posereg import io
 from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
-from posereg.claims import (AZEL_SQUARED, METRICS, MIN_SEEDS, Context, Judged, judge, parse_claims, read_claims,
-                            setting_of, verdict_counts)
+from posereg.claims import (AZEL_SQUARED, FAR_FACTORS, FAR_SEEDS, METRICS, MIN_SEEDS, Context, Judged, judge,
+                            parse_claims, read_claims, setting_of, verdict_counts)
 from posereg.metrics import AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, shown_within, sphere_target
 from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
@@ -174,19 +174,26 @@ LONGER = {
 
 
 def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
-    """``6 seeds (about 12 min more training here), or 3 seeds x a 4x longer capture (…)``, or that none within
-    the plans' bounds decides it."""
-    plans = j.plans()
-    if not plans:
-        return "no plan up to 10 seeds and an 8x longer capture brings the detectable difference under the target"
+    """``6 seeds (about 12 min more training here), or 3 seeds x a 4x longer capture (…)``; where none within
+    the plans' bounds decides it, the design beyond them with the least training (:meth:`Judged.cheapest_plan`),
+    or that none up to those far bounds does."""
     per_seed = sum(budgets.get(m, {}).get("seconds") or 0.0 for m in (j.claim.a, j.claim.b))
     k = max(j.comparison.seeds)
-    texts = []
-    for seeds, factor in plans[:2]:
-        more = (seeds * factor - k) * per_seed / 60.0
-        where = f"{seeds} seeds" + (f" x a {factor}x longer capture" if factor > 1 else "")
-        texts.append(where + (f" (about {fmt(more)} min more training here)" if per_seed else ""))
-    return ", or ".join(texts)
+
+    def text(seeds: int, factor: int) -> str:
+        minutes = (seeds * factor - k) * per_seed / 60.0
+        cost = f"{fmt(minutes)} min" if minutes < 120 else f"{fmt(minutes / 60.0)} h"
+        return (f"{seeds} seeds" + (f" x a {factor}x longer capture" if factor > 1 else "")
+                + (f" (about {cost} more training here)" if per_seed else ""))
+
+    plans = j.plans()
+    if plans:
+        return ", or ".join(text(*design) for design in plans[:2])
+    far = j.cheapest_plan()
+    if far:
+        return f"nothing up to 10 seeds and an 8x longer capture; beyond them, {text(*far)}"
+    return (f"no design up to {FAR_SEEDS} seeds and a {FAR_FACTORS[-1]}x longer capture brings the detectable "
+            "difference under the target")
 
 
 def _unjudged_parts(numbered: list[tuple[int, Judged]], budgets: dict[str, dict], ctx: Context) -> list[str]:
