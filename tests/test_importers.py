@@ -545,7 +545,7 @@ def test_images_folder_without_poses(tmp_path):
     np.testing.assert_allclose(cap.K[0, 0], 16 / np.tan(np.radians(30)))  # 60° across 32 px
     np.testing.assert_allclose(imported(tmp_path, "images", options={"fov_deg": 90}).K, [[16, 0, 16], [0, 16, 12],
                                                                                          [0, 0, 1]])
-    with pytest.raises(PoseregError, match=r"^options.fov_deg: expected a horizontal field of view in \(0, 180\)"):
+    with pytest.raises(PoseregError, match=r"^capture.folder.options.fov_deg: expected a horizontal field of view in \(0, 180\) degrees, got 180"):
         imported(tmp_path, "images", options={"fov_deg": 180})
     cap = imported(tmp_path, "images", options={"fx": 20, "fy": 21, "cx": 16, "cy": 12})
     np.testing.assert_allclose(cap.K, [[20, 0, 16], [0, 21, 12], [0, 0, 1]])
@@ -708,3 +708,12 @@ def test_strecha_refuses_a_camera_file_of_another_size_and_warns_of_distortion(t
     assert "1 of 1 cameras have radial distortion" in caplog.text
     with pytest.raises(PoseregError, match="expected gt_dense_cameras"):
         imported(tmp_path / "images", "strecha")
+
+
+def test_every_option_a_format_reads_has_one_rule_and_its_default_is_valid():
+    from posereg.capture.importers import IMPORTERS, OPTION_RULES
+
+    read = {key for name in IMPORTERS.names() for key in IMPORTERS.entry(name).options}
+    assert read == set(OPTION_RULES)  # every key read has its rule, and no rule is for a key nobody reads
+    for key, rule in OPTION_RULES.items():
+        assert rule.default is None or rule.valid(rule.default), key

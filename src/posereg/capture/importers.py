@@ -120,13 +120,46 @@ class _Source:
     source: str = "folder"
 
 
+def _positive(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+
+
+@dataclass(frozen=True)
+class OptionRule:
+    """One import option (``capture.folder.options.<key>``): its default, what it must be, and the test."""
+
+    default: Any
+    expected: str
+    valid: Callable[[Any], bool]
+
+
+_PIXELS = OptionRule(None, "a positive number (pixels)", _positive)
+_NAME = "a non-empty string"
+# Every option any format reads, each with its default and bound, written once: a format's registry entry
+# lists the keys it reads (@_register), and _Options checks each given value here before anything is read.
+OPTION_RULES: dict[str, OptionRule] = {
+    **{key: _PIXELS for key in _INTRINSICS},
+    "fov_deg": OptionRule(DEFAULT_FOV_DEG, "a horizontal field of view in (0, 180) degrees",
+                          lambda v: _positive(v) and v < 180.0),
+    "max_difference": OptionRule(0.02, "a positive number (seconds between an image and its pose)", _positive),
+    "depth": OptionRule(True, "true or false", lambda v: isinstance(v, bool)),
+    "turn": OptionRule("auto", "one of ['auto', 'none', 'ccw', 'cw']", lambda v: v in ("auto", "none", "ccw", "cw")),
+    "images": OptionRule(None, "a folder (a non-empty string)", lambda v: isinstance(v, str) and v != ""),
+    "probe_transform": OptionRule("ProbeToTracker", _NAME, lambda v: isinstance(v, str) and v != ""),
+    "reference_transform": OptionRule("ReferenceToTracker", f"{_NAME}, or null for poses in the tracker's frame",
+                                      lambda v: v is None or isinstance(v, str)),
+}
+
+
 def check_options(options: dict | None, fmt: str) -> None:
-    """Refuse, in one line naming ``capture.folder.options``, a key format ``fmt`` does not read."""
+    """Refuse, in one line naming ``capture.folder.options``, a key format ``fmt`` does not read, a value its
+    rule (:data:`OPTION_RULES`) refuses, or intrinsics given in part: before anything is captured."""
     _Options(options, fmt)
 
 
 class _Options:
-    """``options`` of one format: unknown keys refused, each value checked as it is read."""
+    """``options`` of one format, checked whole on creation: unknown keys refused with the nearest name, each
+    given value against its rule, the intrinsics all or none; :meth:`get` then returns a value or its default."""
 
     def __init__(self, options: dict | None, fmt: str):
         self.data = dict(options or {})
@@ -137,25 +170,22 @@ class _Options:
             near = get_close_matches(str(unknown[0]), known, n=1, cutoff=0.6)
             hint = f"did you mean '{near[0]}'?" if near else f"allowed: {', '.join(known) or 'none'}"
             raise PoseregError(f"capture.folder.options: unknown key(s) {unknown} for format {fmt!r}; {hint}")
+        for key, value in self.data.items():
+            rule = OPTION_RULES[key]
+            if not rule.valid(value):
+                raise PoseregError(f"capture.folder.options.{key}: expected {rule.expected}, got {value!r}")
+        given = [k for k in _INTRINSICS if k in self.data]
+        if given and len(given) < len(_INTRINSICS):
+            raise PoseregError(f"capture.folder.options: intrinsics need all of fx, fy, cx, cy; missing "
+                               f"{[k for k in _INTRINSICS if k not in given]}")
 
-    def get(self, key: str, default: Any = None) -> Any:
-        return self.data.get(key, default)
-
-    def number(self, key: str, default: float) -> float:
-        value = self.data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise PoseregError(f"options.{key}: expected a positive number, got {value!r}")
-        return float(value)
+    def get(self, key: str) -> Any:
+        return self.data.get(key, OPTION_RULES[key].default)
 
     def intrinsics(self) -> np.ndarray | None:
-        given = [k for k in _INTRINSICS if k in self.data]
-        if not given:
+        if not any(k in self.data for k in _INTRINSICS):
             return None
-        missing = [k for k in _INTRINSICS if k not in self.data]
-        if missing:
-            raise PoseregError(f"options: intrinsics need all of fx, fy, cx, cy; missing {missing}")
-        fx, fy, cx, cy = (self.number(k, 0.0) for k in _INTRINSICS)
-        return _K(fx, fy, cx, cy)
+        return _K(*(float(self.data[k]) for k in _INTRINSICS))
 
 
 _Reader = Callable[[Path, _Options, int], _Source]
@@ -391,9 +421,9 @@ def _plus_stem(name: str) -> str:
 def _read_plus(path: Path, opts: _Options, every: int) -> _Source:
     from posereg.capture.plus import read_plus_sequence
 
-    probe = str(opts.get("probe_transform", "ProbeToTracker")).removesuffix("Transform")
-    reference = opts.get("reference_transform", "ReferenceToTracker")
-    reference = None if reference in (None, "") else str(reference).removesuffix("Transform")
+    probe = opts.get("probe_transform").removesuffix("Transform")
+    reference = opts.get("reference_transform")
+    reference = reference.removesuffix("Transform") if reference else None
     files = sorted(p for p in path.iterdir() if p.name.endswith(".mha") or p.name.endswith(".mhd")) \
         if path.is_dir() else [path]
     if not files:
@@ -503,7 +533,7 @@ def _read_7scenes(path: Path, opts: _Options, every: int) -> _Source:
                 if not name.startswith("sequence") or not name[8:].isdigit():
                     raise PoseregError(f"{path / file}: row {n}: expected 'sequenceN', got {tokens[0]!r}")
                 split_of[f"seq-{int(name[8:]):02d}"] = split
-    want_depth = bool(opts.get("depth", True))
+    want_depth = opts.get("depth")
     frames = []
     for seq in seqs:
         if split_of and seq.name not in split_of:
@@ -555,7 +585,7 @@ def associate(first: np.ndarray, second: np.ndarray, max_difference: float) -> l
 
 @_register("tum", _INTRINSICS + ("max_difference",), poses="the motion-capture ground truth")
 def _read_tum(path: Path, opts: _Options, every: int) -> _Source:
-    max_difference = opts.number("max_difference", 0.02)
+    max_difference = float(opts.get("max_difference"))
     rgb_file, gt_file = path / "rgb.txt", path / "groundtruth.txt"
     rgb = _text_rows(rgb_file)
     gt = _text_rows(gt_file)
@@ -625,9 +655,7 @@ def _read_middlebury(path: Path, opts: _Options, every: int) -> _Source:
     ``*_ang.txt``: negative ⇒ ccw, positive ⇒ cw (the Stanford gantry's two configurations,
     checked on templeRing against the object's silhouette); without either it is an error.
     """
-    turn_opt = opts.get("turn", "auto")
-    if turn_opt not in ("auto", "none", "ccw", "cw"):
-        raise PoseregError(f"options.turn: expected auto, none, ccw or cw, got {turn_opt!r}")
+    turn_opt = opts.get("turn")
     if path.is_file():
         par = path
     else:
@@ -875,8 +903,6 @@ def _read_csv(path: Path, opts: _Options, every: int) -> _Source:
 
 def _fov_default(fov: float) -> Callable[[int, int], np.ndarray]:
     """The default K of a format without intrinsics: ``fov`` (``options.fov_deg``) across the width, centred."""
-    if not fov < 180.0:
-        raise PoseregError(f"options.fov_deg: expected a horizontal field of view in (0, 180) degrees, got {fov!r}")
     return lambda width, height: _fov_K(width, height, fov)
 
 
@@ -889,7 +915,7 @@ def _read_images(path: Path, opts: _Options, every: int) -> _Source:
         raise PoseregError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)})")
     frames = [_Frame(name=_flat_name(p.name), image=_image(path, p.name, str(p)), where=str(p)) for p in files]
     src = _Source(frames, None)
-    default = _fov_default(opts.number("fov_deg", DEFAULT_FOV_DEG))
+    default = _fov_default(float(opts.get("fov_deg")))
     src.counts = {"frames_listed": len(frames), "intrinsics": _intrinsics(src, opts, path, default)}
     return src
 
@@ -918,7 +944,7 @@ def _read_video(path: Path, opts: _Options, every: int) -> _Source:
     if not frames:
         raise PoseregError(f"{path}: no frames could be decoded")
     src = _Source(frames, None, source="video", subsampled=True)
-    default = _fov_default(opts.number("fov_deg", DEFAULT_FOV_DEG))
+    default = _fov_default(float(opts.get("fov_deg")))
     src.counts = {"frames_listed": index, "intrinsics": _intrinsics(src, opts, path.parent, default)}
     return src
 
