@@ -386,7 +386,8 @@ def variant_names(params: dict) -> list[str]:
 
 
 def variant_entries(params: dict) -> dict[str, Any]:
-    """``models`` as params.yaml gives it: each variant's own keys, read by :mod:`posereg.variants`."""
+    """``models`` as params.yaml gives it: each variant's own keys (:mod:`posereg.variants` resolves them; the
+    protocol check reads which keys a variant sets itself, :mod:`posereg.protocols`)."""
     return Section.of(params, "models").data
 
 
