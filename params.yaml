@@ -98,6 +98,8 @@ train:
                            # memory-mapped from a temporary file, not held in memory: the same batches and results
   resume_every_s: 60       # the resume state (.resume/<variant>.pt) is written after an epoch once this many seconds have passed; 0 = every epoch
   max_steps: null          # optimiser steps at most (null: every epoch); protocol --paper --smoke sets 3
+  micro_batch_size: null   # a batch's forward and backward in pieces of at most this many samples, the gradients
+                           # summed: the same step in less memory (null: one piece; refused with batch norm)
 
 models:
   # The ultrasound PoseNet thesis Table 3.2, the eight PoseNet rows (GoogLeNet; Kendall et al. 2015)

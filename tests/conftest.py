@@ -36,7 +36,8 @@ PLAIN_TRAIN = {"beta": 1.0, "scaled_range_floor": 0.05, "weight_decay": 0.0, "lr
                "step_epochs": 10, "lr_steps": [], "target": "quaternion", "warmup_steps": 0, "random_crop": 0,
                "validation_fraction": 0.0, "patience": 0,
                "depth_weight": 0.0, "depth_max_mm": 10000.0, "device": "auto", "precision": "auto", "threads": 0,
-               "cudnn_benchmark": False, "resume_every_s": 60.0, "images_in_memory_mib": 4096.0, "max_steps": None}
+               "cudnn_benchmark": False, "resume_every_s": 60.0, "images_in_memory_mib": 4096.0, "max_steps": None,
+               "micro_batch_size": None}
 
 
 def falls_tenfold(model: torch.nn.Module, loss_fn, lr: float, max_steps: int, floor: float | None = None) -> bool:

@@ -312,3 +312,31 @@ def test_images_over_the_memory_budget_are_memory_mapped_and_train_alike(tmp_pat
                        seed=0, variant="a").fit().state_dict() for images in (held, mapped)]
     for (k, a), b in zip(weights[0].items(), weights[1].values()):
         assert torch.equal(a, b), k
+
+
+def test_a_batch_in_pieces_takes_the_same_step():
+    """train.micro_batch_size: a batch of 6 in pieces of 4 and 2 (unequal shares), the depth term weighted by each
+    piece's valid pixels (holes planted in one piece only): the same gradients as the whole batch, float order
+    aside; the loss it reports is the batch's. Refused with batch norm, in one line naming the variant's key."""
+    data = tiny_data()
+    g = torch.Generator().manual_seed(1)
+    depth = torch.rand(12, 1, 32, 32, generator=g) * 0.5 + 0.1
+    depth[:2, :, :, :20] = 0.0  # holes: the first piece has fewer valid pixels than its share of samples
+    data = TrainData(data.images, data.targets, data.groups, depth=depth)
+    cfg = replace(resolve_variant(PARAMS, "a")[2], batch_size=6, epochs=1, depth_weight=1.0)
+    options = {"base_width": 4, "dropout": 0.0}  # no random draws: the pieces see what the whole batch sees
+
+    def step(micro):
+        trainer = Trainer("spaceynet_v1", options, replace(cfg, micro_batch_size=micro), data, seed=0, variant="s")
+        loss, parts = trainer.train_step(np.arange(6))
+        return float(loss), [p.grad.clone() for p in trainer.model.parameters() if p.grad is not None]
+
+    whole_loss, whole = step(None)
+    piece_loss, pieces = step(4)
+    assert len(whole) == len(pieces) > 10 and any(g.abs().sum() > 0 for g in whole)
+    for a, b in zip(whole, pieces):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-7)
+    assert piece_loss == pytest.approx(whole_loss, rel=1e-5)
+    with pytest.raises(PoseregError, match=r"^models\.a\.micro_batch_size: posenet cannot train in pieces \(it has "
+                                           r"batch norm, whose statistics are the whole batch's\); expected null, got 2$"):
+        Trainer("posenet", {"norm": "batch"}, replace(cfg, micro_batch_size=2), tiny_data(), seed=0, variant="a")

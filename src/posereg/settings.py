@@ -354,6 +354,7 @@ class TrainConfig(SettingsSection):
     resume_every_s: float = number(min=0.0)
     images_in_memory_mib: float = number(min=0.0)  # decoded training images beyond this are memory-mapped
     max_steps: int | None = optional_integer(min=1)  # null: every epoch; a smoke run's cap (protocol --paper --smoke)
+    micro_batch_size: int | None = optional_integer(min=1)  # null: each batch in one piece (training.Trainer.train_step)
 
 
 TRAIN_KEYS = frozenset(f.name for f in fields(TrainConfig))

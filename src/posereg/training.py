@@ -359,6 +359,7 @@ class Trainer:
         self.rank, self.world = distributed_rank()
         self.device, self.dtype, self.scaler = device_and_precision(cfg, self.world > 1)
         self.model = create_model(arch, **{**options, "in_channels": data.images.shape[1]}).to(self.device)
+        self._check_pieces()
         self.window = int(getattr(self.model, "sequence_window", 1))
         self.wants_depth, self.depth_skipped = self._depth_use()
         # Channels-last convolutions (oneDNN's native layout); a sequence model makes the frames of its
@@ -384,6 +385,19 @@ class Trainer:
 
     # --- building ---------------------------------------------------------------------------------------------
 
+    def _check_pieces(self) -> None:
+        """``micro_batch_size`` gives the same step only where a batch's loss is a sum over its pieces: not with
+        batch norm (its statistics are the whole batch's) or the reprojection loss (a mean over the batch's points)."""
+        if self.cfg.micro_batch_size is None:
+            return
+        why = ("it has batch norm, whose statistics are the whole batch's"
+               if any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for m in self.model.modules())
+               else "the reprojection loss is a mean over the whole batch's points" if self.cfg.loss == "reprojection"
+               else None)
+        if why:
+            raise PoseregError(f"models.{self.variant}.micro_batch_size: {self.arch} cannot train in pieces ({why}); "
+                               f"expected null, got {self.cfg.micro_batch_size}")
+
     def _depth_use(self) -> tuple[bool, bool]:
         """(whether the depth loss is trained, whether it was asked for but the capture has no depth maps)."""
         wants = bool(getattr(self.model, "predicts_depth", False)) and self.cfg.depth_weight > 0
@@ -402,31 +416,58 @@ class Trainer:
     # --- one step ---------------------------------------------------------------------------------------------
 
     def losses(self, samples: np.ndarray, train: bool = True) -> tuple[torch.Tensor, dict]:
-        idx, x, y, depth = self.batches.tensors(samples, train)
+        return self._loss_of(*self.batches.tensors(samples, train))
+
+    def _loss_of(self, idx, x, y, depth, share: float = 1.0, depth_share: float = 1.0) -> tuple[torch.Tensor, dict]:
+        """The loss of one batch, or of one piece of it: the pose terms (means over its samples) times ``share``,
+        the depth term (a mean over its valid pixels) times ``depth_share``, so that the pieces' losses sum to
+        the batch's (:meth:`train_step`)."""
         with torch.autocast(self.device.type, dtype=self.dtype or torch.float32, enabled=self.dtype is not None):
             out = self.forward(x)
         total, parts = self.loss(out["pose"], y, idx.to(self.device))
         for weight, aux in out.get("aux", []):
             total = total + weight * self.loss(aux, y, idx.to(self.device))[0]
+        if share != 1.0:
+            total = total * share
         if self.wants_depth:
             d = depth_loss(out["depth"], depth, depth > 0)  # the SpaceYNet thesis's Eq. 4.2 over pixels with depth
             parts["depth"] = d.item()
-            total = total + self.cfg.depth_weight * d
+            total = total + self.cfg.depth_weight * (d if depth_share == 1.0 else depth_share * d)
         return total, parts
+
+    def _pieces(self, samples: np.ndarray):
+        """``samples`` (one rank's batch) as (tensors, share, depth share) pieces of at most ``micro_batch_size``."""
+        tensors = self.batches.tensors(samples, True)
+        n, size = len(samples), self.cfg.micro_batch_size or len(samples)
+        if size >= n:
+            return [(tensors, 1.0, 1.0)]
+        depth = tensors[3]
+        valid = float((depth > 0).sum()) if self.wants_depth else 0.0
+        out = []
+        for s in range(0, n, size):
+            piece = tuple(t[s : s + size] if t is not None else None for t in tensors)
+            share = len(piece[0]) / n
+            out.append((piece, share, float((piece[3] > 0).sum()) / valid if valid else share))
+        return out
 
     def train_step(self, batch: np.ndarray) -> tuple[float, dict]:
         """One optimiser step on ``batch`` (positions in the training samples): (loss, mean over ranks; its parts)."""
         for group in self.optimizer.param_groups:
             group["lr"] = learning_rate(self.cfg, self.progress.step, self.progress.epoch, self.total_steps)
-        # Every rank draws the same global batch and trains on its own shard of it.
-        loss, parts = self.losses(self.train_samples[batch[self.rank :: self.world]])
-        if not torch.isfinite(loss):
-            raise PoseregError(
-                f"train@{self.variant}: loss became {loss.item()} at epoch {self.progress.epoch + 1} step {self.progress.step}; "
-                "expected a finite loss (try a lower lr); the last good checkpoint is kept"
-            )
+        # Every rank draws the same global batch and trains on its own shard of it, in pieces of at most
+        # micro_batch_size (each piece's backward before the next's forward: one piece's activations at a time).
         self.optimizer.zero_grad(set_to_none=True)
-        self.scaler.scale(loss).backward()
+        loss, parts = 0.0, {}
+        for tensors, share, depth_share in self._pieces(self.train_samples[batch[self.rank :: self.world]]):
+            piece_loss, piece_parts = self._loss_of(*tensors, share=share, depth_share=depth_share)
+            if not torch.isfinite(piece_loss):
+                raise PoseregError(
+                    f"train@{self.variant}: loss became {piece_loss.item()} at epoch {self.progress.epoch + 1} step "
+                    f"{self.progress.step}; expected a finite loss (try a lower lr); the last good checkpoint is kept"
+                )
+            self.scaler.scale(piece_loss).backward()
+            loss = loss + piece_loss.detach()
+            parts = {k: parts.get(k, 0.0) + v * share for k, v in piece_parts.items()}
         self.scaler.step(self.optimizer)
         self.scaler.update()
         self.progress.step += 1
