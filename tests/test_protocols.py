@@ -209,6 +209,9 @@ def test_what_a_claim_compares():
     across = set(compared_fields(caps, lrn))
     assert {"arch", "loss", "beta", "scaled_range_floor", "target", "optimizer"} <= across
     assert not {"lr", "epochs", "batch_size", "image_size", "random_crop", "norm", "conv_channels"} & across
+    # how a run computes is compared by no claim: a batch in pieces, its threads, the device
+    assert not {"micro_batch_size", "threads", "device", "cudnn_benchmark"} & (within | across)
+    assert "micro_batch_size" in bn["train"]  # a training setting like the others, only never compared
 
 
 def test_run_values_are_the_resolved_settings():

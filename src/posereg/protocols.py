@@ -30,7 +30,8 @@ between two variants of one architecture (an ablation: the ultrasound PoseNet th
 every training setting and architecture option; between two architectures, the architecture's own
 options and the run's size (:data:`RUN_SIZE`: the epochs, batch, steps, learning-rate schedule and
 input size each network was trained with) are the architecture's, and every other training setting
-(the target, the loss and its weights, the optimiser) is compared. A claim varies a setting it
+(the target, the loss and its weights, the optimiser) is compared; how a run computes (:data:`HOW_IT_RUNS`:
+a batch in pieces, threads, the device) never is. A claim varies a setting it
 compares where its variants take different values of it in this run or in the thesis (``thesis_settings``,
 else params.yaml as shipped), and, for the loss's weights (:data:`LOSS_WEIGHTS`), wherever it varies the
 loss. The protocol may not change a varied setting of a variant of the claim, except to scale it: a run
@@ -62,6 +63,9 @@ FIELDS = {"thesis", "summary", "tables", "set", "thesis_settings", "departures",
 RUN_SIZE = frozenset({"epochs", "batch_size", "image_size", "random_crop", "lr", "lr_schedule", "lr_decay",
                       "decay_steps", "step_epochs", "lr_steps", "warmup_steps", "patience", "validation_fraction"})
 LOSS_WEIGHTS = frozenset({"beta", "scaled_range_floor"})  # the loss's own weights: compared wherever the loss is
+# how a run computes, not what it trains: never what a claim compares (pieces of a batch, threads, where it runs)
+HOW_IT_RUNS = frozenset({"micro_batch_size", "threads", "device", "cudnn_benchmark", "resume_every_s",
+                         "images_in_memory_mib"})
 FIXED_FIELDS = {"what", "thesis", "cite", "ours", "why"}
 EVERY_VARIANT = "*"
 OVERRIDE = re.compile(r"^(?P<op>\+{0,2}|~)(?P<key>[A-Za-z0-9_.*]+)(?:=(?P<value>.*))?$")
@@ -362,7 +366,7 @@ def _field(settings: dict, field: str):
 def compared_fields(a: dict, b: dict) -> list[str]:
     """The settings a claim compares between resolved variant settings ``a`` and ``b`` (module docstring)."""
     one_arch = a["arch"] == b["arch"]
-    train = [f for f in a["train"] if f in b["train"] and (one_arch or f not in RUN_SIZE)]
+    train = [f for f in a["train"] if f in b["train"] and f not in HOW_IT_RUNS and (one_arch or f not in RUN_SIZE)]
     options = [f for f in a["options"] if f in b["options"]] if one_arch else []
     return ["arch", *train, *options]
 
