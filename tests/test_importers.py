@@ -545,7 +545,8 @@ def test_images_folder_without_poses(tmp_path):
     np.testing.assert_allclose(cap.K[0, 0], 16 / np.tan(np.radians(30)))  # 60° across 32 px
     np.testing.assert_allclose(imported(tmp_path, "images", options={"fov_deg": 90}).K, [[16, 0, 16], [0, 16, 12],
                                                                                          [0, 0, 1]])
-    with pytest.raises(PoseregError, match=r"^capture.folder.options.fov_deg: expected a horizontal field of view in \(0, 180\) degrees, got 180"):
+    with pytest.raises(PoseregError, match=r"^capture.folder.options.fov_deg: expected a horizontal field of view in "
+                                           r"\(0, 180\) degrees, got 180"):
         imported(tmp_path, "images", options={"fov_deg": 180})
     cap = imported(tmp_path, "images", options={"fx": 20, "fy": 21, "cx": 16, "cy": 12})
     np.testing.assert_allclose(cap.K, [[20, 0, 16], [0, 21, 12], [0, 0, 1]])
