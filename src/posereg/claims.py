@@ -81,7 +81,9 @@ MARGIN_UNITS = {"length": tuple(METRES), "deg": ("deg",), "pp": ("pp",), "deg2":
 SETTINGS = ("ultrasound", "robot", "handheld", "turntable")
 KEYS = ("a", "b", "metric", "kind", "settings", "source", "statement", "margin", "margin_reason", "statistic_source")
 MIN_SEEDS = 2  # training seeds of every trained method a verdict needs (the seeds' variance needs two)
-# how far a plan beyond the report's own bounds (10 seeds, an 8x longer capture) is searched: what a GPU could run
+# the plans' bounds (the most seeds, the capture lengths), then how far a plan beyond them is searched (what a GPU
+# could run)
+PLAN_SEEDS, PLAN_FACTORS = 10, (1, 2, 4, 8)
 FAR_SEEDS, FAR_FACTORS = 100, (1, 2, 4, 8, 16, 32, 64)
 
 
@@ -303,7 +305,8 @@ class Judged:
                                                                 parts[1], seeds - 1))
         return (at.quantile(q) + at.quantile(0.8)) * math.sqrt(sum(parts))
 
-    def plans(self, max_seeds: int = 10, frame_factors: tuple[int, ...] = (1, 2, 4, 8)) -> list[tuple[int, int]]:
+    def plans(self, max_seeds: int = PLAN_SEEDS, frame_factors: tuple[int, ...] = PLAN_FACTORS
+              ) -> list[tuple[int, int]]:
         """The (training seeds, test-frame factor) pairs that bring :meth:`design_mde` under
         :attr:`plan_target`, fewest seeds per factor. Empty where no pair up to ``max_seeds`` seeds and the
         largest factor does, or nothing was measured."""

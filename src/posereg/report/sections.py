@@ -11,8 +11,8 @@ import pandas as pd
 from posereg import io
 from posereg.baselines import BASELINES
 from posereg.chance import CHANCE
-from posereg.claims import (AZEL_SQUARED, FAR_FACTORS, FAR_SEEDS, METRICS, MIN_SEEDS, Context, Judged, judge,
-                            parse_claims, read_claims, setting_of, verdict_counts)
+from posereg.claims import (AZEL_SQUARED, FAR_FACTORS, FAR_SEEDS, METRICS, MIN_SEEDS, PLAN_FACTORS, PLAN_SEEDS,
+                            Context, Judged, judge, parse_claims, read_claims, setting_of, verdict_counts)
 from posereg.metrics import AZEL_MSE, azimuth_elevation_errors, azimuth_elevation_squared, shown_within, sphere_target
 from posereg.published import load_published
 from posereg.report.audit import PART_KEYS, RETRIEVAL, ChanceRule, find, learning_audit
@@ -173,6 +173,11 @@ LONGER = {
 }
 
 
+def _longer(factor: int) -> str:
+    """``a 4x longer capture``, ``an 8x longer capture``."""
+    return f"{'an' if str(factor)[0] == '8' else 'a'} {factor}x longer capture"
+
+
 def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
     """``6 seeds (about 12 min more training here), or 3 seeds x a 4x longer capture (…)``; where none within
     the plans' bounds decides it, the design beyond them with the least training (:meth:`Judged.cheapest_plan`),
@@ -183,7 +188,7 @@ def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
     def text(seeds: int, factor: int) -> str:
         minutes = (seeds * factor - k) * per_seed / 60.0
         cost = f"{fmt(minutes)} min" if minutes < 120 else f"{fmt(minutes / 60.0)} h"
-        return (f"{seeds} seeds" + (f" x a {factor}x longer capture" if factor > 1 else "")
+        return (f"{seeds} seeds" + (f" x {_longer(factor)}" if factor > 1 else "")
                 + (f" (about {cost} more training here)" if per_seed else ""))
 
     plans = j.plans()
@@ -191,8 +196,8 @@ def _plan_text(j: Judged, budgets: dict[str, dict]) -> str:
         return ", or ".join(text(*design) for design in plans[:2])
     far = j.cheapest_plan()
     if far:
-        return f"nothing up to 10 seeds and an 8x longer capture; beyond them, {text(*far)}"
-    return (f"no design up to {FAR_SEEDS} seeds and a {FAR_FACTORS[-1]}x longer capture brings the detectable "
+        return f"nothing up to {PLAN_SEEDS} seeds and {_longer(PLAN_FACTORS[-1])}; beyond them, {text(*far)}"
+    return (f"no design up to {FAR_SEEDS} seeds and {_longer(FAR_FACTORS[-1])} brings the detectable "
             "difference under the target")
 
 
