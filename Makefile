@@ -13,7 +13,10 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	# torch pinned to 2.13.0 in the same resolve: its CPU wheel (2.13.0+cpu, on this disk) sorts above
 	# PyPI's 2.13.0, which is a multi-GB CUDA build. The venv's own pip suffices (no self-upgrade).
-	$(BIN)/python -m pip install --quiet torch==2.13.0 -e '.[test]'
+	# pip byte-compiles in one process; compileall writes the same .pyc files on every core (as pip,
+	# a file that does not compile is left for Python to read as source: not an install error).
+	$(BIN)/python -m pip install --quiet --no-compile torch==2.13.0 -e '.[test]'
+	$(BIN)/python -m compileall -q -j 0 $(VENV)/lib >/dev/null || true
 	touch $(STAMP)
 
 # Debian's Chromium for the report's browser test (tests/test_report_browser.py skips without it); needs root.

@@ -79,7 +79,7 @@ train:
   step_epochs: 10
   lr_steps: []             # piecewise: [[epochs, lr], ...] in turn, the last lr after them (the PoseCap thesis Table A.2: [[250, 0.001], [100, 0.0001], [100, 0.00005]])
   warmup_steps: 30         # linear warm-up of the first steps, under any schedule
-  epochs: 42               # the PoseNet rows (the other families set their own); fewer underfit (docs/learning.md)
+  epochs: 36               # the PoseNet rows (the other families set their own); at 30 the best is 1.21x retrieval (docs/learning.md)
   batch_size: 32
   image_size: 64           # network input, square
   random_crop: 0           # px: train on random image_size crops of images decoded image_size + random_crop wide; test on the centre crop
@@ -147,27 +147,27 @@ models:
     base_width: 8          # the thesis's widths are base_width 32
     partition_dropout: 0.0 # the thesis's 30% in every partition stops the unnormalised encoder learning (docs/learning.md)
     depth_weight: 1.0
-    epochs: 40             # about 3x cheaper a step than PoseNet; at 20 the cosine ends before x is learned
+    epochs: 30             # about 3x cheaper a step than PoseNet; at 20 the cosine ends before x is learned
   spaceynet_v2:            # + two LSTM layers before the pose regression (Fig 4.7)
     arch: spaceynet_v2
     base_width: 8
     lstm_hidden: [128, 50]
     partition_dropout: 0.0
     depth_weight: 1.0
-    epochs: 60             # at 40 its position is not yet learned
+    epochs: 45             # 0.09x chance in position (docs/learning.md)
   # The PoseCap thesis
   posecap:                 # conv 256 k9 -> 7-D primary capsules -> dynamic routing -> pose capsule (§3.1)
     arch: posecap
     conv_channels: 64      # Table 3.1: 256
     primary_types: 8       # Table 3.1: 32
     image_size: 48
-    epochs: 40             # fast a step; at 20 its position is not yet learned
+    epochs: 30             # fast a step; at 20 its position is not yet learned
   posecap_split:           # Caps-Pos-Net + Caps-Ori-Net, evaluated together (Table 4.5)
     arch: posecap_split
     conv_channels: 64
     primary_types: 8
     image_size: 48
-    epochs: 40
+    epochs: 30
   emposecap:               # matrix capsules with EM routing (Appendix A, Table A.1)
     arch: emposecap
     primary_types: 8       # Table A.1: 32
@@ -176,7 +176,7 @@ models:
     image_size: 24         # 4.6x fewer routed votes than 48 px; EM routing dominates its step
     routing_iterations: 2  # the thesis ran 3 and notes many implementations do best with 2 (§A.3); a third of the cost
     lr: 0.01               # Table A.2: 0.001, at which it stays at chance within the CPU budget (docs/learning.md)
-    epochs: 24
+    epochs: 18
 
 combine: {}                # variants joined at evaluation: name: {position: <variant>, rotation: <variant>}, e.g. the PoseCap thesis's
                            # Caps-Pos-Net and Caps-Ori-Net trained apart (posecap_split with part: position / rotation; the posecap protocol)

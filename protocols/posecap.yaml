@@ -22,6 +22,9 @@ set:
   - +models.posecap.beta=1000                # Table 4.6 (l. 504)
   - "+models.posecap.output_scale=[100,100,100,1,1,1,1]"   # positions x 100 (l. 476)
   - +models.posecap.random_crop=8
+  - +models.posenet.epochs=42                # the CPU epochs of this file's runs, fixed here, not the default run's
+  - +models.posenet_bn.epochs=42
+  - models.posecap.epochs=40
   - ~models.posecap_split                    # Table 4.5: Caps-Pos-Net and Caps-Ori-Net trained apart, scored together
   - "+models.caps_pos={arch: posecap_split, part: position, beta: 0.0, position_output_scale: 100, conv_channels: 64, primary_types: 8, image_size: 48, random_crop: 8, epochs: 40}"
   - "+models.caps_ori={arch: posecap_split, part: rotation, beta: 500.0, orientation_output_scale: 1, conv_channels: 64, primary_types: 8, image_size: 48, random_crop: 8, epochs: 40}"
@@ -87,7 +90,7 @@ departures:
   train.lr_schedule: the default run's cosine to 0 over the CPU's epochs, with which every variant learns here; a constant rate not measured
   train.warmup_steps: the default run's 30-step warm-up, as the schedule
   models.posenet.lr: the LRN PoseNet keeps its 3e-4 (at 1e-3 most of its ReLUs die in the first steps); 5e-4 not measured
-  models.posenet.epochs: the default run's 42 for the CPU budget; the thesis's 425 is its epoch of least test error
+  models.posenet.epochs: 42 for the CPU budget (the default run's before it was cut to 36); the thesis's 425 is its epoch of least test error
   models.posenet.image_size: 64 px inputs for the CPU budget
   models.posenet.random_crop: no crop at 64 px
   models.posecap.epochs: 40 epochs for the CPU budget; the thesis's 1110 is its epoch of least test error

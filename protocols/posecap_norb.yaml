@@ -22,6 +22,9 @@ set:
   - +models.posecap.random_crop=8            # loadSize 56 -> fineSize 48
   - "+models.posecap.output_scale=[360, 90, 1, 1, 1, 1, 1]"
   - models.posecap.epochs=80                 # 160 steps at batch 54 (departures)
+  - +models.posenet.epochs=42                # the CPU epochs of this file's runs, fixed here, not the default run's
+  - +models.posenet_bn.epochs=42
+  - models.emposecap.epochs=24
   - +models.emposecap.batch_size=32         # departures: models.emposecap.batch_size
   - +models.emposecap.lr_schedule=piecewise  # Table A.2's 250 / 100 / 100 epochs, scaled to the run's
   - "+models.emposecap.lr_steps=[[14, 0.01], [6, 0.001], [4, 0.0005]]"

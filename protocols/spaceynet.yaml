@@ -28,6 +28,9 @@ set:
   - models.posenet.lr=0.0003                 # the LRN baseline keeps its own rate (departures: train.lr)
   - +models.spaceynet_v2.sequence_window=3   # v2's LSTMs over consecutive frames, as ContextualNet (§4.4, Figs 5.17-5.20)
   - models.spaceynet_v2.epochs=20            # three frames a sample; 20 epochs cost about 1.7x the single-image 60
+  - +models.posenet.epochs=42                # the CPU epochs of this file's runs, fixed here, not the default run's
+  - +models.posenet_bn.epochs=42
+  - models.spaceynet_v1.epochs=40
   - ~models.posenet_bn_scaled_l2
   - ~models.posenet_bn_l1
   - ~models.posenet_bn_scaled_l1
@@ -88,7 +91,7 @@ departures:
     iterate lands where the noise puts it; ContextualNet reached 0.23x chance in position at 10 epochs and
     0.56x at 20 (one training seed; 0.38x with plain Adam), 0.20x / 0.09x in rotation under cosine
   train.warmup_steps: the default run's 30-step warm-up, with the cosine schedule
-  train.epochs: for the CPU budget (the default run's epochs; SpaceYNet v2 20 of three-frame windows)
+  train.epochs: for the CPU budget (the PoseNet rows 42, ContextualNet 10, SpaceYNet v1 40, v2 20 of three-frame windows)
   train.patience: no early stopping at the CPU's epochs, which end before a plateau
   train.validation_fraction:
     why: no validation slice at the CPU scale (no early stopping); --paper holds out 10 % of the training 70 %
