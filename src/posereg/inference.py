@@ -34,7 +34,8 @@ def load_checkpoint(path: str | Path, variant: str | None = None) -> tuple[torch
         raise PoseregError(f"{path}: holds variant {ckpt.get('variant')!r}, expected {variant!r}")
     model = create_model(ckpt["arch"], **{**ckpt["options"], "in_channels": ckpt["in_channels"]})
     model.load_state_dict(ckpt["state_dict"])
-    model.eval()
+    # channels-last, as it trained: 1.5-1.8x the NCHW forward on the CPU (docs/performance.md), the same poses to 1e-6
+    model.to(memory_format=torch.channels_last).eval()
     return model, ckpt
 
 
@@ -49,7 +50,8 @@ def predict_standardized(
     """
     window = int(getattr(model, "sequence_window", 1))
     if window == 1:
-        outs = [model(to_input(images[s : s + batch_size]))["pose"].float() for s in range(0, len(images), batch_size)]
+        outs = [model(to_input(images[s : s + batch_size]).contiguous(memory_format=torch.channels_last))["pose"].float()
+                for s in range(0, len(images), batch_size)]
         return torch.cat(outs).numpy().astype(np.float64)
     win, offset = covering_windows(np.zeros(len(images), int) if groups is None else np.asarray(groups), window)
     outs = []
