@@ -1,5 +1,5 @@
 # Every hyper-parameter of the pipeline (docs/params.md describes each key). Sized so that a fresh
-# `make repro` fits about 15 minutes on a 2-core CPU and every variant learns (docs/learning.md: why each
+# `make repro` fits about 12 minutes on a 2-core CPU and every variant learns (docs/learning.md: why each
 # value); each thesis's own scale is its protocol's --paper (README "Thesis protocols").
 seeds: [0]         # training seeds: every variant is trained and scored once per seed (train@<variant>-<seed>);
                    # with 2 or more, the report gives means over seeds with 95 % t-intervals (README "Claims and several seeds")
