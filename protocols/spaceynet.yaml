@@ -31,6 +31,7 @@ set:
   - +models.posenet.epochs=42                # the CPU epochs of this file's runs, fixed here, not the default run's
   - +models.posenet_bn.epochs=42
   - models.spaceynet_v1.epochs=40
+  - models.contextualnet.epochs=10
   - ~models.posenet_bn_scaled_l2
   - ~models.posenet_bn_l1
   - ~models.posenet_bn_scaled_l1

@@ -46,6 +46,24 @@ def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
 
 
 @pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("paper", [False, True])
+def test_the_default_runs_epochs_never_change_a_protocols_run(name, paper, tmp_path):
+    """A protocol was run and judged at its own training length: halving every epochs of params.yaml (the
+    default run's budget) leaves each of its variants' resolved settings as they were."""
+    from posereg.protocols import resolved_variants
+
+    params = yaml.safe_load(PARAMS.read_text())
+    params["train"]["epochs"] = max(1, params["train"]["epochs"] // 2)
+    for settings in params["models"].values():
+        if "epochs" in settings:
+            settings["epochs"] = max(1, settings["epochs"] // 2)
+    halved = tmp_path / "params.yaml"
+    halved.write_text(yaml.safe_dump(params, sort_keys=False))
+    shipped = resolved_variants(plan(ROOT, name, PARAMS, paper).params)
+    assert resolved_variants(plan(ROOT, name, halved, paper).params) == shipped
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_a_smoke_run_is_the_paper_scale_at_three_steps_and_one_seed(name):
     paper, smoke = plan(ROOT, name, PARAMS, paper=True), plan(ROOT, name, PARAMS, paper=True, smoke=True)
     assert smoke.params["seeds"] == [0] and all(t["max_steps"] == 3 for t in _trains(smoke.params))
