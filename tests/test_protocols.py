@@ -16,8 +16,8 @@ from conftest import ROOT, dvc_checkout, run
 
 from posereg.errors import PoseregError
 from posereg.training import resolve_variant
-from posereg.protocols import (apply, available, compared_fields, experiment_command, load_protocol, plan, run_value,
-                               same, shadowed)
+from posereg.protocols import (apply, available, compared_fields, experiment_command, load_protocol, plan,
+                               resolved_variants, run_value, same, shadowed)
 from posereg.published import load_published
 
 NAMES = ["ultrasound_posenet", "spaceynet", "posecap", "posecap_norb"]
@@ -50,8 +50,6 @@ def test_each_protocol_applies_and_every_departure_has_its_reason(name, paper):
 def test_the_default_runs_epochs_never_change_a_protocols_run(name, paper, tmp_path):
     """A protocol was run and judged at its own training length: halving every epochs of params.yaml (the
     default run's budget) leaves each of its variants' resolved settings as they were."""
-    from posereg.protocols import resolved_variants
-
     params = yaml.safe_load(PARAMS.read_text())
     params["train"]["epochs"] = max(1, params["train"]["epochs"] // 2)
     for settings in params["models"].values():
